@@ -1,0 +1,4 @@
+//! `hrc-station`: the station binary.
+fn main() -> anyhow::Result<()> {
+    Ok(())
+}

@@ -1,0 +1,1 @@
+//! Browser bindings of hrc-core (see issue "Operator training page").
