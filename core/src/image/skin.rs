@@ -1,0 +1,275 @@
+//! Skin colour: illumination normalisation, YCbCr chroma, and a Gaussian chroma model that
+//! starts from a population prior and adapts to the operator's own hand (or a calibration
+//! sample). The model is evaluated through a 256×256 lookup table so that per-pixel work is
+//! one load, and native and wasm agree bit for bit.
+
+use alloc::vec;
+use alloc::vec::Vec;
+use serde::{Deserialize, Serialize};
+
+/// BT.601 full-range luma and chroma of an RGB pixel, integer maths.
+#[must_use]
+pub fn ycbcr(rgb: [u8; 3]) -> [u8; 3] {
+    let (r, g, b) = (i32::from(rgb[0]), i32::from(rgb[1]), i32::from(rgb[2]));
+    let y = (77 * r + 150 * g + 29 * b + 128) >> 8;
+    let cb = 128 + ((-43 * r - 85 * g + 128 * b + 128) >> 8);
+    let cr = 128 + ((128 * r - 107 * g - 21 * b + 128) >> 8);
+    [
+        y.clamp(0, 255) as u8,
+        cb.clamp(0, 255) as u8,
+        cr.clamp(0, 255) as u8,
+    ]
+}
+
+/// A 2-D Gaussian over (Cb, Cr).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ChromaGaussian {
+    /// Mean Cb.
+    pub mean_cb: f32,
+    /// Mean Cr.
+    pub mean_cr: f32,
+    /// Variance of Cb.
+    pub var_cb: f32,
+    /// Variance of Cr.
+    pub var_cr: f32,
+    /// Covariance of Cb and Cr.
+    pub cov: f32,
+}
+
+impl ChromaGaussian {
+    /// The population prior: skin chroma of light to dark skin under indoor light clusters
+    /// around Cb≈110, Cr≈150 with Cb and Cr weakly negatively correlated (the skin locus).
+    /// Walls and ceilings sit near neutral (128, 128–135), which is why the recogniser also
+    /// gates on the distance from neutral and adapts the model to the hand it found.
+    pub const PRIOR: ChromaGaussian = ChromaGaussian {
+        mean_cb: 110.0,
+        mean_cr: 150.0,
+        var_cb: 70.0,
+        var_cr: 60.0,
+        cov: -20.0,
+    };
+
+    /// Squared Mahalanobis distance of (cb, cr); `f32::MAX` for a degenerate covariance.
+    #[must_use]
+    pub fn mahalanobis2(&self, cb: f32, cr: f32) -> f32 {
+        let det = self.var_cb * self.var_cr - self.cov * self.cov;
+        if det <= 1e-3 {
+            return f32::MAX;
+        }
+        let (dx, dy) = (cb - self.mean_cb, cr - self.mean_cr);
+        (self.var_cr * dx * dx - 2.0 * self.cov * dx * dy + self.var_cb * dy * dy) / det
+    }
+
+    /// Fits mean and covariance to accumulated sums; `None` when too few samples.
+    #[must_use]
+    pub fn from_moments(m: &ChromaMoments, min_samples: u32) -> Option<ChromaGaussian> {
+        if m.n < min_samples.max(2) {
+            return None;
+        }
+        let n = m.n as f32;
+        let (mx, my) = (m.sum_cb as f32 / n, m.sum_cr as f32 / n);
+        Some(ChromaGaussian {
+            mean_cb: mx,
+            mean_cr: my,
+            var_cb: m.sum_cb2 as f32 / n - mx * mx,
+            var_cr: m.sum_cr2 as f32 / n - my * my,
+            cov: m.sum_cbcr as f32 / n - mx * my,
+        })
+    }
+
+    /// `self` widened so that no axis is narrower than `min_var` (a hand of one flat colour
+    /// would otherwise give a model that rejects its own shadows).
+    #[must_use]
+    pub fn regularised(mut self, min_var: f32) -> ChromaGaussian {
+        self.var_cb = self.var_cb.max(min_var);
+        self.var_cr = self.var_cr.max(min_var);
+        let lim = 0.9 * libm::sqrtf(self.var_cb * self.var_cr);
+        self.cov = self.cov.clamp(-lim, lim);
+        self
+    }
+}
+
+/// Running sums of chroma samples (integer, so order does not change the result).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ChromaMoments {
+    /// Samples.
+    pub n: u32,
+    /// Σ Cb.
+    pub sum_cb: u64,
+    /// Σ Cr.
+    pub sum_cr: u64,
+    /// Σ Cb².
+    pub sum_cb2: u64,
+    /// Σ Cr².
+    pub sum_cr2: u64,
+    /// Σ Cb·Cr.
+    pub sum_cbcr: u64,
+}
+
+impl ChromaMoments {
+    /// Adds one sample.
+    pub fn add(&mut self, cb: u8, cr: u8) {
+        let (x, y) = (u64::from(cb), u64::from(cr));
+        self.n = self.n.saturating_add(1);
+        self.sum_cb += x;
+        self.sum_cr += y;
+        self.sum_cb2 += x * x;
+        self.sum_cr2 += y * y;
+        self.sum_cbcr += x * y;
+    }
+}
+
+/// A chroma lookup table: `table[cb * 256 + cr]` is the skin score 0…255.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkinTable {
+    table: Vec<u8>,
+    model: Option<ChromaGaussian>,
+    max_d2: f32,
+}
+
+impl Default for SkinTable {
+    fn default() -> Self {
+        SkinTable {
+            table: vec![0; 256 * 256],
+            model: None,
+            max_d2: 0.0,
+        }
+    }
+}
+
+impl SkinTable {
+    /// Rebuilds the table for `model`: score falls linearly from 255 at the mean to 0 at
+    /// squared distance `max_d2`. Skips the work when nothing changed.
+    pub fn build(&mut self, model: &ChromaGaussian, max_d2: f32) {
+        if self.model.as_ref() == Some(model) && self.max_d2 == max_d2 && self.table.len() == 65536
+        {
+            return;
+        }
+        self.table.resize(65536, 0);
+        for cb in 0..256u32 {
+            for cr in 0..256u32 {
+                let d2 = model.mahalanobis2(cb as f32, cr as f32);
+                let s = if d2 >= max_d2 {
+                    0.0
+                } else {
+                    255.0 * (1.0 - d2 / max_d2)
+                };
+                if let Some(v) = self.table.get_mut((cb * 256 + cr) as usize) {
+                    *v = s as u8;
+                }
+            }
+        }
+        self.model = Some(*model);
+        self.max_d2 = max_d2;
+    }
+
+    /// Score of one chroma pair.
+    #[must_use]
+    pub fn score(&self, cb: u8, cr: u8) -> u8 {
+        self.table
+            .get(usize::from(cb) * 256 + usize::from(cr))
+            .copied()
+            .unwrap_or(0)
+    }
+}
+
+/// Per-channel gains that map the frame's bright neutral reference to grey ("white patch"
+/// on the brightest pixels, which in rooms are walls and ceilings, and in close-ups the
+/// background). Clamped so a frame dominated by one colour is not driven to absurd casts.
+#[must_use]
+pub fn white_balance_gains(
+    hist_r: &[u32; 256],
+    hist_g: &[u32; 256],
+    hist_b: &[u32; 256],
+    top_fraction: f32,
+    max_gain: f32,
+) -> [f32; 3] {
+    let total: u64 = hist_g.iter().map(|&c| u64::from(c)).sum();
+    if total == 0 {
+        return [1.0; 3];
+    }
+    let want = ((total as f32) * top_fraction).max(1.0) as u64;
+    let mean_top = |h: &[u32; 256]| -> f32 {
+        let (mut n, mut s) = (0u64, 0u64);
+        for v in (0..256usize).rev() {
+            let c = u64::from(h[v]);
+            let take = c.min(want - n);
+            n += take;
+            s += take * v as u64;
+            if n >= want {
+                break;
+            }
+        }
+        if n == 0 {
+            1.0
+        } else {
+            (s as f32 / n as f32).max(1.0)
+        }
+    };
+    let (r, g, b) = (mean_top(hist_r), mean_top(hist_g), mean_top(hist_b));
+    let grey = (r + g + b) / 3.0;
+    let lo = 1.0 / max_gain;
+    [
+        (grey / r).clamp(lo, max_gain),
+        (grey / g).clamp(lo, max_gain),
+        (grey / b).clamp(lo, max_gain),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn skin_tones_score_high_and_neutrals_low() {
+        let mut t = SkinTable::default();
+        t.build(&ChromaGaussian::PRIOR, 9.0);
+        for rgb in [
+            [224u8, 172, 150],
+            [198, 134, 105],
+            [141, 85, 60],
+            [90, 56, 40],
+        ] {
+            let [_, cb, cr] = ycbcr(rgb);
+            assert!(
+                t.score(cb, cr) > 60,
+                "{rgb:?} → cb {cb} cr {cr} score {}",
+                t.score(cb, cr)
+            );
+        }
+        for rgb in [
+            [200u8, 200, 200],
+            [40, 80, 200],
+            [60, 160, 60],
+            [20, 20, 20],
+        ] {
+            let [_, cb, cr] = ycbcr(rgb);
+            assert_eq!(t.score(cb, cr), 0, "{rgb:?}");
+        }
+    }
+
+    #[test]
+    fn moments_recover_a_gaussian() {
+        let mut m = ChromaMoments::default();
+        for (cb, cr) in [(100u8, 150u8), (110, 140), (100, 140), (110, 150)] {
+            m.add(cb, cr);
+        }
+        let g = ChromaGaussian::from_moments(&m, 4).unwrap();
+        assert_eq!(
+            (g.mean_cb, g.mean_cr, g.var_cb, g.var_cr, g.cov),
+            (105.0, 145.0, 25.0, 25.0, 0.0)
+        );
+        assert!(ChromaGaussian::from_moments(&m, 5).is_none());
+    }
+
+    #[test]
+    fn white_balance_neutralises_a_warm_cast() {
+        let (mut r, mut g, mut b) = ([0u32; 256], [0u32; 256], [0u32; 256]);
+        r[250] = 100;
+        g[220] = 100;
+        b[180] = 100;
+        let gains = white_balance_gains(&r, &g, &b, 0.05, 1.6);
+        let out = [250.0 * gains[0], 220.0 * gains[1], 180.0 * gains[2]];
+        assert!((out[0] - out[2]).abs() < 1.0, "{out:?}");
+    }
+}

@@ -1,0 +1,160 @@
+//! Every threshold of the recogniser, in one serde-able value (the paper's values as
+//! defaults where they help).
+
+use crate::image::skin::ChromaGaussian;
+use crate::pose::DecisionThresholds;
+use serde::{Deserialize, Serialize};
+
+/// An inclusive `[min, max]` range with a soft tolerance outside it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SoftRange {
+    /// Lower end.
+    pub min: f32,
+    /// Upper end.
+    pub max: f32,
+    /// How far outside the range the evidence falls to about 37 % (exp(−1)).
+    pub tolerance: f32,
+}
+
+impl SoftRange {
+    /// 1 inside the range, falling as a Gaussian outside it.
+    #[must_use]
+    pub fn evidence(&self, v: f32) -> f32 {
+        let d = if v < self.min {
+            self.min - v
+        } else if v > self.max {
+            v - self.max
+        } else {
+            0.0
+        };
+        let t = self.tolerance.max(1e-6);
+        libm::expf(-(d / t) * (d / t))
+    }
+}
+
+/// The paper's shape filters, used as soft evidence (they reject most real hands as gates).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShapeRanges {
+    /// area / convex-hull area; the paper's [0.6, 0.75].
+    pub solidity: SoftRange,
+    /// 4π·area / perimeter²; the paper's [0.1, 0.25].
+    pub circularity: SoftRange,
+    /// area / bounding-box area; the paper's [0.4, 0.6].
+    pub extent: SoftRange,
+}
+
+impl Default for ShapeRanges {
+    fn default() -> Self {
+        ShapeRanges {
+            solidity: SoftRange {
+                min: 0.6,
+                max: 0.75,
+                tolerance: 0.15,
+            },
+            circularity: SoftRange {
+                min: 0.1,
+                max: 0.25,
+                tolerance: 0.15,
+            },
+            extent: SoftRange {
+                min: 0.4,
+                max: 0.6,
+                tolerance: 0.15,
+            },
+        }
+    }
+}
+
+/// All recogniser settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RecognizerConfig {
+    /// Frames are reduced by an integer factor until they fit this width.
+    pub max_work_width: u32,
+    /// … and this height.
+    pub max_work_height: u32,
+    /// Normalise the illumination colour from the frame's bright pixels.
+    pub white_balance: bool,
+    /// Fraction of brightest pixels taken as the white reference.
+    pub wb_top_fraction: f32,
+    /// Largest per-channel white-balance gain (and 1/gain the smallest).
+    pub wb_max_gain: f32,
+    /// The population skin model used until calibration.
+    pub skin_prior: ChromaGaussian,
+    /// Squared Mahalanobis distance at which the prior's skin score reaches 0.
+    pub skin_max_d2: f32,
+    /// Skin score (0–255) a pixel needs to be skin.
+    pub skin_min_score: u8,
+    /// Skin is never near-neutral: Cr must exceed 128 by this much.
+    pub min_cr_excess: u8,
+    /// Darkest luma taken as skin.
+    pub luma_min: u8,
+    /// Brightest luma taken as skin (blown highlights carry no colour).
+    pub luma_max: u8,
+    /// Re-segment with a model fitted to the chosen hand's own colour.
+    pub adapt: bool,
+    /// Squared Mahalanobis distance at which the adapted model's score reaches 0.
+    pub adapt_max_d2: f32,
+    /// Smallest chroma variance of an adapted or calibrated model.
+    pub adapt_min_var: f32,
+    /// Regions smaller than this fraction of the working frame are ignored.
+    pub min_region_fraction: f32,
+    /// At most this many regions (largest first) are analysed as hands.
+    pub max_candidates: usize,
+    /// The paper's shape ranges, as soft evidence.
+    pub shape: ShapeRanges,
+    /// Weight of the shape evidence in a candidate's score.
+    pub shape_weight: f32,
+    /// Weight of the region's size relative to the largest region.
+    pub size_weight: f32,
+    /// A chosen region needs at least this score to count as a hand.
+    pub min_hand_score: f32,
+    /// Radius of the circle that separates fingers from the palm, × the palm radius.
+    pub palm_circle_ratio: f32,
+    /// A finger reaches at least this far beyond the circle, × the palm radius.
+    pub finger_min_length_ratio: f32,
+    /// Width of one finger, × the palm radius (merged fingers are split by it).
+    pub finger_width_ratio: f32,
+    /// A protrusion at least this wide (× palm radius) and not a finger group is a forearm.
+    pub forearm_min_width_ratio: f32,
+    /// The thumb points at least this far from the hand's axis (degrees).
+    pub thumb_min_angle_deg: f32,
+    /// … and is separated from its neighbour by at least this angle (degrees).
+    pub thumb_min_gap_deg: f32,
+    /// The decision table's θmax thresholds.
+    pub decision: DecisionThresholds,
+}
+
+impl Default for RecognizerConfig {
+    fn default() -> Self {
+        RecognizerConfig {
+            max_work_width: 320,
+            max_work_height: 240,
+            white_balance: true,
+            wb_top_fraction: 0.03,
+            wb_max_gain: 1.5,
+            skin_prior: ChromaGaussian::PRIOR,
+            skin_max_d2: 9.0,
+            skin_min_score: 1,
+            min_cr_excess: 6,
+            luma_min: 30,
+            luma_max: 250,
+            adapt: true,
+            adapt_max_d2: 9.0,
+            adapt_min_var: 9.0,
+            min_region_fraction: 0.003,
+            max_candidates: 6,
+            shape: ShapeRanges::default(),
+            shape_weight: 0.5,
+            size_weight: 0.4,
+            min_hand_score: 0.5,
+            palm_circle_ratio: 1.35,
+            finger_min_length_ratio: 0.45,
+            finger_width_ratio: 0.45,
+            forearm_min_width_ratio: 0.95,
+            thumb_min_angle_deg: 40.0,
+            thumb_min_gap_deg: 28.0,
+            decision: DecisionThresholds::default(),
+        }
+    }
+}

@@ -1,0 +1,428 @@
+//! One skin region analysed as a hand: holes, shape measures, palm, forearm and wrist,
+//! finger segments, thumb and θmax. Works in the region's own padded bounding box.
+
+use super::{Candidate, Hand, RecognizerConfig, Segment, Verdict};
+use crate::image::components::{Components, Connectivity};
+use crate::image::contour::{closed_length, trace_outer_into};
+use crate::image::distance::{distance_transform_into, DistanceScratch};
+use crate::image::hull::{convex_hull_into, polygon_area};
+use crate::image::Plane;
+use alloc::vec::Vec;
+
+const RAD2DEG: f32 = 180.0 / core::f32::consts::PI;
+
+/// Reusable buffers for [`analyse`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct HandScratch {
+    filled: Plane<u8>,
+    stack: Vec<u32>,
+    dist: Plane<f32>,
+    dt: DistanceScratch,
+    contour: Vec<(i32, i32)>,
+    hull_scratch: Vec<(i32, i32)>,
+    hull: Vec<(i32, i32)>,
+    protrusion: Plane<u8>,
+    pcomp: Components,
+    prot: Vec<Protrusion>,
+}
+
+/// Summary of one part of the region outside the palm circle.
+#[derive(Debug, Clone, Copy, Default)]
+struct Protrusion {
+    area: u32,
+    tip: (f32, f32),
+    tip_d2: f32,
+    base_sum: (f32, f32),
+    base_n: u32,
+    touches_border: bool,
+}
+
+impl Protrusion {
+    fn base(&self) -> (f32, f32) {
+        let n = self.base_n.max(1) as f32;
+        (self.base_sum.0 / n, self.base_sum.1 / n)
+    }
+}
+
+/// Signed angle from `axis` to `v`, degrees, positive clockwise on screen (y down).
+fn angle_from(axis: (f32, f32), v: (f32, f32)) -> f32 {
+    let cross = axis.0 * v.1 - axis.1 * v.0;
+    let dot = axis.0 * v.0 + axis.1 * v.1;
+    libm::atan2f(cross, dot) * RAD2DEG
+}
+
+/// Analyses region `comp` of `comps`; fills `cand`'s measures and verdict and, when the
+/// region has a palm, `hand` (working-resolution coordinates).
+pub(crate) fn analyse(
+    comps: &Components,
+    comp: u32,
+    frame: (u32, u32),
+    cfg: &RecognizerConfig,
+    s: &mut HandScratch,
+    hand: &mut Hand,
+    cand: &mut Candidate,
+) {
+    cand.component = comp;
+    let Some(stats) = comps.stats.get(comp as usize).copied() else {
+        return;
+    };
+    let (bw, bh) = (stats.box_width() as usize, stats.box_height() as usize);
+    // Plane coordinates = working coordinates − origin; a 1-pixel background ring.
+    let (ox, oy) = (stats.x_min as f32 - 1.0, stats.y_min as f32 - 1.0);
+    let (pw, ph) = (bw + 2, bh + 2);
+    s.filled.reset(pw, ph, 0);
+    for r in comps.runs.iter().filter(|r| r.component == comp) {
+        let y = (r.y - stats.y_min + 1) as usize;
+        let x0 = (r.x0 - stats.x_min + 1) as usize;
+        let x1 = (r.x1 - stats.x_min + 1) as usize;
+        if let Some(row) = s.filled.data.get_mut(y * pw + x0..y * pw + x1) {
+            row.fill(1);
+        }
+    }
+
+    // Holes: background not reachable from the ring. Fill them (a highlight on the palm must
+    // not move the palm centre) and count them (faces have eyes).
+    s.stack.clear();
+    s.stack.push(0);
+    if let Some(v) = s.filled.data.get_mut(0) {
+        *v = 2;
+    }
+    while let Some(i) = s.stack.pop() {
+        let (x, y) = ((i as usize) % pw, (i as usize) / pw);
+        let mut visit = |nx: usize, ny: usize, st: &mut Vec<u32>| {
+            let j = ny * pw + nx;
+            if let Some(v) = s.filled.data.get_mut(j) {
+                if *v == 0 {
+                    *v = 2;
+                    st.push(j as u32);
+                }
+            }
+        };
+        if x > 0 {
+            visit(x - 1, y, &mut s.stack);
+        }
+        if x + 1 < pw {
+            visit(x + 1, y, &mut s.stack);
+        }
+        if y > 0 {
+            visit(x, y - 1, &mut s.stack);
+        }
+        if y + 1 < ph {
+            visit(x, y + 1, &mut s.stack);
+        }
+    }
+    let mut holes = 0u32;
+    for v in s.filled.data.iter_mut() {
+        match *v {
+            0 => {
+                *v = 1;
+                holes += 1;
+            }
+            2 => *v = 0,
+            _ => {}
+        }
+    }
+    let area = stats.area as f32;
+    let filled_area = area + holes as f32;
+    cand.hole_fraction = holes as f32 / filled_area.max(1.0);
+
+    // Shape measures of the paper.
+    trace_outer_into(&s.filled, &mut s.contour, 4 * (pw + ph) * 4);
+    let perimeter = closed_length(&s.contour).max(1.0);
+    convex_hull_into(&s.contour, &mut s.hull_scratch, &mut s.hull);
+    // Pixel-centre polygons miss half a pixel all round: add it back (Pick's theorem).
+    let hull_area = polygon_area(&s.hull) + closed_length(&s.hull) * 0.5 + 1.0;
+    cand.solidity = (filled_area / hull_area).min(1.0);
+    cand.circularity =
+        (4.0 * core::f32::consts::PI * filled_area / (perimeter * perimeter)).min(1.0);
+    cand.extent = area / (bw * bh) as f32;
+    let shape = &cfg.shape;
+    let shape_evidence = (shape.solidity.evidence(cand.solidity)
+        + shape.circularity.evidence(cand.circularity)
+        + shape.extent.evidence(cand.extent))
+        / 3.0;
+
+    // Palm: the deepest point of the filled region. Ties go to the first in raster order.
+    distance_transform_into(&s.filled, &mut s.dist, &mut s.dt);
+    let mut best = (0.0f32, 0usize);
+    for (i, &d) in s.dist.data.iter().enumerate() {
+        if d > best.0 {
+            best = (d, i);
+        }
+    }
+    let r = libm::sqrtf(best.0);
+    if r < 2.0 {
+        cand.verdict = Verdict::NoPalm;
+        return;
+    }
+    let (cx, cy) = ((best.1 % pw) as f32, (best.1 / pw) as f32);
+    let rho = cfg.palm_circle_ratio * r;
+    let rho2 = rho * rho;
+
+    // Protrusions: the region outside the palm circle.
+    s.protrusion.reset(pw, ph, 0);
+    for y in 0..ph {
+        for x in 0..pw {
+            let i = y * pw + x;
+            let (dx, dy) = (x as f32 - cx, y as f32 - cy);
+            if s.filled.data[i] != 0 && dx * dx + dy * dy > rho2 {
+                s.protrusion.data[i] = 1;
+            }
+        }
+    }
+    s.pcomp.label(&s.protrusion, Connectivity::Eight);
+    s.prot.clear();
+    s.prot.resize(s.pcomp.stats.len(), Protrusion::default());
+    let band2 = (rho + 1.5) * (rho + 1.5);
+    let (fw, fh) = (frame.0 as f32, frame.1 as f32);
+    for run in &s.pcomp.runs {
+        let Some(p) = s.prot.get_mut(run.component as usize) else {
+            continue;
+        };
+        let y = run.y as f32;
+        for x in run.x0..run.x1 {
+            let xf = x as f32;
+            let (dx, dy) = (xf - cx, y - cy);
+            let d2 = dx * dx + dy * dy;
+            p.area += 1;
+            if d2 > p.tip_d2 {
+                p.tip_d2 = d2;
+                p.tip = (xf, y);
+            }
+            if d2 <= band2 {
+                p.base_sum.0 += xf;
+                p.base_sum.1 += y;
+                p.base_n += 1;
+            }
+            let (wx, wy) = (xf + ox, y + oy);
+            if wx <= 0.0 || wy <= 0.0 || wx >= fw - 1.0 || wy >= fh - 1.0 {
+                p.touches_border = true;
+            }
+        }
+    }
+
+    // Forearm: a wide protrusion pointing down-ish that is long or leaves the frame.
+    let mut forearm: Option<usize> = None;
+    for (i, p) in s.prot.iter().enumerate() {
+        let len = libm::sqrtf(p.tip_d2) - rho;
+        let width = p.area as f32 / len.max(1.0);
+        let b = p.base();
+        let down = angle_from((0.0, 1.0), (b.0 - cx, b.1 - cy)).abs() <= 100.0;
+        if width >= cfg.forearm_min_width_ratio * r && down && (p.touches_border || len >= r) {
+            let better = forearm
+                .and_then(|j| s.prot.get(j))
+                .is_none_or(|q| p.area > q.area);
+            if better {
+                forearm = Some(i);
+            }
+        }
+    }
+    let axis = match forearm.and_then(|i| s.prot.get(i)) {
+        Some(p) => {
+            let b = p.base();
+            let (vx, vy) = (cx - b.0, cy - b.1);
+            let n = libm::sqrtf(vx * vx + vy * vy);
+            if n > 1e-3 {
+                (vx / n, vy / n)
+            } else {
+                (0.0, -1.0)
+            }
+        }
+        None => (0.0, -1.0),
+    };
+    let perp = (-axis.1, axis.0);
+
+    // Fingers.
+    hand.segments.clear();
+    for (i, p) in s.prot.iter().enumerate() {
+        if Some(i) == forearm {
+            continue;
+        }
+        let len = libm::sqrtf(p.tip_d2) - rho;
+        if len < cfg.finger_min_length_ratio * r {
+            continue;
+        }
+        let (tx, ty) = (p.tip.0 - cx, p.tip.1 - cy);
+        // Below the wrist line: part of the arm, not a finger.
+        if tx * axis.0 + ty * axis.1 < -0.3 * r {
+            continue;
+        }
+        let width = p.area as f32 / len.max(1.0);
+        let group = libm::roundf(width / (cfg.finger_width_ratio * r)).clamp(1.0, 4.0) as u8;
+        let b = p.base();
+        if group <= 1 {
+            hand.segments.push(Segment {
+                tip: [p.tip.0, p.tip.1],
+                base: [b.0, b.1],
+                angle_deg: angle_from(axis, (tx, ty)),
+                length: len,
+                width,
+                thumb: false,
+                group: 1,
+            });
+            continue;
+        }
+        // Touching fingers: split the outer part of the protrusion into `group` equal
+        // angular sectors, each sector's farthest pixel is a fingertip.
+        let inner = rho + 0.4 * len;
+        let inner2 = inner * inner;
+        let (mut amin, mut amax) = (f32::MAX, f32::MIN);
+        for run in s.pcomp.runs.iter().filter(|q| q.component as usize == i) {
+            for x in run.x0..run.x1 {
+                let (dx, dy) = (x as f32 - cx, run.y as f32 - cy);
+                if dx * dx + dy * dy >= inner2 {
+                    let a = angle_from(axis, (dx, dy));
+                    amin = amin.min(a);
+                    amax = amax.max(a);
+                }
+            }
+        }
+        let span = (amax - amin).max(1e-3);
+        let first = hand.segments.len();
+        for k in 0..group {
+            hand.segments.push(Segment {
+                base: [b.0, b.1],
+                width: width / f32::from(group),
+                group,
+                ..Segment::default()
+            });
+            let _ = k;
+        }
+        let mut far = [0.0f32; 4];
+        for run in s.pcomp.runs.iter().filter(|q| q.component as usize == i) {
+            for x in run.x0..run.x1 {
+                let (dx, dy) = (x as f32 - cx, run.y as f32 - cy);
+                let d2 = dx * dx + dy * dy;
+                if d2 < inner2 {
+                    continue;
+                }
+                let a = angle_from(axis, (dx, dy));
+                let k =
+                    (((a - amin) / span * f32::from(group)) as usize).min(usize::from(group) - 1);
+                if d2 > far[k] {
+                    far[k] = d2;
+                    if let Some(seg) = hand.segments.get_mut(first + k) {
+                        seg.tip = [x as f32, run.y as f32];
+                        seg.angle_deg = a;
+                        seg.length = libm::sqrtf(d2) - rho;
+                    }
+                }
+            }
+        }
+        // A sector that found no pixel (cannot normally happen) is dropped.
+        let mut k = first;
+        while k < hand.segments.len() {
+            if hand.segments[k].length <= 0.0 {
+                hand.segments.remove(k);
+            } else {
+                k += 1;
+            }
+        }
+    }
+    hand.segments
+        .sort_unstable_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
+    hand.segments.truncate(6);
+
+    // θmax and the thumb.
+    let n = hand.segments.len();
+    hand.theta_max_deg = match (hand.segments.first(), hand.segments.last()) {
+        (Some(a), Some(b)) if n >= 2 => {
+            (b.angle_deg - a.angle_deg).min(360.0 - (b.angle_deg - a.angle_deg))
+        }
+        _ => 0.0,
+    };
+    hand.thumb = false;
+    if n >= 1 {
+        let gap = |i: usize, j: usize| -> f32 {
+            match (hand.segments.get(i), hand.segments.get(j)) {
+                (Some(a), Some(b)) => (a.angle_deg - b.angle_deg).abs(),
+                _ => 0.0,
+            }
+        };
+        let ends = [
+            (0usize, gap(0, 1)),
+            (n - 1, if n >= 2 { gap(n - 1, n - 2) } else { 0.0 }),
+        ];
+        let mut best: Option<(usize, f32)> = None;
+        for &(i, g) in ends.iter().take(if n == 1 { 1 } else { 2 }) {
+            let a = hand.segments[i].angle_deg.abs();
+            let lateral = a >= cfg.thumb_min_angle_deg;
+            let separated = n == 1 || g >= cfg.thumb_min_gap_deg;
+            let score = (a - cfg.thumb_min_angle_deg) + (g - cfg.thumb_min_gap_deg);
+            if (lateral && separated) || n == 5 {
+                if best.is_none_or(|(_, s)| score > s) {
+                    best = Some((i, score));
+                }
+            }
+        }
+        if let Some((i, _)) = best {
+            hand.segments[i].thumb = true;
+            hand.thumb = true;
+        }
+    }
+
+    // Hand box without the forearm, wrist line, contour for the overlay.
+    let mut bx = (usize::MAX, usize::MAX, 0usize, 0usize);
+    if let Some(fi) = forearm {
+        for run in s.pcomp.runs.iter().filter(|q| q.component as usize == fi) {
+            let y = run.y as usize;
+            for x in run.x0 as usize..run.x1 as usize {
+                s.protrusion.data[y * pw + x] = 2;
+            }
+        }
+    }
+    for y in 0..ph {
+        for x in 0..pw {
+            let i = y * pw + x;
+            if s.filled.data[i] != 0 && s.protrusion.data[i] != 2 {
+                bx = (bx.0.min(x), bx.1.min(y), bx.2.max(x), bx.3.max(y));
+            }
+        }
+    }
+    let to_work = |x: f32, y: f32| [x + ox, y + oy];
+    let clampu = |v: f32| v.max(0.0) as u32;
+    hand.bbox = [
+        clampu(bx.0 as f32 + ox),
+        clampu(bx.1 as f32 + oy),
+        clampu(bx.2 as f32 + ox),
+        clampu(bx.3 as f32 + oy),
+    ];
+    hand.palm_centre = to_work(cx, cy);
+    hand.palm_radius = r;
+    hand.circle_radius = rho;
+    hand.axis_deg = angle_from((0.0, -1.0), axis);
+    hand.forearm = forearm.is_some();
+    let (wx, wy) = (cx - axis.0 * r, cy - axis.1 * r);
+    hand.wrist = [
+        to_work(wx - perp.0 * r, wy - perp.1 * r),
+        to_work(wx + perp.0 * r, wy + perp.1 * r),
+    ];
+    for seg in hand.segments.iter_mut() {
+        seg.tip = to_work(seg.tip[0], seg.tip[1]);
+        seg.base = to_work(seg.base[0], seg.base[1]);
+    }
+    hand.contour.clear();
+    let step = s.contour.len().div_ceil(256).max(1);
+    for &(x, y) in s.contour.iter().step_by(step) {
+        hand.contour.push(to_work(x as f32, y as f32));
+    }
+
+    // Evidence of being the operator's hand.
+    cand.fingers = n as u8;
+    cand.forearm = forearm.is_some();
+    let finger_evidence = match n {
+        1..=5 => 1.0,
+        0 => 0.35,
+        _ => 0.0,
+    };
+    let hole_penalty = 3.0 * (cand.hole_fraction - 0.01).max(0.0);
+    cand.score =
+        finger_evidence + cfg.shape_weight * shape_evidence + if cand.forearm { 0.3 } else { 0.0 }
+            - hole_penalty;
+    if n == 0 && cand.solidity > 0.85 && cand.hole_fraction > 0.015 {
+        cand.verdict = Verdict::FaceLike;
+        cand.score -= 1.0;
+    } else {
+        cand.verdict = Verdict::Dropped;
+    }
+}

@@ -1,0 +1,323 @@
+//! The hand-pose recogniser: frame → [`Observation`].
+//!
+//! Pipeline (docs/poses.md, made to survive real rooms):
+//! 1. reduce the frame to a working resolution and estimate a white balance from its bright
+//!    pixels (illumination normalisation);
+//! 2. score every pixel's chroma against a Gaussian skin model (population prior, or the
+//!    operator's calibration) and gate out near-neutral pixels (walls, ceilings);
+//! 3. label skin regions; measure solidity, circularity, extent and holes for each, and
+//!    analyse each as a hand (palm, forearm, fingers);
+//! 4. pick the operator's hand by evidence (fingers found, shape, forearm, size, no eye
+//!    holes) rather than by hard gates, then adapt the skin model to that hand's own colour
+//!    and analyse it once more;
+//! 5. palm centre = distance-transform maximum; forearm = the wide protrusion, which gives
+//!    the wrist line and the hand's own up direction; fingers = narrow protrusions beyond a
+//!    circle around the palm, merged fingers split by width; thumb by its angle and the gap
+//!    to its neighbour; θmax between segment tips at the palm centre;
+//! 6. the decision table of [`crate::pose`].
+//!
+//! [`Recognizer::process`] cannot fail and allocates nothing once its buffers have grown to
+//! the frame size: the returned observation borrows the recogniser's own storage.
+
+mod config;
+mod hand;
+mod observation;
+
+pub use config::{RecognizerConfig, ShapeRanges};
+pub use observation::{Candidate, Hand, MaskStats, NoPose, Observation, Segment, Verdict};
+
+use crate::image::components::{Components, Connectivity};
+use crate::image::skin::{white_balance_gains, ycbcr, ChromaGaussian, ChromaMoments, SkinTable};
+use crate::image::{ImageView, Plane};
+use hand::HandScratch;
+
+/// The recogniser with its scratch buffers. Create one per camera and reuse it.
+#[derive(Debug, Clone)]
+pub struct Recognizer {
+    config: RecognizerConfig,
+    calibration: Option<ChromaGaussian>,
+    scale: u32,
+    /// Working-resolution luma, Cb, Cr.
+    ycc: Plane<[u8; 3]>,
+    mask: Plane<u8>,
+    table: SkinTable,
+    adapted_table: SkinTable,
+    components: Components,
+    hand: HandScratch,
+    order: alloc::vec::Vec<(u32, u32)>,
+    obs: Observation,
+    spare: Hand,
+}
+
+impl Default for Recognizer {
+    fn default() -> Self {
+        Recognizer::new(RecognizerConfig::default())
+    }
+}
+
+impl Recognizer {
+    /// A recogniser with `config`.
+    #[must_use]
+    pub fn new(config: RecognizerConfig) -> Self {
+        Recognizer {
+            config,
+            calibration: None,
+            scale: 1,
+            ycc: Plane::default(),
+            mask: Plane::default(),
+            table: SkinTable::default(),
+            adapted_table: SkinTable::default(),
+            components: Components::default(),
+            hand: HandScratch::default(),
+            order: alloc::vec::Vec::new(),
+            obs: Observation::default(),
+            spare: Hand::default(),
+        }
+    }
+
+    /// The configuration in use.
+    #[must_use]
+    pub fn config(&self) -> &RecognizerConfig {
+        &self.config
+    }
+
+    /// The skin model in use before adaptation: the calibration if one was taken, else
+    /// the prior of the configuration.
+    #[must_use]
+    pub fn base_skin_model(&self) -> ChromaGaussian {
+        self.calibration.unwrap_or(self.config.skin_prior)
+    }
+
+    /// Learns the operator's skin colour from the pixels of `region` (`[xmin, ymin, xmax,
+    /// ymax]`, frame pixels, inclusive) that look roughly like skin. Returns the model, or
+    /// `None` (calibration unchanged) when the region holds too few such pixels.
+    pub fn calibrate(&mut self, frame: &ImageView<'_>, region: [u32; 4]) -> Option<ChromaGaussian> {
+        let gains = self.prepare(frame);
+        let _ = gains;
+        let s = self.scale.max(1);
+        let (x0, y0) = ((region[0] / s) as usize, (region[1] / s) as usize);
+        let (x1, y1) = ((region[2] / s) as usize, (region[3] / s) as usize);
+        let mut m = ChromaMoments::default();
+        let loose = self.config.skin_max_d2 * 3.0;
+        for y in y0..=y1.min(self.ycc.height.saturating_sub(1)) {
+            for x in x0..=x1.min(self.ycc.width.saturating_sub(1)) {
+                let [l, cb, cr] = self.ycc.data[y * self.ycc.width + x];
+                if self.gates(l, cr)
+                    && self
+                        .config
+                        .skin_prior
+                        .mahalanobis2(f32::from(cb), f32::from(cr))
+                        < loose
+                {
+                    m.add(cb, cr);
+                }
+            }
+        }
+        let g = ChromaGaussian::from_moments(&m, 50)?.regularised(self.config.adapt_min_var);
+        self.calibration = Some(g);
+        Some(g)
+    }
+
+    /// Forgets the calibration (back to the population prior).
+    pub fn clear_calibration(&mut self) {
+        self.calibration = None;
+    }
+
+    fn gates(&self, luma: u8, cr: u8) -> bool {
+        luma >= self.config.luma_min
+            && luma <= self.config.luma_max
+            && cr >= 128 + self.config.min_cr_excess
+    }
+
+    /// Downscales into `ycc` with white balance; returns the gains.
+    fn prepare(&mut self, frame: &ImageView<'_>) -> [f32; 3] {
+        let (w, h) = (frame.width(), frame.height());
+        let c = &self.config;
+        let s = w
+            .div_ceil(c.max_work_width.max(16))
+            .max(h.div_ceil(c.max_work_height.max(16)))
+            .max(1);
+        self.scale = s;
+        let (ww, wh) = ((w / s).max(1) as usize, (h / s).max(1) as usize);
+        // Each working pixel averages the 2×2 block at the centre of its s×s cell: cheap
+        // enough for 1080p and still smooths sensor noise.
+        let off = if s >= 2 { s / 2 - 1 } else { 0 };
+        let taps = if s >= 2 { 2 } else { 1 };
+        self.ycc.reset(ww, wh, [0; 3]);
+        let (mut hr, mut hg, mut hb) = ([0u32; 256], [0u32; 256], [0u32; 256]);
+        // First pass: store averaged RGB in the ycc plane temporarily, build histograms.
+        for y in 0..wh {
+            for x in 0..ww {
+                let (fx, fy) = (x as u32 * s + off, y as u32 * s + off);
+                let mut acc = [0u32; 3];
+                for dy in 0..taps {
+                    for dx in 0..taps {
+                        let p = frame.rgb((fx + dx).min(w - 1), (fy + dy).min(h - 1));
+                        acc[0] += u32::from(p[0]);
+                        acc[1] += u32::from(p[1]);
+                        acc[2] += u32::from(p[2]);
+                    }
+                }
+                let n = taps * taps;
+                let rgb = [(acc[0] / n) as u8, (acc[1] / n) as u8, (acc[2] / n) as u8];
+                hr[usize::from(rgb[0])] += 1;
+                hg[usize::from(rgb[1])] += 1;
+                hb[usize::from(rgb[2])] += 1;
+                self.ycc.data[y * ww + x] = rgb;
+            }
+        }
+        let gains = if c.white_balance {
+            white_balance_gains(&hr, &hg, &hb, c.wb_top_fraction, c.wb_max_gain)
+        } else {
+            [1.0; 3]
+        };
+        // Gains as 8.8 fixed point so the per-pixel work is integer.
+        let g = gains.map(|v| (v * 256.0) as u32);
+        for p in self.ycc.data.iter_mut() {
+            let rgb = [
+                ((u32::from(p[0]) * g[0]) >> 8).min(255) as u8,
+                ((u32::from(p[1]) * g[1]) >> 8).min(255) as u8,
+                ((u32::from(p[2]) * g[2]) >> 8).min(255) as u8,
+            ];
+            *p = ycbcr(rgb);
+        }
+        gains
+    }
+
+    fn threshold(&mut self, adapted: bool) -> u32 {
+        let table = if adapted {
+            &self.adapted_table
+        } else {
+            &self.table
+        };
+        let min = self.config.skin_min_score;
+        let (lmin, lmax, crmin) = (
+            self.config.luma_min,
+            self.config.luma_max,
+            128 + self.config.min_cr_excess,
+        );
+        self.mask.reset(self.ycc.width, self.ycc.height, 0);
+        let mut n = 0;
+        for (m, &[l, cb, cr]) in self.mask.data.iter_mut().zip(self.ycc.data.iter()) {
+            let on = l >= lmin && l <= lmax && cr >= crmin && table.score(cb, cr) >= min;
+            *m = u8::from(on);
+            n += u32::from(on);
+        }
+        n
+    }
+
+    /// Analyses the largest regions of the current mask; returns the index in
+    /// `obs.candidates` of the chosen one, with its hand analysis in `obs.hand`.
+    fn choose(&mut self) -> Option<usize> {
+        self.components.label(&self.mask, Connectivity::Eight);
+        let work_area = (self.mask.width * self.mask.height) as f32;
+        let min_area = (self.config.min_region_fraction * work_area).max(12.0) as u32;
+        self.order.clear();
+        for (i, s) in self.components.stats.iter().enumerate() {
+            self.order.push((s.area, i as u32));
+        }
+        // Largest first; ties broken by index so the order is the same on every target.
+        self.order
+            .sort_unstable_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        self.obs.candidates.clear();
+        let largest = self.order.first().map_or(1, |o| o.0.max(1));
+        let mut best: Option<(usize, f32)> = None;
+        self.obs.hand = None;
+        for k in 0..self.order.len().min(self.config.max_candidates) {
+            let (area, comp) = self.order[k];
+            let stats = self.components.stats[comp as usize];
+            let mut cand = Candidate::from_stats(&stats, self.scale);
+            if area < min_area {
+                cand.verdict = Verdict::TooSmall;
+                self.obs.candidates.push(cand);
+                continue;
+            }
+            let frame_size = (self.mask.width as u32, self.mask.height as u32);
+            hand::analyse(
+                &self.components,
+                comp,
+                frame_size,
+                &self.config,
+                &mut self.hand,
+                &mut self.spare,
+                &mut cand,
+            );
+            cand.score += self.config.size_weight * (area as f32 / largest as f32);
+            self.spare.scale_to_frame(self.scale);
+            if cand.verdict == Verdict::Dropped && best.is_none_or(|(_, s)| cand.score > s) {
+                best = Some((self.obs.candidates.len(), cand.score));
+                // Keep this hand: swap it into the observation, reuse the old one.
+                let old = self.obs.hand.take().unwrap_or_default();
+                self.obs.hand = Some(core::mem::replace(&mut self.spare, old));
+            }
+            self.obs.candidates.push(cand);
+        }
+        let (i, score) = best?;
+        if score < self.config.min_hand_score {
+            self.obs.hand = None;
+            return None;
+        }
+        if let Some(c) = self.obs.candidates.get_mut(i) {
+            c.verdict = Verdict::Chosen;
+        }
+        Some(i)
+    }
+
+    /// Recognises the pose in `frame`. Never fails: a frame with no hand gives an
+    /// observation with `pose: None` and the reason.
+    pub fn process(&mut self, frame: &ImageView<'_>) -> &Observation {
+        let gains = self.prepare(frame);
+        let base = self.base_skin_model();
+        self.table.build(&base, self.config.skin_max_d2);
+        let skin = self.threshold(false);
+        let work_area = (self.ycc.width * self.ycc.height).max(1) as f32;
+        self.obs.reset(frame.width(), frame.height(), self.scale);
+        self.obs.mask = MaskStats {
+            skin_pixels: skin * self.scale * self.scale,
+            skin_fraction: skin as f32 / work_area,
+            gains,
+            model: base,
+            adapted: false,
+        };
+        let mut chosen = self.choose();
+        if let (Some(i), true) = (chosen, self.config.adapt) {
+            if let Some(model) = self.adapted_model(i) {
+                self.adapted_table.build(&model, self.config.adapt_max_d2);
+                let skin = self.threshold(true);
+                let again = self.choose();
+                if again.is_some() {
+                    chosen = again;
+                    self.obs.mask.adapted = true;
+                    self.obs.mask.model = model;
+                    self.obs.mask.skin_pixels = skin * self.scale * self.scale;
+                    self.obs.mask.skin_fraction = skin as f32 / work_area;
+                } else {
+                    // The adapted model lost the hand: go back to the first reading.
+                    self.threshold(false);
+                    chosen = self.choose();
+                }
+            }
+        }
+        self.obs.decide(chosen.is_some(), skin, &self.config);
+        &self.obs
+    }
+
+    /// The chroma model of the chosen candidate's own pixels, blended toward the base.
+    fn adapted_model(&self, cand: usize) -> Option<ChromaGaussian> {
+        let c = self.obs.candidates.get(cand)?;
+        let comp = c.component;
+        let mut m = ChromaMoments::default();
+        let w = self.ycc.width;
+        for r in self.components.runs.iter().filter(|r| r.component == comp) {
+            for x in r.x0..r.x1 {
+                if let Some(&[_, cb, cr]) = self.ycc.data.get(r.y as usize * w + x as usize) {
+                    m.add(cb, cr);
+                }
+            }
+        }
+        Some(ChromaGaussian::from_moments(&m, 30)?.regularised(self.config.adapt_min_var))
+    }
+}
+
+#[cfg(test)]
+mod tests;
