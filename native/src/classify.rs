@@ -24,6 +24,12 @@ pub(crate) struct Args {
     /// Recogniser configuration (JSON); defaults are used for missing fields.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// With --json: add the recogniser's whole observation (candidates, contour, segments).
+    #[arg(long)]
+    explain: bool,
+    /// Write each image with the recogniser's overlay as PNG into this directory.
+    #[arg(long)]
+    overlay: Option<PathBuf>,
     /// Images (PNG/JPEG) or directories of them.
     #[arg(required = true)]
     paths: Vec<PathBuf>,
@@ -267,11 +273,36 @@ pub(crate) fn run(args: Args) -> Result<ExitCode> {
         let view = ImageView::packed(&data, w, h, PixelFormat::Rgb8)
             .with_context(|| format!("{}: bad dimensions", file.display()))?;
         let t0 = Instant::now();
-        let obs = rec.process(&view);
+        rec.process(&view);
+        let obs = rec.observation();
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         total_ms += ms;
         let line = Line::new(&name, obs, ms);
-        if args.json {
+        let truth = labels.as_ref().and_then(|l| l.get(&normalise(file)));
+        if let Some(dir) = &args.overlay {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let mut rgb = data.clone();
+            crate::overlay::draw(
+                &mut rgb,
+                w,
+                h,
+                obs,
+                rec.mask(),
+                truth.and_then(|t| t.hand_box),
+            );
+            let stem = file
+                .file_stem()
+                .map_or("frame".into(), |s| s.to_string_lossy().into_owned());
+            let out_path = dir.join(format!("{stem}.png"));
+            image::save_buffer(&out_path, &rgb, w, h, image::ExtendedColorType::Rgb8)
+                .with_context(|| format!("writing {}", out_path.display()))?;
+        }
+        if args.json && args.explain {
+            let mut v = serde_json::to_value(&line)?;
+            v["observation"] = serde_json::to_value(obs)?;
+            serde_json::to_writer(&mut out, &v)?;
+            writeln!(out)?;
+        } else if args.json {
             serde_json::to_writer(&mut out, &line)?;
             writeln!(out)?;
         } else {
@@ -287,7 +318,7 @@ pub(crate) fn run(args: Args) -> Result<ExitCode> {
                 ms
             )?;
         }
-        if let Some(t) = labels.as_ref().and_then(|l| l.get(&normalise(file))) {
+        if let Some(t) = truth {
             if let Some(f) = t.fingers {
                 fingers.add(f == line.fingers);
                 confusion[f.min(6)][line.fingers.min(6)] += 1;

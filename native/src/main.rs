@@ -1,6 +1,7 @@
 //! `hrc-station`: the station binary. One module per subcommand; this file only dispatches.
 
 mod classify;
+mod overlay;
 
 use clap::{Parser, Subcommand};
 

@@ -75,7 +75,8 @@ pub struct RecognizerConfig {
     pub max_work_height: u32,
     /// Normalise the illumination colour from the frame's bright pixels.
     pub white_balance: bool,
-    /// Fraction of brightest pixels taken as the white reference.
+    /// Fraction of brightest pixels taken as the white reference (0.5 measured best on
+    /// real rooms: between white-patch and grey-world).
     pub wb_top_fraction: f32,
     /// Largest per-channel white-balance gain (and 1/gain the smallest).
     pub wb_max_gain: f32,
@@ -87,6 +88,12 @@ pub struct RecognizerConfig {
     pub skin_min_score: u8,
     /// Skin is never near-neutral: Cr must exceed 128 by this much.
     pub min_cr_excess: u8,
+    /// Skin is redder than it is blue: Cr − Cb must reach this (walls and ceilings under
+    /// warm light have Cr above 128 too, but far less Cr − Cb).
+    pub min_cr_minus_cb: i16,
+    /// A skin pixel needs this many skin pixels in its 3×3 neighbourhood (itself included);
+    /// removes speckle that would join the hand to the background.
+    pub majority: u8,
     /// Darkest luma taken as skin.
     pub luma_min: u8,
     /// Brightest luma taken as skin (blown highlights carry no colour).
@@ -131,12 +138,14 @@ impl Default for RecognizerConfig {
             max_work_width: 320,
             max_work_height: 240,
             white_balance: true,
-            wb_top_fraction: 0.03,
+            wb_top_fraction: 0.5,
             wb_max_gain: 1.5,
             skin_prior: ChromaGaussian::PRIOR,
             skin_max_d2: 9.0,
             skin_min_score: 1,
             min_cr_excess: 6,
+            min_cr_minus_cb: 0,
+            majority: 5,
             luma_min: 30,
             luma_max: 250,
             adapt: true,

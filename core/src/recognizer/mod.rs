@@ -40,6 +40,8 @@ pub struct Recognizer {
     /// Working-resolution luma, Cb, Cr.
     ycc: Plane<[u8; 3]>,
     mask: Plane<u8>,
+    raw: Plane<u8>,
+    colsum: alloc::vec::Vec<u8>,
     table: SkinTable,
     adapted_table: SkinTable,
     components: Components,
@@ -65,6 +67,8 @@ impl Recognizer {
             scale: 1,
             ycc: Plane::default(),
             mask: Plane::default(),
+            raw: Plane::default(),
+            colsum: alloc::vec::Vec::new(),
             table: SkinTable::default(),
             adapted_table: SkinTable::default(),
             components: Components::default(),
@@ -116,6 +120,19 @@ impl Recognizer {
         let g = ChromaGaussian::from_moments(&m, 50)?.regularised(self.config.adapt_min_var);
         self.calibration = Some(g);
         Some(g)
+    }
+
+    /// The observation of the last processed frame.
+    #[must_use]
+    pub fn observation(&self) -> &Observation {
+        &self.obs
+    }
+
+    /// The final skin mask at working resolution (1 = skin), and the factor that maps its
+    /// pixels to frame pixels. For overlays; valid until the next `process`.
+    #[must_use]
+    pub fn mask(&self) -> (&Plane<u8>, u32) {
+        (&self.mask, self.scale)
     }
 
     /// Forgets the calibration (back to the population prior).
@@ -196,14 +213,22 @@ impl Recognizer {
             self.config.luma_max,
             128 + self.config.min_cr_excess,
         );
-        self.mask.reset(self.ycc.width, self.ycc.height, 0);
-        let mut n = 0;
-        for (m, &[l, cb, cr]) in self.mask.data.iter_mut().zip(self.ycc.data.iter()) {
-            let on = l >= lmin && l <= lmax && cr >= crmin && table.score(cb, cr) >= min;
+        let dmin = self.config.min_cr_minus_cb;
+        self.raw.reset(self.ycc.width, self.ycc.height, 0);
+        for (m, &[l, cb, cr]) in self.raw.data.iter_mut().zip(self.ycc.data.iter()) {
+            let on = l >= lmin
+                && l <= lmax
+                && cr >= crmin
+                && i16::from(cr) - i16::from(cb) >= dmin
+                && table.score(cb, cr) >= min;
             *m = u8::from(on);
-            n += u32::from(on);
         }
-        n
+        majority_filter(
+            &self.raw,
+            &mut self.mask,
+            &mut self.colsum,
+            self.config.majority,
+        )
     }
 
     /// Analyses the largest regions of the current mask; returns the index in
@@ -317,6 +342,46 @@ impl Recognizer {
         }
         Some(ChromaGaussian::from_moments(&m, 30)?.regularised(self.config.adapt_min_var))
     }
+}
+
+/// `dst` = pixels of `src` with at least `need` set pixels in their 3×3 neighbourhood
+/// (outside counts as unset). Returns the number of set pixels. Separable: vertical
+/// 3-sums per column, then a horizontal sliding sum.
+fn majority_filter(
+    src: &Plane<u8>,
+    dst: &mut Plane<u8>,
+    vsum: &mut alloc::vec::Vec<u8>,
+    need: u8,
+) -> u32 {
+    let (w, h) = (src.width, src.height);
+    dst.reset(w, h, 0);
+    if need <= 1 {
+        dst.data.copy_from_slice(&src.data);
+        return src.data.iter().map(|&v| u32::from(v)).sum();
+    }
+    vsum.clear();
+    vsum.resize(w, 0);
+    let mut n = 0;
+    for y in 0..h {
+        for (x, v) in vsum.iter_mut().enumerate() {
+            let at = |yy: usize| src.data.get(yy * w + x).copied().unwrap_or(0);
+            *v = at(y) + if y > 0 { at(y - 1) } else { 0 } + if y + 1 < h { at(y + 1) } else { 0 };
+        }
+        let row = &mut dst.data[y * w..(y + 1) * w];
+        for x in 0..w {
+            if src.data[y * w + x] == 0 {
+                continue;
+            }
+            let s = vsum[x]
+                + if x > 0 { vsum[x - 1] } else { 0 }
+                + if x + 1 < w { vsum[x + 1] } else { 0 };
+            if s >= need {
+                row[x] = 1;
+                n += 1;
+            }
+        }
+    }
+    n
 }
 
 #[cfg(test)]
