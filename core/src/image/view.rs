@@ -113,7 +113,7 @@ impl<'a> ImageView<'a> {
                 max: MAX_DIMENSION,
             });
         }
-        if format == PixelFormat::Yuyv && width % 2 != 0 {
+        if format == PixelFormat::Yuyv && !width.is_multiple_of(2) {
             return Err(ViewError::OddYuyvWidth { width });
         }
         // Cannot overflow: both factors are at most 8192 × 4.
@@ -205,7 +205,7 @@ impl<'a> ImageView<'a> {
                 let pair = (x / 2) * 4;
                 match row.get(pair..pair + 4) {
                     Some(p) => {
-                        let y = if x % 2 == 0 { p[0] } else { p[2] };
+                        let y = if x.is_multiple_of(2) { p[0] } else { p[2] };
                         yuv_to_rgb(y, p[1], p[3])
                     }
                     None => [0; 3],
@@ -241,10 +241,7 @@ mod tests {
             ImageView::packed(&buf, 0, 1, PixelFormat::Rgb8),
             Err(ViewError::Empty { .. })
         ));
-        assert!(matches!(
-            ImageView::packed(&buf, 2, 2, PixelFormat::Rgb8),
-            Ok(_)
-        ));
+        assert!(ImageView::packed(&buf, 2, 2, PixelFormat::Rgb8).is_ok());
         assert!(matches!(
             ImageView::packed(&buf, 3, 2, PixelFormat::Rgb8),
             Err(ViewError::BufferTooShort { min: 18, .. })

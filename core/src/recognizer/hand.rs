@@ -349,10 +349,8 @@ pub(crate) fn analyse(
             let lateral = a >= cfg.thumb_min_angle_deg;
             let separated = n == 1 || g >= cfg.thumb_min_gap_deg;
             let score = (a - cfg.thumb_min_angle_deg) + (g - cfg.thumb_min_gap_deg);
-            if (lateral && separated) || n == 5 {
-                if best.is_none_or(|(_, s)| score > s) {
-                    best = Some((i, score));
-                }
+            if ((lateral && separated) || n == 5) && best.is_none_or(|(_, s)| score > s) {
+                best = Some((i, score));
             }
         }
         if let Some((i, _)) = best {

@@ -49,6 +49,8 @@ pub struct Recognizer {
     order: alloc::vec::Vec<(u32, u32)>,
     obs: Observation,
     spare: Hand,
+    /// A hand taken out of the observation, kept so its buffers are reused.
+    parked: Hand,
 }
 
 impl Default for Recognizer {
@@ -76,6 +78,7 @@ impl Recognizer {
             order: alloc::vec::Vec::new(),
             obs: Observation::default(),
             spare: Hand::default(),
+            parked: Hand::default(),
         }
     }
 
@@ -231,6 +234,12 @@ impl Recognizer {
         )
     }
 
+    fn park_hand(&mut self) {
+        if let Some(h) = self.obs.hand.take() {
+            self.parked = h;
+        }
+    }
+
     /// Analyses the largest regions of the current mask; returns the index in
     /// `obs.candidates` of the chosen one, with its hand analysis in `obs.hand`.
     fn choose(&mut self) -> Option<usize> {
@@ -247,7 +256,7 @@ impl Recognizer {
         self.obs.candidates.clear();
         let largest = self.order.first().map_or(1, |o| o.0.max(1));
         let mut best: Option<(usize, f32)> = None;
-        self.obs.hand = None;
+        self.park_hand();
         for k in 0..self.order.len().min(self.config.max_candidates) {
             let (area, comp) = self.order[k];
             let stats = self.components.stats[comp as usize];
@@ -272,14 +281,17 @@ impl Recognizer {
             if cand.verdict == Verdict::Dropped && best.is_none_or(|(_, s)| cand.score > s) {
                 best = Some((self.obs.candidates.len(), cand.score));
                 // Keep this hand: swap it into the observation, reuse the old one.
-                let old = self.obs.hand.take().unwrap_or_default();
+                let old = match self.obs.hand.take() {
+                    Some(h) => h,
+                    None => core::mem::take(&mut self.parked),
+                };
                 self.obs.hand = Some(core::mem::replace(&mut self.spare, old));
             }
             self.obs.candidates.push(cand);
         }
         let (i, score) = best?;
         if score < self.config.min_hand_score {
-            self.obs.hand = None;
+            self.park_hand();
             return None;
         }
         if let Some(c) = self.obs.candidates.get_mut(i) {
@@ -296,6 +308,7 @@ impl Recognizer {
         self.table.build(&base, self.config.skin_max_d2);
         let skin = self.threshold(false);
         let work_area = (self.ycc.width * self.ycc.height).max(1) as f32;
+        self.park_hand();
         self.obs.reset(frame.width(), frame.height(), self.scale);
         self.obs.mask = MaskStats {
             skin_pixels: skin * self.scale * self.scale,
@@ -322,6 +335,9 @@ impl Recognizer {
                     chosen = self.choose();
                 }
             }
+        }
+        if chosen.is_none() {
+            self.park_hand();
         }
         self.obs.decide(chosen.is_some(), skin, &self.config);
         &self.obs

@@ -237,7 +237,6 @@ impl Observation {
 
     pub(crate) fn decide(&mut self, found: bool, skin_pixels: u32, config: &RecognizerConfig) {
         let Some(hand) = self.hand.as_ref().filter(|_| found) else {
-            self.hand = None;
             self.no_pose = Some(if skin_pixels == 0 {
                 NoPose::NoSkin
             } else {

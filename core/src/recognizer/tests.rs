@@ -1,1 +1,153 @@
+use super::*;
+use crate::image::{ImageView, PixelFormat};
+use crate::pose::Pose;
+use alloc::vec;
+use alloc::vec::Vec;
+use proptest::prelude::*;
 
+const SKIN: [u8; 3] = [214, 160, 130];
+const WALL: [u8; 3] = [70, 90, 120];
+
+/// A crude open hand: palm disc, five finger bars fanned around it, a forearm below.
+fn drawn_hand(w: usize, h: usize, fingers: &[f32]) -> Vec<u8> {
+    let mut px = vec![0u8; w * h * 3];
+    let (cx, cy, r) = (w as f32 * 0.5, h as f32 * 0.55, h as f32 * 0.12);
+    for y in 0..h {
+        for x in 0..w {
+            let (fx, fy) = (x as f32 - cx, y as f32 - cy);
+            let mut on = fx * fx + fy * fy <= r * r || (fy > 0.0 && fx.abs() < r * 0.8);
+            for &deg in fingers {
+                let a = deg.to_radians();
+                let (ux, uy) = (a.sin(), -a.cos());
+                let along = fx * ux + fy * uy;
+                let across = (fx * uy - fy * ux).abs();
+                on |= along > 0.0 && along < r * 2.6 && across < r * 0.2;
+            }
+            let c = if on { SKIN } else { WALL };
+            px[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
+        }
+    }
+    px
+}
+
+fn run(px: &[u8], w: u32, h: u32) -> Observation {
+    let mut r = Recognizer::default();
+    let v = ImageView::packed(px, w, h, PixelFormat::Rgb8).unwrap();
+    r.process(&v).clone()
+}
+
+#[test]
+fn reads_a_drawn_open_hand_as_five() {
+    let px = drawn_hand(320, 240, &[-80.0, -30.0, -10.0, 10.0, 30.0]);
+    let o = run(&px, 320, 240);
+    let hand = o.hand.as_ref().expect("a hand");
+    assert_eq!(hand.finger_count(), 5, "{:?}", hand.segments);
+    assert!(hand.forearm);
+    assert_eq!(o.pose, Some(Pose::M5));
+    assert!(hand.segments[0].thumb);
+}
+
+#[test]
+fn reads_spread_and_close_pairs_on_the_right_side_of_the_threshold() {
+    // Index and middle close together: 2; index and little spread: RC.
+    let o = run(&drawn_hand(320, 240, &[-10.0, 12.0]), 320, 240);
+    assert_eq!(
+        o.pose,
+        Some(Pose::M2),
+        "{:?}",
+        o.hand.map(|h| h.theta_max_deg)
+    );
+    let o = run(&drawn_hand(320, 240, &[-27.0, 33.0]), 320, 240);
+    assert_eq!(
+        o.pose,
+        Some(Pose::RC),
+        "{:?}",
+        o.hand.map(|h| h.theta_max_deg)
+    );
+}
+
+#[test]
+fn degenerate_frames_give_no_hand_not_a_panic() {
+    for (w, h) in [(1u32, 1u32), (2, 1), (1, 500), (640, 480)] {
+        for fill in [[0u8; 3], SKIN, [255; 3]] {
+            let px: Vec<u8> = core::iter::repeat_n(fill, (w * h) as usize)
+                .flatten()
+                .collect();
+            let o = run(&px, w, h);
+            assert!(o.pose.is_none() || o.hand.is_some());
+        }
+    }
+    let black = run(&vec![0u8; 64 * 48 * 3], 64, 48);
+    assert_eq!(black.no_pose, Some(NoPose::NoSkin));
+}
+
+#[test]
+fn same_frame_same_observation_and_formats_agree() {
+    let px = drawn_hand(160, 120, &[-70.0, -5.0, 15.0]);
+    let mut r = Recognizer::default();
+    let v = ImageView::packed(&px, 160, 120, PixelFormat::Rgb8).unwrap();
+    let a = r.process(&v).clone();
+    let b = r.process(&v).clone();
+    assert_eq!(a, b);
+    let rgba: Vec<u8> = px.chunks(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
+    let v = ImageView::packed(&rgba, 160, 120, PixelFormat::Rgba8).unwrap();
+    assert_eq!(r.process(&v).clone(), a);
+}
+
+#[test]
+fn calibration_takes_the_sampled_colour() {
+    let px = drawn_hand(160, 120, &[0.0]);
+    let mut r = Recognizer::default();
+    let v = ImageView::packed(&px, 160, 120, PixelFormat::Rgb8).unwrap();
+    let g = r
+        .calibrate(&v, [70, 60, 90, 80])
+        .expect("palm pixels are skin");
+    assert!((g.mean_cr - 150.0).abs() < 20.0, "{g:?}");
+    assert_eq!(r.base_skin_model(), g);
+    // A region of wall holds no skin: the calibration is refused and kept.
+    assert!(r.calibrate(&v, [0, 0, 10, 10]).is_none());
+    assert_eq!(r.base_skin_model(), g);
+}
+
+fn finite(o: &Observation) -> bool {
+    let ok = |v: f32| v.is_finite();
+    o.candidates
+        .iter()
+        .all(|c| ok(c.solidity) && ok(c.circularity) && ok(c.extent) && ok(c.score))
+        && o.hand.as_ref().is_none_or(|h| {
+            ok(h.palm_radius)
+                && ok(h.theta_max_deg)
+                && h.segments
+                    .iter()
+                    .all(|s| ok(s.angle_deg) && ok(s.tip[0]) && ok(s.tip[1]))
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// Noise, blocks of skin and odd sizes never panic, and every output is finite and in
+    /// the frame.
+    #[test]
+    fn arbitrary_frames_are_safe(w in 1u32..96, h in 1u32..96, seed in any::<u64>(), blocks in 0usize..6) {
+        let mut s = seed | 1;
+        let mut next = move || { s ^= s << 13; s ^= s >> 7; s ^= s << 17; s };
+        let mut px: Vec<u8> = (0..w * h * 3).map(|_| next() as u8).collect();
+        for _ in 0..blocks {
+            let (x0, y0) = ((next() % u64::from(w)) as u32, (next() % u64::from(h)) as u32);
+            let (bw, bh) = ((next() % 40) as u32, (next() % 40) as u32);
+            for y in y0..(y0 + bh).min(h) { for x in x0..(x0 + bw).min(w) {
+                let i = ((y * w + x) * 3) as usize;
+                px[i..i + 3].copy_from_slice(&SKIN);
+            }}
+        }
+        let o = run(&px, w, h);
+        prop_assert!(finite(&o));
+        if let Some(hand) = &o.hand {
+            prop_assert!(hand.bbox[2] < w && hand.bbox[3] < h);
+            prop_assert!(hand.segments.len() <= 6);
+        }
+        for c in &o.candidates {
+            prop_assert!(c.bbox[0] <= c.bbox[2] && c.bbox[2] < w + o.scale);
+        }
+    }
+}
