@@ -1,0 +1,248 @@
+//! The renderer's frame buffer: linear-ish RGB in f32 (0–255 scale), painted shape by shape
+//! inside each shape's bounding box with coverage = clamp(0.5 − signed distance), then lit,
+//! blurred, noised and quantised to RGB8.
+
+use alloc::vec::Vec;
+
+use super::rng::SplitMix64;
+use super::sdf::{Bbox, V2};
+use super::Lighting;
+
+/// An RGB f32 image, row-major, 3 floats per pixel.
+pub(crate) struct Canvas {
+    pub(crate) w: usize,
+    pub(crate) h: usize,
+    pub(crate) px: Vec<f32>,
+}
+
+/// The pixel range `[x0, x1) × [y0, y1)` a box touches, clipped to the canvas.
+pub(crate) fn pixel_range(b: &Bbox, w: usize, h: usize) -> (usize, usize, usize, usize) {
+    let clip = |v: f32, hi: usize| -> usize {
+        if v.is_nan() || v <= 0.0 {
+            0
+        } else if v >= hi as f32 {
+            hi
+        } else {
+            // v is in (0, hi): the truncating cast is exact and in range.
+            v as usize
+        }
+    };
+    let x0 = clip(libm::floorf(b[0] - 1.0), w);
+    let y0 = clip(libm::floorf(b[1] - 1.0), h);
+    let x1 = clip(libm::ceilf(b[2] + 1.0), w);
+    let y1 = clip(libm::ceilf(b[3] + 1.0), h);
+    (x0, x1.max(x0), y0, y1.max(y0))
+}
+
+/// Anti-aliasing coverage of a pixel whose centre is `sd` pixels from the edge.
+pub(crate) fn coverage(sd: f32) -> f32 {
+    (0.5 - sd).clamp(0.0, 1.0)
+}
+
+impl Canvas {
+    pub(crate) fn new(w: usize, h: usize) -> Canvas {
+        Canvas {
+            w,
+            h,
+            px: alloc::vec![0.0; w * h * 3],
+        }
+    }
+
+    /// Paint the pixels of `bbox`: `f(centre)` returns coverage in [0, 1] and a colour.
+    pub(crate) fn paint(&mut self, bbox: &Bbox, mut f: impl FnMut(V2) -> Option<(f32, [f32; 3])>) {
+        let (x0, x1, y0, y1) = pixel_range(bbox, self.w, self.h);
+        for y in y0..y1 {
+            let row = y * self.w * 3;
+            for x in x0..x1 {
+                let p = V2 {
+                    x: x as f32 + 0.5,
+                    y: y as f32 + 0.5,
+                };
+                if let Some((a, c)) = f(p) {
+                    if a <= 0.0 {
+                        continue;
+                    }
+                    let i = row + x * 3;
+                    if let Some(dst) = self.px.get_mut(i..i + 3) {
+                        for k in 0..3 {
+                            dst[k] = dst[k] + (c[k] - dst[k]) * a;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Approximately Gaussian blur of standard deviation `sigma` pixels: a 3-tap kernel for
+    /// small sigma, otherwise two box passes per axis (running sums, edge-clamped).
+    pub(crate) fn blur(&mut self, sigma: f32) {
+        if sigma.is_nan() || sigma <= 0.05 || self.w == 0 || self.h == 0 {
+            return;
+        }
+        let sigma = sigma.min(64.0);
+        if sigma < 0.8 {
+            // Weights a, 1 − 2a, a have variance 2a = σ².
+            let a = sigma * sigma * 0.5;
+            self.tap3_rows(a);
+            self.tap3_cols(a);
+            return;
+        }
+        // Two passes of a box of width 2r+1 have variance 2((2r+1)² − 1)/12 = σ².
+        let wbox = libm::sqrtf(6.0 * sigma * sigma + 1.0);
+        let r = libm::roundf((wbox - 1.0) * 0.5).max(1.0) as usize;
+        for _ in 0..2 {
+            self.box_rows(r);
+            self.box_cols(r);
+        }
+    }
+
+    fn tap3_rows(&mut self, a: f32) {
+        let c = 1.0 - 2.0 * a;
+        let n3 = self.w * 3;
+        let mut src = alloc::vec![0.0f32; n3];
+        for row in self.px.chunks_exact_mut(n3) {
+            src.copy_from_slice(row);
+            for (i, o) in row.iter_mut().enumerate() {
+                let l = if i >= 3 { src[i - 3] } else { src[i] };
+                let r = if i + 3 < n3 { src[i + 3] } else { src[i] };
+                *o = c * src[i] + a * (l + r);
+            }
+        }
+    }
+
+    fn tap3_cols(&mut self, a: f32) {
+        let c = 1.0 - 2.0 * a;
+        let n3 = self.w * 3;
+        let h = self.h;
+        // The original previous row, kept because its slot is overwritten first.
+        let mut prev = alloc::vec![0.0f32; n3];
+        let mut cur = alloc::vec![0.0f32; n3];
+        prev.copy_from_slice(&self.px[..n3]);
+        for y in 0..h {
+            cur.copy_from_slice(&self.px[y * n3..(y + 1) * n3]);
+            let next_y = (y + 1).min(h - 1);
+            for i in 0..n3 {
+                let nx = if next_y == y {
+                    cur[i]
+                } else {
+                    self.px[next_y * n3 + i]
+                };
+                self.px[y * n3 + i] = c * cur[i] + a * (prev[i] + nx);
+            }
+            core::mem::swap(&mut prev, &mut cur);
+        }
+    }
+
+    fn box_rows(&mut self, r: usize) {
+        let n = self.w;
+        let inv = 1.0 / (2 * r + 1) as f32;
+        let mut src = alloc::vec![0.0f32; n * 3];
+        let at = |i: isize| -> usize { i.clamp(0, n as isize - 1) as usize * 3 };
+        for row in self.px.chunks_exact_mut(n * 3) {
+            src.copy_from_slice(row);
+            let mut s = [0.0f32; 3];
+            for i in -(r as isize)..=(r as isize) {
+                let j = at(i);
+                for (k, sk) in s.iter_mut().enumerate() {
+                    *sk += src[j + k];
+                }
+            }
+            for x in 0..n {
+                let add = at((x + r + 1) as isize);
+                let sub = at(x as isize - r as isize);
+                for (k, sk) in s.iter_mut().enumerate() {
+                    row[x * 3 + k] = *sk * inv;
+                    *sk += src[add + k] - src[sub + k];
+                }
+            }
+        }
+    }
+
+    /// Vertical box pass over whole rows at a time (cache friendly), with a ring of the
+    /// last r+1 original rows because the output overwrites them.
+    fn box_cols(&mut self, r: usize) {
+        let (n3, h) = (self.w * 3, self.h);
+        let inv = 1.0 / (2 * r + 1) as f32;
+        let slots = r + 1;
+        let mut ring = alloc::vec![0.0f32; slots * n3];
+        let mut sums = alloc::vec![0.0f32; n3];
+        for j in -(r as isize)..=(r as isize) {
+            let y = j.clamp(0, h as isize - 1) as usize;
+            for (s, v) in sums.iter_mut().zip(&self.px[y * n3..(y + 1) * n3]) {
+                *s += *v;
+            }
+        }
+        for y in 0..h {
+            let slot = (y % slots) * n3;
+            ring[slot..slot + n3].copy_from_slice(&self.px[y * n3..(y + 1) * n3]);
+            for (o, s) in self.px[y * n3..(y + 1) * n3].iter_mut().zip(&sums) {
+                *o = *s * inv;
+            }
+            if y + 1 == h {
+                break;
+            }
+            // Rows after y are still original in place; rows up to y are in the ring.
+            let add = (y + r + 1).min(h - 1) * n3;
+            let sub_y = y.saturating_sub(r);
+            let sub = (sub_y % slots) * n3;
+            for i in 0..n3 {
+                sums[i] += self.px[add + i] - ring[sub + i];
+            }
+        }
+    }
+
+    /// Light the frame (level × colour cast × a linear gradient across the frame × a soft
+    /// vignette; smooth, so applying it after the blur is equivalent), add sensor noise (a
+    /// shared luminance part and a per-channel part, `sigma` in 8-bit levels) and quantise
+    /// to RGB8.
+    pub(crate) fn finish(&self, l: &Lighting, sigma: f32, rng: &mut SplitMix64, out: &mut Vec<u8>) {
+        out.clear();
+        out.reserve(self.px.len());
+        let sigma = if sigma.is_finite() {
+            sigma.clamp(0.0, 100.0)
+        } else {
+            0.0
+        };
+        let fin = |v: f32, d: f32| if v.is_finite() { v } else { d };
+        let (level, grad, vig) = (
+            fin(l.level, 1.0).clamp(0.0, 10.0),
+            fin(l.gradient, 0.0).clamp(-2.0, 2.0),
+            fin(l.vignette, 0.0).clamp(0.0, 1.0),
+        );
+        let cast = [
+            fin(l.cast[0], 1.0).clamp(0.0, 4.0),
+            fin(l.cast[1], 1.0).clamp(0.0, 4.0),
+            fin(l.cast[2], 1.0).clamp(0.0, 4.0),
+        ];
+        let gd = fin(l.gradient_dir_deg, 0.0).to_radians();
+        let (gx, gy) = (libm::cosf(gd), libm::sinf(gd));
+        let (w, h) = (self.w as f32, self.h as f32);
+        let inv_half = 2.0 / libm::sqrtf((w * w + h * h).max(1.0));
+        if self.w == 0 {
+            return;
+        }
+        for (y, row) in self.px.chunks_exact(self.w * 3).enumerate() {
+            let yc = (y as f32 + 0.5 - h * 0.5) * inv_half;
+            for (x, p) in row.chunks_exact(3).enumerate() {
+                let xc = (x as f32 + 0.5 - w * 0.5) * inv_half;
+                // t in about [-1, 1] along the gradient direction.
+                let t = xc * gx + yc * gy;
+                let g = (level * (1.0 + grad * t) * (1.0 - vig * (xc * xc + yc * yc))).max(0.0);
+                let (shared, own) = if sigma > 0.0 {
+                    (rng.gauss() * 0.6 * sigma, 0.8 * sigma)
+                } else {
+                    (0.0, 0.0)
+                };
+                for (v, c) in p.iter().zip(cast) {
+                    let n = if own > 0.0 {
+                        shared + rng.gauss() * own
+                    } else {
+                        0.0
+                    };
+                    // `as u8` saturates (NaN → 0) identically on every target.
+                    out.push((v * g * c + n + 0.5).clamp(0.0, 255.0) as u8);
+                }
+            }
+        }
+    }
+}
