@@ -4,7 +4,7 @@
 
 use alloc::vec::Vec;
 
-use super::raster::{coverage, pixel_range, Canvas};
+use super::raster::{coverage, pixel_range, soft_exp_neg, Canvas};
 use super::sdf::{
     box_contains, box_grow, box_union, circle_box, v2, Bbox, RoundPoly, Taper, EMPTY_BOX, V2,
 };
@@ -36,32 +36,32 @@ const FINGERS: [FingerDim; 5] = [
     FingerDim {
         base: (0.13, 0.17),
         len: 0.44,
-        r0: 0.062,
-        r1: 0.047,
+        r0: 0.066,
+        r1: 0.054,
     },
     FingerDim {
-        base: (0.125, 0.50),
+        base: (0.125, 0.5),
         len: 0.43,
-        r0: 0.047,
-        r1: 0.039,
+        r0: 0.053,
+        r1: 0.045,
     },
     FingerDim {
         base: (0.042, 0.52),
         len: 0.48,
-        r0: 0.049,
-        r1: 0.040,
+        r0: 0.055,
+        r1: 0.046,
     },
     FingerDim {
         base: (-0.042, 0.505),
         len: 0.44,
-        r0: 0.046,
-        r1: 0.038,
+        r0: 0.052,
+        r1: 0.044,
     },
     FingerDim {
         base: (-0.125, 0.465),
         len: 0.35,
-        r0: 0.040,
-        r1: 0.032,
+        r0: 0.045,
+        r1: 0.037,
     },
 ];
 
@@ -98,8 +98,6 @@ pub(crate) struct HandModel {
     wrist: [V2; 2],
     tips: Vec<(Finger, V2)>,
     hand_box: Bbox,
-    /// Unit vector of the hand's up direction in the image.
-    up: V2,
     len: f32,
 }
 
@@ -195,7 +193,11 @@ impl HandModel {
         let mut folded = Vec::new();
         for f in Finger::ALL {
             let d = &FINGERS[f.index()];
-            let (bx, by) = (d.base.0 * pw, d.base.1);
+            let (mut bx, mut by) = (d.base.0 * pw, d.base.1);
+            if f == Finger::Thumb && pl.pose == Some(Pose::RA) {
+                // Thumbs up: the thumb rises from the top of the fist's thumb side.
+                (bx, by) = (0.15 * pw, 0.34);
+            }
             let (r0, r1) = (d.r0 * fw, d.r1 * fw);
             if pl.fingers.has(f.bit()) {
                 let (sx, sy) = dir(sane(hp.finger_dir_deg[f.index()], -120.0, 120.0, 0.0));
@@ -209,7 +211,7 @@ impl HandModel {
             } else if f != Finger::Thumb {
                 // The curled finger: its proximal phalanx seen end-on forms the knuckle bump
                 // above the palm edge, the rest lies on the palm.
-                let top = map(bx, by + 0.035);
+                let top = map(bx, by + 0.015);
                 let bottom = map(bx, by - 0.15);
                 folded.push(Taper::new(top, bottom, r0 * 1.05 * len, r0 * 0.95 * len));
             }
@@ -274,7 +276,6 @@ impl HandModel {
             wrist,
             tips,
             hand_box,
-            up,
             len,
         }
     }
@@ -428,13 +429,13 @@ impl HandModel {
                             if box_contains(&fold_boxes[i], p) {
                                 let s = t.sd(p);
                                 d = d.min(s);
-                                fold_line = fold_line.max(line(s, crease_w) * 0.5);
+                                fold_line = fold_line.max(fold_shadow(s, crease_w) * 0.45);
                             }
                         }
                         if let Some(t) = &self.thumb_fold {
                             let s = t.sd(p);
                             d = d.min(s);
-                            fold_line = fold_line.max(line(s, crease_w) * 0.8);
+                            fold_line = fold_line.max(fold_shadow(s, crease_w) * 0.7);
                         }
                         let mut da = f32::MAX;
                         for (i, t) in self.forearm.iter().enumerate() {
@@ -455,10 +456,28 @@ impl HandModel {
                         // Shading: darker towards the silhouette, a soft gradient along the light,
                         // dark creases between touching fingers and around folded ones.
                         let depth = -d;
-                        let mut shade = 1.0 - 0.24 * libm::expf(-depth.max(0.0) / edge_w);
+                        let mut shade = 1.0 - 0.24 * soft_exp_neg(depth / edge_w);
                         let rel = p.sub(self.centre);
                         shade *= 1.0 + 0.12 * (rel.dot(light) / len).clamp(-1.0, 1.0);
                         let mut cr = fold_line;
+                        // Joint creases across the extended fingers.
+                        for (i, (f, t)) in self.fingers.iter().enumerate() {
+                            if fsd[i] < -0.5 {
+                                let u = t.along(p) * t.axis_len();
+                                let joints: &[f32] = if *f == Finger::Thumb {
+                                    &[0.55]
+                                } else {
+                                    &[0.45, 0.72]
+                                };
+                                for &j in joints {
+                                    cr = cr.max(
+                                        line(u - j * t.axis_len(), crease_w)
+                                            * 0.3
+                                            * crease.max(0.4),
+                                    );
+                                }
+                            }
+                        }
                         for i in 0..fsd.len() {
                             for j in (i + 1)..fsd.len() {
                                 let m = fsd[i].max(fsd[j]);
@@ -502,7 +521,7 @@ impl HandModel {
                     // Cloth: darker edges and soft folds across the sleeve.
                     let t = s.along(p) * libm::sqrtf(s.a.sub(s.b).dot(s.a.sub(s.b)));
                     let folds = 1.0 - 0.08 * (0.5 + 0.5 * libm::sinf(t / fold_period));
-                    let shade = (1.0 - 0.3 * libm::expf(-(-d).max(0.0) / (edge_w * 1.5))) * folds;
+                    let shade = (1.0 - 0.3 * soft_exp_neg(-d / (edge_w * 1.5))) * folds;
                     let i3 = (y * cw + x) * 3;
                     if let Some(dst) = canvas.px.get_mut(i3..i3 + 3) {
                         for k in 0..3 {
@@ -517,14 +536,23 @@ impl HandModel {
                 }
             }
         }
-        let _ = self.up;
+    }
+}
+
+/// The shadow a folded finger or thumb casts on the palm: soft outside its edge, a thin
+/// line just inside it.
+fn fold_shadow(s: f32, w: f32) -> f32 {
+    if s > 0.0 {
+        line(s, 1.6 * w)
+    } else {
+        line(s, 0.5 * w) * 0.6
     }
 }
 
 /// A dark line of half-width `w` along the zero set of a distance `s`.
 fn line(s: f32, w: f32) -> f32 {
     let t = s / w;
-    libm::expf(-t * t)
+    soft_exp_neg(t * t)
 }
 
 /// Bounding box of the hand (without forearm) of `pl`, relative to its palm centre.

@@ -34,6 +34,15 @@ pub(crate) fn pixel_range(b: &Bbox, w: usize, h: usize) -> (usize, usize, usize,
     (x0, x1.max(x0), y0, y1.max(y0))
 }
 
+/// A cheap, smooth stand-in for e^(−x), x ≥ 0 (within 0.02 of it everywhere and
+/// vanishing beyond): shading needs a soft falloff, not the exact exponential, and this is
+/// far cheaper than `libm::expf` in the per-pixel loops.
+pub(crate) fn soft_exp_neg(x: f32) -> f32 {
+    let x = x.max(0.0);
+    let p = 1.0 + x * (1.0 + x * (0.5 + x * (0.166_666_67 + x * 0.041_666_668)));
+    1.0 / p
+}
+
 /// Anti-aliasing coverage of a pixel whose centre is `sd` pixels from the edge.
 pub(crate) fn coverage(sd: f32) -> f32 {
     (0.5 - sd).clamp(0.0, 1.0)
@@ -197,23 +206,17 @@ impl Canvas {
     /// to RGB8.
     pub(crate) fn finish(&self, l: &Lighting, sigma: f32, rng: &mut SplitMix64, out: &mut Vec<u8>) {
         out.clear();
-        out.reserve(self.px.len());
+        out.resize(self.px.len(), 0);
         let sigma = if sigma.is_finite() {
             sigma.clamp(0.0, 100.0)
         } else {
             0.0
         };
         let fin = |v: f32, d: f32| if v.is_finite() { v } else { d };
-        let (level, grad, vig) = (
-            fin(l.level, 1.0).clamp(0.0, 10.0),
-            fin(l.gradient, 0.0).clamp(-2.0, 2.0),
-            fin(l.vignette, 0.0).clamp(0.0, 1.0),
-        );
-        let cast = [
-            fin(l.cast[0], 1.0).clamp(0.0, 4.0),
-            fin(l.cast[1], 1.0).clamp(0.0, 4.0),
-            fin(l.cast[2], 1.0).clamp(0.0, 4.0),
-        ];
+        let level = fin(l.level, 1.0).clamp(0.0, 10.0);
+        let grad = fin(l.gradient, 0.0).clamp(-2.0, 2.0);
+        let vig = fin(l.vignette, 0.0).clamp(0.0, 1.0);
+        let cast = l.cast.map(|c| fin(c, 1.0).clamp(0.0, 4.0));
         let gd = fin(l.gradient_dir_deg, 0.0).to_radians();
         let (gx, gy) = (libm::cosf(gd), libm::sinf(gd));
         let (w, h) = (self.w as f32, self.h as f32);
@@ -221,26 +224,49 @@ impl Canvas {
         if self.w == 0 {
             return;
         }
-        for (y, row) in self.px.chunks_exact(self.w * 3).enumerate() {
+        // Noise from a table of 4096 normal samples indexed by 12-bit slices of one draw per
+        // pixel: four draws' worth of Gaussian noise for the price of one.
+        let mut table = alloc::vec![0.0f32; if sigma > 0.0 { 4096 } else { 0 }];
+        for v in &mut table {
+            *v = rng.gauss();
+        }
+        let (k_shared, k_own) = (0.6 * sigma, 0.8 * sigma);
+        let row_len = self.w * 3;
+        for (y, (row, orow)) in self
+            .px
+            .chunks_exact(row_len)
+            .zip(out.chunks_exact_mut(row_len))
+            .enumerate()
+        {
             let yc = (y as f32 + 0.5 - h * 0.5) * inv_half;
-            for (x, p) in row.chunks_exact(3).enumerate() {
+            for (x, (p, o)) in row
+                .chunks_exact(3)
+                .zip(orow.chunks_exact_mut(3))
+                .enumerate()
+            {
                 let xc = (x as f32 + 0.5 - w * 0.5) * inv_half;
                 // t in about [-1, 1] along the gradient direction.
                 let t = xc * gx + yc * gy;
                 let g = (level * (1.0 + grad * t) * (1.0 - vig * (xc * xc + yc * yc))).max(0.0);
-                let (shared, own) = if sigma > 0.0 {
-                    (rng.gauss() * 0.6 * sigma, 0.8 * sigma)
-                } else {
-                    (0.0, 0.0)
-                };
-                for (v, c) in p.iter().zip(cast) {
-                    let n = if own > 0.0 {
-                        shared + rng.gauss() * own
-                    } else {
-                        0.0
+                let mut n = [0.0f32; 3];
+                if !table.is_empty() {
+                    let bits = rng.next_u64();
+                    let pick = |k: u32| {
+                        table
+                            .get(((bits >> (12 * k)) & 0xFFF) as usize)
+                            .copied()
+                            .unwrap_or(0.0)
                     };
+                    let shared = pick(0) * k_shared;
+                    n = [
+                        shared + pick(1) * k_own,
+                        shared + pick(2) * k_own,
+                        shared + pick(3) * k_own,
+                    ];
+                }
+                for k in 0..3 {
                     // `as u8` saturates (NaN → 0) identically on every target.
-                    out.push((v * g * c + n + 0.5).clamp(0.0, 255.0) as u8);
+                    o[k] = (p[k] * g * cast[k] + n[k] + 0.5).clamp(0.0, 255.0) as u8;
                 }
             }
         }

@@ -6,7 +6,7 @@ use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
 use super::hand::{relative_hand_box, HandModel, Placement};
-use super::raster::{coverage, Canvas};
+use super::raster::{coverage, soft_exp_neg, Canvas};
 use super::rng::SplitMix64;
 use super::sdf::{box_grow, sd_rect, v2, Bbox, Ellipse, Taper, V2};
 use super::{Difficulty, HandParams, Lighting, Rgb, SceneSpec, Sleeve};
@@ -227,10 +227,7 @@ fn draw_block(c: &mut Canvas, b: &Block) {
 
 /// Skin-like colour painter for a shape: darker towards the edge over `edge_w` pixels.
 fn skin_shade(col: [f32; 3], sd: f32, edge_w: f32) -> [f32; 3] {
-    mul3(
-        col,
-        1.0 - 0.22 * libm::expf(-(-sd).max(0.0) / edge_w.max(0.5)),
-    )
+    mul3(col, 1.0 - 0.22 * soft_exp_neg(-sd / edge_w.max(0.5)))
 }
 
 fn draw_arm(c: &mut Canvas, a: &Arm) {
@@ -567,6 +564,24 @@ pub(crate) fn sample_hand(
     let mut dirs = [0.0f32; 5];
     for (i, (lo, hi)) in ranges.iter().enumerate() {
         dirs[i] = r.range(*lo, *hi);
+    }
+    if !touching {
+        // Adjacent extended fingers fan out by at least 5° per finger between them, so they
+        // are separated where the recogniser samples them.
+        let ext = pose.map_or(0, |p| p.fingers().0);
+        let mut prev: Option<(usize, f32)> = None;
+        for (i, dir) in dirs.iter_mut().enumerate().skip(1) {
+            if ext & (1 << i) == 0 {
+                continue;
+            }
+            if let Some((j, pd)) = prev {
+                let max_dir = pd - 5.0 * (i - j) as f32;
+                if *dir > max_dir {
+                    *dir = max_dir;
+                }
+            }
+            prev = Some((i, *dir));
+        }
     }
     let var = if d == Difficulty::Clean { 0.04 } else { 0.09 };
     let mut hp = HandParams {
@@ -933,7 +948,7 @@ fn sample_clutter(
         let rx = len * r.range(0.14, 0.22);
         for _ in 0..8 {
             let c = (r.range(0.0, wf), r.range(0.05 * hf, 0.6 * hf));
-            let p = person(r, c, rx, d);
+            let p = person(r, c, rx);
             if keep_clear(&person_box(&p)) {
                 cl.people.push(p);
                 break;
@@ -1031,7 +1046,7 @@ fn sample_clutter(
                 + r.range(0.0, if d == Difficulty::Hard { 0.3 } else { 1.0 }) * len;
             let hcx = (hand_box[0] + hand_box[2]) * 0.5;
             let c = (hcx + side * dx, hand_box[1] + r.range(-0.2, 0.6) * len);
-            let p = person(r, c, rx, d);
+            let p = person(r, c, rx);
             let mut p_op = p;
             p_op.skin = jitter(r, skin, 0.05);
             if keep_clear(&person_box(&p_op)) {
@@ -1048,8 +1063,7 @@ fn pick_pose(r: &mut SplitMix64) -> Option<Pose> {
     Pose::ALL.get(i).copied()
 }
 
-fn person(r: &mut SplitMix64, c: (f32, f32), rx: f32, d: Difficulty) -> Person {
-    let _ = d;
+fn person(r: &mut SplitMix64, c: (f32, f32), rx: f32) -> Person {
     Person {
         face_centre: c,
         face_rx: rx,

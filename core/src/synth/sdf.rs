@@ -122,6 +122,11 @@ impl Taper {
         box_union(circle_box(self.a, self.ra), circle_box(self.b, self.rb))
     }
 
+    /// Length of the axis from `a` to `b`.
+    pub(crate) fn axis_len(&self) -> f32 {
+        self.h
+    }
+
     /// Position along the axis, 0 at `a`, 1 at `b`.
     pub(crate) fn along(&self, p: V2) -> f32 {
         p.sub(self.a).dot(self.dir) / self.h
