@@ -2,6 +2,7 @@
 
 mod classify;
 mod overlay;
+mod samples;
 
 use clap::{Parser, Subcommand};
 
@@ -17,12 +18,15 @@ struct Cli {
 enum Command {
     /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
     Classify(classify::Args),
+    /// Write synthetic frames of the 14 poses with a labels CSV.
+    Samples(samples::Args),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Classify(args) => classify::run(args),
+        Command::Samples(args) => samples::run(args),
     };
     match result {
         Ok(code) => code,

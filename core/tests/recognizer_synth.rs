@@ -1,0 +1,52 @@
+//! The 14 poses on synthetic frames with clutter (faces, arms, other hands, skin-coloured
+//! walls, lighting, blur, noise): the recogniser against the renderer's ground truth.
+
+use hrc_core::image::{ImageView, PixelFormat};
+use hrc_core::pose::Pose;
+use hrc_core::recognizer::Recognizer;
+use hrc_core::synth::{render, Difficulty, SceneSpec};
+
+fn accuracy(difficulty: Difficulty, per_pose: u64, w: u32, h: u32) -> (usize, usize, Vec<String>) {
+    let mut rec = Recognizer::default();
+    let mut buf = Vec::new();
+    let (mut ok, mut n) = (0, 0);
+    let mut misses = Vec::new();
+    for (pi, pose) in Pose::ALL.iter().enumerate() {
+        for k in 0..per_pose {
+            let seed = 1_000_003 * pi as u64 + k;
+            let spec = SceneSpec::sample(seed, Some(*pose), w, h, difficulty);
+            let truth = render(&spec, &mut buf);
+            let v = ImageView::packed(&buf, w, h, PixelFormat::Rgb8).unwrap();
+            let obs = rec.process(&v);
+            n += 1;
+            if obs.pose == Some(*pose) {
+                ok += 1;
+            } else {
+                let h = obs.hand.as_ref();
+                misses.push(format!(
+                    "{:>2} seed {seed}: read {:?} ({} segs, thumb {}, θmax {:.0}, truth θ {:.0})",
+                    pose.label(),
+                    obs.pose.map(Pose::label),
+                    h.map_or(0, |h| h.finger_count()),
+                    h.is_some_and(|h| h.thumb),
+                    h.map_or(0.0, |h| h.theta_max_deg),
+                    truth.theta_max_deg()
+                ));
+            }
+        }
+    }
+    (ok, n, misses)
+}
+
+#[test]
+fn fourteen_poses_with_clutter() {
+    let (ok, n, misses) = accuracy(Difficulty::Typical, 100, 320, 240);
+    let acc = ok as f64 / n as f64;
+    eprintln!("synthetic Typical: {ok}/{n} = {:.1} %", acc * 100.0);
+    for m in misses.iter().take(40) {
+        eprintln!("  {m}");
+    }
+    assert!(n >= 1400);
+    // Regression floor at the figure measured when it was set (40.5 %); the target is 99 %.
+    assert!(acc >= 0.38, "accuracy {acc}");
+}

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Installs what building and testing hrc-inspect needs on a fresh Debian machine with Rust
+# (rustup), Python 3 and Node. Idempotent: a second run installs nothing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_apt=()
+for pkg in pkg-config libudev-dev libclang-dev clang; do
+    dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
+done
+if [ "${#need_apt[@]}" -gt 0 ]; then
+    echo "setup: installing Debian packages: ${need_apt[*]}"
+    SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_apt[@]}" >/dev/null
+fi
+
+if ! rustup target list --installed | grep -q '^wasm32-unknown-unknown$'; then
+    echo "setup: adding the wasm32-unknown-unknown Rust target"
+    rustup target add wasm32-unknown-unknown
+fi
+
+# The official ROBOTIS SDK drives our simulated bus in the interoperability tests.
+if ! python3 -c 'import dynamixel_sdk' 2>/dev/null; then
+    echo "setup: installing dynamixel-sdk (Python)"
+    python3 -m pip install -q dynamixel-sdk 2>&1 | grep -v -i 'warning' || true
+fi

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# The test command of the README: set-up, formatting, lints (native and wasm32), all tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== clippy (native)"
+cargo clippy --workspace --all-targets -- -D warnings
+echo "== core builds for wasm32 (no I/O, no std)"
+cargo build -p hrc-core --target wasm32-unknown-unknown
+cargo clippy -p hrc-core --target wasm32-unknown-unknown -- -D warnings
+echo "== tests"
+cargo test --workspace
