@@ -1,0 +1,1 @@
+//! Simulated servo bus (under construction).
