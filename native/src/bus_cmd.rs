@@ -95,14 +95,25 @@ fn scan(args: ScanArgs) -> anyhow::Result<()> {
         driver.set_config(c);
     }
     let ids = &args.ids.0;
-    eprintln!("scanning {} IDs ({}..={}) on {name} at {} bps", ids.len(), ids.first().unwrap_or(&0), ids.last().unwrap_or(&0), args.baud);
-    println!("{:>3}  {:<18} {:>3}  {:>20}  {:>7}  {:>5}  hardware error", "ID", "model", "fw", "present position", "voltage", "temp");
+    eprintln!(
+        "scanning {} IDs ({}..={}) on {name} at {} bps",
+        ids.len(),
+        ids.first().unwrap_or(&0),
+        ids.last().unwrap_or(&0),
+        args.baud
+    );
+    println!(
+        "{:>3}  {:<18} {:>3}  {:>20}  {:>7}  {:>5}  hardware error",
+        "ID", "model", "fw", "present position", "voltage", "temp"
+    );
     let mut found = 0;
     for &id in ids {
         let status = match driver.ping_status(id) {
             Ok(s) => s,
             Err(DriverError::Timeout { .. }) => continue,
-            Err(e @ DriverError::Disconnected(_)) => return Err(e).context(format!("while pinging ID {id}")),
+            Err(e @ DriverError::Disconnected(_)) => {
+                return Err(e).context(format!("while pinging ID {id}"))
+            }
             Err(e) => {
                 println!("{id:>3}  answered, but: {e}");
                 found += 1;
@@ -113,7 +124,10 @@ fn scan(args: ScanArgs) -> anyhow::Result<()> {
         let (model, fw) = match *status.params {
             [m0, m1, fw] => (u16::from_le_bytes([m0, m1]), fw),
             _ => {
-                println!("{id:>3}  malformed ping reply ({} bytes)", status.params.len());
+                println!(
+                    "{id:>3}  malformed ping reply ({} bytes)",
+                    status.params.len()
+                );
                 continue;
             }
         };
@@ -121,7 +135,11 @@ fn scan(args: ScanArgs) -> anyhow::Result<()> {
         // not invalidate the data, so the raw status is used.
         let present = driver.read_status(id, 132, 15).and_then(|r| {
             if let Some(error) = r.error.number() {
-                return Err(DriverError::Status { id, error, alert: r.error.alert() });
+                return Err(DriverError::Status {
+                    id,
+                    error,
+                    alert: r.error.alert(),
+                });
             }
             Ok(r.params)
         });
@@ -130,7 +148,10 @@ fn scan(args: ScanArgs) -> anyhow::Result<()> {
                 let p = i32::from_le_bytes([*p0, *p1, *p2, *p3]);
                 (
                     format!("{p} ({:+.3} rad)", units::ticks_to_rad(p)),
-                    format!("{:.1} V", units::voltage_to_volts(i32::from(u16::from_le_bytes([*v0, *v1])))),
+                    format!(
+                        "{:.1} V",
+                        units::voltage_to_volts(i32::from(u16::from_le_bytes([*v0, *v1])))
+                    ),
                     format!("{t} °C"),
                 )
             }
@@ -168,7 +189,10 @@ mod tests {
     #[test]
     fn id_syntax() {
         assert_eq!(parse_ids("0-252").map(|l| l.0.len()), Ok(253));
-        assert_eq!(parse_ids("11..=15").map(|l| l.0), Ok(vec![11, 12, 13, 14, 15]));
+        assert_eq!(
+            parse_ids("11..=15").map(|l| l.0),
+            Ok(vec![11, 12, 13, 14, 15])
+        );
         assert_eq!(parse_ids("11,13").map(|l| l.0), Ok(vec![11, 13]));
         assert!(parse_ids("5-3").is_err());
         assert!(parse_ids("253").is_err());

@@ -19,11 +19,17 @@ pub(crate) enum DriverError {
     #[error("no reply from ID {id} within {} ms", timeout.as_millis())]
     Timeout { id: u8, timeout: Duration },
     /// A reply arrived with a CRC that does not match.
-    #[error("corrupted reply from ID {id}: CRC computed 0x{expected:04X}, received 0x{actual:04X}")]
+    #[error(
+        "corrupted reply from ID {id}: CRC computed 0x{expected:04X}, received 0x{actual:04X}"
+    )]
     Crc { id: u8, expected: u16, actual: u16 },
     /// The servo refused the instruction.
     #[error("ID {id} answered {error}{}", if *alert { " (alert bit set)" } else { "" })]
-    Status { id: u8, error: ErrorNumber, alert: bool },
+    Status {
+        id: u8,
+        error: ErrorNumber,
+        alert: bool,
+    },
     /// The servo executed the instruction but flags a hardware problem (read Hardware
     /// Error Status(70); only a reboot clears it).
     #[error("ID {id} reports a hardware error (alert bit): read Hardware Error Status(70), reboot to clear")]
@@ -33,7 +39,11 @@ pub(crate) enum DriverError {
     WrongId { expected: u8, actual: u8 },
     /// A reply whose data length is not what was asked for.
     #[error("reply from ID {id} carries {actual} data bytes, expected {expected}")]
-    BadReply { id: u8, expected: usize, actual: usize },
+    BadReply {
+        id: u8,
+        expected: usize,
+        actual: usize,
+    },
     /// The port is gone.
     #[error("bus disconnected: {0}")]
     Disconnected(PortError),
@@ -66,7 +76,11 @@ impl RawStatus {
     /// The parameters, or the servo's error / alert as a [`DriverError`].
     pub(crate) fn check(self) -> Result<Vec<u8>, DriverError> {
         if let Some(error) = self.error.number() {
-            return Err(DriverError::Status { id: self.id, error, alert: self.error.alert() });
+            return Err(DriverError::Status {
+                id: self.id,
+                error,
+                alert: self.error.alert(),
+            });
         }
         if self.error.alert() {
             return Err(DriverError::Alert { id: self.id });
@@ -80,7 +94,11 @@ impl RawStatus {
         if data.len() == expected {
             Ok(data)
         } else {
-            Err(DriverError::BadReply { id, expected, actual: data.len() })
+            Err(DriverError::BadReply {
+                id,
+                expected,
+                actual: data.len(),
+            })
         }
     }
 }
@@ -106,13 +124,18 @@ pub(crate) struct DriverConfig {
 impl DriverConfig {
     /// The port's speed and latency margin, factory Return Delay Time.
     pub(crate) fn for_port(port: &dyn Port) -> DriverConfig {
-        DriverConfig { baud: port.baud(), margin: port.latency_margin(), return_delay: Duration::from_micros(500) }
+        DriverConfig {
+            baud: port.baud(),
+            margin: port.latency_margin(),
+            return_delay: Duration::from_micros(500),
+        }
     }
 
     /// Deadline for sending `tx` bytes and receiving `rx` bytes in `replies` packets.
     pub(crate) fn timeout(&self, tx: usize, rx: usize, replies: usize) -> Duration {
         let bits = 10 * (tx + rx) as u64;
-        let wire = Duration::from_micros(bits.saturating_mul(1_000_000) / u64::from(self.baud.max(1)));
+        let wire =
+            Duration::from_micros(bits.saturating_mul(1_000_000) / u64::from(self.baud.max(1)));
         wire + self.margin + self.return_delay * u32::try_from(replies).unwrap_or(u32::MAX)
     }
 }
@@ -120,7 +143,10 @@ impl DriverConfig {
 /// Which replies a request waits for.
 enum Expect<'a> {
     None,
-    One { id: u8, data: usize },
+    One {
+        id: u8,
+        data: usize,
+    },
     /// One status per ID, in order (Sync/Bulk Read), with each one's data length.
     Each(&'a [(u8, usize)]),
 }
@@ -143,7 +169,13 @@ impl<P: Port> Driver<P> {
 
     /// A driver with explicit timing.
     pub(crate) fn with_config(port: P, config: DriverConfig) -> Driver<P> {
-        Driver { port, config, decoder: Decoder::new(4096), tx: vec![0; 1024], rx: vec![0; 1024] }
+        Driver {
+            port,
+            config,
+            decoder: Decoder::new(4096),
+            tx: vec![0; 1024],
+            rx: vec![0; 1024],
+        }
     }
 
     pub(crate) fn config(&self) -> DriverConfig {
@@ -178,7 +210,11 @@ impl<P: Port> Driver<P> {
     }
 
     /// Send `instruction` and collect the statuses `expect` says.
-    fn transact(&mut self, instruction: &Instruction<'_>, expect: Expect<'_>) -> Result<Vec<RawStatus>, DriverError> {
+    fn transact(
+        &mut self,
+        instruction: &Instruction<'_>,
+        expect: Expect<'_>,
+    ) -> Result<Vec<RawStatus>, DriverError> {
         let tx = self.send(instruction)?;
         let wanted: Vec<(u8, usize)> = match expect {
             Expect::None => return Ok(Vec::new()),
@@ -186,38 +222,83 @@ impl<P: Port> Driver<P> {
             Expect::Each(list) => list.to_vec(),
         };
         // Stuffing can add a byte per 3; allow for it in the wire time.
-        let rx: usize = wanted.iter().map(|(_, d)| STATUS_OVERHEAD + d + d / 3).sum();
+        let rx: usize = wanted
+            .iter()
+            .map(|(_, d)| STATUS_OVERHEAD + d + d / 3)
+            .sum();
         let timeout = self.config.timeout(tx, rx, wanted.len());
         let deadline = Instant::now() + timeout;
-        let mut got = Vec::with_capacity(wanted.len());
-        while let Some(&(expected, _)) = wanted.get(got.len()) {
+        let mut got: Vec<Option<RawStatus>> = vec![None; wanted.len()];
+        let missing = |got: &[Option<RawStatus>]| got.iter().position(Option::is_none);
+        while let Some(first_missing) = missing(&got) {
+            let first_id = wanted.get(first_missing).map_or(0, |w| w.0);
             match self.decoder.poll_packet() {
                 Some(Ok(p)) => {
-                    if p.id != expected {
-                        return Err(DriverError::WrongId { expected, actual: p.id });
+                    // Servos answer in list order; one that is absent is simply skipped.
+                    let Some(slot) = wanted
+                        .iter()
+                        .zip(&got)
+                        .position(|(w, g)| w.0 == p.id && g.is_none())
+                    else {
+                        return Err(DriverError::WrongId {
+                            expected: first_id,
+                            actual: p.id,
+                        });
+                    };
+                    if let Some(g) = got.get_mut(slot) {
+                        *g = Some(RawStatus {
+                            id: p.id,
+                            error: p.error,
+                            params: p.params.to_vec(),
+                        });
                     }
-                    got.push(RawStatus { id: p.id, error: p.error, params: p.params.to_vec() });
+                    if slot + 1 == wanted.len() && missing(&got).is_some() {
+                        // The last servo has answered: the skipped ones will not.
+                        return Err(DriverError::Timeout {
+                            id: first_id,
+                            timeout,
+                        });
+                    }
                 }
-                Some(Err(DecodeError::BadCrc { id, expected, actual })) => {
-                    return Err(DriverError::Crc { id, expected, actual });
+                Some(Err(DecodeError::BadCrc {
+                    id,
+                    expected,
+                    actual,
+                })) => {
+                    return Err(DriverError::Crc {
+                        id,
+                        expected,
+                        actual,
+                    });
                 }
                 // Garbage that looked like a header, or an overflow: keep looking.
                 Some(Err(_)) => {}
                 None => {
                     let n = self.port.read(&mut self.rx, deadline)?;
                     if n == 0 {
-                        return Err(DriverError::Timeout { id: expected, timeout });
+                        return Err(DriverError::Timeout {
+                            id: first_id,
+                            timeout,
+                        });
                     }
                     self.decoder.push(self.rx.get(..n).unwrap_or_default());
                 }
             }
         }
-        Ok(got)
+        Ok(got.into_iter().flatten().collect())
     }
 
-    fn one(&mut self, instruction: &Instruction<'_>, id: u8, data: usize) -> Result<RawStatus, DriverError> {
+    fn one(
+        &mut self,
+        instruction: &Instruction<'_>,
+        id: u8,
+        data: usize,
+    ) -> Result<RawStatus, DriverError> {
         let mut v = self.transact(instruction, Expect::One { id, data })?;
-        v.pop().ok_or(DriverError::Timeout { id, timeout: Duration::ZERO })
+        v.pop().ok_or(DriverError::Timeout {
+            id,
+            timeout: Duration::ZERO,
+        })
     }
 
     /// Ping, returning the raw status (alert and error not judged).
@@ -229,19 +310,45 @@ impl<P: Port> Driver<P> {
     pub(crate) fn ping(&mut self, id: u8) -> Result<PingInfo, DriverError> {
         let p = self.ping_status(id)?.check_len(3)?;
         match *p {
-            [m0, m1, fw] => Ok(PingInfo { model: u16::from_le_bytes([m0, m1]), firmware: fw }),
-            _ => Err(DriverError::BadReply { id, expected: 3, actual: p.len() }),
+            [m0, m1, fw] => Ok(PingInfo {
+                model: u16::from_le_bytes([m0, m1]),
+                firmware: fw,
+            }),
+            _ => Err(DriverError::BadReply {
+                id,
+                expected: 3,
+                actual: p.len(),
+            }),
         }
     }
 
     /// Read, returning the raw status.
-    pub(crate) fn read_status(&mut self, id: u8, address: u16, length: u16) -> Result<RawStatus, DriverError> {
-        self.one(&Instruction::Read { id, address, length }, id, usize::from(length))
+    pub(crate) fn read_status(
+        &mut self,
+        id: u8,
+        address: u16,
+        length: u16,
+    ) -> Result<RawStatus, DriverError> {
+        self.one(
+            &Instruction::Read {
+                id,
+                address,
+                length,
+            },
+            id,
+            usize::from(length),
+        )
     }
 
     /// `length` bytes at `address` of servo `id`.
-    pub(crate) fn read(&mut self, id: u8, address: u16, length: u16) -> Result<Vec<u8>, DriverError> {
-        self.read_status(id, address, length)?.check_len(usize::from(length))
+    pub(crate) fn read(
+        &mut self,
+        id: u8,
+        address: u16,
+        length: u16,
+    ) -> Result<Vec<u8>, DriverError> {
+        self.read_status(id, address, length)?
+            .check_len(usize::from(length))
     }
 
     /// One control table item as a number.
@@ -260,32 +367,82 @@ impl<P: Port> Driver<P> {
     }
 
     /// Write one control table item.
-    pub(crate) fn write_item(&mut self, id: u8, item: &Item, value: i32) -> Result<(), DriverError> {
+    pub(crate) fn write_item(
+        &mut self,
+        id: u8,
+        item: &Item,
+        value: i32,
+    ) -> Result<(), DriverError> {
         let (bytes, n) = item.encode(value);
         self.write(id, item.address, bytes.get(..n).unwrap_or_default())
     }
 
     /// The same item from several servos (one status each, in `ids` order).
-    pub(crate) fn sync_read(&mut self, address: u16, length: u16, ids: &[u8]) -> Result<Vec<Vec<u8>>, DriverError> {
+    pub(crate) fn sync_read(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+    ) -> Result<Vec<Vec<u8>>, DriverError> {
         let want: Vec<(u8, usize)> = ids.iter().map(|&id| (id, usize::from(length))).collect();
-        let replies = self.transact(&Instruction::SyncRead { address, length, ids }, Expect::Each(&want))?;
-        replies.into_iter().map(|r| r.check_len(usize::from(length))).collect()
+        let replies = self.transact(
+            &Instruction::SyncRead {
+                address,
+                length,
+                ids,
+            },
+            Expect::Each(&want),
+        )?;
+        replies
+            .into_iter()
+            .map(|r| r.check_len(usize::from(length)))
+            .collect()
     }
 
     /// The same item to several servos: `(id, data)` with equal data lengths. No reply.
-    pub(crate) fn sync_write(&mut self, address: u16, entries: &[(u8, &[u8])]) -> Result<(), DriverError> {
+    pub(crate) fn sync_write(
+        &mut self,
+        address: u16,
+        entries: &[(u8, &[u8])],
+    ) -> Result<(), DriverError> {
         let length = entries.first().map_or(0, |(_, d)| d.len());
-        let length = u16::try_from(length).map_err(|_| EncodeError::TooLong { len: length, max: 65_535 })?;
-        let e: Vec<SyncWriteEntry<'_>> = entries.iter().map(|&(id, data)| SyncWriteEntry { id, data }).collect();
-        self.transact(&Instruction::SyncWrite { address, length, entries: &e }, Expect::None)?;
+        let length = u16::try_from(length).map_err(|_| EncodeError::TooLong {
+            len: length,
+            max: 65_535,
+        })?;
+        let e: Vec<SyncWriteEntry<'_>> = entries
+            .iter()
+            .map(|&(id, data)| SyncWriteEntry { id, data })
+            .collect();
+        self.transact(
+            &Instruction::SyncWrite {
+                address,
+                length,
+                entries: &e,
+            },
+            Expect::None,
+        )?;
         Ok(())
     }
 
     /// Different items from several servos (one status each, in order).
-    pub(crate) fn bulk_read(&mut self, items: &[BulkReadEntry]) -> Result<Vec<Vec<u8>>, DriverError> {
-        let want: Vec<(u8, usize)> = items.iter().map(|e| (e.id, usize::from(e.length))).collect();
-        let replies = self.transact(&Instruction::BulkRead { entries: items }, Expect::Each(&want))?;
-        replies.into_iter().zip(items).map(|(r, e)| r.check_len(usize::from(e.length))).collect()
+    pub(crate) fn bulk_read(
+        &mut self,
+        items: &[BulkReadEntry],
+    ) -> Result<Vec<Vec<u8>>, DriverError> {
+        let want: Vec<(u8, usize)> = items
+            .iter()
+            .map(|e| (e.id, usize::from(e.length)))
+            .collect();
+        let replies = self.transact(
+            &Instruction::BulkRead { entries: items },
+            Expect::Each(&want),
+        )?;
+        replies
+            .into_iter()
+            .zip(items)
+            .map(|(r, e)| r.check_len(usize::from(e.length)))
+            .collect()
     }
 
     /// Different items to several servos. No reply.
@@ -296,19 +453,32 @@ impl<P: Port> Driver<P> {
 
     /// Restart `id`. It answers first, then is silent while it boots.
     pub(crate) fn reboot(&mut self, id: u8) -> Result<(), DriverError> {
-        self.one(&Instruction::Reboot { id }, id, 0)?.check_len(0).map(drop)
+        self.one(&Instruction::Reboot { id }, id, 0)?
+            .check_len(0)
+            .map(drop)
     }
 
     /// Hardware Error Status(70) of `id`, ignoring the alert bit (which this register explains).
-    pub(crate) fn hardware_error(&mut self, id: u8) -> Result<hrc_core::servo::HardwareError, DriverError> {
+    pub(crate) fn hardware_error(
+        &mut self,
+        id: u8,
+    ) -> Result<hrc_core::servo::HardwareError, DriverError> {
         let item = xm430::HARDWARE_ERROR_STATUS;
         let r = self.read_status(id, item.address, 1)?;
         if let Some(error) = r.error.number() {
-            return Err(DriverError::Status { id, error, alert: r.error.alert() });
+            return Err(DriverError::Status {
+                id,
+                error,
+                alert: r.error.alert(),
+            });
         }
         match *r.params {
             [b] => Ok(hrc_core::servo::HardwareError(b)),
-            _ => Err(DriverError::BadReply { id, expected: 1, actual: r.params.len() }),
+            _ => Err(DriverError::BadReply {
+                id,
+                expected: 1,
+                actual: r.params.len(),
+            }),
         }
     }
 

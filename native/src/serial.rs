@@ -20,17 +20,20 @@ pub(crate) const DEFAULT_LATENCY: Duration = Duration::from_millis(16);
 #[non_exhaustive]
 pub(crate) enum PortError {
     /// The device could not be opened.
-    #[error("cannot open serial port {path}: {source}")]
-    Open { path: PathBuf, source: serialport::Error },
+    #[error("cannot open serial port {path}: {reason}")]
+    Open {
+        path: PathBuf,
+        reason: serialport::Error,
+    },
     /// No path was given and no U2D2 (USB 0403:6014) is plugged in.
     #[error("no U2D2 found (USB {U2D2_VID:04x}:{U2D2_PID:04x}); serial ports seen: {seen}; pass --bus PATH")]
     NoU2d2 { seen: String },
     /// The device went away (unplugged, simulator closed).
-    #[error("serial port {path} disconnected: {source}")]
-    Disconnected { path: String, source: io::Error },
+    #[error("serial port {path} disconnected: {reason}")]
+    Disconnected { path: String, reason: io::Error },
     /// Any other I/O failure.
-    #[error("serial port {path}: {source}")]
-    Io { path: String, source: io::Error },
+    #[error("serial port {path}: {reason}")]
+    Io { path: String, reason: io::Error },
 }
 
 /// A byte pipe to the servo bus.
@@ -52,14 +55,23 @@ pub(crate) trait Port {
 }
 
 /// Classify an I/O error: hang-up, EIO, ENXIO and ENODEV mean the device is gone.
-pub(crate) fn io_error(path: &str, source: io::Error) -> PortError {
-    let gone = matches!(source.kind(), io::ErrorKind::BrokenPipe | io::ErrorKind::UnexpectedEof)
-        || matches!(source.raw_os_error(), Some(5 | 6 | 19))
-        || source.to_string().contains("Input/output error");
+pub(crate) fn io_error(path: &str, reason: io::Error) -> PortError {
+    let gone = matches!(reason.kind(), io::ErrorKind::BrokenPipe | io::ErrorKind::UnexpectedEof)
+        || matches!(reason.raw_os_error(), Some(5 | 6 | 19))
+        // serialport reports errno as text only ("I/O error" = EIO, from nix's descriptions).
+        || ["I/O error", "Input/output error", "No such device", "Broken pipe"]
+            .iter()
+            .any(|t| reason.to_string().contains(t));
     if gone {
-        PortError::Disconnected { path: path.to_owned(), source }
+        PortError::Disconnected {
+            path: path.to_owned(),
+            reason,
+        }
     } else {
-        PortError::Io { path: path.to_owned(), source }
+        PortError::Io {
+            path: path.to_owned(),
+            reason,
+        }
     }
 }
 
@@ -81,9 +93,17 @@ impl SerialPort {
         let port = serialport::new(path.to_string_lossy(), baud)
             .timeout(Duration::from_millis(10))
             .open_native()
-            .map_err(|source| PortError::Open { path: path.clone(), source })?;
+            .map_err(|reason| PortError::Open {
+                path: path.clone(),
+                reason,
+            })?;
         let latency = latency_timer(&path);
-        Ok(SerialPort { port, path: path.display().to_string(), baud, latency })
+        Ok(SerialPort {
+            port,
+            path: path.display().to_string(),
+            baud,
+            latency,
+        })
     }
 
     /// The FTDI latency timer read from sysfs, if the device has one.
@@ -117,7 +137,8 @@ fn tty_name(path: &Path) -> Option<String> {
 /// `/sys/bus/usb-serial/devices/<tty>/latency_timer` in ms, for USB serial adapters.
 fn latency_timer(path: &Path) -> Option<Duration> {
     let tty = tty_name(path)?;
-    let text = std::fs::read_to_string(format!("/sys/bus/usb-serial/devices/{tty}/latency_timer")).ok()?;
+    let text =
+        std::fs::read_to_string(format!("/sys/bus/usb-serial/devices/{tty}/latency_timer")).ok()?;
     text.trim().parse::<u64>().ok().map(Duration::from_millis)
 }
 
@@ -134,14 +155,21 @@ fn find_u2d2() -> Result<PathBuf, PortError> {
     let seen = if ports.is_empty() {
         "none".to_owned()
     } else {
-        ports.iter().map(|p| p.port_name.as_str()).collect::<Vec<_>>().join(", ")
+        ports
+            .iter()
+            .map(|p| p.port_name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     Err(PortError::NoU2d2 { seen })
 }
 
 impl Port for SerialPort {
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), PortError> {
-        self.port.write_all(bytes).and_then(|()| self.port.flush()).map_err(|e| io_error(&self.path, e))
+        self.port
+            .write_all(bytes)
+            .and_then(|()| self.port.flush())
+            .map_err(|e| io_error(&self.path, e))
     }
 
     fn read(&mut self, buf: &mut [u8], deadline: Instant) -> Result<usize, PortError> {
@@ -155,7 +183,7 @@ impl Port for SerialPort {
             // A tty read of 0 bytes after poll said "readable" is end of file: the other side hung up.
             Ok(0) => Err(PortError::Disconnected {
                 path: self.path.clone(),
-                source: io::Error::new(io::ErrorKind::UnexpectedEof, "end of file"),
+                reason: io::Error::new(io::ErrorKind::UnexpectedEof, "end of file"),
             }),
             Ok(n) => Ok(n),
             Err(e) if e.kind() == io::ErrorKind::TimedOut => Ok(0),

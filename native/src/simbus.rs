@@ -25,7 +25,12 @@ pub(crate) struct SimPort {
 impl SimPort {
     /// A simulated bus whose clock starts now.
     pub(crate) fn new(config: SimConfig) -> SimPort {
-        SimPort { bus: SimBus::new(config), epoch: Instant::now(), pending: Vec::new(), margin: Duration::from_millis(5) }
+        SimPort {
+            bus: SimBus::new(config),
+            epoch: Instant::now(),
+            pending: Vec::new(),
+            margin: Duration::from_millis(5),
+        }
     }
 
     /// Latency margin the driver should use (default 5 ms; nothing here is slow).
@@ -121,7 +126,9 @@ pub(crate) struct SimBusArgs {
 fn parse_inject(text: &str) -> Result<Injection, String> {
     let (spec, at) = match text.split_once('@') {
         Some((s, secs)) => {
-            let secs: f64 = secs.parse().map_err(|_| format!("bad delay {secs:?} in {text:?}"))?;
+            let secs: f64 = secs
+                .parse()
+                .map_err(|_| format!("bad delay {secs:?} in {text:?}"))?;
             if !(0.0..=1e6).contains(&secs) {
                 return Err(format!("delay {secs} s out of range"));
             }
@@ -129,10 +136,16 @@ fn parse_inject(text: &str) -> Result<Injection, String> {
         }
         None => (text, Millis(0)),
     };
-    let (id, bits) = spec.split_once(':').ok_or_else(|| format!("expected ID:BITS, got {text:?}"))?;
+    let (id, bits) = spec
+        .split_once(':')
+        .ok_or_else(|| format!("expected ID:BITS, got {text:?}"))?;
     let id = parse_u8(id).ok_or_else(|| format!("bad ID {id:?}"))?;
     let bits = parse_u8(bits).ok_or_else(|| format!("bad bits {bits:?}"))?;
-    Ok(Injection { id, bits: HardwareError(bits), at })
+    Ok(Injection {
+        id,
+        bits: HardwareError(bits),
+        at,
+    })
 }
 
 fn parse_u8(s: &str) -> Option<u8> {
@@ -150,7 +163,11 @@ extern "C" fn on_signal(_: nix::libc::c_int) {
 }
 
 fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02X}")).collect::<Vec<_>>().join(" ")
+    bytes
+        .iter()
+        .map(|b| format!("{b:02X}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Run the pty simulator until SIGINT/SIGTERM.
@@ -165,7 +182,11 @@ pub(crate) fn run(args: SimBusArgs) -> anyhow::Result<()> {
     config.reboot_ms = args.reboot_ms;
     config.injections = args.inject.clone();
     for s in &mut config.servos {
-        *s = ServoConfig { firmware: args.firmware, start_position: args.start_pos, ..*s };
+        *s = ServoConfig {
+            firmware: args.firmware,
+            start_position: args.start_pos,
+            ..*s
+        };
     }
     let mut bus = SimBus::new(config);
     let epoch = Instant::now();
@@ -173,24 +194,35 @@ pub(crate) fn run(args: SimBusArgs) -> anyhow::Result<()> {
     let pty = nix::pty::openpty(None, None).context("openpty")?;
     // SAFETY: openpty just returned these two descriptors; nothing else owns them, so
     // OwnedFd may close them when dropped.
-    let (master, slave) = unsafe { (OwnedFd::from_raw_fd(pty.master), OwnedFd::from_raw_fd(pty.slave)) };
+    let (master, slave) = unsafe {
+        (
+            OwnedFd::from_raw_fd(pty.master),
+            OwnedFd::from_raw_fd(pty.slave),
+        )
+    };
     // Raw mode before any client opens it: no echo, no CR/LF translation of the bytes.
     let mut t = nix::sys::termios::tcgetattr(slave.as_raw_fd()).context("tcgetattr")?;
     nix::sys::termios::cfmakeraw(&mut t);
-    nix::sys::termios::tcsetattr(slave.as_raw_fd(), nix::sys::termios::SetArg::TCSANOW, &t).context("tcsetattr")?;
+    nix::sys::termios::tcsetattr(slave.as_raw_fd(), nix::sys::termios::SetArg::TCSANOW, &t)
+        .context("tcsetattr")?;
     let path = nix::unistd::ttyname(slave.as_raw_fd()).context("ttyname")?;
     if let Some(link) = &args.link {
         if link.symlink_metadata().is_ok() {
-            std::fs::remove_file(link).with_context(|| format!("removing old {}", link.display()))?;
+            std::fs::remove_file(link)
+                .with_context(|| format!("removing old {}", link.display()))?;
         }
-        std::os::unix::fs::symlink(&path, link).with_context(|| format!("symlink {}", link.display()))?;
+        std::os::unix::fs::symlink(&path, link)
+            .with_context(|| format!("symlink {}", link.display()))?;
     }
     let handler = nix::sys::signal::SigAction::new(
         nix::sys::signal::SigHandler::Handler(on_signal),
         nix::sys::signal::SaFlags::empty(),
         nix::sys::signal::SigSet::empty(),
     );
-    for sig in [nix::sys::signal::Signal::SIGINT, nix::sys::signal::Signal::SIGTERM] {
+    for sig in [
+        nix::sys::signal::Signal::SIGINT,
+        nix::sys::signal::Signal::SIGTERM,
+    ] {
         // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
         unsafe { nix::sys::signal::sigaction(sig, &handler) }.context("sigaction")?;
     }
@@ -200,7 +232,10 @@ pub(crate) fn run(args: SimBusArgs) -> anyhow::Result<()> {
         "sim-bus: XM430-W350 IDs {:?} on {}{}; Ctrl-C to stop",
         args.ids,
         path.display(),
-        args.link.as_ref().map(|l| format!(" (link {})", l.display())).unwrap_or_default()
+        args.link
+            .as_ref()
+            .map(|l| format!(" (link {})", l.display()))
+            .unwrap_or_default()
     );
 
     // The slave fd stays open here so the master never reads EIO while no client is
@@ -214,7 +249,10 @@ pub(crate) fn run(args: SimBusArgs) -> anyhow::Result<()> {
             break Ok(());
         }
         let now = Millis(u64::try_from(epoch.elapsed().as_millis()).unwrap_or(u64::MAX));
-        let mut fds = [nix::poll::PollFd::new(master.as_raw_fd(), nix::poll::PollFlags::POLLIN)];
+        let mut fds = [nix::poll::PollFd::new(
+            master.as_raw_fd(),
+            nix::poll::PollFlags::POLLIN,
+        )];
         let ready = match nix::poll::poll(&mut fds, 2) {
             Ok(n) => n > 0,
             Err(nix::errno::Errno::EINTR) => continue,
@@ -261,11 +299,19 @@ mod tests {
     fn inject_syntax() {
         assert_eq!(
             parse_inject("13:0x20"),
-            Ok(Injection { id: 13, bits: HardwareError(0x20), at: Millis(0) })
+            Ok(Injection {
+                id: 13,
+                bits: HardwareError(0x20),
+                at: Millis(0)
+            })
         );
         assert_eq!(
             parse_inject("12:4@2.5"),
-            Ok(Injection { id: 12, bits: HardwareError(4), at: Millis(2500) })
+            Ok(Injection {
+                id: 12,
+                bits: HardwareError(4),
+                at: Millis(2500)
+            })
         );
         assert!(parse_inject("13").is_err());
         assert!(parse_inject("300:1").is_err());
