@@ -42,13 +42,12 @@ impl ServoMove {
         } else {
             1.0
         };
-        let mut q = [0.0; 4];
-        for i in 0..4 {
-            q[i] = if s >= 1.0 {
-                self.to[i]
-            } else {
-                self.from[i] + (self.to[i] - self.from[i]) * s
-            };
+        if s >= 1.0 {
+            return self.to;
+        }
+        let mut q = self.from;
+        for (qi, to) in q.iter_mut().zip(self.to.iter()) {
+            *qi += (to - *qi) * s;
         }
         q
     }
@@ -86,6 +85,8 @@ pub struct FakeArm {
     pub moves: u32,
     pub hardware_error: [u8; 5],
     pub commands: Vec<(u64, ArmCommand)>,
+    /// Ignore move commands (a jammed joint): the arm never arrives.
+    pub stall: bool,
 }
 
 impl FakeArm {
@@ -106,6 +107,7 @@ impl FakeArm {
             moves: 0,
             hardware_error: [0; 5],
             commands: Vec::new(),
+            stall: false,
         }
     }
 
@@ -152,7 +154,9 @@ impl FakeArm {
                 // Time-based mode: one PV/PA for all joints.
                 assert!(profile_velocity.iter().all(|v| *v == profile_velocity[0]));
                 self.measure_speed(&m);
-                self.motion = Some(m);
+                if !self.stall {
+                    self.motion = Some(m);
+                }
                 self.moves += 1;
             }
             ArmCommand::Gripper { opening_mm, .. } => {
