@@ -371,6 +371,8 @@ pub struct Sim {
     /// Set the arm's hardware error at this time.
     pub alert_at: Option<u64>,
     pub bus_dead: bool,
+    /// Per camera frame, in order: Some(reading) replaces what the operator shows (misreads).
+    pub noise: VecDeque<Option<Reading>>,
 }
 
 impl Sim {
@@ -405,6 +407,7 @@ impl Sim {
             inject: VecDeque::new(),
             alert_at: None,
             bus_dead: false,
+            noise: VecDeque::new(),
         }
     }
 
@@ -484,7 +487,8 @@ impl Sim {
             }
             if self.next_frame <= self.now {
                 self.next_frame = self.now + self.frame_every_ms;
-                let reading = self.operator.reading(self.now);
+                let shown = self.operator.reading(self.now);
+                let reading = self.noise.pop_front().flatten().unwrap_or(shown);
                 self.input(Input::Reading {
                     now,
                     reading,
