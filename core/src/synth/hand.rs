@@ -25,6 +25,8 @@ const PALM: [(f32, f32); 7] = [
 const PALM_ROUND: f32 = 0.06;
 
 /// Per finger: base (inside the palm), length from base to tip, base and tip radius.
+/// Neighbouring bases are one finger width apart, so parallel fingers just touch at the
+/// knuckles and part towards the tips, as real ones do.
 struct FingerDim {
     base: (f32, f32),
     len: f32,
@@ -40,28 +42,28 @@ const FINGERS: [FingerDim; 5] = [
         r1: 0.054,
     },
     FingerDim {
-        base: (0.125, 0.5),
+        base: (0.135, 0.5),
         len: 0.43,
-        r0: 0.053,
-        r1: 0.045,
+        r0: 0.049,
+        r1: 0.042,
     },
     FingerDim {
-        base: (0.042, 0.52),
+        base: (0.045, 0.52),
         len: 0.48,
-        r0: 0.055,
-        r1: 0.046,
+        r0: 0.051,
+        r1: 0.043,
     },
     FingerDim {
-        base: (-0.042, 0.505),
+        base: (-0.045, 0.505),
         len: 0.44,
-        r0: 0.052,
-        r1: 0.044,
+        r0: 0.048,
+        r1: 0.041,
     },
     FingerDim {
-        base: (-0.125, 0.465),
+        base: (-0.13, 0.465),
         len: 0.35,
-        r0: 0.045,
-        r1: 0.037,
+        r0: 0.042,
+        r1: 0.035,
     },
 ];
 
@@ -98,6 +100,8 @@ pub(crate) struct HandModel {
     wrist: [V2; 2],
     tips: Vec<(Finger, V2)>,
     hand_box: Bbox,
+    /// The hand's up direction in the image (unit).
+    up: V2,
     len: f32,
 }
 
@@ -219,8 +223,8 @@ impl HandModel {
         let thumb_fold = if pl.fingers.has(Finger::Thumb.bit()) {
             None
         } else {
-            let d = &FINGERS[0];
-            // The thumb tucks across the palm towards the fingers it holds down.
+            // The thumb tucks across the palm from the thumb-side edge (its base bulges the
+            // outline a little, as the thenar does) towards the fingers it holds down.
             let target = match pl.pose {
                 Some(Pose::M3) => (-0.11, 0.40),
                 Some(Pose::RC) => (-0.01, 0.40),
@@ -228,10 +232,10 @@ impl HandModel {
                 _ => (-0.04, 0.34),
             };
             Some(Taper::new(
-                map(d.base.0 * pw, d.base.1),
+                map(0.165 * pw, 0.21),
                 map(target.0 * pw, target.1),
-                0.056 * fw * len,
-                0.045 * fw * len,
+                0.06 * fw * len,
+                0.048 * fw * len,
             ))
         };
         // The wrist is never wider than the heel of the palm, so nothing of the forearm
@@ -276,6 +280,7 @@ impl HandModel {
             wrist,
             tips,
             hand_box,
+            up,
             len,
         }
     }
@@ -372,6 +377,7 @@ impl HandModel {
         };
         let edge_w = 0.04 * len;
         let crease_w = 0.7 + 0.006 * len;
+        let shadow_off = 0.03 * len;
 
         let mut bbox = box_union(self.hand_box, self.forearm[0].bbox());
         bbox = box_union(bbox, self.forearm[1].bbox());
@@ -425,17 +431,20 @@ impl HandModel {
                             d = d.min(fsd[i]);
                         }
                         let mut fold_line = 0.0f32;
+                        // Folded fingers and the tucked thumb lie on the palm: a thin edge line
+                        // and a soft shadow on the palm on their wrist side.
+                        let ps = p.add(self.up.scale(shadow_off));
                         for (i, t) in self.folded.iter().enumerate() {
                             if box_contains(&fold_boxes[i], p) {
                                 let s = t.sd(p);
                                 d = d.min(s);
-                                fold_line = fold_line.max(fold_shadow(s, crease_w) * 0.45);
+                                fold_line = fold_line.max(fold_shadow(s, t.sd(ps), crease_w) * 0.4);
                             }
                         }
                         if let Some(t) = &self.thumb_fold {
                             let s = t.sd(p);
                             d = d.min(s);
-                            fold_line = fold_line.max(fold_shadow(s, crease_w) * 0.7);
+                            fold_line = fold_line.max(fold_shadow(s, t.sd(ps), crease_w) * 0.6);
                         }
                         let mut da = f32::MAX;
                         for (i, t) in self.forearm.iter().enumerate() {
@@ -539,14 +548,14 @@ impl HandModel {
     }
 }
 
-/// The shadow a folded finger or thumb casts on the palm: soft outside its edge, a thin
-/// line just inside it.
-fn fold_shadow(s: f32, w: f32) -> f32 {
-    if s > 0.0 {
-        line(s, 1.6 * w)
-    } else {
-        line(s, 0.5 * w) * 0.6
-    }
+/// The shading a folded finger or the tucked thumb adds: a faint line along its edge (`s`
+/// is its distance) and a cast shadow where its copy shifted towards the wrist (distance
+/// `s_shifted`) covers the palm.
+fn fold_shadow(s: f32, s_shifted: f32, w: f32) -> f32 {
+    let edge = line(s, 0.5 * w) * 0.35;
+    // Outside the shape but inside its copy shifted towards the wrist: the cast shadow.
+    let cast = (s + 0.5).clamp(0.0, 1.0) * (0.5 - s_shifted / (2.0 * w)).clamp(0.0, 1.0);
+    edge.max(cast * 0.8)
 }
 
 /// A dark line of half-width `w` along the zero set of a distance `s`.

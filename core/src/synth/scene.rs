@@ -471,15 +471,15 @@ fn spread_ranges(pose: Option<Pose>, touching: bool) -> [(f32, f32); 5] {
     match pose {
         None => [Z; 5],
         Some(p) => match (p, touching) {
-            (Pose::RA, _) => [(5.0, 30.0), Z, Z, Z, Z],
+            (Pose::RA, _) => [(0.0, 22.0), Z, Z, Z, Z],
             (Pose::M1, _) => [Z, (-8.0, 8.0), Z, Z, Z],
             (Pose::RB, _) => [(65.0, 85.0), (0.0, 12.0), Z, Z, (-40.0, -28.0)],
             (Pose::M8, false) => [(35.0, 60.0), (2.0, 14.0), (-6.0, 4.0), Z, Z],
             (Pose::M8, true) => [(35.0, 60.0), (-1.5, 1.0), (-0.5, 1.5), Z, Z],
-            (Pose::RC, _) => [Z, (18.0, 30.0), Z, Z, (-45.0, -35.0)],
+            (Pose::RC, _) => [Z, (20.0, 34.0), Z, Z, (-50.0, -38.0)],
             (Pose::M2, false) => [Z, (2.0, 16.0), (-16.0, -2.0), Z, Z],
             (Pose::M2, true) => [Z, (-1.5, 1.0), (-0.5, 1.5), Z, Z],
-            (Pose::RD, _) => [Z, (20.0, 30.0), (-4.0, 4.0), Z, (-48.0, -36.0)],
+            (Pose::RD, _) => [Z, (26.0, 36.0), (-2.0, 6.0), Z, (-56.0, -42.0)],
             (Pose::M3, false) => [Z, (2.0, 14.0), (-4.0, 4.0), (-16.0, -4.0), Z],
             (Pose::M3, true) => [Z, (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), Z],
             (Pose::RE, _) => [(80.0, 100.0), Z, (-3.0, 5.0), (-18.0, -8.0), (-48.0, -36.0)],
@@ -495,7 +495,7 @@ fn spread_ranges(pose: Option<Pose>, touching: bool) -> [(f32, f32); 5] {
                 (-35.0, -18.0),
             ],
             (Pose::M6, _) => [(55.0, 85.0), Z, Z, Z, (-40.0, -22.0)],
-            (Pose::M7, _) => [(35.0, 62.0), (0.0, 12.0), Z, Z, Z],
+            (Pose::M7, _) => [(40.0, 68.0), (0.0, 10.0), Z, Z, Z],
         },
     }
 }
@@ -566,7 +566,7 @@ pub(crate) fn sample_hand(
         dirs[i] = r.range(*lo, *hi);
     }
     if !touching {
-        // Adjacent extended fingers fan out by at least 5° per finger between them, so they
+        // Adjacent extended fingers fan out by at least 6° per finger between them, so they
         // are separated where the recogniser samples them.
         let ext = pose.map_or(0, |p| p.fingers().0);
         let mut prev: Option<(usize, f32)> = None;
@@ -575,7 +575,7 @@ pub(crate) fn sample_hand(
                 continue;
             }
             if let Some((j, pd)) = prev {
-                let max_dir = pd - 5.0 * (i - j) as f32;
+                let max_dir = pd - 6.0 * (i - j) as f32;
                 if *dir > max_dir {
                     *dir = max_dir;
                 }
