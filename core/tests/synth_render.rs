@@ -251,6 +251,37 @@ fn spec_and_truth_round_trip_through_json() {
     assert_eq!(gback, gb);
 }
 
+/// FNV-1a, 64 bit: a stable fingerprint of a frame.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Pins the exact bytes of three sampled frames. A wasm or other-target build must give the
+/// same fingerprints (the parity harness can reuse these). When the renderer or the sampler
+/// is changed on purpose, update the constants from the failure message and say so in the
+/// commit.
+#[test]
+fn golden_fingerprints() {
+    let cases = [
+        (Some(Pose::RB), Difficulty::Clean, 11u64),
+        (Some(Pose::M9), Difficulty::Typical, 12),
+        (None, Difficulty::Hard, 13),
+    ];
+    let got: Vec<u64> = cases
+        .iter()
+        .map(|&(p, d, seed)| {
+            let spec = SceneSpec::sample(seed, p, 160, 120, d);
+            let mut out = Vec::new();
+            render(&spec, &mut out);
+            fnv1a(&out)
+        })
+        .collect();
+    let want: [u64; 3] = [0x031e700329d1b06b, 0x1ec845071544d598, 0x0ff89b3dac289140];
+    assert_eq!(got, want, "frame fingerprints changed: {got:#018x?}");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     #[test]

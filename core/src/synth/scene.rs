@@ -485,7 +485,7 @@ fn spread_ranges(pose: Option<Pose>, touching: bool) -> [(f32, f32); 5] {
             (Pose::RE, _) => [(80.0, 100.0), Z, (-3.0, 5.0), (-18.0, -8.0), (-48.0, -36.0)],
             (Pose::M9, false) => [(35.0, 65.0), (4.0, 16.0), (-4.0, 4.0), (-16.0, -6.0), Z],
             (Pose::M9, true) => [(35.0, 65.0), (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), Z],
-            (Pose::M4, false) => [Z, (0.0, 12.0), (-3.0, 3.0), (-12.0, -2.0), (-25.0, -8.0)],
+            (Pose::M4, false) => [Z, (4.0, 16.0), (-3.0, 3.0), (-15.0, -5.0), (-30.0, -13.0)],
             (Pose::M4, true) => [Z, (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), (-1.0, 3.0)],
             (Pose::M5, _) => [
                 (35.0, 80.0),
@@ -598,8 +598,8 @@ pub(crate) fn sample_hand(
         sleeve: None,
     };
     if let Some((th, above)) = pose.and_then(threshold_side) {
-        // Spread (or close) every extended finger's direction about the middle finger's
-        // until the margin holds; the ranges make this rare and small.
+        // Spread (or close) every extended finger's direction away from (towards) the hand
+        // axis until the margin holds; the ranges make this rare and small.
         for _ in 0..60 {
             let t = theta_max(pose, &hp);
             let ok = if above {
