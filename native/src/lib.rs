@@ -2,8 +2,11 @@
 //! integration tests share every module.
 //!
 //! The shell does the I/O the core may not: the V4L2 camera ([`camera`]), the durable
-//! inspection log ([`inspection_log`]) and the station configuration ([`config`]).
+//! inspection log ([`inspection_log`]), the station configuration ([`config`]) and the
+//! synthetic operator of the simulation ([`sim`]).
 
 pub mod camera;
 pub mod config;
 pub mod inspection_log;
+pub mod sim;
+pub mod station;
