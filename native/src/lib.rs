@@ -3,9 +3,11 @@
 //!
 //! The shell does the I/O the core may not: the V4L2 camera ([`camera`]), the durable
 //! inspection log ([`inspection_log`]), the station configuration ([`config`]) and the
-//! synthetic operator of the simulation ([`sim`]).
+//! synthetic operator of the simulation ([`sim`]), the station run loop ([`station`]) and batch
+//! classification of image files ([`classify`]).
 
 pub mod camera;
+pub mod classify;
 pub mod config;
 pub mod inspection_log;
 pub mod sim;
