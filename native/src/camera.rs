@@ -330,26 +330,14 @@ pub enum FrameError {
     },
 }
 
-/// Clamps an intermediate to 0..=255.
-#[inline]
-fn clamp_u8(v: i32) -> u8 {
-    // After the clamp the value is in 0..=255, so the cast is exact.
-    v.clamp(0, 255) as u8
-}
-
 /// One BT.601 limited-range (Y 16..235, Cb/Cr 16..240) YCbCr sample to RGB, in integer maths
-/// (8-bit fixed point, coefficients ×256 and rounded, as in ITU-R BT.601 / the V4L2 docs).
+/// (8-bit fixed point, coefficients ×256 and rounded). This is the core's conversion
+/// (`hrc_core::image::view::yuv_to_rgb`), so a YUYV frame converted here gives exactly the
+/// pixels the recogniser would read from the same YUYV bytes in the browser or under wasm.
 #[inline]
 #[must_use]
 pub fn ycbcr601_to_rgb(y: u8, cb: u8, cr: u8) -> [u8; 3] {
-    let c = 298 * (i32::from(y) - 16);
-    let d = i32::from(cb) - 128;
-    let e = i32::from(cr) - 128;
-    [
-        clamp_u8((c + 409 * e + 128) >> 8),
-        clamp_u8((c - 100 * d - 208 * e + 128) >> 8),
-        clamp_u8((c + 516 * d + 128) >> 8),
-    ]
+    hrc_core::image::view::yuv_to_rgb(y, cb, cr)
 }
 
 /// Converts a YUYV 4:2:2 frame (`Y0 U Y1 V` per two pixels, rows `stride` bytes apart) to
@@ -909,6 +897,22 @@ mod tests {
         assert!(near(ycbcr601_to_rgb(81, 90, 240), [255, 0, 0]));
         assert!(near(ycbcr601_to_rgb(145, 54, 34), [0, 255, 0]));
         assert!(near(ycbcr601_to_rgb(41, 240, 110), [0, 0, 255]));
+    }
+
+    #[test]
+    fn yuyv_frames_match_the_core_view_pixel_for_pixel() {
+        use hrc_core::image::{ImageView, PixelFormat as CorePf};
+        let (w, h) = (8u32, 4u32);
+        let src: Vec<u8> = (0..w * h * 2).map(|i| (i * 37 % 256) as u8).collect();
+        let mut dst = Vec::new();
+        yuyv_to_rgb(&src, w, h, w as usize * 2, &mut dst).unwrap();
+        let view = ImageView::packed(&src, w, h, CorePf::Yuyv).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                let i = ((y * w + x) * 3) as usize;
+                assert_eq!(&dst[i..i + 3], &view.rgb(x, y), "pixel ({x}, {y})");
+            }
+        }
     }
 
     #[test]
