@@ -3,14 +3,15 @@
 //! (`layout.place.RB: unreachable: 412 mm from the base, reach is 380 mm`) instead of
 //! surfacing mid-cycle.
 //!
-//! The `[recognizer]` and `[protocol]` tables belong to the core; until its config types
-//! exist they are carried through unparsed as TOML values.
+//! The `[recognizer]` table is the core's `RecognizerConfig`; `[protocol]` belongs to the
+//! core's two-pose protocol and is carried through unparsed until its type lands.
 
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use hrc_core::pose::{Pose, PoseKind};
+use hrc_core::recognizer::RecognizerConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{CameraRequest, FormatChoice};
@@ -38,9 +39,9 @@ pub struct StationConfig {
     /// `[timings]`.
     #[serde(default)]
     pub timings: Timings,
-    /// `[recognizer]`, passed to the core's recogniser config (unparsed for now).
-    #[serde(default = "empty_table")]
-    pub recognizer: toml::Value,
+    /// `[recognizer]`: the core's recogniser settings (missing keys take its defaults).
+    #[serde(default)]
+    pub recognizer: RecognizerConfig,
     /// `[protocol]`, passed to the core's two-pose protocol config (unparsed for now).
     #[serde(default = "empty_table")]
     pub protocol: toml::Value,
@@ -360,13 +361,11 @@ impl StationConfig {
                 bad(name, format!("{v} ms is out of range 1..=60000"));
             }
         }
-        for (name, v) in [
-            ("recognizer", &self.recognizer),
-            ("protocol", &self.protocol),
-        ] {
-            if !v.is_table() {
-                bad(name, format!("must be a table, got {}", v.type_str()));
-            }
+        if !self.protocol.is_table() {
+            bad(
+                "protocol",
+                format!("must be a table, got {}", self.protocol.type_str()),
+            );
         }
         let l = &self.layout;
         check_point("layout.pick", l.pick, &mut out);
@@ -430,7 +429,7 @@ mod tests {
         assert_eq!(cfg.camera, CameraConfig::default());
         assert_eq!(cfg.bus, BusConfig::default());
         assert_eq!(cfg.bus.path, BusPath::Auto);
-        assert!(cfg.recognizer.is_table());
+        assert_eq!(cfg.recognizer, RecognizerConfig::default());
         assert!(parse("").is_err(), "a config without a layout is refused");
     }
 
@@ -499,7 +498,8 @@ mod tests {
 
     #[test]
     fn passthrough_tables_are_kept() {
-        let text = format!("[protocol]\nhold_ms = 600\n[recognizer]\nskin = \"ycbcr\"\n{MINIMAL}");
+        let text =
+            format!("[protocol]\nhold_ms = 600\n[recognizer]\nmax_work_width = 200\n{MINIMAL}");
         let cfg = parse(&text).unwrap();
         assert_eq!(
             cfg.protocol
@@ -507,9 +507,10 @@ mod tests {
                 .and_then(toml::Value::as_integer),
             Some(600)
         );
+        assert_eq!(cfg.recognizer.max_work_width, 200);
         assert_eq!(
-            cfg.recognizer.get("skin").and_then(toml::Value::as_str),
-            Some("ycbcr")
+            cfg.recognizer.max_work_height,
+            RecognizerConfig::default().max_work_height
         );
     }
 }
