@@ -1,26 +1,25 @@
 //! `station.toml`: the station's configuration, parsed with serde and validated once at
 //! start-up, so that a bad entry stops the station with a message naming it
-//! (`layout.place.RB: unreachable: 412 mm from the base, reach is 380 mm`) instead of
-//! surfacing mid-cycle.
+//! (`layout.rank_place.RB + material 7: unreachable: wrist 412 mm from the shoulder, reach is
+//! 254 mm`) instead of surfacing mid-cycle.
 //!
-//! The `[recognizer]` table is the core's `RecognizerConfig`; `[protocol]` belongs to the
-//! core's two-pose protocol and is carried through unparsed until its type lands.
+//! The core's own config types are embedded as they are: `[recognizer]` is
+//! `RecognizerConfig`, `[protocol]` is `ProtocolConfig`, `[planner]` the rest of
+//! `PlannerConfig` and `[layout]` is `StationLayout`, validated by its own `validate`
+//! against the planner's joint limits. Missing keys take the core's defaults.
 
-use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use hrc_core::arm::IkError;
+use hrc_core::planner::{GripperSetting, LayoutError, PlannerConfig, StationLayout, Target};
 use hrc_core::pose::{Pose, PoseKind};
+use hrc_core::protocol::ProtocolConfig;
 use hrc_core::recognizer::RecognizerConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{CameraRequest, FormatChoice};
 
-/// The arm's reach from the shoulder axis, mm: upper arm 130.23 + forearm 124 + wrist to
-/// tool point 126 (robot.md §3.2; the specification's "reach 380 mm").
-pub const REACH_MM: f64 = 380.0;
-/// The shoulder axis in the base frame, mm (robot.md §3.2, noetic/humble frame).
-pub const SHOULDER_MM: [f64; 3] = [12.0, 0.0, 76.5];
 /// Baud rates the XM430-W350 can be set to (Baud Rate(8), robot.md §2).
 pub const XM430_BAUDS: [u32; 8] = [
     9_600, 57_600, 115_200, 1_000_000, 2_000_000, 3_000_000, 4_000_000, 4_500_000,
@@ -39,18 +38,19 @@ pub struct StationConfig {
     /// `[timings]`.
     #[serde(default)]
     pub timings: Timings,
-    /// `[recognizer]`: the core's recogniser settings (missing keys take its defaults).
+    /// `[recognizer]`: the core's recogniser settings.
     #[serde(default)]
     pub recognizer: RecognizerConfig,
-    /// `[protocol]`, passed to the core's two-pose protocol config (unparsed for now).
-    #[serde(default = "empty_table")]
-    pub protocol: toml::Value,
-    /// `[layout]`: where things are on the table.
-    pub layout: LayoutConfig,
-}
-
-fn empty_table() -> toml::Value {
-    toml::Value::Table(toml::map::Map::new())
+    /// `[protocol]`: the two-pose protocol (hold, gap, cancel and timeout times).
+    #[serde(default)]
+    pub protocol: ProtocolConfig,
+    /// `[planner]`: limits, speeds and time-outs of the cycle (its `protocol` is replaced by
+    /// the `[protocol]` table).
+    #[serde(default)]
+    pub planner: PlannerConfig,
+    /// `[layout]`: where things are in the cell.
+    #[serde(default)]
+    pub layout: StationLayout,
 }
 
 /// `[camera]`.
@@ -155,39 +155,6 @@ impl Default for Timings {
     }
 }
 
-/// A point on the table in the arm's base frame, millimetres.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PointMm {
-    /// Forward.
-    pub x: f64,
-    /// Left.
-    pub y: f64,
-    /// Up.
-    pub z: f64,
-}
-
-impl PointMm {
-    /// Distance from the shoulder axis, mm.
-    #[must_use]
-    pub fn distance_from_shoulder(self) -> f64 {
-        let [sx, sy, sz] = SHOULDER_MM;
-        ((self.x - sx).powi(2) + (self.y - sy).powi(2) + (self.z - sz).powi(2)).sqrt()
-    }
-}
-
-/// `[layout]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LayoutConfig {
-    /// Where uninspected objects are picked up.
-    pub pick: PointMm,
-    /// Where the arm holds an object in front of the operator.
-    pub present: PointMm,
-    /// `[layout.place]`: where an object of each rank goes, keyed RA … RE.
-    pub place: BTreeMap<String, PointMm>,
-}
-
 /// One invalid entry: which key, and what is wrong.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Invalid {
@@ -238,28 +205,92 @@ fn list(problems: &[Invalid]) -> String {
     parts.join("; ")
 }
 
-fn check_point(entry: &str, p: PointMm, out: &mut Vec<Invalid>) {
-    let mut bad = |reason: String| {
-        out.push(Invalid {
-            entry: entry.to_owned(),
-            reason,
-        });
+fn target_entry(t: Target) -> String {
+    let rank_index = |r: Pose| Pose::ALL.iter().position(|p| *p == r).unwrap_or(0);
+    let material_index = |m: Pose| {
+        Pose::ALL
+            .iter()
+            .filter(|p| p.kind() == PoseKind::Material)
+            .position(|p| *p == m)
+            .unwrap_or(0)
     };
-    if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
-        bad(format!(
-            "coordinates must be finite, got ({}, {}, {})",
-            p.x, p.y, p.z
-        ));
-        return;
+    match t {
+        Target::Home => "layout.home".to_owned(),
+        Target::PickApproach => "layout.pick (its approach, approach_height_mm above)".to_owned(),
+        Target::Pick => "layout.pick".to_owned(),
+        Target::Present => "layout.present".to_owned(),
+        Target::PlaceApproach { rank, material } => format!(
+            "layout.rank_place[{}] ({}) + material_offset_mm[{}] (material {}), its approach",
+            rank_index(rank),
+            rank.label(),
+            material_index(material),
+            material.label()
+        ),
+        Target::Place { rank, material } => format!(
+            "layout.rank_place[{}] ({}) + material_offset_mm[{}] (material {})",
+            rank_index(rank),
+            rank.label(),
+            material_index(material),
+            material.label()
+        ),
+        Target::UnresolvedApproach => {
+            "layout.unresolved (its approach, approach_height_mm above)".to_owned()
+        }
+        Target::Unresolved => "layout.unresolved".to_owned(),
+        other => format!("layout ({other:?})"),
     }
-    if p.z < 0.0 {
-        bad(format!("below the table: z = {} mm, must be ≥ 0", p.z));
+}
+
+fn ik_reason(e: &IkError) -> String {
+    match *e {
+        IkError::Unreachable {
+            distance_mm,
+            reach_mm,
+        } => format!(
+            "unreachable: wrist {distance_mm:.0} mm from the shoulder, reach is {reach_mm:.0} mm"
+        ),
+        IkError::TooClose {
+            distance_mm,
+            min_mm,
+        } => format!(
+            "unreachable: wrist {distance_mm:.0} mm from the shoulder, closest is {min_mm:.0} mm"
+        ),
+        IkError::BelowFloor { z_mm, min_z_mm } => {
+            format!("below the floor: z = {z_mm:.0} mm, floor is {min_z_mm:.0} mm")
+        }
+        ref other => format!("unreachable: {other}"),
     }
-    let d = p.distance_from_shoulder();
-    if d > REACH_MM {
-        bad(format!(
-            "unreachable: {d:.0} mm from the base, reach is {REACH_MM:.0} mm"
-        ));
+}
+
+/// The layout error as an entry of the config file.
+fn layout_invalid(e: &LayoutError) -> Invalid {
+    match e {
+        LayoutError::Unreachable { entry, error } => Invalid {
+            entry: target_entry(*entry),
+            reason: ik_reason(error),
+        },
+        LayoutError::Path { from, to, error } => Invalid {
+            entry: target_entry(*to),
+            reason: format!(
+                "the move from {} cannot be planned: {error}",
+                target_entry(*from)
+            ),
+        },
+        LayoutError::Gripper { setting, .. } => Invalid {
+            entry: match setting {
+                GripperSetting::Open => "layout.gripper_open_mm".to_owned(),
+                _ => "layout.gripper_grip_mm".to_owned(),
+            },
+            reason: e.to_string(),
+        },
+        LayoutError::ApproachHeight { .. } => Invalid {
+            entry: "layout.approach_height_mm".to_owned(),
+            reason: e.to_string(),
+        },
+        other => Invalid {
+            entry: "layout".to_owned(),
+            reason: other.to_string(),
+        },
     }
 }
 
@@ -361,34 +392,19 @@ impl StationConfig {
                 bad(name, format!("{v} ms is out of range 1..=60000"));
             }
         }
-        if !self.protocol.is_table() {
-            bad(
-                "protocol",
-                format!("must be a table, got {}", self.protocol.type_str()),
-            );
-        }
-        let l = &self.layout;
-        check_point("layout.pick", l.pick, &mut out);
-        check_point("layout.present", l.present, &mut out);
-        for (key, p) in &l.place {
-            let entry = format!("layout.place.{key}");
-            match Pose::from_label(key) {
-                Some(pose) if pose.kind() == PoseKind::Rank => check_point(&entry, *p, &mut out),
-                _ => out.push(Invalid {
-                    entry,
-                    reason: "not a rank; places are keyed RA, RB, RC, RD, RE".to_owned(),
-                }),
-            }
-        }
-        for rank in Pose::ALL.iter().filter(|p| p.kind() == PoseKind::Rank) {
-            if !l.place.contains_key(rank.label()) {
-                out.push(Invalid {
-                    entry: "layout.place".to_owned(),
-                    reason: format!("no place for rank {}", rank.label()),
-                });
-            }
+        if let Err(e) = self.layout.validate(&self.planner.limits) {
+            out.push(layout_invalid(&e));
         }
         out
+    }
+
+    /// The planner's configuration with the `[protocol]` table in it.
+    #[must_use]
+    pub fn planner_config(&self) -> PlannerConfig {
+        PlannerConfig {
+            protocol: self.protocol.clone(),
+            ..self.planner.clone()
+        }
     }
 
     /// What to ask of the camera.
@@ -407,54 +423,52 @@ impl StationConfig {
 mod tests {
     use super::*;
 
-    const MINIMAL: &str = r#"
-        [layout]
-        pick = { x = 150, y = -150, z = 20 }
-        present = { x = 200, y = 0, z = 220 }
-        [layout.place]
-        RA = { x = 150, y = 150, z = 20 }
-        RB = { x = 100, y = 200, z = 20 }
-        RC = { x = 50, y = 220, z = 20 }
-        RD = { x = 0, y = 230, z = 20 }
-        RE = { x = -50, y = 220, z = 20 }
-    "#;
-
     fn parse(text: &str) -> Result<StationConfig, ConfigError> {
         StationConfig::from_toml(Path::new("station.toml"), text)
     }
 
     #[test]
-    fn defaults_fill_everything_but_the_layout() {
-        let cfg = parse(MINIMAL).unwrap();
+    fn an_empty_file_is_the_core_defaults() {
+        let cfg = parse("").unwrap();
         assert_eq!(cfg.camera, CameraConfig::default());
         assert_eq!(cfg.bus, BusConfig::default());
         assert_eq!(cfg.bus.path, BusPath::Auto);
         assert_eq!(cfg.recognizer, RecognizerConfig::default());
-        assert!(parse("").is_err(), "a config without a layout is refused");
+        assert_eq!(cfg.layout, StationLayout::default());
+        assert_eq!(cfg.planner_config(), PlannerConfig::default());
     }
 
     #[test]
-    fn unreachable_place_is_named_with_distance_and_reach() {
-        let text = MINIMAL.replace(
-            "RB = { x = 100, y = 200, z = 20 }",
-            "RB = { x = 300, y = 280, z = 20 }",
-        );
-        let err = parse(&text).unwrap_err();
+    fn an_unreachable_place_is_named_with_distance_and_reach() {
+        let text = "[layout]\nrank_place = [\n\
+            { x_mm = 150, y_mm = -80, z_mm = 30, pitch_deg = 90 },\n\
+            { x_mm = 420, y_mm = -150, z_mm = 30, pitch_deg = 90 },\n\
+            { x_mm = 30, y_mm = -160, z_mm = 30, pitch_deg = 90 },\n\
+            { x_mm = -60, y_mm = -140, z_mm = 30, pitch_deg = 90 },\n\
+            { x_mm = -120, y_mm = -90, z_mm = 30, pitch_deg = 90 },\n]\n";
+        let err = parse(text).unwrap_err();
         let msg = err.to_string();
-        // (300-12, 280, 20-76.5) from the shoulder is 405.6 mm.
-        assert!(
-            msg.contains("layout.place.RB: unreachable: 406 mm from the base, reach is 380 mm"),
-            "{msg}"
-        );
+        assert!(msg.contains("layout.rank_place[1] (RB)"), "{msg}");
+        assert!(msg.contains("unreachable: wrist"), "{msg}");
+        assert!(msg.contains("reach is"), "{msg}");
     }
 
     #[test]
-    fn every_bad_entry_is_reported() {
-        let text = format!(
-            "[camera]\nwidth = 0\n[bus]\nbaud = 12345\njoint_ids = [11, 12, 12, 14]\ngripper_id = 253\n{}",
-            MINIMAL.replace("RE = { x = -50, y = 220, z = 20 }", "RX = { x = 0, y = 100, z = -5 }")
-        );
-        let Err(ConfigError::Invalid { problems, .. }) = parse(&text) else {
+    fn a_bad_gripper_and_approach_are_named() {
+        let msg = parse("[layout]\ngripper_open_mm = 200\n")
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("layout.gripper_open_mm"), "{msg}");
+        let msg = parse("[layout]\napproach_height_mm = -1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("layout.approach_height_mm"), "{msg}");
+    }
+
+    #[test]
+    fn every_bad_shell_entry_is_reported() {
+        let text = "[camera]\nwidth = 0\n[bus]\nbaud = 12345\njoint_ids = [11, 12, 12, 14]\ngripper_id = 253\n";
+        let Err(ConfigError::Invalid { problems, .. }) = parse(text) else {
             panic!("expected Invalid");
         };
         let entries: Vec<&str> = problems.iter().map(|p| p.entry.as_str()).collect();
@@ -463,8 +477,6 @@ mod tests {
             "bus.baud",
             "bus.joint_ids[2]",
             "bus.gripper_id",
-            "layout.place.RX",
-            "layout.place",
         ] {
             assert!(entries.contains(&e), "{e} missing from {entries:?}");
         }
@@ -473,44 +485,43 @@ mod tests {
             .find(|p| p.entry == "bus.joint_ids[2]")
             .unwrap();
         assert!(dup.reason.contains("bus.joint_ids[1]"), "{}", dup.reason);
-        let missing = problems.iter().find(|p| p.entry == "layout.place").unwrap();
-        assert!(missing.reason.contains("RE"), "{}", missing.reason);
     }
 
     #[test]
     fn typos_are_named_by_the_parser() {
-        let text = format!("[camera]\ndevise = \"/dev/video0\"\n{MINIMAL}");
-        let msg = parse(&text).unwrap_err().to_string();
+        let msg = parse("[camera]\ndevise = \"/dev/video0\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("devise"), "{msg}");
-        let text = format!("[camera]\nformat = \"h264\"\n{MINIMAL}");
-        let msg = parse(&text).unwrap_err().to_string();
+        let msg = parse("[camera]\nformat = \"h264\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("h264") || msg.contains("format"), "{msg}");
     }
 
     #[test]
     fn bus_path_accepts_auto_or_a_device() {
-        let text = format!("[bus]\npath = \"/dev/ttyUSB1\"\n{MINIMAL}");
         assert_eq!(
-            parse(&text).unwrap().bus.path,
+            parse("[bus]\npath = \"/dev/ttyUSB1\"\n").unwrap().bus.path,
             BusPath::Path(PathBuf::from("/dev/ttyUSB1"))
         );
     }
 
     #[test]
-    fn passthrough_tables_are_kept() {
-        let text =
-            format!("[protocol]\nhold_ms = 600\n[recognizer]\nmax_work_width = 200\n{MINIMAL}");
-        let cfg = parse(&text).unwrap();
-        assert_eq!(
-            cfg.protocol
-                .get("hold_ms")
-                .and_then(toml::Value::as_integer),
-            Some(600)
-        );
+    fn core_tables_are_embedded() {
+        let text = "[protocol]\nhold_ms = 600\n[recognizer]\nmax_work_width = 200\n[planner]\nlog_timeout_ms = 3000\n";
+        let cfg = parse(text).unwrap();
         assert_eq!(cfg.recognizer.max_work_width, 200);
         assert_eq!(
             cfg.recognizer.max_work_height,
             RecognizerConfig::default().max_work_height
+        );
+        let planner = cfg.planner_config();
+        assert_eq!(planner.protocol.hold_ms, 600);
+        assert_eq!(planner.log_timeout_ms, 3000);
+        assert_eq!(
+            planner.status_timeout_ms,
+            PlannerConfig::default().status_timeout_ms
         );
     }
 }

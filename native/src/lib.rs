@@ -10,5 +10,6 @@ pub mod camera;
 pub mod classify;
 pub mod config;
 pub mod inspection_log;
+pub mod overlay;
 pub mod sim;
 pub mod station;

@@ -13,7 +13,8 @@ fn the_sample_config_is_valid() {
     let cfg = StationConfig::load(&sample()).unwrap();
     assert_eq!(cfg.bus.path, BusPath::Auto);
     assert_eq!(cfg.bus.joint_ids, [11, 12, 13, 14]);
-    assert_eq!(cfg.layout.place.len(), 5);
+    assert_eq!(cfg.layout.rank_place.len(), 5);
+    assert_eq!(cfg.planner_config().protocol.hold_ms, 800);
     assert_eq!(cfg.camera_request().width, 640);
 }
 
