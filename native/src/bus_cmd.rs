@@ -11,7 +11,7 @@ use std::time::Duration;
 
 /// `hrc-station bus`.
 #[derive(Debug, clap::Args)]
-pub(crate) struct BusArgs {
+pub struct BusArgs {
     #[command(subcommand)]
     command: BusCommand,
 }
@@ -65,7 +65,7 @@ fn parse_ids(text: &str) -> Result<IdList, String> {
 }
 
 /// Run a `bus` subcommand.
-pub(crate) fn run(args: BusArgs) -> anyhow::Result<()> {
+pub fn run(args: BusArgs) -> anyhow::Result<()> {
     match args.command {
         BusCommand::Scan(a) => scan(a),
     }

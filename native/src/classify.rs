@@ -14,7 +14,7 @@ use std::time::Instant;
 
 /// Arguments of `classify`.
 #[derive(clap::Args, Debug)]
-pub(crate) struct Args {
+pub struct Args {
     /// One JSON object per image per line on stdout.
     #[arg(long)]
     json: bool,
@@ -37,7 +37,7 @@ pub(crate) struct Args {
 
 /// One line of `--json` output: the contract of the classify command.
 #[derive(Serialize)]
-pub(crate) struct Line<'a> {
+pub struct Line<'a> {
     file: &'a str,
     pose: Option<&'static str>,
     fingers: usize,
@@ -50,7 +50,7 @@ pub(crate) struct Line<'a> {
 }
 
 impl<'a> Line<'a> {
-    pub(crate) fn new(file: &'a str, obs: &Observation, ms: f64) -> Line<'a> {
+    pub fn new(file: &'a str, obs: &Observation, ms: f64) -> Line<'a> {
         let hand = obs.hand.as_ref();
         Line {
             file,
@@ -77,7 +77,7 @@ fn is_image(p: &Path) -> bool {
 }
 
 /// Expands directories (sorted, non-recursive into hidden entries) into image files.
-pub(crate) fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in paths {
         if p.is_dir() {
@@ -101,7 +101,7 @@ pub(crate) fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
 }
 
 /// Decodes an image file to RGB8.
-pub(crate) fn load_rgb(path: &Path) -> Result<(Vec<u8>, u32, u32)> {
+pub fn load_rgb(path: &Path) -> Result<(Vec<u8>, u32, u32)> {
     let img = image::ImageReader::open(path)
         .with_context(|| format!("cannot open {}", path.display()))?
         .with_guessed_format()
@@ -177,7 +177,7 @@ fn normalise(p: &Path) -> PathBuf {
 }
 
 /// Intersection over union of two inclusive boxes.
-pub(crate) fn iou(a: [u32; 4], b: [u32; 4]) -> f64 {
+pub fn iou(a: [u32; 4], b: [u32; 4]) -> f64 {
     let ix = (a[2].min(b[2]) as i64 - a[0].max(b[0]) as i64 + 1).max(0);
     let iy = (a[3].min(b[3]) as i64 - a[1].max(b[1]) as i64 + 1).max(0);
     let inter = (ix * iy) as f64;
@@ -210,7 +210,7 @@ impl Score {
     }
 }
 
-pub(crate) fn run(args: Args) -> Result<ExitCode> {
+pub fn run(args: Args) -> Result<ExitCode> {
     let config = match &args.config {
         Some(p) => serde_json::from_str::<RecognizerConfig>(
             &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 /// Why a transaction failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub(crate) enum DriverError {
+pub enum DriverError {
     /// No (complete) reply before the deadline.
     #[error("no reply from ID {id} within {} ms", timeout.as_millis())]
     Timeout { id: u8, timeout: Duration },
@@ -66,15 +66,15 @@ impl From<PortError> for DriverError {
 
 /// A status packet as received, before its ERR byte is judged.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub(crate) struct RawStatus {
-    pub(crate) id: u8,
-    pub(crate) error: StatusError,
-    pub(crate) params: Vec<u8>,
+pub struct RawStatus {
+    pub id: u8,
+    pub error: StatusError,
+    pub params: Vec<u8>,
 }
 
 impl RawStatus {
     /// The parameters, or the servo's error / alert as a [`DriverError`].
-    pub(crate) fn check(self) -> Result<Vec<u8>, DriverError> {
+    pub fn check(self) -> Result<Vec<u8>, DriverError> {
         if let Some(error) = self.error.number() {
             return Err(DriverError::Status {
                 id: self.id,
@@ -105,25 +105,25 @@ impl RawStatus {
 
 /// What Ping returns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct PingInfo {
-    pub(crate) model: u16,
-    pub(crate) firmware: u8,
+pub struct PingInfo {
+    pub model: u16,
+    pub firmware: u8,
 }
 
 /// Timing of the bus.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct DriverConfig {
+pub struct DriverConfig {
     /// Line speed (10 bits per byte, 8N1).
-    pub(crate) baud: u32,
+    pub baud: u32,
     /// Added to the wire time of every exchange (adapter latency, scheduling).
-    pub(crate) margin: Duration,
+    pub margin: Duration,
     /// Added per expected reply (Return Delay Time(9); factory 250 × 2 µs).
-    pub(crate) return_delay: Duration,
+    pub return_delay: Duration,
 }
 
 impl DriverConfig {
     /// The port's speed and latency margin, factory Return Delay Time.
-    pub(crate) fn for_port(port: &dyn Port) -> DriverConfig {
+    pub fn for_port(port: &dyn Port) -> DriverConfig {
         DriverConfig {
             baud: port.baud(),
             margin: port.latency_margin(),
@@ -132,7 +132,7 @@ impl DriverConfig {
     }
 
     /// Deadline for sending `tx` bytes and receiving `rx` bytes in `replies` packets.
-    pub(crate) fn timeout(&self, tx: usize, rx: usize, replies: usize) -> Duration {
+    pub fn timeout(&self, tx: usize, rx: usize, replies: usize) -> Duration {
         let bits = 10 * (tx + rx) as u64;
         let wire =
             Duration::from_micros(bits.saturating_mul(1_000_000) / u64::from(self.baud.max(1)));
@@ -152,7 +152,7 @@ enum Expect<'a> {
 }
 
 /// The bus master.
-pub(crate) struct Driver<P: Port> {
+pub struct Driver<P: Port> {
     port: P,
     config: DriverConfig,
     decoder: Decoder,
@@ -162,13 +162,13 @@ pub(crate) struct Driver<P: Port> {
 
 impl<P: Port> Driver<P> {
     /// A driver with the port's own timing.
-    pub(crate) fn new(port: P) -> Driver<P> {
+    pub fn new(port: P) -> Driver<P> {
         let config = DriverConfig::for_port(&port);
         Driver::with_config(port, config)
     }
 
     /// A driver with explicit timing.
-    pub(crate) fn with_config(port: P, config: DriverConfig) -> Driver<P> {
+    pub fn with_config(port: P, config: DriverConfig) -> Driver<P> {
         Driver {
             port,
             config,
@@ -178,19 +178,19 @@ impl<P: Port> Driver<P> {
         }
     }
 
-    pub(crate) fn config(&self) -> DriverConfig {
+    pub fn config(&self) -> DriverConfig {
         self.config
     }
 
-    pub(crate) fn set_config(&mut self, config: DriverConfig) {
+    pub fn set_config(&mut self, config: DriverConfig) {
         self.config = config;
     }
 
-    pub(crate) fn port(&self) -> &P {
+    pub fn port(&self) -> &P {
         &self.port
     }
 
-    pub(crate) fn port_mut(&mut self) -> &mut P {
+    pub fn port_mut(&mut self) -> &mut P {
         &mut self.port
     }
 
@@ -302,12 +302,12 @@ impl<P: Port> Driver<P> {
     }
 
     /// Ping, returning the raw status (alert and error not judged).
-    pub(crate) fn ping_status(&mut self, id: u8) -> Result<RawStatus, DriverError> {
+    pub fn ping_status(&mut self, id: u8) -> Result<RawStatus, DriverError> {
         self.one(&Instruction::Ping { id }, id, 3)
     }
 
     /// Model number and firmware version of `id`.
-    pub(crate) fn ping(&mut self, id: u8) -> Result<PingInfo, DriverError> {
+    pub fn ping(&mut self, id: u8) -> Result<PingInfo, DriverError> {
         let p = self.ping_status(id)?.check_len(3)?;
         match *p {
             [m0, m1, fw] => Ok(PingInfo {
@@ -323,7 +323,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// Read, returning the raw status.
-    pub(crate) fn read_status(
+    pub fn read_status(
         &mut self,
         id: u8,
         address: u16,
@@ -341,7 +341,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// `length` bytes at `address` of servo `id`.
-    pub(crate) fn read(
+    pub fn read(
         &mut self,
         id: u8,
         address: u16,
@@ -352,12 +352,12 @@ impl<P: Port> Driver<P> {
     }
 
     /// One control table item as a number.
-    pub(crate) fn read_item(&mut self, id: u8, item: &Item) -> Result<i32, DriverError> {
+    pub fn read_item(&mut self, id: u8, item: &Item) -> Result<i32, DriverError> {
         Ok(item.decode(&self.read(id, item.address, u16::from(item.size))?))
     }
 
     /// Write `data` at `address`; waits for the status unless `id` is broadcast.
-    pub(crate) fn write(&mut self, id: u8, address: u16, data: &[u8]) -> Result<(), DriverError> {
+    pub fn write(&mut self, id: u8, address: u16, data: &[u8]) -> Result<(), DriverError> {
         let i = Instruction::Write { id, address, data };
         if id == BROADCAST_ID {
             self.transact(&i, Expect::None)?;
@@ -367,7 +367,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// Write one control table item.
-    pub(crate) fn write_item(
+    pub fn write_item(
         &mut self,
         id: u8,
         item: &Item,
@@ -378,7 +378,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// The same item from several servos (one status each, in `ids` order).
-    pub(crate) fn sync_read(
+    pub fn sync_read(
         &mut self,
         address: u16,
         length: u16,
@@ -400,7 +400,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// The same item to several servos: `(id, data)` with equal data lengths. No reply.
-    pub(crate) fn sync_write(
+    pub fn sync_write(
         &mut self,
         address: u16,
         entries: &[(u8, &[u8])],
@@ -426,7 +426,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// Different items from several servos (one status each, in order).
-    pub(crate) fn bulk_read(
+    pub fn bulk_read(
         &mut self,
         items: &[BulkReadEntry],
     ) -> Result<Vec<Vec<u8>>, DriverError> {
@@ -446,20 +446,20 @@ impl<P: Port> Driver<P> {
     }
 
     /// Different items to several servos. No reply.
-    pub(crate) fn bulk_write(&mut self, items: &[BulkWriteEntry<'_>]) -> Result<(), DriverError> {
+    pub fn bulk_write(&mut self, items: &[BulkWriteEntry<'_>]) -> Result<(), DriverError> {
         self.transact(&Instruction::BulkWrite { entries: items }, Expect::None)?;
         Ok(())
     }
 
     /// Restart `id`. It answers first, then is silent while it boots.
-    pub(crate) fn reboot(&mut self, id: u8) -> Result<(), DriverError> {
+    pub fn reboot(&mut self, id: u8) -> Result<(), DriverError> {
         self.one(&Instruction::Reboot { id }, id, 0)?
             .check_len(0)
             .map(drop)
     }
 
     /// Hardware Error Status(70) of `id`, ignoring the alert bit (which this register explains).
-    pub(crate) fn hardware_error(
+    pub fn hardware_error(
         &mut self,
         id: u8,
     ) -> Result<hrc_core::servo::HardwareError, DriverError> {
@@ -484,7 +484,7 @@ impl<P: Port> Driver<P> {
 
     /// Expected wire bytes of an instruction with `params` parameter bytes (for callers
     /// that budget a control cycle).
-    pub(crate) fn instruction_bytes(params: usize) -> usize {
+    pub fn instruction_bytes(params: usize) -> usize {
         INSTRUCTION_OVERHEAD + params
     }
 }

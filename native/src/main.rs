@@ -1,20 +1,9 @@
 //! `hrc-station`: the station binary. `main` only parses the command line and dispatches to
-//! one module per subcommand; errors become `anyhow` reports here and nowhere deeper.
-
-mod bus_cmd;
-mod classify;
-// The driver and transports are the station's servo API; the CLI reaches only part of it so
-// far (the run loop and tests use the rest).
-#[allow(dead_code)]
-mod driver;
-mod overlay;
-mod samples;
-#[allow(dead_code)]
-mod serial;
-#[allow(dead_code)]
-mod simbus;
+//! one module per subcommand (all in the `hrc_station` library); errors become `anyhow`
+//! reports here and nowhere deeper.
 
 use clap::{Parser, Subcommand};
+use hrc_station::{bus_cmd, classify, samples, simbus};
 use std::process::ExitCode;
 
 /// The hrc-inspect station.

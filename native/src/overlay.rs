@@ -46,7 +46,7 @@ impl Canvas<'_> {
 }
 
 /// Tints skin pixels and draws candidates, contour, palm, wrist and segments into `rgb`.
-pub(crate) fn draw(
+pub fn draw(
     rgb: &mut [u8],
     w: u32,
     h: u32,

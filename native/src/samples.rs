@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 /// Arguments of `samples`.
 #[derive(clap::Args, Debug)]
-pub(crate) struct Args {
+pub struct Args {
     /// Output directory (created).
     #[arg(long)]
     out: PathBuf,
@@ -31,7 +31,7 @@ pub(crate) struct Args {
     seed: u64,
 }
 
-pub(crate) fn difficulty(name: &str) -> Result<Difficulty> {
+pub fn difficulty(name: &str) -> Result<Difficulty> {
     Ok(match name {
         "clean" => Difficulty::Clean,
         "typical" => Difficulty::Typical,
@@ -40,7 +40,7 @@ pub(crate) fn difficulty(name: &str) -> Result<Difficulty> {
     })
 }
 
-pub(crate) fn run(args: Args) -> Result<ExitCode> {
+pub fn run(args: Args) -> Result<ExitCode> {
     let d = difficulty(&args.difficulty)?;
     let dir = args.out.join("images");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -7,18 +7,18 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// USB vendor:product of the U2D2 (FTDI FT232H).
-pub(crate) const U2D2_VID: u16 = 0x0403;
+pub const U2D2_VID: u16 = 0x0403;
 /// USB product ID of the U2D2.
-pub(crate) const U2D2_PID: u16 = 0x6014;
+pub const U2D2_PID: u16 = 0x6014;
 /// Bus speed ROBOTIS software uses for the OpenMANIPULATOR-X.
-pub(crate) const DEFAULT_BAUD: u32 = 1_000_000;
+pub const DEFAULT_BAUD: u32 = 1_000_000;
 /// The FTDI driver's default latency timer, also what dynamixel-sdk assumes.
-pub(crate) const DEFAULT_LATENCY: Duration = Duration::from_millis(16);
+pub const DEFAULT_LATENCY: Duration = Duration::from_millis(16);
 
 /// Why the transport failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub(crate) enum PortError {
+pub enum PortError {
     /// The device could not be opened.
     #[error("cannot open serial port {path}: {reason}")]
     Open {
@@ -37,7 +37,7 @@ pub(crate) enum PortError {
 }
 
 /// A byte pipe to the servo bus.
-pub(crate) trait Port {
+pub trait Port {
     /// Send every byte.
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), PortError>;
     /// Read what has arrived into `buf`, waiting at most until `deadline`. `Ok(0)` means the
@@ -55,7 +55,7 @@ pub(crate) trait Port {
 }
 
 /// Classify an I/O error: hang-up, EIO, ENXIO and ENODEV mean the device is gone.
-pub(crate) fn io_error(path: &str, reason: io::Error) -> PortError {
+pub fn io_error(path: &str, reason: io::Error) -> PortError {
     let gone = matches!(reason.kind(), io::ErrorKind::BrokenPipe | io::ErrorKind::UnexpectedEof)
         || matches!(reason.raw_os_error(), Some(5 | 6 | 19))
         // serialport reports errno as text only ("I/O error" = EIO, from nix's descriptions).
@@ -76,7 +76,7 @@ pub(crate) fn io_error(path: &str, reason: io::Error) -> PortError {
 }
 
 /// A real serial device.
-pub(crate) struct SerialPort {
+pub struct SerialPort {
     port: serialport::TTYPort,
     path: String,
     baud: u32,
@@ -85,7 +85,7 @@ pub(crate) struct SerialPort {
 
 impl SerialPort {
     /// Open `path`, or the first U2D2 when `path` is `None`, at `baud` 8N1.
-    pub(crate) fn open(path: Option<&Path>, baud: u32) -> Result<SerialPort, PortError> {
+    pub fn open(path: Option<&Path>, baud: u32) -> Result<SerialPort, PortError> {
         let path = match path {
             Some(p) => p.to_path_buf(),
             None => find_u2d2()?,
@@ -107,12 +107,12 @@ impl SerialPort {
     }
 
     /// The FTDI latency timer read from sysfs, if the device has one.
-    pub(crate) fn latency_timer(&self) -> Option<Duration> {
+    pub fn latency_timer(&self) -> Option<Duration> {
         self.latency
     }
 
     /// A warning with the fix when the latency timer is above 1 ms.
-    pub(crate) fn latency_warning(&self) -> Option<String> {
+    pub fn latency_warning(&self) -> Option<String> {
         let latency = self.latency?;
         if latency <= Duration::from_millis(1) {
             return None;

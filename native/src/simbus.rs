@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 /// The simulated bus behind the [`Port`] trait: writes are handled at once, replies wait
 /// in a buffer; a read with nothing buffered waits out its deadline, as a silent bus would.
-pub(crate) struct SimPort {
+pub struct SimPort {
     bus: SimBus,
     epoch: Instant,
     pending: Vec<u8>,
@@ -24,7 +24,7 @@ pub(crate) struct SimPort {
 
 impl SimPort {
     /// A simulated bus whose clock starts now.
-    pub(crate) fn new(config: SimConfig) -> SimPort {
+    pub fn new(config: SimConfig) -> SimPort {
         SimPort {
             bus: SimBus::new(config),
             epoch: Instant::now(),
@@ -34,21 +34,21 @@ impl SimPort {
     }
 
     /// Latency margin the driver should use (default 5 ms; nothing here is slow).
-    pub(crate) fn with_margin(mut self, margin: Duration) -> SimPort {
+    pub fn with_margin(mut self, margin: Duration) -> SimPort {
         self.margin = margin;
         self
     }
 
     /// The bus clock now.
-    pub(crate) fn now(&self) -> Millis {
+    pub fn now(&self) -> Millis {
         Millis(u64::try_from(self.epoch.elapsed().as_millis()).unwrap_or(u64::MAX))
     }
 
-    pub(crate) fn bus(&self) -> &SimBus {
+    pub fn bus(&self) -> &SimBus {
         &self.bus
     }
 
-    pub(crate) fn bus_mut(&mut self) -> &mut SimBus {
+    pub fn bus_mut(&mut self) -> &mut SimBus {
         &mut self.bus
     }
 }
@@ -94,7 +94,7 @@ impl Port for SimPort {
 
 /// `hrc-station sim-bus`: simulated XM430-W350 servos on a pseudo-terminal.
 #[derive(Debug, clap::Args)]
-pub(crate) struct SimBusArgs {
+pub struct SimBusArgs {
     /// Serve the bus on a pseudo-terminal and print its path (required: the only transport).
     #[arg(long)]
     pty: bool,
@@ -171,7 +171,7 @@ fn hex(bytes: &[u8]) -> String {
 }
 
 /// Run the pty simulator until SIGINT/SIGTERM.
-pub(crate) fn run(args: SimBusArgs) -> anyhow::Result<()> {
+pub fn run(args: SimBusArgs) -> anyhow::Result<()> {
     if !args.pty {
         bail!("sim-bus needs --pty (a pseudo-terminal is the only transport it serves)");
     }

@@ -2,17 +2,9 @@
 //! dropped bytes, extra garbage, silence, alert bit, wrong ID, disconnect. Each must give
 //! its typed error (or, for recoverable garbage, success) and never a panic.
 
-// The binary crate has no library target; the test compiles its servo modules directly
-// and uses only part of them.
-#[allow(dead_code)]
-#[path = "../src/driver.rs"]
-mod driver;
-#[allow(dead_code)]
-#[path = "../src/serial.rs"]
-mod serial;
-#[allow(dead_code)]
-#[path = "../src/simbus.rs"]
-mod simbus;
+use hrc_station::driver;
+use hrc_station::serial;
+use hrc_station::simbus;
 
 use driver::{Driver, DriverError};
 use hrc_core::servo::control_table::xm430;

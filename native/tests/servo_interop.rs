@@ -1,14 +1,8 @@
 //! The driver against an independent Protocol 2.0 peer: dxl-peer's `sim_servo.py` on a pty
 //! (`../shared/tools/dxl-peer`). Skipped with a notice when shared/ or python3 is absent.
 
-// The binary crate has no library target; the test compiles its servo modules directly
-// and uses only part of them.
-#[allow(dead_code)]
-#[path = "../src/driver.rs"]
-mod driver;
-#[allow(dead_code)]
-#[path = "../src/serial.rs"]
-mod serial;
+use hrc_station::driver;
+use hrc_station::serial;
 mod servo_util;
 
 use driver::{Driver, DriverConfig, DriverError};
