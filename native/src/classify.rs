@@ -236,6 +236,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     );
     // counts[truth][predicted] over finger counts 0..=5 (6 = other).
     let mut confusion = [[0usize; 7]; 7];
+    // pose_confusion[truth][read], index 14 = no pose.
+    let mut pose_confusion = [[0usize; 15]; 15];
+    let mut any_pose_label = false;
     let mut total_ms = 0.0;
     if !args.json {
         writeln!(
@@ -328,6 +331,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
             }
             if let Some(Some(p)) = t.pose {
                 pose.add(obs.pose == Some(p));
+                any_pose_label = true;
+                pose_confusion[p.index()][obs.pose.map_or(14, Pose::index)] += 1;
             }
             if let Some(b) = t.hand_box {
                 located.add(line.hand_box.is_some_and(|h| iou(h, b) >= 0.3));
@@ -368,6 +373,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     "  {t:>3} {}",
                     row.iter().map(|v| format!("{v:>5}")).collect::<String>()
                 )?;
+            }
+        }
+    }
+    if any_pose_label {
+        writeln!(s, "pose confusion (rows: truth, columns: read; - = no pose)")?;
+        let name = |i: usize| Pose::ALL.get(i).map_or("-", |p| p.label());
+        writeln!(s, "      {}", (0..15).map(|c| format!("{:>4}", name(c))).collect::<String>())?;
+        for (t, row) in pose_confusion.iter().enumerate() {
+            if row.iter().any(|&v| v > 0) {
+                writeln!(s, "  {:>3} {}", name(t), row.iter().map(|v| format!("{v:>4}")).collect::<String>())?;
             }
         }
     }
