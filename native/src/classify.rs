@@ -377,12 +377,26 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     if any_pose_label {
-        writeln!(s, "pose confusion (rows: truth, columns: read; - = no pose)")?;
+        writeln!(
+            s,
+            "pose confusion (rows: truth, columns: read; - = no pose)"
+        )?;
         let name = |i: usize| Pose::ALL.get(i).map_or("-", |p| p.label());
-        writeln!(s, "      {}", (0..15).map(|c| format!("{:>4}", name(c))).collect::<String>())?;
+        writeln!(
+            s,
+            "      {}",
+            (0..15)
+                .map(|c| format!("{:>4}", name(c)))
+                .collect::<String>()
+        )?;
         for (t, row) in pose_confusion.iter().enumerate() {
             if row.iter().any(|&v| v > 0) {
-                writeln!(s, "  {:>3} {}", name(t), row.iter().map(|v| format!("{v:>4}")).collect::<String>())?;
+                writeln!(
+                    s,
+                    "  {:>3} {}",
+                    name(t),
+                    row.iter().map(|v| format!("{v:>4}")).collect::<String>()
+                )?;
             }
         }
     }

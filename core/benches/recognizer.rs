@@ -1,0 +1,78 @@
+//! Recogniser cost, single thread: the whole pipeline at 640×480 and 1920×1080 on synthetic
+//! scenes with clutter, and its stages on their own. Inputs are built outside `iter`.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use hrc_core::image::components::{Components, Connectivity};
+use hrc_core::image::distance::{distance_transform_into, DistanceScratch};
+use hrc_core::image::skin::{ChromaGaussian, SkinTable};
+use hrc_core::image::{ImageView, PixelFormat, Plane};
+use hrc_core::pose::Pose;
+use hrc_core::recognizer::Recognizer;
+use hrc_core::synth::{render, Difficulty, SceneSpec};
+
+fn frame(w: u32, h: u32, seed: u64) -> Vec<u8> {
+    let mut buf = Vec::new();
+    render(
+        &SceneSpec::sample(seed, Some(Pose::M5), w, h, Difficulty::Typical),
+        &mut buf,
+    );
+    buf
+}
+
+fn pipeline(c: &mut Criterion) {
+    for (w, h) in [(640u32, 480u32), (1920, 1080)] {
+        let frames: Vec<Vec<u8>> = (0..4).map(|s| frame(w, h, s)).collect();
+        let mut rec = Recognizer::default();
+        let mut i = 0;
+        c.bench_function(&format!("recognizer/process {w}x{h}"), |b| {
+            b.iter(|| {
+                let f = &frames[i % frames.len()];
+                i += 1;
+                let v = ImageView::packed(f, w, h, PixelFormat::Rgb8).unwrap();
+                black_box(rec.process(&v).pose)
+            })
+        });
+    }
+}
+
+fn stages(c: &mut Criterion) {
+    let mut table = SkinTable::default();
+    let models = [
+        ChromaGaussian::PRIOR,
+        ChromaGaussian {
+            mean_cb: 112.0,
+            ..ChromaGaussian::PRIOR
+        },
+    ];
+    let mut k = 0;
+    c.bench_function("stage/skin table build", |b| {
+        b.iter(|| {
+            k += 1;
+            table.build(&models[k % 2], 9.0);
+        })
+    });
+    // A 320×240 mask with a hand-sized blob and speckle, as the working resolution sees it.
+    let mut mask = Plane::default();
+    mask.reset(320, 240, 0u8);
+    for y in 0..240 {
+        for x in 0..320 {
+            let (dx, dy) = (x as f32 - 160.0, y as f32 - 130.0);
+            let blob = dx * dx + dy * dy < 60.0 * 60.0
+                || (dy < 0.0 && (dx as i32).rem_euclid(24) < 9 && dx.abs() < 55.0 && dy > -110.0);
+            let speckle = (x * 7 + y * 13) % 97 == 0;
+            mask.set(x, y, u8::from(blob || speckle));
+        }
+    }
+    let mut comps = Components::default();
+    c.bench_function("stage/label 320x240", |b| {
+        b.iter(|| comps.label(black_box(&mask), Connectivity::Eight))
+    });
+    let mut dist = Plane::default();
+    let mut s = DistanceScratch::default();
+    c.bench_function("stage/distance transform 320x240", |b| {
+        b.iter(|| distance_transform_into(black_box(&mask), &mut dist, &mut s))
+    });
+}
+
+criterion_group!(benches, pipeline, stages);
+criterion_main!(benches);
