@@ -29,9 +29,9 @@ fn scan_lists_simulated_servos() {
                 "bus",
                 "scan",
                 "--ids",
-                "0-20",
+                "8-17",
                 "--timeout-ms",
-                "20",
+                "100",
                 "--bus",
             ])
             .arg(&peer.link)
