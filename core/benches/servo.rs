@@ -10,7 +10,7 @@ use std::time::Duration;
 
 fn sync_write_5(c: &mut Criterion) {
     let goals: Vec<[u8; 4]> = (0..5)
-        .map(|k| (1800 + 100 * k as i32).to_le_bytes())
+        .map(|k: i32| (1800 + 100 * k).to_le_bytes())
         .collect();
     let entries: Vec<SyncWriteEntry<'_>> = goals
         .iter()
