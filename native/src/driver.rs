@@ -3,7 +3,7 @@
 //! Nothing the bus sends can make it panic: every byte goes through `hrc_core`'s decoder.
 
 use crate::serial::{Port, PortError};
-use hrc_core::servo::consts::{BROADCAST_ID, INSTRUCTION_OVERHEAD, STATUS_OVERHEAD};
+use hrc_core::servo::consts::{BROADCAST_ID, STATUS_OVERHEAD};
 use hrc_core::servo::control_table::{xm430, Item};
 use hrc_core::servo::{
     encode, BulkReadEntry, BulkWriteEntry, DecodeError, Decoder, EncodeError, ErrorNumber,
@@ -482,9 +482,56 @@ impl<P: Port> Driver<P> {
         }
     }
 
-    /// Expected wire bytes of an instruction with `params` parameter bytes (for callers
-    /// that budget a control cycle).
-    pub(crate) fn instruction_bytes(params: usize) -> usize {
-        INSTRUCTION_OVERHEAD + params
+    /// Fast Sync Read: the same item from several servos in one chained reply (X430
+    /// firmware >= 45). Cheaper on the wire than [`Driver::sync_read`].
+    pub(crate) fn fast_sync_read(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+    ) -> Result<Vec<Vec<u8>>, DriverError> {
+        let len = usize::from(length);
+        let reply = self.one(
+            &Instruction::FastSyncRead {
+                address,
+                length,
+                ids,
+            },
+            BROADCAST_ID,
+            ids.len() * (4 + len),
+        )?;
+        let packet = hrc_core::servo::StatusPacket {
+            id: reply.id,
+            error: reply.error,
+            params: &reply.params,
+        };
+        // What the exchange was allowed, for the error of a servo missing from the reply.
+        let timeout = self
+            .config
+            .timeout(10 + 4 + ids.len(), 11 + ids.len() * (4 + len), 1);
+        let mut out = Vec::with_capacity(ids.len());
+        let mut parts = packet.fast_read_entries(std::iter::repeat(len));
+        for &id in ids {
+            let part = match parts.next() {
+                Some(Ok(p)) => p,
+                // The reply ended early: this servo (and the rest) did not answer.
+                Some(Err(_)) | None => return Err(DriverError::Timeout { id, timeout }),
+            };
+            if part.id != id {
+                return Err(DriverError::WrongId {
+                    expected: id,
+                    actual: part.id,
+                });
+            }
+            out.push(
+                RawStatus {
+                    id,
+                    error: part.error,
+                    params: part.data.to_vec(),
+                }
+                .check_len(len)?,
+            );
+        }
+        Ok(out)
     }
 }

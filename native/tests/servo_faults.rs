@@ -178,6 +178,13 @@ fn clean_bus_round_trips() {
         .expect("sync write");
     let got = d.sync_read(116, 4, &[12, 13]).expect("sync read");
     assert_eq!(got, vec![goal.to_vec(), goal.to_vec()]);
+    let fast = d
+        .fast_sync_read(116, 4, &[12, 13, 11])
+        .expect("fast sync read");
+    assert_eq!(
+        fast,
+        vec![goal.to_vec(), goal.to_vec(), 0i32.to_le_bytes().to_vec()]
+    );
     d.bulk_write(&[
         BulkWriteEntry {
             id: 14,
@@ -249,6 +256,11 @@ fn missing_id_times_out() {
     assert!(matches!(
         d.sync_read(132, 4, &[11, 3, 12]),
         Err(DriverError::Timeout { id: 3, .. })
+    ));
+    // A fast reply without the missing servo's part.
+    assert!(matches!(
+        d.fast_sync_read(132, 4, &[11, 12, 4]),
+        Err(DriverError::Timeout { id: 4, .. })
     ));
     d.ping(11).expect("bus fine afterwards");
 }

@@ -119,6 +119,13 @@ fn ping_read_write_sync_bulk_reboot_missing() {
     d.sync_write(116, &entries).expect("sync write");
     let reached = wait_positions(&mut d, &ids, &goals);
     assert_eq!(reached, goals);
+    let fast: Vec<i32> = d
+        .fast_sync_read(132, 4, &ids)
+        .expect("fast sync read")
+        .iter()
+        .map(|b| xm430::PRESENT_POSITION.decode(b))
+        .collect();
+    assert_eq!(fast, goals);
 
     // Bulk read of mixed items.
     let got = d
