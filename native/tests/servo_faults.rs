@@ -285,11 +285,17 @@ fn dropped_bytes_time_out() {
         d.read(11, 132, 4),
         Err(DriverError::Timeout { id: 11, .. })
     ));
-    // A byte lost in the middle: LEN no longer matches, the CRC check fails.
+    // A byte lost in the middle: the frame its LEN announces never completes.
     set_fault(&mut d, Fault::DropAt(9));
     assert!(matches!(
         d.read(11, 132, 4),
-        Err(DriverError::Crc { .. } | DriverError::Timeout { .. })
+        Err(DriverError::Timeout { id: 11, .. })
+    ));
+    // A bit flipped in the ID byte: the CRC check catches it.
+    set_fault(&mut d, Fault::Mangle(vec![(4, 0x01)]));
+    assert!(matches!(
+        d.read(11, 132, 4),
+        Err(DriverError::Crc { id: 10, .. })
     ));
     set_fault(&mut d, Fault::None);
     assert_eq!(

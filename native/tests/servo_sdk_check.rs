@@ -6,6 +6,11 @@ mod servo_util;
 
 use servo_util::{dxl_peer, have_sdk, temp_link, Peer};
 use std::process::Command;
+use std::sync::Mutex;
+
+/// The SDK busy-polls its port (one core each); two checkers at once on the 2-core CI
+/// machine starve the simulators past the SDK's timeouts, so the runs take turns.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// Run the checker with `args` against a fresh `sim-bus` started with `sim_args`; returns
 /// its final "N passed, M failed" line after asserting every check passed.
@@ -14,6 +19,9 @@ fn check(sim_args: &[&str], args: &[&str]) -> Option<String> {
     if !have_sdk() {
         return None;
     }
+    let _turn = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let link = temp_link("simbus");
     let mut sim = Command::new(env!("CARGO_BIN_EXE_hrc-station"));
     sim.args(["sim-bus", "--pty", "--link"])
