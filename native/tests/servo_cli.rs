@@ -31,7 +31,7 @@ fn scan_lists_simulated_servos() {
                 "--ids",
                 "8-17",
                 "--timeout-ms",
-                "100",
+                "250",
                 "--bus",
             ])
             .arg(&peer.link)

@@ -24,6 +24,10 @@ use simbus::SimPort;
 use std::io;
 use std::time::{Duration, Instant};
 
+/// Reboot silence: long, so "silent while rebooting" holds even if this thread is
+/// descheduled for a while on a loaded machine.
+const REBOOT_MS: u64 = 400;
+
 /// What to do to the next reply.
 #[derive(Debug, Clone, PartialEq)]
 enum Fault {
@@ -56,7 +60,11 @@ struct FaultyPort {
 impl FaultyPort {
     fn new() -> FaultyPort {
         FaultyPort {
-            inner: SimPort::new(SimConfig::default()).with_margin(Duration::from_millis(3)),
+            inner: SimPort::new(SimConfig {
+                reboot_ms: REBOOT_MS,
+                ..SimConfig::default()
+            })
+            .with_margin(Duration::from_millis(3)),
             fault: Fault::None,
             pending: Vec::new(),
         }
@@ -218,7 +226,7 @@ fn clean_bus_round_trips() {
         matches!(d.ping(12), Err(DriverError::Timeout { id: 12, .. })),
         "silent while rebooting"
     );
-    std::thread::sleep(Duration::from_millis(110));
+    std::thread::sleep(Duration::from_millis(REBOOT_MS + 20));
     d.ping(12).expect("back after reboot");
 }
 
@@ -369,7 +377,7 @@ fn alert_bit() {
         |e| assert!(matches!(e, DriverError::Alert { id: 13 })),
         |()| panic!("alert on reboot status"),
     );
-    std::thread::sleep(Duration::from_millis(110));
+    std::thread::sleep(Duration::from_millis(REBOOT_MS + 20));
     d.ping(13).expect("clean after reboot");
 }
 

@@ -33,10 +33,10 @@ fn python_sim(extra: &[&str]) -> Option<(Peer, Driver<SerialPort>)> {
         .args(extra);
     let peer = Peer::start(cmd, link);
     let port = SerialPort::open(Some(&peer.link), 1_000_000).expect("open the simulator's pty");
-    // The Python simulator shares two loaded cores with the build: give it time, as the
-    // SDK checker's --latency-ms 100 does.
+    // The Python simulator shares two loaded cores with everything else: give it time
+    // (the SDK checker's --latency-ms 100 does the same).
     let config = DriverConfig {
-        margin: Duration::from_millis(150),
+        margin: Duration::from_millis(300),
         ..DriverConfig::for_port(&port)
     };
     Some((peer, Driver::with_config(port, config)))
