@@ -545,7 +545,7 @@ impl SimServo {
         let goal =
             f64::from(self.get(&xm430::GOAL_POSITION)) - f64::from(self.get(&xm430::HOMING_OFFSET));
         let err = goal - self.pos;
-        if err.abs() <= 0.5 && self.vel.abs() < 1e-9 {
+        if libm::fabs(err) <= 0.5 && libm::fabs(self.vel) < 1e-9 {
             self.pos = goal;
             self.vel = 0.0;
             return;
@@ -560,7 +560,7 @@ impl SimServo {
         let amax = f64::from(pa) * PULSES_PER_MS2_PER_ACC_UNIT;
         if pa > 0 {
             // Braking distance v²/2a must not exceed the remaining error.
-            vmax = vmax.min(libm::sqrt(2.0 * amax * err.abs()));
+            vmax = vmax.min(libm::sqrt(2.0 * amax * libm::fabs(err)));
         }
         let target = if err > 0.0 { vmax } else { -vmax };
         self.vel = if pa > 0 {
@@ -569,7 +569,7 @@ impl SimServo {
             target
         };
         let step = self.vel;
-        if step.abs() >= err.abs() && (step > 0.0) == (err > 0.0) {
+        if libm::fabs(step) >= libm::fabs(err) && (step > 0.0) == (err > 0.0) {
             self.pos = goal;
             self.vel = 0.0;
         } else {
