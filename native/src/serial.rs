@@ -113,20 +113,23 @@ impl SerialPort {
 
     /// A warning with the fix when the latency timer is above 1 ms.
     pub(crate) fn latency_warning(&self) -> Option<String> {
-        let latency = self.latency?;
-        if latency <= Duration::from_millis(1) {
-            return None;
-        }
         let tty = tty_name(Path::new(&self.path)).unwrap_or_else(|| "ttyUSB0".into());
-        Some(format!(
-            "warning: {} has a USB latency timer of {} ms, so every servo round trip takes about \
-             that long. Fix now: echo 1 | sudo tee /sys/bus/usb-serial/devices/{tty}/latency_timer\n\
-             Fix for good, as a udev rule (e.g. /etc/udev/rules.d/99-u2d2.rules):\n  \
-             KERNEL==\"ttyUSB*\", DRIVERS==\"ftdi_sio\", MODE=\"0666\", ATTR{{device/latency_timer}}=\"1\"",
-            self.path,
-            latency.as_millis()
-        ))
+        latency_warning(&self.path, &tty, self.latency?)
     }
+}
+
+/// The warning for a USB serial adapter whose latency timer holds replies back.
+fn latency_warning(path: &str, tty: &str, latency: Duration) -> Option<String> {
+    if latency <= Duration::from_millis(1) {
+        return None;
+    }
+    Some(format!(
+        "warning: {path} has a USB latency timer of {} ms, so every servo round trip takes about \
+         that long. Fix now: echo 1 | sudo tee /sys/bus/usb-serial/devices/{tty}/latency_timer\n\
+         Fix for good, as a udev rule (e.g. /etc/udev/rules.d/99-u2d2.rules):\n  \
+         KERNEL==\"ttyUSB*\", DRIVERS==\"ftdi_sio\", MODE=\"0666\", ATTR{{device/latency_timer}}=\"1\"",
+        latency.as_millis()
+    ))
 }
 
 fn tty_name(path: &Path) -> Option<String> {
@@ -210,5 +213,41 @@ impl Port for SerialPort {
 
     fn name(&self) -> String {
         self.path.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latency_warning_names_the_fix() {
+        let w = latency_warning("/dev/ttyUSB0", "ttyUSB0", DEFAULT_LATENCY).unwrap_or_default();
+        assert!(w.contains("16 ms"), "{w}");
+        assert!(
+            w.contains("echo 1 | sudo tee /sys/bus/usb-serial/devices/ttyUSB0/latency_timer"),
+            "{w}"
+        );
+        assert!(w.contains("ATTR{device/latency_timer}=\"1\""), "{w}");
+        assert_eq!(
+            latency_warning("/dev/ttyUSB0", "ttyUSB0", Duration::from_millis(1)),
+            None
+        );
+    }
+
+    #[test]
+    fn io_errors_are_classified() {
+        assert!(matches!(
+            io_error("p", io::Error::from_raw_os_error(5)),
+            PortError::Disconnected { .. }
+        ));
+        assert!(matches!(
+            io_error("p", io::Error::other("I/O error")),
+            PortError::Disconnected { .. }
+        ));
+        assert!(matches!(
+            io_error("p", io::Error::from_raw_os_error(13)),
+            PortError::Io { .. }
+        ));
     }
 }
