@@ -272,12 +272,20 @@ pub(crate) fn run(args: SimBusArgs) -> anyhow::Result<()> {
         };
         let rx = &buf[..n];
         if args.verbose {
-            eprintln!("sim-bus: rx {}", hex(rx));
+            eprintln!(
+                "sim-bus: {:>9.3} ms rx {}",
+                epoch.elapsed().as_secs_f64() * 1e3,
+                hex(rx)
+            );
         }
         bus.handle(now, rx, &mut tx);
         if !tx.is_empty() {
             if args.verbose {
-                eprintln!("sim-bus: tx {}", hex(&tx));
+                eprintln!(
+                    "sim-bus: {:>9.3} ms tx {}",
+                    epoch.elapsed().as_secs_f64() * 1e3,
+                    hex(&tx)
+                );
             }
             if let Err(e) = master.write_all(&tx) {
                 break Err(anyhow::Error::from(e).context("writing to the pty"));
