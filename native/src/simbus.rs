@@ -117,6 +117,9 @@ pub(crate) struct SimBusArgs {
     /// Silent time after Reboot, ms.
     #[arg(long, default_value_t = 100)]
     reboot_ms: u64,
+    /// Start the last ID in current-based position mode (5), like the OpenMANIPULATOR-X gripper.
+    #[arg(long)]
+    gripper_preset: bool,
     /// Log every packet (hex) to stderr.
     #[arg(long)]
     verbose: bool,

@@ -630,3 +630,18 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn configured_operating_mode_and_model() {
+    let mut cfg = SimConfig::default();
+    if let Some(g) = cfg.servos.last_mut() {
+        g.operating_mode = 5;
+        g.start_position = 1000;
+    }
+    let mut bus = SimBus::new(cfg);
+    assert_eq!(read(&mut bus, 0, 15, &xm430::OPERATING_MODE), 5);
+    assert_eq!(read(&mut bus, 0, 15, &xm430::PRESENT_POSITION), 1000);
+    assert_eq!(read(&mut bus, 0, 14, &xm430::OPERATING_MODE), 3);
+    // Mode 5 is multi-turn: goals beyond 0..4095 are accepted.
+    assert_eq!(write(&mut bus, 0, 15, 116, &5000i32.to_le_bytes()), 0);
+}
