@@ -3,7 +3,7 @@
 //! Nothing the bus sends can make it panic: every byte goes through `hrc_core`'s decoder.
 
 use crate::serial::{Port, PortError};
-use hrc_core::servo::consts::{BROADCAST_ID, INSTRUCTION_OVERHEAD, STATUS_OVERHEAD};
+use hrc_core::servo::consts::{BROADCAST_ID, STATUS_OVERHEAD};
 use hrc_core::servo::control_table::{xm430, Item};
 use hrc_core::servo::{
     encode, BulkReadEntry, BulkWriteEntry, DecodeError, Decoder, EncodeError, ErrorNumber,
@@ -341,7 +341,12 @@ impl<P: Port> Driver<P> {
     }
 
     /// `length` bytes at `address` of servo `id`.
-    pub fn read(&mut self, id: u8, address: u16, length: u16) -> Result<Vec<u8>, DriverError> {
+    pub fn read(
+        &mut self,
+        id: u8,
+        address: u16,
+        length: u16,
+    ) -> Result<Vec<u8>, DriverError> {
         self.read_status(id, address, length)?
             .check_len(usize::from(length))
     }
@@ -362,7 +367,12 @@ impl<P: Port> Driver<P> {
     }
 
     /// Write one control table item.
-    pub fn write_item(&mut self, id: u8, item: &Item, value: i32) -> Result<(), DriverError> {
+    pub fn write_item(
+        &mut self,
+        id: u8,
+        item: &Item,
+        value: i32,
+    ) -> Result<(), DriverError> {
         let (bytes, n) = item.encode(value);
         self.write(id, item.address, bytes.get(..n).unwrap_or_default())
     }
@@ -390,7 +400,11 @@ impl<P: Port> Driver<P> {
     }
 
     /// The same item to several servos: `(id, data)` with equal data lengths. No reply.
-    pub fn sync_write(&mut self, address: u16, entries: &[(u8, &[u8])]) -> Result<(), DriverError> {
+    pub fn sync_write(
+        &mut self,
+        address: u16,
+        entries: &[(u8, &[u8])],
+    ) -> Result<(), DriverError> {
         let length = entries.first().map_or(0, |(_, d)| d.len());
         let length = u16::try_from(length).map_err(|_| EncodeError::TooLong {
             len: length,
@@ -412,7 +426,10 @@ impl<P: Port> Driver<P> {
     }
 
     /// Different items from several servos (one status each, in order).
-    pub fn bulk_read(&mut self, items: &[BulkReadEntry]) -> Result<Vec<Vec<u8>>, DriverError> {
+    pub fn bulk_read(
+        &mut self,
+        items: &[BulkReadEntry],
+    ) -> Result<Vec<Vec<u8>>, DriverError> {
         let want: Vec<(u8, usize)> = items
             .iter()
             .map(|e| (e.id, usize::from(e.length)))
@@ -465,9 +482,56 @@ impl<P: Port> Driver<P> {
         }
     }
 
-    /// Expected wire bytes of an instruction with `params` parameter bytes (for callers
-    /// that budget a control cycle).
-    pub fn instruction_bytes(params: usize) -> usize {
-        INSTRUCTION_OVERHEAD + params
+    /// Fast Sync Read: the same item from several servos in one chained reply (X430
+    /// firmware >= 45). Cheaper on the wire than [`Driver::sync_read`].
+    pub fn fast_sync_read(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+    ) -> Result<Vec<Vec<u8>>, DriverError> {
+        let len = usize::from(length);
+        let reply = self.one(
+            &Instruction::FastSyncRead {
+                address,
+                length,
+                ids,
+            },
+            BROADCAST_ID,
+            ids.len() * (4 + len),
+        )?;
+        let packet = hrc_core::servo::StatusPacket {
+            id: reply.id,
+            error: reply.error,
+            params: &reply.params,
+        };
+        // What the exchange was allowed, for the error of a servo missing from the reply.
+        let timeout = self
+            .config
+            .timeout(10 + 4 + ids.len(), 11 + ids.len() * (4 + len), 1);
+        let mut out = Vec::with_capacity(ids.len());
+        let mut parts = packet.fast_read_entries(std::iter::repeat(len));
+        for &id in ids {
+            let part = match parts.next() {
+                Some(Ok(p)) => p,
+                // The reply ended early: this servo (and the rest) did not answer.
+                Some(Err(_)) | None => return Err(DriverError::Timeout { id, timeout }),
+            };
+            if part.id != id {
+                return Err(DriverError::WrongId {
+                    expected: id,
+                    actual: part.id,
+                });
+            }
+            out.push(
+                RawStatus {
+                    id,
+                    error: part.error,
+                    params: part.data.to_vec(),
+                }
+                .check_len(len)?,
+            );
+        }
+        Ok(out)
     }
 }

@@ -117,6 +117,9 @@ pub struct SimBusArgs {
     /// Silent time after Reboot, ms.
     #[arg(long, default_value_t = 100)]
     reboot_ms: u64,
+    /// Start the last ID in current-based position mode (5), like the OpenMANIPULATOR-X gripper.
+    #[arg(long)]
+    gripper_preset: bool,
     /// Log every packet (hex) to stderr.
     #[arg(long)]
     verbose: bool,
@@ -272,12 +275,20 @@ pub fn run(args: SimBusArgs) -> anyhow::Result<()> {
         };
         let rx = &buf[..n];
         if args.verbose {
-            eprintln!("sim-bus: rx {}", hex(rx));
+            eprintln!(
+                "sim-bus: {:>9.3} ms rx {}",
+                epoch.elapsed().as_secs_f64() * 1e3,
+                hex(rx)
+            );
         }
         bus.handle(now, rx, &mut tx);
         if !tx.is_empty() {
             if args.verbose {
-                eprintln!("sim-bus: tx {}", hex(&tx));
+                eprintln!(
+                    "sim-bus: {:>9.3} ms tx {}",
+                    epoch.elapsed().as_secs_f64() * 1e3,
+                    hex(&tx)
+                );
             }
             if let Err(e) = master.write_all(&tx) {
                 break Err(anyhow::Error::from(e).context("writing to the pty"));

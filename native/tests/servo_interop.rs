@@ -27,10 +27,10 @@ fn python_sim(extra: &[&str]) -> Option<(Peer, Driver<SerialPort>)> {
         .args(extra);
     let peer = Peer::start(cmd, link);
     let port = SerialPort::open(Some(&peer.link), 1_000_000).expect("open the simulator's pty");
-    // The Python simulator shares two loaded cores with the build: give it time, as the
-    // SDK checker's --latency-ms 100 does.
+    // The Python simulator shares two loaded cores with everything else: give it time
+    // (the SDK checker's --latency-ms 100 does the same).
     let config = DriverConfig {
-        margin: Duration::from_millis(150),
+        margin: Duration::from_millis(300),
         ..DriverConfig::for_port(&port)
     };
     Some((peer, Driver::with_config(port, config)))
@@ -113,6 +113,13 @@ fn ping_read_write_sync_bulk_reboot_missing() {
     d.sync_write(116, &entries).expect("sync write");
     let reached = wait_positions(&mut d, &ids, &goals);
     assert_eq!(reached, goals);
+    let fast: Vec<i32> = d
+        .fast_sync_read(132, 4, &ids)
+        .expect("fast sync read")
+        .iter()
+        .map(|b| xm430::PRESENT_POSITION.decode(b))
+        .collect();
+    assert_eq!(fast, goals);
 
     // Bulk read of mixed items.
     let got = d
