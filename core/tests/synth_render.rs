@@ -278,7 +278,7 @@ fn golden_fingerprints() {
             fnv1a(&out)
         })
         .collect();
-    let want: [u64; 3] = [0x031e700329d1b06b, 0x1ec845071544d598, 0x0ff89b3dac289140];
+    let want: [u64; 3] = [0xd16a08d391532f81, 0x73b6638c9a7e99c6, 0x404dfba5079420d3];
     assert_eq!(got, want, "frame fingerprints changed: {got:#018x?}");
 }
 

@@ -5,6 +5,7 @@
 use alloc::vec::Vec;
 
 use super::raster::{coverage, pixel_range, soft_exp_neg, Canvas};
+use super::scene::value_noise;
 use super::sdf::{
     box_contains, box_grow, box_union, circle_box, v2, Bbox, RoundPoly, Taper, EMPTY_BOX, V2,
 };
@@ -347,6 +348,7 @@ impl HandModel {
         skin: Rgb,
         hp: &HandParams,
         light_deg: f32,
+        texture_seed: u64,
         mut mask: Option<&mut [f32]>,
     ) {
         if self.len.is_nan() || self.len <= 0.5 {
@@ -468,6 +470,16 @@ impl HandModel {
                         let mut shade = 1.0 - 0.24 * soft_exp_neg(depth / edge_w);
                         let rel = p.sub(self.centre);
                         shade *= 1.0 + 0.12 * (rel.dot(light) / len).clamp(-1.0, 1.0);
+                        // Skin is not flat: faint mottling at two scales.
+                        let inv_cell = 1.0 / (0.08 * len);
+                        shade *= 1.0
+                            + 0.07 * value_noise(p.x * inv_cell, p.y * inv_cell, texture_seed)
+                            + 0.04
+                                * value_noise(
+                                    p.x * inv_cell * 3.7,
+                                    p.y * inv_cell * 3.7,
+                                    texture_seed ^ 1,
+                                );
                         let mut cr = fold_line;
                         // Joint creases across the extended fingers.
                         for (i, (f, t)) in self.fingers.iter().enumerate() {

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::pose::{finger, Pose};
 
-pub use scene::{Arm, Block, Clutter, OtherHand, Person, Wall};
+pub use scene::{Arm, Block, Brick, Clutter, OtherHand, Person, Wall};
 
 /// The largest width or height [`render`] produces; larger requests are clamped to it.
 pub const MAX_DIM: u32 = 4096;
@@ -217,9 +217,12 @@ pub struct SceneSpec {
     pub blur_px: f32,
     /// Sensor noise, standard deviation in 8-bit levels.
     pub noise_sigma: f32,
+    /// Camera-style YUYV 4:2:2: the colour (not the brightness) of each horizontal pixel
+    /// pair is averaged, which smears skin-colour edges as real webcams do.
+    pub chroma_subsample: bool,
     /// What is behind the hand.
     pub clutter: Clutter,
-    /// Seed of the sensor-noise stream.
+    /// Seed of the sensor-noise stream and the skin texture.
     pub seed: u64,
     /// Finger directions and proportions.
     pub hand: HandParams,
@@ -324,9 +327,13 @@ fn render_inner(spec: &SceneSpec, out: &mut Vec<u8>, mask: Option<&mut Vec<u8>>)
         spec.skin,
         &spec.hand,
         spec.light.gradient_dir_deg,
+        spec.seed,
         mask_f.as_deref_mut(),
     );
     canvas.blur(spec.blur_px);
+    if spec.chroma_subsample {
+        canvas.chroma_422();
+    }
     let mut rng = rng::SplitMix64::new(spec.seed ^ 0x6E01_5E00_D15E_A5E5);
     canvas.finish(&spec.light, spec.noise_sigma, &mut rng, out);
     if let (Some(m), Some(mf)) = (mask, mask_f) {

@@ -200,6 +200,34 @@ impl Canvas {
         }
     }
 
+    /// Average the chroma (BT.601 Cb, Cr) of each horizontal pixel pair, keeping each
+    /// pixel's luma: what a YUYV 4:2:2 camera stream does to colour edges.
+    pub(crate) fn chroma_422(&mut self) {
+        if self.w == 0 {
+            return;
+        }
+        // Pairs never straddle rows; an odd last pixel keeps its own colour.
+        for pair in self
+            .px
+            .chunks_exact_mut(self.w * 3)
+            .flat_map(|row| row.chunks_exact_mut(6))
+        {
+            let y0 = 0.299 * pair[0] + 0.587 * pair[1] + 0.114 * pair[2];
+            let y1 = 0.299 * pair[3] + 0.587 * pair[4] + 0.114 * pair[5];
+            // Mean of (B − Y) and (R − Y) over the pair, then rebuilt around each luma.
+            let db = ((pair[2] - y0) + (pair[5] - y1)) * 0.5;
+            let dr = ((pair[0] - y0) + (pair[3] - y1)) * 0.5;
+            for (k, y) in [(0usize, y0), (3, y1)] {
+                let r = y + dr;
+                let b = y + db;
+                let g = (y - 0.299 * r - 0.114 * b) / 0.587;
+                pair[k] = r;
+                pair[k + 1] = g;
+                pair[k + 2] = b;
+            }
+        }
+    }
+
     /// Light the frame (level × colour cast × a linear gradient across the frame × a soft
     /// vignette; smooth, so applying it after the blur is equivalent), add sensor noise (a
     /// shared luminance part and a per-channel part, `sigma` in 8-bit levels) and quantise

@@ -25,6 +25,69 @@ pub struct Wall {
     pub right_bottom: Rgb,
     /// The corner's x position in pixels (beyond the frame = one wall).
     pub corner_x: f32,
+    /// Brickwork on the left wall (the whole wall without a corner), if any.
+    pub brick: Option<Brick>,
+}
+
+/// A brick pattern: running bond, each brick's brightness varied, mortar lines between.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Brick {
+    /// Brick width in pixels.
+    pub width_px: f32,
+    /// Brick height (course) in pixels.
+    pub height_px: f32,
+    /// Mortar line thickness in pixels.
+    pub mortar_px: f32,
+    /// Mortar colour.
+    pub mortar: Rgb,
+    /// Relative brightness spread between bricks.
+    pub variation: f32,
+    /// Seed of the per-brick variation.
+    pub seed: u64,
+}
+
+/// A value in [0, 1) from two lattice coordinates and a seed (integer mixing only).
+pub(crate) fn hash2(a: i64, b: i64, seed: u64) -> f32 {
+    let mut z = seed
+        ^ (a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    ((z >> 40) as u32) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Smooth value noise in about [−0.5, 0.5] with unit lattice spacing (bilinear with a
+/// smoothstep, lattice values from [`hash2`]).
+pub(crate) fn value_noise(x: f32, y: f32, seed: u64) -> f32 {
+    let (fx, fy) = (libm::floorf(x), libm::floorf(y));
+    let (tx, ty) = (x - fx, y - fy);
+    let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+    let (ix, iy) = (fx as i64, fy as i64);
+    let a = hash2(ix, iy, seed);
+    let b = hash2(ix + 1, iy, seed);
+    let c = hash2(ix, iy + 1, seed);
+    let d = hash2(ix + 1, iy + 1, seed);
+    let top = a + (b - a) * sx;
+    let bottom = c + (d - c) * sx;
+    top + (bottom - top) * sy - 0.5
+}
+
+/// Brick shading at `(x, y)`: (mortar coverage, brick brightness factor).
+fn brick_at(b: &Brick, x: f32, y: f32) -> (f32, f32) {
+    let bh = b.height_px.max(2.0);
+    let bw = b.width_px.max(2.0);
+    let row = libm::floorf(y / bh);
+    // Running bond: every other course is shifted by half a brick.
+    let shift = if (row as i64) & 1 == 1 { bw * 0.5 } else { 0.0 };
+    let col = libm::floorf((x + shift) / bw);
+    let ly = y - row * bh;
+    let lx = x + shift - col * bw;
+    let half = b.mortar_px.max(0.0) * 0.5;
+    let edge = ly.min(bh - ly).min(lx.min(bw - lx));
+    let mortar = coverage(edge - half);
+    let v = hash2(row as i64, col as i64, b.seed) - 0.5;
+    (mortar, 1.0 + b.variation.clamp(0.0, 1.0) * v)
 }
 
 /// A rectangular thing in the room: a door, a door frame, a window, a shelf, a desk.
@@ -125,6 +188,7 @@ impl Clutter {
                 right_top: c,
                 right_bottom: c,
                 corner_x: f32::MAX,
+                brick: None,
             },
             blocks: Vec::new(),
             other_hands: Vec::new(),
@@ -166,7 +230,14 @@ pub(crate) fn draw_clutter(c: &mut Canvas, cl: &Clutter) {
             tilt_deg: o.tilt_deg,
             params: &o.hand,
         });
-        m.draw(c, o.skin, &o.hand, 0.0, None);
+        m.draw(
+            c,
+            o.skin,
+            &o.hand,
+            0.0,
+            o.hand_len_px.to_bits().into(),
+            None,
+        );
     }
     for a in &cl.arms {
         draw_arm(c, a);
@@ -191,7 +262,12 @@ fn draw_wall(c: &mut Canvas, w: &Wall) {
         for x in 0..c.w {
             // A one-pixel soft corner.
             let a = coverage(w.corner_x - (x as f32 + 0.5));
-            let col = lerp3(l, r, 1.0 - a);
+            let mut left = l;
+            if let Some(b) = &w.brick {
+                let (m, k) = brick_at(b, x as f32 + 0.5, y as f32 + 0.5);
+                left = lerp3(mul3(l, k), b.mortar.f(), m);
+            }
+            let col = lerp3(left, r, 1.0 - a);
             let i = (y * c.w + x) * 3;
             if let Some(p) = c.px.get_mut(i..i + 3) {
                 p.copy_from_slice(&col);
@@ -435,6 +511,13 @@ const WOOD: [[u8; 3]; 5] = [
     [205, 165, 118],
     [96, 64, 44],
 ];
+const BRICKS: [[u8; 3]; 5] = [
+    [204, 174, 132],
+    [188, 150, 108],
+    [172, 112, 82],
+    [214, 190, 150],
+    [150, 84, 62],
+];
 const FURNITURE: [[u8; 3]; 6] = [
     [60, 60, 64],
     [235, 235, 235],
@@ -545,6 +628,7 @@ fn theta_max(pose: Option<Pose>, hp: &HandParams) -> f32 {
         light: Lighting::default(),
         blur_px: 0.0,
         noise_sigma: 0.0,
+        chroma_subsample: false,
         clutter: Clutter::plain(Rgb::new(0, 0, 0)),
         seed: 0,
         hand: hp.clone(),
@@ -762,6 +846,11 @@ pub(crate) fn sample(
     let res = (short / 240.0).clamp(0.5, 4.0);
     let blur_px = rl.range(blur.0, blur.1) * libm::sqrtf(res);
     let noise_sigma = rl.range(noise.0, noise.1);
+    let chroma_subsample = match d {
+        Difficulty::Clean => false,
+        Difficulty::Typical => rl.chance(0.5),
+        Difficulty::Hard => rl.chance(0.8),
+    };
 
     // --- clutter
     let clutter = sample_clutter(&mut rc, d, w, h, len, &hand_box, wrist, arm_end, skin);
@@ -778,6 +867,7 @@ pub(crate) fn sample(
         light,
         blur_px,
         noise_sigma,
+        chroma_subsample,
         clutter,
         seed,
         hand: hp,
@@ -839,6 +929,34 @@ fn sample_clutter(
     } else {
         (lt, lb, f32::MAX)
     };
+    // Brickwork (the webcam scenes have beige brick walls): tan, buff or red bricks.
+    let brick_p = match d {
+        Difficulty::Clean => 0.0,
+        Difficulty::Typical => 0.2,
+        Difficulty::Hard => 0.35,
+    };
+    let (mut lt, mut lb) = (lt, lb);
+    let brick = if r.chance(brick_p) {
+        let c = pick_j(r, &BRICKS, 0.08);
+        lt = c;
+        lb = jitter(r, c, shade_k);
+        let bw = r.range(0.06, 0.16) * wf.max(hf);
+        Some(Brick {
+            width_px: bw,
+            height_px: bw * r.range(0.3, 0.4),
+            mortar_px: (bw * r.range(0.03, 0.07)).max(0.6),
+            mortar: jitter(r, Rgb::new(196, 188, 172), 0.08),
+            variation: r.range(0.08, 0.25),
+            seed: r.next_u64(),
+        })
+    } else {
+        None
+    };
+    let (rt, rb) = if corner_x == f32::MAX {
+        (lt, lb)
+    } else {
+        (rt, rb)
+    };
     let mut cl = Clutter {
         wall: Wall {
             left_top: lt,
@@ -846,6 +964,7 @@ fn sample_clutter(
             right_top: rt,
             right_bottom: rb,
             corner_x,
+            brick,
         },
         blocks: Vec::new(),
         other_hands: Vec::new(),
