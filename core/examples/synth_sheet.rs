@@ -177,33 +177,39 @@ fn main() -> std::io::Result<()> {
             }
         }
     }
-    // Timing of the frame size the brief names, over a fixed batch of sampled scenes.
-    let mut t320 = std::time::Duration::ZERO;
-    let n = 300u32;
-    let mut cpu_total = Some(0u64);
-    for i in 0..n {
-        let p = poses[(i as usize) % poses.len()];
-        let d = diffs[(i as usize) % 3].0;
-        let spec = SceneSpec::sample(u64::from(i) + 77, p, 320, 240, d);
-        let c0 = cpu_ns();
-        let t0 = Instant::now();
-        let _ = render(&spec, &mut buf);
-        t320 += t0.elapsed();
-        cpu_total = match (cpu_total, c0, cpu_ns()) {
-            (Some(t), Some(a), Some(b)) => Some(t + (b - a)),
-            _ => None,
-        };
-    }
-    let cpu = cpu_total.map_or(String::new(), |t| {
-        format!(", {:.2} ms CPU", t as f64 / 1e6 / f64::from(n))
-    });
     let mut f = std::fs::File::create(&out)?;
     write!(f, "P6\n{sw} {sh}\n255\n")?;
     f.write_all(&sheet)?;
     println!(
-        "wrote {out} ({sw}x{sh}); sheet tiles {tw}x{th}: {:.2} ms/frame; 320x240: {:.2} ms/frame wall{cpu} over {n} frames",
-        total.as_secs_f64() * 1000.0 / f64::from(frames),
-        t320.as_secs_f64() * 1000.0 / f64::from(n)
+        "wrote {out} ({sw}x{sh}); sheet tiles {tw}x{th}: {:.2} ms/frame wall",
+        total.as_secs_f64() * 1000.0 / f64::from(frames)
     );
+    // Render time at 320×240 per difficulty over a fixed batch of sampled scenes (sampling
+    // itself is not timed). Wall time suffers from other processes on shared cores; the CPU
+    // time of this thread does not.
+    let n = 150u32;
+    for (d, dname) in diffs {
+        let mut wall = std::time::Duration::ZERO;
+        let mut cpu = Some(0u64);
+        for i in 0..n {
+            let p = poses[(i as usize) % poses.len()];
+            let spec = SceneSpec::sample(u64::from(i) + 77, p, 320, 240, d);
+            let c0 = cpu_ns();
+            let t0 = Instant::now();
+            let _ = render(&spec, &mut buf);
+            wall += t0.elapsed();
+            cpu = match (cpu, c0, cpu_ns()) {
+                (Some(t), Some(a), Some(b)) => Some(t + (b - a)),
+                _ => None,
+            };
+        }
+        let cpu = cpu.map_or(String::new(), |t| {
+            format!(", {:.2} ms CPU", t as f64 / 1e6 / f64::from(n))
+        });
+        println!(
+            "320x240 {dname}: {:.2} ms/frame wall{cpu} (mean of {n})",
+            wall.as_secs_f64() * 1000.0 / f64::from(n)
+        );
+    }
     Ok(())
 }

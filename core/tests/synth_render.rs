@@ -278,7 +278,7 @@ fn golden_fingerprints() {
             fnv1a(&out)
         })
         .collect();
-    let want: [u64; 3] = [0xd16a08d391532f81, 0x73b6638c9a7e99c6, 0x404dfba5079420d3];
+    let want: [u64; 3] = [0x1ff8758ef1cbf497, 0x067e2d3b82738aba, 0xe69633f441f0f182];
     assert_eq!(got, want, "frame fingerprints changed: {got:#018x?}");
 }
 

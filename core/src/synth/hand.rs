@@ -5,7 +5,7 @@
 use alloc::vec::Vec;
 
 use super::raster::{coverage, pixel_range, soft_exp_neg, Canvas};
-use super::scene::value_noise;
+use super::scene::ValueNoise;
 use super::sdf::{
     box_contains, box_grow, box_union, circle_box, v2, Bbox, RoundPoly, Taper, EMPTY_BOX, V2,
 };
@@ -380,6 +380,8 @@ impl HandModel {
         let edge_w = 0.04 * len;
         let crease_w = 0.7 + 0.006 * len;
         let shadow_off = 0.03 * len;
+        let noise = ValueNoise::new(texture_seed);
+        let inv_cell = 1.0 / (0.08 * len);
 
         let mut bbox = box_union(self.hand_box, self.forearm[0].bbox());
         bbox = box_union(bbox, self.forearm[1].bbox());
@@ -471,15 +473,10 @@ impl HandModel {
                         let rel = p.sub(self.centre);
                         shade *= 1.0 + 0.12 * (rel.dot(light) / len).clamp(-1.0, 1.0);
                         // Skin is not flat: faint mottling at two scales.
-                        let inv_cell = 1.0 / (0.08 * len);
                         shade *= 1.0
-                            + 0.07 * value_noise(p.x * inv_cell, p.y * inv_cell, texture_seed)
+                            + 0.07 * noise.at(p.x * inv_cell, p.y * inv_cell)
                             + 0.04
-                                * value_noise(
-                                    p.x * inv_cell * 3.7,
-                                    p.y * inv_cell * 3.7,
-                                    texture_seed ^ 1,
-                                );
+                                * noise.at(p.x * inv_cell * 3.7 + 17.0, p.y * inv_cell * 3.7 + 5.0);
                         let mut cr = fold_line;
                         // Joint creases across the extended fingers.
                         for (i, (f, t)) in self.fingers.iter().enumerate() {

@@ -103,6 +103,11 @@ pub enum Difficulty {
     Hard,
 }
 
+impl Difficulty {
+    /// All three, easiest first.
+    pub const ALL: [Difficulty; 3] = [Difficulty::Clean, Difficulty::Typical, Difficulty::Hard];
+}
+
 /// The five fingers, in the order of [`crate::pose::finger`] bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[non_exhaustive]

@@ -57,36 +57,69 @@ pub(crate) fn hash2(a: i64, b: i64, seed: u64) -> f32 {
     ((z >> 40) as u32) as f32 * (1.0 / 16_777_216.0)
 }
 
-/// Smooth value noise in about [−0.5, 0.5] with unit lattice spacing (bilinear with a
-/// smoothstep, lattice values from [`hash2`]).
-pub(crate) fn value_noise(x: f32, y: f32, seed: u64) -> f32 {
-    let (fx, fy) = (libm::floorf(x), libm::floorf(y));
-    let (tx, ty) = (x - fx, y - fy);
-    let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
-    let (ix, iy) = (fx as i64, fy as i64);
-    let a = hash2(ix, iy, seed);
-    let b = hash2(ix + 1, iy, seed);
-    let c = hash2(ix, iy + 1, seed);
-    let d = hash2(ix + 1, iy + 1, seed);
-    let top = a + (b - a) * sx;
-    let bottom = c + (d - c) * sx;
-    top + (bottom - top) * sy - 0.5
+/// ⌊x⌋ as an integer, exact for |x| < 2²³ (NaN gives 0); cheaper than `libm::floorf` in
+/// per-pixel loops.
+pub(crate) fn floor_i(x: f32) -> i64 {
+    let i = x as i64;
+    if (i as f32) > x {
+        i - 1
+    } else {
+        i
+    }
+}
+
+/// Smooth value noise in about [−0.5, 0.5] with unit lattice spacing: a 64 × 64 periodic
+/// lattice of [`hash2`] values, interpolated bilinearly with a smoothstep.
+pub(crate) struct ValueNoise {
+    lattice: Vec<f32>,
+}
+
+impl ValueNoise {
+    const N: i64 = 64;
+
+    pub(crate) fn new(seed: u64) -> ValueNoise {
+        let mut lattice = Vec::with_capacity((Self::N * Self::N) as usize);
+        for j in 0..Self::N {
+            for i in 0..Self::N {
+                lattice.push(hash2(i, j, seed) - 0.5);
+            }
+        }
+        ValueNoise { lattice }
+    }
+
+    fn at_lattice(&self, i: i64, j: i64) -> f32 {
+        let idx = ((j & (Self::N - 1)) * Self::N + (i & (Self::N - 1))) as usize;
+        self.lattice.get(idx).copied().unwrap_or(0.0)
+    }
+
+    pub(crate) fn at(&self, x: f32, y: f32) -> f32 {
+        let (ix, iy) = (floor_i(x), floor_i(y));
+        let (tx, ty) = (x - ix as f32, y - iy as f32);
+        let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+        let a = self.at_lattice(ix, iy);
+        let b = self.at_lattice(ix + 1, iy);
+        let c = self.at_lattice(ix, iy + 1);
+        let d = self.at_lattice(ix + 1, iy + 1);
+        let top = a + (b - a) * sx;
+        let bottom = c + (d - c) * sx;
+        top + (bottom - top) * sy
+    }
 }
 
 /// Brick shading at `(x, y)`: (mortar coverage, brick brightness factor).
 fn brick_at(b: &Brick, x: f32, y: f32) -> (f32, f32) {
     let bh = b.height_px.max(2.0);
     let bw = b.width_px.max(2.0);
-    let row = libm::floorf(y / bh);
+    let row = floor_i(y / bh);
     // Running bond: every other course is shifted by half a brick.
-    let shift = if (row as i64) & 1 == 1 { bw * 0.5 } else { 0.0 };
-    let col = libm::floorf((x + shift) / bw);
-    let ly = y - row * bh;
-    let lx = x + shift - col * bw;
+    let shift = if row & 1 == 1 { bw * 0.5 } else { 0.0 };
+    let col = floor_i((x + shift) / bw);
+    let ly = y - row as f32 * bh;
+    let lx = x + shift - col as f32 * bw;
     let half = b.mortar_px.max(0.0) * 0.5;
     let edge = ly.min(bh - ly).min(lx.min(bw - lx));
     let mortar = coverage(edge - half);
-    let v = hash2(row as i64, col as i64, b.seed) - 0.5;
+    let v = hash2(row, col, b.seed) - 0.5;
     (mortar, 1.0 + b.variation.clamp(0.0, 1.0) * v)
 }
 
