@@ -99,3 +99,37 @@ fn spread_is_independent_of_tilt_mirroring_and_scale() {
         }
     }
 }
+
+#[test]
+fn reposed_scenes_keep_the_margin_and_the_frame() {
+    let all: Vec<Option<Pose>> = Pose::ALL.iter().copied().map(Some).chain([None]).collect();
+    for (i, from) in all.iter().enumerate() {
+        for (j, to) in all.iter().enumerate() {
+            let d = [Difficulty::Clean, Difficulty::Typical, Difficulty::Hard][(i + j) % 3];
+            let spec = SceneSpec::sample((i * 100 + j) as u64, *from, 320, 240, d);
+            let next = spec.with_pose(*to, 99 + j as u64);
+            assert_eq!(next.pose, *to);
+            assert_eq!(next.clutter, spec.clutter);
+            let gt = ground_truth(&next);
+            if let Some((th, above)) = to.and_then(side) {
+                let t = gt.theta_max_deg();
+                assert!(
+                    if above {
+                        t > th + MARGIN_DEG
+                    } else {
+                        t <= th - MARGIN_DEG
+                    },
+                    "{from:?}→{to:?}: θmax {t}"
+                );
+            }
+            for &(f, x, y) in &gt.fingertips {
+                assert!(
+                    x >= 1.0 && y >= 1.0 && x < 319.0 && y < 239.0,
+                    "{from:?}→{to:?}: {f:?} tip at {x},{y}"
+                );
+            }
+            let want = to.map_or(0, |p| p.fingers().0);
+            assert_eq!(gt.fingertips.iter().fold(0u8, |m, t| m | t.0.bit()), want);
+        }
+    }
+}

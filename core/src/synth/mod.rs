@@ -179,6 +179,10 @@ pub struct HandParams {
     /// Strength of the dark crease where fingers touch (0 = none: touching fingers merge in
     /// colour, 1 = clearly drawn).
     pub crease: f32,
+    /// Adjacent extended fingers are held together (they touch and may merge); otherwise
+    /// they fan out. Kept when the pose changes ([`SceneSpec::with_pose`]).
+    #[serde(default)]
+    pub touching: bool,
     /// A sleeve over the forearm, if any.
     pub sleeve: Option<Sleeve>,
 }
@@ -192,6 +196,7 @@ impl Default for HandParams {
             finger_width: 1.0,
             forearm_width: 1.0,
             crease: 0.6,
+            touching: false,
             sleeve: None,
         }
     }
@@ -292,6 +297,16 @@ impl SceneSpec {
         difficulty: Difficulty,
     ) -> SceneSpec {
         scene::sample(seed, pose, width, height, difficulty)
+    }
+
+    /// The same scene with the operator showing `pose` instead (for sequences: a rank pose,
+    /// then a material pose, in one room). Finger directions are drawn anew from `seed` with
+    /// the same θmax margins as [`SceneSpec::sample`]; proportions, skin, sleeve, light and
+    /// clutter are kept; the hand is shifted (or, if it no longer fits, shrunk) to stay in
+    /// the frame. The clutter is not moved, so a larger pose may come closer to it.
+    #[must_use]
+    pub fn with_pose(&self, pose: Option<Pose>, seed: u64) -> SceneSpec {
+        scene::repose(self, pose, seed)
     }
 
     /// The frame size actually rendered: the requested size clamped to [`MAX_DIM`].

@@ -669,14 +669,9 @@ fn theta_max(pose: Option<Pose>, hp: &HandParams) -> f32 {
     m.ground_truth(&spec_dummy).theta_max_deg()
 }
 
-/// Hand parameters for `pose`: proportions, spread from the pose's ranges, then nudged until
-/// θmax clears its threshold by [`SPREAD_MARGIN_DEG`].
-pub(crate) fn sample_hand(
-    r: &mut SplitMix64,
-    pose: Option<Pose>,
-    touching: bool,
-    d: Difficulty,
-) -> HandParams {
+/// Finger directions for `pose` from its ranges; unless `touching`, adjacent extended
+/// fingers fan out.
+fn sample_dirs(r: &mut SplitMix64, pose: Option<Pose>, touching: bool) -> [f32; 5] {
     let ranges = spread_ranges(pose, touching);
     let mut dirs = [0.0f32; 5];
     for (i, (lo, hi)) in ranges.iter().enumerate() {
@@ -700,6 +695,42 @@ pub(crate) fn sample_hand(
             prev = Some((i, *dir));
         }
     }
+    dirs
+}
+
+/// Spread (or close) every extended finger's direction away from (towards) the hand axis
+/// until θmax clears the pose's threshold by [`SPREAD_MARGIN_DEG`]; the ranges make this
+/// rare and small.
+fn enforce_margin(pose: Option<Pose>, hp: &mut HandParams) {
+    let Some((th, above)) = pose.and_then(threshold_side) else {
+        return;
+    };
+    for _ in 0..60 {
+        let t = theta_max(pose, hp);
+        let ok = if above {
+            t > th + SPREAD_MARGIN_DEG
+        } else {
+            t <= th - SPREAD_MARGIN_DEG
+        };
+        if ok {
+            break;
+        }
+        let k = if above { 1.04 } else { 0.96 };
+        for v in &mut hp.finger_dir_deg {
+            *v = (*v * k).clamp(-110.0, 110.0);
+        }
+    }
+}
+
+/// Hand parameters for `pose`: proportions, spread from the pose's ranges, then nudged until
+/// θmax clears its threshold by [`SPREAD_MARGIN_DEG`].
+pub(crate) fn sample_hand(
+    r: &mut SplitMix64,
+    pose: Option<Pose>,
+    touching: bool,
+    d: Difficulty,
+) -> HandParams {
+    let dirs = sample_dirs(r, pose, touching);
     let var = if d == Difficulty::Clean { 0.04 } else { 0.09 };
     let mut hp = HandParams {
         finger_dir_deg: dirs,
@@ -712,28 +743,56 @@ pub(crate) fn sample_hand(
         } else {
             r.range(0.4, 0.9)
         },
+        touching,
         sleeve: None,
     };
-    if let Some((th, above)) = pose.and_then(threshold_side) {
-        // Spread (or close) every extended finger's direction away from (towards) the hand
-        // axis until the margin holds; the ranges make this rare and small.
-        for _ in 0..60 {
-            let t = theta_max(pose, &hp);
-            let ok = if above {
-                t > th + SPREAD_MARGIN_DEG
-            } else {
-                t <= th - SPREAD_MARGIN_DEG
-            };
-            if ok {
-                break;
-            }
-            let k = if above { 1.04 } else { 0.96 };
-            for v in &mut hp.finger_dir_deg {
-                *v = (*v * k).clamp(-110.0, 110.0);
-            }
-        }
-    }
+    enforce_margin(pose, &mut hp);
     hp
+}
+
+/// The same scene with the operator showing `pose` instead: new finger directions (drawn
+/// from `seed`, same proportions, sleeve and touching style), the hand moved back inside
+/// the frame if the new fingers would leave it. The clutter stays where it was.
+pub(crate) fn repose(spec: &SceneSpec, pose: Option<Pose>, seed: u64) -> SceneSpec {
+    let mut r = SplitMix64::new(seed ^ 0x0BAD_5EED_F1A6_E125);
+    let mut out = spec.clone();
+    out.pose = pose;
+    out.hand.finger_dir_deg = sample_dirs(&mut r, pose, spec.hand.touching);
+    enforce_margin(pose, &mut out.hand);
+    let (w, h) = spec.effective_size();
+    let (wf, hf) = (w as f32, h as f32);
+    let margin = 2.0;
+    let fingers = pose.map_or(FingerSet(0), Pose::fingers);
+    let mut rel = [0.0f32; 4];
+    for _ in 0..16 {
+        rel = relative_hand_box(&Placement {
+            fingers,
+            pose,
+            left: out.left_hand,
+            len_px: out.hand_len_px,
+            centre: (0.0, 0.0),
+            tilt_deg: out.tilt_deg,
+            params: &out.hand,
+        });
+        if rel[2] - rel[0] + 2.0 * margin <= wf && rel[3] - rel[1] + 2.0 * margin <= hf {
+            break;
+        }
+        out.hand_len_px *= 0.9;
+    }
+    let fit = |c: f32, lo: f32, hi: f32| {
+        if hi >= lo {
+            c.clamp(lo, hi)
+        } else {
+            (lo + hi) * 0.5
+        }
+    };
+    if out.centre.0.is_finite() && out.centre.1.is_finite() {
+        out.centre = (
+            fit(out.centre.0, -rel[0] + margin, wf - rel[2] - margin),
+            fit(out.centre.1, -rel[1] + margin, hf - rel[3] - margin),
+        );
+    }
+    out
 }
 
 fn log_range(r: &mut SplitMix64, lo: f32, hi: f32) -> f32 {
