@@ -278,7 +278,7 @@ fn golden_fingerprints() {
             fnv1a(&out)
         })
         .collect();
-    let want: [u64; 3] = [0x1ff8758ef1cbf497, 0x067e2d3b82738aba, 0xe69633f441f0f182];
+    let want: [u64; 3] = [0x385c9f58be536cb4, 0xd69ec14c70314d85, 0x5078d1b9477789da];
     assert_eq!(got, want, "frame fingerprints changed: {got:#018x?}");
 }
 

@@ -94,6 +94,8 @@ pub(crate) struct HandModel {
     /// Folded fingers: the knuckle bump and the curled finger lying on the palm.
     folded: Vec<Taper>,
     thumb_fold: Option<Taper>,
+    /// Palm creases (heart, head and life lines) as thin segments.
+    palm_lines: Vec<Taper>,
     forearm: [Taper; 2],
     sleeve: Option<Taper>,
     centre: V2,
@@ -269,11 +271,26 @@ impl HandModel {
         if let Some(t) = &thumb_fold {
             hand_box = box_union(hand_box, t.bbox());
         }
+        // Heart, head and life lines as polylines in the hand frame.
+        const LINES: [&[(f32, f32)]; 3] = [
+            &[(-0.21, 0.43), (-0.08, 0.455), (0.03, 0.47), (0.09, 0.50)],
+            &[(0.20, 0.36), (0.06, 0.37), (-0.06, 0.34), (-0.15, 0.29)],
+            &[(0.17, 0.39), (0.10, 0.30), (0.075, 0.18), (0.07, 0.06)],
+        ];
+        let mut palm_lines = Vec::new();
+        for pts in LINES {
+            for seg in pts.windows(2) {
+                if let [a, b] = seg {
+                    palm_lines.push(Taper::new(map(a.0 * pw, a.1), map(b.0 * pw, b.1), 0.0, 0.0));
+                }
+            }
+        }
         HandModel {
             palm,
             fingers,
             folded,
             thumb_fold,
+            palm_lines,
             forearm,
             sleeve,
             centre: v2(cx, cy),
@@ -438,17 +455,26 @@ impl HandModel {
                         // Folded fingers and the tucked thumb lie on the palm: a thin edge line
                         // and a soft shadow on the palm on their wrist side.
                         let ps = p.add(self.up.scale(shadow_off));
+                        let mut on_fold = false;
                         for (i, t) in self.folded.iter().enumerate() {
                             if box_contains(&fold_boxes[i], p) {
                                 let s = t.sd(p);
                                 d = d.min(s);
+                                on_fold |= s < 0.0;
                                 fold_line = fold_line.max(fold_shadow(s, t.sd(ps), crease_w) * 0.4);
                             }
                         }
                         if let Some(t) = &self.thumb_fold {
                             let s = t.sd(p);
                             d = d.min(s);
+                            on_fold |= s < 0.0;
                             fold_line = fold_line.max(fold_shadow(s, t.sd(ps), crease_w) * 0.6);
+                        }
+                        // The palm's own creases where nothing lies over it.
+                        if !on_fold && d < -crease_w && box_contains(&palm_box, p) {
+                            for l in &self.palm_lines {
+                                fold_line = fold_line.max(line(l.sd(p), crease_w) * 0.16);
+                            }
                         }
                         let mut da = f32::MAX;
                         for (i, t) in self.forearm.iter().enumerate() {
