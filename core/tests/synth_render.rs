@@ -237,6 +237,72 @@ fn ground_truth_matches_the_pixels() {
     assert_eq!(n, 360);
 }
 
+/// Euclidean distance transform of `mask >= 128`: per pixel, the distance from its centre
+/// to the nearest pixel centre outside (brute force over the boundary: fine at test sizes).
+fn distance_transform(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
+    let inside = |x: i64, y: i64| {
+        x >= 0
+            && y >= 0
+            && (x as usize) < w
+            && (y as usize) < h
+            && mask[y as usize * w + x as usize] >= 128
+    };
+    let mut edge = Vec::new();
+    for y in -1..=h as i64 {
+        for x in -1..=w as i64 {
+            if !inside(x, y)
+                && [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|(dx, dy)| inside(x + dx, y + dy))
+            {
+                edge.push((x as f32, y as f32));
+            }
+        }
+    }
+    let mut dt = vec![0.0f32; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            if mask[y * w + x] >= 128 {
+                let (fx, fy) = (x as f32, y as f32);
+                let d2 = edge
+                    .iter()
+                    .map(|&(ex, ey)| (ex - fx).powi(2) + (ey - fy).powi(2))
+                    .fold(f32::MAX, f32::min);
+                dt[y * w + x] = d2.sqrt();
+            }
+        }
+    }
+    dt
+}
+
+#[test]
+fn palm_centre_is_the_distance_transform_maximum() {
+    // What the recogniser's step 4 finds on a perfect skin mask (hand and forearm): the
+    // distance transform at the palm centre is its maximum (up to the pixel grid; the
+    // maximum can be a ridge, so positions along it are equally right), and its value is
+    // the palm radius.
+    for (i, p) in all_poses().into_iter().enumerate() {
+        for k in 0..3u64 {
+            let spec = SceneSpec::sample(500 + 3 * i as u64 + k, p, 160, 120, DIFFS[k as usize]);
+            let (mut out, mut mask) = (Vec::new(), Vec::new());
+            let gt = render_with_mask(&spec, &mut out, &mut mask);
+            let dt = distance_transform(&mask, 160, 120);
+            let max = dt.iter().copied().fold(0.0f32, f32::max);
+            let (cx, cy) = (gt.palm_centre.0 as usize, gt.palm_centre.1 as usize);
+            let at_centre = dt[cy * 160 + cx];
+            let r = gt.palm_radius;
+            assert!(
+                at_centre >= max - 1.5,
+                "{p:?} #{k}: DT {at_centre:.1} at the palm centre, max {max:.1}"
+            );
+            assert!(
+                (max - r).abs() <= 0.08 * r + 1.0,
+                "{p:?} #{k}: DT max {max:.1} vs palm radius {r:.1}"
+            );
+        }
+    }
+}
+
 #[test]
 fn spec_and_truth_round_trip_through_json() {
     let spec = SceneSpec::sample(77, Some(Pose::RB), 320, 240, Difficulty::Hard);
@@ -278,7 +344,7 @@ fn golden_fingerprints() {
             fnv1a(&out)
         })
         .collect();
-    let want: [u64; 3] = [0x385c9f58be536cb4, 0xd69ec14c70314d85, 0x5078d1b9477789da];
+    let want: [u64; 3] = [0x1de9722c62937a86, 0xb515b8b4ca75c070, 0xa74d103a7585b555];
     assert_eq!(got, want, "frame fingerprints changed: {got:#018x?}");
 }
 

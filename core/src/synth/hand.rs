@@ -76,6 +76,7 @@ const FOREARM_LEN: f32 = 1.3;
 const WRIST_Y: f32 = 0.06;
 
 /// One hand to place: the operator's or someone else's.
+#[derive(Clone, Copy)]
 pub(crate) struct Placement<'a> {
     pub(crate) fingers: FingerSet,
     pub(crate) pose: Option<Pose>,
@@ -108,17 +109,18 @@ pub(crate) struct HandModel {
     len: f32,
 }
 
-/// The palm centre (largest inscribed circle) of the palm polygon scaled by `pw`, in the
-/// hand frame: a coarse grid then two refinements, all deterministic.
+/// The palm centre (largest inscribed circle) of the palm shape, in the hand frame: a
+/// coarse grid then refinements, all deterministic. This places the hand; the ground
+/// truth then refines it on the whole drawn hand ([`HandModel::inscribed_centre`]).
 fn palm_centre(palm: &RoundPoly) -> (V2, f32) {
     let b = palm.bbox();
     let mut best = v2((b[0] + b[2]) * 0.5, (b[1] + b[3]) * 0.5);
     let mut best_d = palm.sd(best);
-    let mut step = (b[2] - b[0]).max(b[3] - b[1]) / 16.0;
+    let mut step = (b[2] - b[0]).max(b[3] - b[1]) / 8.0;
     let mut c = best;
-    for _ in 0..4 {
-        for j in -8i32..=8 {
-            for i in -8i32..=8 {
+    for _ in 0..6 {
+        for j in -4i32..=4 {
+            for i in -4i32..=4 {
                 let p = v2(c.x + i as f32 * step, c.y + j as f32 * step);
                 let d = palm.sd(p);
                 if d < best_d {
@@ -128,7 +130,7 @@ fn palm_centre(palm: &RoundPoly) -> (V2, f32) {
             }
         }
         c = best;
-        step *= 0.25;
+        step *= 0.3;
     }
     (best, -best_d)
 }
@@ -156,6 +158,12 @@ impl HandModel {
     }
 
     pub(crate) fn new(pl: &Placement<'_>) -> HandModel {
+        HandModel::build(pl, true)
+    }
+
+    /// `exact_centre`: search the inscribed circle of the whole drawn hand (the ground
+    /// truth); without it the palm shape's centre stands in (enough for bounding boxes).
+    fn build(pl: &Placement<'_>, exact_centre: bool) -> HandModel {
         let hp = pl.params;
         let sane = |v: f32, lo: f32, hi: f32, dflt: f32| {
             if v.is_finite() {
@@ -244,7 +252,10 @@ impl HandModel {
         // The wrist is never wider than the heel of the palm, so nothing of the forearm
         // shows beside the palm above the wrist line.
         let w0 = (WRIST_R * aw).min(0.10 * pw + 0.055);
-        let w1 = ELBOW_R * aw;
+        // The forearm stays narrower than the palm's inscribed circle, so the distance
+        // transform of hand + forearm still peaks in the palm (at the ground-truth centre).
+        let w1 = (ELBOW_R * aw).min(0.92 * hr);
+        let w0 = w0.min(w1);
         let forearm = [
             Taper::new(map(0.0, 0.0), map(0.0, -FOREARM_LEN), w0 * len, w1 * len),
             Taper::new(
@@ -285,7 +296,7 @@ impl HandModel {
                 }
             }
         }
-        HandModel {
+        let mut m = HandModel {
             palm,
             fingers,
             folded,
@@ -300,7 +311,55 @@ impl HandModel {
             hand_box,
             up,
             len,
+        };
+        // The ground-truth centre is the largest inscribed circle of everything drawn (what
+        // a distance transform of a perfect skin mask finds); a thumb or tucked thumb beside
+        // the palm moves it a little from the palm shape's own centre.
+        // The search runs on the same hand at unit size, upright and unmirrored, so the
+        // result moves rigidly with the hand: θmax and the radius do not depend on where
+        // and how the hand is placed (the maximum can be a flat ridge, where a search in
+        // image space would land on a different point for each placement).
+        if exact_centre && len > 0.0 {
+            let unit = HandModel::build(
+                &Placement {
+                    left: false,
+                    len_px: 1.0,
+                    centre: (0.0, 0.0),
+                    tilt_deg: 0.0,
+                    ..*pl
+                },
+                false,
+            );
+            let (c, r) = unit.inscribed_centre(v2(0.0, 0.0), 0.03);
+            // Unit-model image coordinates → hand frame (its up is image −y) → this image.
+            m.centre = v2(cx, cy)
+                .add(right.scale(c.x * len))
+                .add(up.scale(-c.y * len));
+            m.radius = r * len;
         }
+        m
+    }
+
+    /// Grid search with refinement for the maximum of −(union distance) near `start`.
+    fn inscribed_centre(&self, start: V2, step0: f32) -> (V2, f32) {
+        let mut best = start;
+        let mut best_d = self.union_sd(best);
+        let mut step = step0;
+        for _ in 0..5 {
+            let c = best;
+            for j in -4i32..=4 {
+                for i in -4i32..=4 {
+                    let p = v2(c.x + i as f32 * step, c.y + j as f32 * step);
+                    let d = self.union_sd(p);
+                    if d < best_d {
+                        best_d = d;
+                        best = p;
+                    }
+                }
+            }
+            step *= 0.3;
+        }
+        (best, -best_d)
     }
 
     /// The exact distance to the union of all skin shapes (hand and forearm).
@@ -601,7 +660,7 @@ fn line(s: f32, w: f32) -> f32 {
 
 /// Bounding box of the hand (without forearm) of `pl`, relative to its palm centre.
 pub(crate) fn relative_hand_box(pl: &Placement<'_>) -> Bbox {
-    let m = HandModel::new(pl);
+    let m = HandModel::build(pl, false);
     let b = m.hand_bbox();
     let c = m.centre;
     if b == EMPTY_BOX {

@@ -215,7 +215,9 @@ pub struct SceneSpec {
     pub left_hand: bool,
     /// Hand length in pixels: wrist to the tip of the middle finger when extended.
     pub hand_len_px: f32,
-    /// Where the palm centre is, in pixels.
+    /// Where the centre of the palm shape is placed, in pixels. The ground truth's
+    /// [`GroundTruth::palm_centre`] is the inscribed-circle centre of the whole drawn hand,
+    /// which a thumb beside the palm moves by a few pixels from here.
     pub centre: (f32, f32),
     /// Hand axis against image up, degrees, positive leaning right (clockwise).
     pub tilt_deg: f32,
@@ -246,9 +248,10 @@ pub struct GroundTruth {
     /// `[xmin, ymin, xmax, ymax]`, inclusive pixel coordinates, of the hand with its fingers
     /// and without the forearm below the wrist, clipped to the frame.
     pub hand_box: [u32; 4],
-    /// Centre of the palm's largest inscribed circle, pixels.
+    /// Centre of the largest circle inside the drawn hand and forearm (the maximum of the
+    /// distance transform of a perfect mask; it lies in the palm), pixels.
     pub palm_centre: (f32, f32),
-    /// Radius of that circle, pixels.
+    /// Radius of that circle (the palm's inscribed radius), pixels.
     pub palm_radius: f32,
     /// The wrist line's ends, thumb side first, pixels.
     pub wrist: [(f32, f32); 2],
