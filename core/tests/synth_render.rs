@@ -344,7 +344,7 @@ fn golden_fingerprints() {
             fnv1a(&out)
         })
         .collect();
-    let want: [u64; 3] = [0x1de9722c62937a86, 0xb515b8b4ca75c070, 0xa74d103a7585b555];
+    let want: [u64; 3] = [0xe3f586d9a1ae784e, 0x459ad06c2b7b8926, 0xa74d103a7585b555];
     assert_eq!(got, want, "frame fingerprints changed: {got:#018x?}");
 }
 

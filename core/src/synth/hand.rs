@@ -37,10 +37,10 @@ struct FingerDim {
 
 const FINGERS: [FingerDim; 5] = [
     FingerDim {
-        base: (0.13, 0.17),
-        len: 0.44,
-        r0: 0.066,
-        r1: 0.054,
+        base: (0.12, 0.23),
+        len: 0.42,
+        r0: 0.06,
+        r1: 0.05,
     },
     FingerDim {
         base: (0.135, 0.5),
@@ -472,6 +472,14 @@ impl HandModel {
             .iter()
             .map(|t| box_grow(t.bbox(), crease_w * 3.0))
             .collect();
+        let line_boxes: Vec<Bbox> = self
+            .palm_lines
+            .iter()
+            .map(|t| box_grow(t.bbox(), crease_w * 3.0))
+            .collect();
+        let thumb_box = self.thumb_fold.as_ref().map_or(EMPTY_BOX, |t| {
+            box_grow(t.bbox(), crease_w * 3.0 + shadow_off)
+        });
         let arm_boxes = [
             box_grow(self.forearm[0].bbox(), 1.0),
             box_grow(self.forearm[1].bbox(), 1.0),
@@ -523,7 +531,11 @@ impl HandModel {
                                 fold_line = fold_line.max(fold_shadow(s, t.sd(ps), crease_w) * 0.4);
                             }
                         }
-                        if let Some(t) = &self.thumb_fold {
+                        if let Some(t) = self
+                            .thumb_fold
+                            .as_ref()
+                            .filter(|_| box_contains(&thumb_box, p))
+                        {
                             let s = t.sd(p);
                             d = d.min(s);
                             on_fold |= s < 0.0;
@@ -531,8 +543,10 @@ impl HandModel {
                         }
                         // The palm's own creases where nothing lies over it.
                         if !on_fold && d < -crease_w && box_contains(&palm_box, p) {
-                            for l in &self.palm_lines {
-                                fold_line = fold_line.max(line(l.sd(p), crease_w) * 0.16);
+                            for (l, lb) in self.palm_lines.iter().zip(&line_boxes) {
+                                if box_contains(lb, p) {
+                                    fold_line = fold_line.max(line(l.sd(p), crease_w) * 0.16);
+                                }
                             }
                         }
                         let mut da = f32::MAX;

@@ -57,28 +57,56 @@ impl Canvas {
         }
     }
 
-    /// Paint the pixels of `bbox`: `f(centre)` returns coverage in [0, 1] and a colour.
-    pub(crate) fn paint(&mut self, bbox: &Bbox, mut f: impl FnMut(V2) -> Option<(f32, [f32; 3])>) {
+    /// Paint a shape inside `bbox`: `sd` is its signed distance (a lower bound of the true
+    /// distance outside the shape), `col(p, sd)` its colour; `alpha` scales the coverage.
+    /// Tiles of 8 × 8 pixels whose centre is farther outside than the tile's half-diagonal
+    /// are skipped whole.
+    pub(crate) fn paint_sd(
+        &mut self,
+        bbox: &Bbox,
+        alpha: f32,
+        sd: impl Fn(V2) -> f32,
+        col: impl Fn(V2, f32) -> [f32; 3],
+    ) {
+        const TILE: usize = 8;
+        let reach = TILE as f32 * 0.7072 + 1.0;
         let (x0, x1, y0, y1) = pixel_range(bbox, self.w, self.h);
-        for y in y0..y1 {
-            let row = y * self.w * 3;
-            for x in x0..x1 {
-                let p = V2 {
-                    x: x as f32 + 0.5,
-                    y: y as f32 + 0.5,
+        let w = self.w;
+        let mut ty = y0;
+        while ty < y1 {
+            let ty1 = (ty + TILE).min(y1);
+            let mut tx = x0;
+            while tx < x1 {
+                let tx1 = (tx + TILE).min(x1);
+                let c = V2 {
+                    x: (tx + tx1) as f32 * 0.5,
+                    y: (ty + ty1) as f32 * 0.5,
                 };
-                if let Some((a, c)) = f(p) {
-                    if a <= 0.0 {
-                        continue;
-                    }
-                    let i = row + x * 3;
-                    if let Some(dst) = self.px.get_mut(i..i + 3) {
-                        for k in 0..3 {
-                            dst[k] = dst[k] + (c[k] - dst[k]) * a;
+                if sd(c) <= reach {
+                    for y in ty..ty1 {
+                        for x in tx..tx1 {
+                            let p = V2 {
+                                x: x as f32 + 0.5,
+                                y: y as f32 + 0.5,
+                            };
+                            let d = sd(p);
+                            let a = coverage(d) * alpha;
+                            if a <= 0.0 {
+                                continue;
+                            }
+                            let cl = col(p, d);
+                            let i = (y * w + x) * 3;
+                            if let Some(dst) = self.px.get_mut(i..i + 3) {
+                                for (o, v) in dst.iter_mut().zip(cl) {
+                                    *o += (v - *o) * a;
+                                }
+                            }
                         }
                     }
                 }
+                tx = tx1;
             }
+            ty = ty1;
         }
     }
 
@@ -254,9 +282,12 @@ impl Canvas {
         }
         // Noise from a table of 4096 normal samples indexed by 12-bit slices of one draw per
         // pixel: four draws' worth of Gaussian noise for the price of one.
-        let mut table = alloc::vec![0.0f32; if sigma > 0.0 { 4096 } else { 0 }];
-        for v in &mut table {
-            *v = rng.gauss();
+        let noisy = sigma > 0.0;
+        let mut table = alloc::vec![0.0f32; 4096];
+        if noisy {
+            for v in &mut table {
+                *v = rng.gauss();
+            }
         }
         let (k_shared, k_own) = (0.6 * sigma, 0.8 * sigma);
         let row_len = self.w * 3;
@@ -277,14 +308,10 @@ impl Canvas {
                 let t = xc * gx + yc * gy;
                 let g = (level * (1.0 + grad * t) * (1.0 - vig * (xc * xc + yc * yc))).max(0.0);
                 let mut n = [0.0f32; 3];
-                if !table.is_empty() {
+                if noisy {
                     let bits = rng.next_u64();
-                    let pick = |k: u32| {
-                        table
-                            .get(((bits >> (12 * k)) & 0xFFF) as usize)
-                            .copied()
-                            .unwrap_or(0.0)
-                    };
+                    // A 12-bit index into the 4096 entries: always in bounds.
+                    let pick = |k: u32| table[((bits >> (12 * k)) & 0xFFF) as usize];
                     let shared = pick(0) * k_shared;
                     n = [
                         shared + pick(1) * k_own,

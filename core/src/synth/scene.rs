@@ -320,18 +320,21 @@ fn draw_block(c: &mut Canvas, b: &Block) {
     };
     let frame = b.frame_px;
     let round = b.round.max(0.0);
-    c.paint(&r, |p| {
-        let sd = sd_rect(p, &r, round);
-        let sd = if frame > 0.0 {
-            // A ring of thickness `frame` just inside the rectangle's edge.
-            let half = frame * 0.5;
-            (sd + half).abs() - half
-        } else {
-            sd
-        };
-        let t = (p.y - r[1]) / hgt;
-        Some((coverage(sd), mul3(col, 1.0 + shade * t)))
-    });
+    c.paint_sd(
+        &r,
+        1.0,
+        |p| {
+            let sd = sd_rect(p, &r, round);
+            if frame > 0.0 {
+                // A ring of thickness `frame` just inside the rectangle's edge.
+                let half = frame * 0.5;
+                (sd + half).abs() - half
+            } else {
+                sd
+            }
+        },
+        |p, _| mul3(col, 1.0 + shade * (p.y - r[1]) / hgt),
+    );
 }
 
 /// Skin-like colour painter for a shape: darker towards the edge over `edge_w` pixels.
@@ -345,32 +348,40 @@ fn draw_arm(c: &mut Canvas, a: &Arm) {
     let r = a.radius.max(0.5);
     let t = Taper::new(from, to, r * 1.15, r);
     let col = a.skin.f();
-    c.paint(&t.bbox(), |p| {
-        let sd = t.sd(p);
-        Some((coverage(sd), skin_shade(col, sd, r * 0.5)))
-    });
+    c.paint_sd(
+        &t.bbox(),
+        1.0,
+        |p| t.sd(p),
+        |_, sd| skin_shade(col, sd, r * 0.5),
+    );
     // The fist at the end.
     let fist = Ellipse::new(to, r * 1.35, r * 1.35, 0.0);
-    c.paint(&fist.bbox(), |p| {
-        let sd = fist.sd(p);
-        Some((coverage(sd), skin_shade(col, sd, r * 0.5)))
-    });
+    c.paint_sd(
+        &fist.bbox(),
+        1.0,
+        |p| fist.sd(p),
+        |_, sd| skin_shade(col, sd, r * 0.5),
+    );
     if let Some(s) = a.sleeve {
         let mid = from.add(to.sub(from).scale(0.45));
         let st = Taper::new(from, mid, r * 1.45, r * 1.3);
         let sc = s.f();
-        c.paint(&st.bbox(), |p| {
-            let sd = st.sd(p);
-            Some((coverage(sd), skin_shade(sc, sd, r * 0.6)))
-        });
+        c.paint_sd(
+            &st.bbox(),
+            1.0,
+            |p| st.sd(p),
+            |_, sd| skin_shade(sc, sd, r * 0.6),
+        );
     }
 }
 
 fn draw_ellipse(c: &mut Canvas, e: &Ellipse, col: [f32; 3], edge_w: f32) {
-    c.paint(&e.bbox(), |p| {
-        let sd = e.sd(p);
-        Some((coverage(sd), skin_shade(col, sd, edge_w)))
-    });
+    c.paint_sd(
+        &e.bbox(),
+        1.0,
+        |p| e.sd(p),
+        |_, sd| skin_shade(col, sd, edge_w),
+    );
 }
 
 fn draw_person(c: &mut Canvas, pe: &Person) {
@@ -383,10 +394,12 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
     let bottom = (c.h as f32) + 4.0 * ry;
     // Shirt with shoulders.
     let torso: Bbox = [fc.x - 2.6 * rx, fc.y + 1.45 * ry, fc.x + 2.6 * rx, bottom];
-    c.paint(&torso, |p| {
-        let sd = sd_rect(p, &torso, 1.1 * rx);
-        Some((coverage(sd), skin_shade(shirt, sd, rx * 0.6)))
-    });
+    c.paint_sd(
+        &torso,
+        1.0,
+        |p| sd_rect(p, &torso, 1.1 * rx),
+        |_, sd| skin_shade(shirt, sd, rx * 0.6),
+    );
     // Neck, in the shadow of the chin.
     let neck = Taper::new(
         v2(fc.x, fc.y + 0.5 * ry),
@@ -395,10 +408,12 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
         0.6 * rx,
     );
     let neck_c = mul3(skin, 0.86);
-    c.paint(&neck.bbox(), |p| {
-        let sd = neck.sd(p);
-        Some((coverage(sd), skin_shade(neck_c, sd, rx * 0.3)))
-    });
+    c.paint_sd(
+        &neck.bbox(),
+        1.0,
+        |p| neck.sd(p),
+        |_, sd| skin_shade(neck_c, sd, rx * 0.3),
+    );
     // Collar: a shirt band across the base of the neck.
     let collar = Taper::new(
         v2(fc.x - 0.75 * rx, fc.y + 1.5 * ry),
@@ -406,10 +421,12 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
         0.14 * ry,
         0.14 * ry,
     );
-    c.paint(&collar.bbox(), |p| {
-        let sd = collar.sd(p);
-        Some((coverage(sd), mul3(shirt, 0.9)))
-    });
+    c.paint_sd(
+        &collar.bbox(),
+        1.0,
+        |p| collar.sd(p),
+        |_, _| mul3(shirt, 0.9),
+    );
     // Hair behind the head, ears, face.
     let back = Ellipse::new(v2(fc.x, fc.y - 0.18 * ry), 1.1 * rx, 1.0 * ry, 0.0);
     draw_ellipse(c, &back, hair, rx * 0.2);
@@ -426,17 +443,21 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
     draw_ellipse(c, &face, skin, rx * 0.3);
     // Fringe: the face ellipse cut by a lower ellipse edge.
     let cap = Ellipse::new(v2(fc.x, fc.y - 0.98 * ry), 1.25 * rx, 0.6 * ry, 0.0);
-    c.paint(&face.bbox(), |p| {
-        let sd = face.sd(p).max(cap.sd(p));
-        Some((coverage(sd), hair))
-    });
+    c.paint_sd(
+        &face.bbox(),
+        1.0,
+        |p| face.sd(p).max(cap.sd(p)),
+        |_, _| hair,
+    );
     if pe.beard > 0.0 {
         let beard = Ellipse::new(v2(fc.x, fc.y + 0.55 * ry), 0.95 * rx, 0.6 * ry, 0.0);
         let k = pe.beard.clamp(0.0, 1.0) * 0.6;
-        c.paint(&face.bbox(), |p| {
-            let sd = face.sd(p).max(beard.sd(p));
-            Some((coverage(sd) * k, hair))
-        });
+        c.paint_sd(
+            &face.bbox(),
+            k,
+            |p| face.sd(p).max(beard.sd(p)),
+            |_, _| hair,
+        );
     }
     let dark = [38.0, 30.0, 28.0];
     for s in [-1.0f32, 1.0] {
@@ -453,10 +474,7 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
             let th = (0.035 * rx).max(0.7);
             let g = v2(ex, ey);
             let bb = box_grow([ex - rr, ey - rr, ex + rr, ey + rr], th);
-            c.paint(&bb, |p| {
-                let sd = (p.sub(g).len() - rr).abs() - th;
-                Some((coverage(sd), dark))
-            });
+            c.paint_sd(&bb, 1.0, |p| (p.sub(g).len() - rr).abs() - th, |_, _| dark);
         }
     }
     let nose = Ellipse::new(v2(fc.x, fc.y + 0.22 * ry), 0.12 * rx, 0.07 * ry, 0.0);
@@ -589,29 +607,29 @@ fn spread_ranges(pose: Option<Pose>, touching: bool) -> [(f32, f32); 5] {
         Some(p) => match (p, touching) {
             (Pose::RA, _) => [(0.0, 22.0), Z, Z, Z, Z],
             (Pose::M1, _) => [Z, (-8.0, 8.0), Z, Z, Z],
-            (Pose::RB, _) => [(65.0, 85.0), (0.0, 12.0), Z, Z, (-40.0, -28.0)],
-            (Pose::M8, false) => [(35.0, 60.0), (2.0, 14.0), (-6.0, 4.0), Z, Z],
-            (Pose::M8, true) => [(35.0, 60.0), (-1.5, 1.0), (-0.5, 1.5), Z, Z],
+            (Pose::RB, _) => [(72.0, 94.0), (0.0, 12.0), Z, Z, (-40.0, -28.0)],
+            (Pose::M8, false) => [(38.0, 66.0), (2.0, 14.0), (-6.0, 4.0), Z, Z],
+            (Pose::M8, true) => [(38.0, 66.0), (-1.5, 1.0), (-0.5, 1.5), Z, Z],
             (Pose::RC, _) => [Z, (20.0, 34.0), Z, Z, (-50.0, -38.0)],
             (Pose::M2, false) => [Z, (2.0, 16.0), (-16.0, -2.0), Z, Z],
             (Pose::M2, true) => [Z, (-1.5, 1.0), (-0.5, 1.5), Z, Z],
             (Pose::RD, _) => [Z, (26.0, 36.0), (-2.0, 6.0), Z, (-56.0, -42.0)],
             (Pose::M3, false) => [Z, (2.0, 14.0), (-4.0, 4.0), (-16.0, -4.0), Z],
             (Pose::M3, true) => [Z, (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), Z],
-            (Pose::RE, _) => [(80.0, 100.0), Z, (-3.0, 5.0), (-18.0, -8.0), (-48.0, -36.0)],
-            (Pose::M9, false) => [(35.0, 65.0), (4.0, 16.0), (-4.0, 4.0), (-16.0, -6.0), Z],
-            (Pose::M9, true) => [(35.0, 65.0), (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), Z],
+            (Pose::RE, _) => [(88.0, 108.0), Z, (-3.0, 5.0), (-18.0, -8.0), (-48.0, -36.0)],
+            (Pose::M9, false) => [(38.0, 70.0), (4.0, 16.0), (-4.0, 4.0), (-16.0, -6.0), Z],
+            (Pose::M9, true) => [(38.0, 70.0), (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), Z],
             (Pose::M4, false) => [Z, (4.0, 16.0), (-3.0, 3.0), (-15.0, -5.0), (-30.0, -13.0)],
             (Pose::M4, true) => [Z, (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), (-1.0, 3.0)],
             (Pose::M5, _) => [
-                (35.0, 80.0),
+                (40.0, 86.0),
                 (5.0, 18.0),
                 (-4.0, 4.0),
                 (-16.0, -6.0),
                 (-35.0, -18.0),
             ],
-            (Pose::M6, _) => [(55.0, 85.0), Z, Z, Z, (-40.0, -22.0)],
-            (Pose::M7, _) => [(40.0, 68.0), (0.0, 10.0), Z, Z, Z],
+            (Pose::M6, _) => [(60.0, 90.0), Z, Z, Z, (-40.0, -22.0)],
+            (Pose::M7, _) => [(42.0, 72.0), (0.0, 10.0), Z, Z, Z],
         },
     }
 }
@@ -678,7 +696,7 @@ fn sample_dirs(r: &mut SplitMix64, pose: Option<Pose>, touching: bool) -> [f32; 
         dirs[i] = r.range(*lo, *hi);
     }
     if !touching {
-        // Adjacent extended fingers fan out by at least 6° per finger between them, so they
+        // Adjacent extended fingers fan out by at least 8° per finger between them, so they
         // are separated where the recogniser samples them.
         let ext = pose.map_or(0, |p| p.fingers().0);
         let mut prev: Option<(usize, f32)> = None;
@@ -687,7 +705,7 @@ fn sample_dirs(r: &mut SplitMix64, pose: Option<Pose>, touching: bool) -> [f32; 
                 continue;
             }
             if let Some((j, pd)) = prev {
-                let max_dir = pd - 6.0 * (i - j) as f32;
+                let max_dir = pd - 8.0 * (i - j) as f32;
                 if *dir > max_dir {
                     *dir = max_dir;
                 }
