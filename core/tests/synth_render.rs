@@ -85,8 +85,17 @@ fn oversized_frames_are_clamped_and_degenerate_specs_do_not_panic() {
     render(&spec, &mut out);
     assert_eq!(out.len(), 2 * MAX_DIM as usize * 3);
 
-    let base = SceneSpec::sample(2, Some(Pose::RE), 64, 48, Difficulty::Hard);
-    for f in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -5.0, 0.0, 1.0e9] {
+    // Hard scenes of several seeds carry every kind of clutter between them.
+    let bases: Vec<SceneSpec> = (0..12)
+        .map(|seed| SceneSpec::sample(seed, Some(Pose::RE), 64, 48, Difficulty::Hard))
+        .collect();
+    assert!(
+        bases.iter().any(|b| !b.clutter.people.is_empty())
+            && bases.iter().any(|b| b.clutter.wall.brick.is_some())
+    );
+    for (base, f) in bases.iter().flat_map(|b| {
+        [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -5.0, 0.0, 1.0e9].map(|f| (b, f))
+    }) {
         let mut s = base.clone();
         s.hand_len_px = f;
         s.centre = (f, f);
@@ -98,6 +107,27 @@ fn oversized_frames_are_clamped_and_degenerate_specs_do_not_panic() {
         s.hand.finger_dir_deg = [f; 5];
         s.hand.palm_width = f;
         s.hand.crease = f;
+        s.light.cast = [f; 3];
+        s.clutter.wall.corner_x = f;
+        for b in &mut s.clutter.blocks {
+            b.rect = [f; 4];
+            b.frame_px = f;
+        }
+        for p in &mut s.clutter.people {
+            p.face_centre = (f, f);
+            p.face_rx = f;
+            p.beard = f;
+        }
+        for a in &mut s.clutter.arms {
+            a.radius = f;
+        }
+        for o in &mut s.clutter.other_hands {
+            o.hand_len_px = f;
+        }
+        if let Some(b) = &mut s.clutter.wall.brick {
+            b.width_px = f;
+            b.mortar_px = f;
+        }
         let gt = render(&s, &mut out);
         assert_eq!(out.len(), 64 * 48 * 3);
         assert!(gt.hand_box[2] < 64 && gt.hand_box[3] < 48);

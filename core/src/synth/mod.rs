@@ -15,6 +15,22 @@
 //!
 //! Frames are capped at [`MAX_DIM`] × [`MAX_DIM`]: larger sizes are clamped (the returned
 //! ground truth and the buffer use the clamped size, see [`SceneSpec::effective_size`]).
+//! Rendering works in an f32 RGB canvas, so a frame needs about 12 bytes per pixel of
+//! scratch memory (200 MB at the cap; 0.9 MB at 320 × 240).
+//!
+//! What a sampled scene guarantees (tested in `core/tests/synth_*.rs`):
+//! * the operator's hand, fingers included, is inside the frame, with exactly the pose's
+//!   fingers extended ([`crate::pose::Pose::fingers`]);
+//! * θmax, the largest angle between two fingertips seen from the ground-truth palm centre,
+//!   is on the pose's side of its decision-table threshold (docs/poses.md) by more than 10°;
+//! * the forearm enters from the bottom or a lower side and is narrower than the palm, so the
+//!   distance transform of a perfect hand mask peaks at the ground-truth palm centre;
+//! * skin-coloured clutter (faces, necks, arms, other hands) keeps a gap from the operator's
+//!   hand: 0.3 hand lengths in Clean, 0.12 in Typical, 3 px in Hard (skin-coloured walls and
+//!   wood are behind it in Hard); in Hard, 40 % of hands hold adjacent fingers together.
+//!
+//! The hand is seen palm-on; a right hand has its thumb on the image's right when upright,
+//! a left hand is its mirror image.
 
 mod hand;
 mod raster;
