@@ -288,23 +288,32 @@ fn draw_wall(c: &mut Canvas, w: &Wall) {
         w.right_bottom.f(),
     );
     let hf = (c.h as f32).max(1.0);
-    for y in 0..c.h {
+    let mortar = w.brick.map(|b| b.mortar.f());
+    if c.w == 0 {
+        return;
+    }
+    for (y, row) in c.px.chunks_exact_mut(c.w * 3).enumerate() {
         let t = (y as f32 + 0.5) / hf;
         let l = lerp3(lt, lb, t);
         let r = lerp3(rt, rb, t);
-        for x in 0..c.w {
-            // A one-pixel soft corner.
+        for (x, p) in row.chunks_exact_mut(3).enumerate() {
+            // A one-pixel soft corner; the (costlier) brick only where the left wall shows.
             let a = coverage(w.corner_x - (x as f32 + 0.5));
-            let mut left = l;
-            if let Some(b) = &w.brick {
-                let (m, k) = brick_at(b, x as f32 + 0.5, y as f32 + 0.5);
-                left = lerp3(mul3(l, k), b.mortar.f(), m);
-            }
-            let col = lerp3(left, r, 1.0 - a);
-            let i = (y * c.w + x) * 3;
-            if let Some(p) = c.px.get_mut(i..i + 3) {
-                p.copy_from_slice(&col);
-            }
+            let col = if a <= 0.0 {
+                r
+            } else {
+                let mut left = l;
+                if let (Some(b), Some(m_c)) = (&w.brick, mortar) {
+                    let (m, k) = brick_at(b, x as f32 + 0.5, y as f32 + 0.5);
+                    left = lerp3(mul3(l, k), m_c, m);
+                }
+                if a >= 1.0 {
+                    left
+                } else {
+                    lerp3(left, r, 1.0 - a)
+                }
+            };
+            p.copy_from_slice(&col);
         }
     }
 }
