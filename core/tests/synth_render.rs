@@ -374,7 +374,7 @@ fn golden_fingerprints() {
             fnv1a(&out)
         })
         .collect();
-    let want: [u64; 3] = [0xe3f586d9a1ae784e, 0x459ad06c2b7b8926, 0xa74d103a7585b555];
+    let want: [u64; 3] = [0x034fd37dbdf65423, 0x18c382e00c17d738, 0xd2e372391dc24238];
     assert_eq!(got, want, "frame fingerprints changed: {got:#018x?}");
 }
 

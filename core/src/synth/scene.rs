@@ -158,6 +158,9 @@ pub struct Person {
     pub glasses: bool,
     /// Beard density, 0 = none, 1 = full.
     pub beard: f32,
+    /// Strength of a check (plaid) pattern on the shirt, 0 = plain.
+    #[serde(default)]
+    pub plaid: f32,
 }
 
 /// Another person's arm reaching into the frame from an edge.
@@ -402,12 +405,27 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
     let shirt = pe.shirt.f();
     let bottom = (c.h as f32) + 4.0 * ry;
     // Shirt with shoulders.
-    let torso: Bbox = [fc.x - 2.6 * rx, fc.y + 1.45 * ry, fc.x + 2.6 * rx, bottom];
+    let torso: Bbox = [fc.x - 2.8 * rx, fc.y + 1.45 * ry, fc.x + 2.8 * rx, bottom];
+    let plaid = if pe.plaid.is_finite() {
+        pe.plaid.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let period = 0.45 * rx;
+    // A triangle wave in [0, 1] peaking once per period: the check's dark bands.
+    let band = |v: f32| {
+        let t = v / period;
+        let tri = (2.0 * (t - floor_i(t) as f32) - 1.0).abs();
+        ((tri - 0.6) * 3.0).clamp(0.0, 1.0)
+    };
     c.paint_sd(
         &torso,
         1.0,
         |p| sd_rect(p, &torso, 1.1 * rx),
-        |_, sd| skin_shade(shirt, sd, rx * 0.6),
+        |p, sd| {
+            let k = 1.0 - plaid * 0.35 * (band(p.x - fc.x) + band(p.y - fc.y));
+            skin_shade(mul3(shirt, k), sd, rx * 0.6)
+        },
     );
     // Neck, in the shadow of the chin.
     let neck = Taper::new(
@@ -865,13 +883,21 @@ pub(crate) fn sample(
     let left = rh.chance(0.3);
     let tilt_max = if d == Difficulty::Clean { 10.0 } else { 35.0 };
     let tilt = rh.range(-tilt_max, tilt_max);
-    let (lo_f, hi_f) = match d {
-        Difficulty::Clean => (0.45, 0.75),
-        Difficulty::Typical => (0.0, 0.85),
-        Difficulty::Hard => (0.0, 0.92),
+    // Hand length: mostly like the webcam scenes (hand boxes of 0.33–0.69 of the frame
+    // height, median 0.54), otherwise anywhere from 60 px to most of the frame.
+    let (lo_f, hi_f, usual_p) = match d {
+        Difficulty::Clean => (0.45, 0.75, 0.0),
+        Difficulty::Typical => (0.0, 0.85, 0.7),
+        Difficulty::Hard => (0.0, 0.92, 0.6),
     };
     let lo = (short * lo_f).max(60.0f32.min(short * 0.5));
-    let mut len = log_range(&mut rh, lo, (short * hi_f).max(lo));
+    let usual = rh.chance(usual_p);
+    let wide = log_range(&mut rh, lo, (short * hi_f).max(lo));
+    let mut len = if usual {
+        short * rh.range(0.3, 0.72)
+    } else {
+        wide
+    };
     let skin = sample_skin(&mut rh);
     let place = |len: f32, hp: &HandParams| -> Bbox {
         relative_hand_box(&Placement {
@@ -1311,6 +1337,11 @@ fn person(r: &mut SplitMix64, c: (f32, f32), rx: f32) -> Person {
         shirt: pick_j(r, &SHIRTS, 0.1),
         glasses: r.chance(0.35),
         beard: if r.chance(0.3) {
+            r.range(0.3, 1.0)
+        } else {
+            0.0
+        },
+        plaid: if r.chance(0.3) {
             r.range(0.3, 1.0)
         } else {
             0.0
