@@ -347,6 +347,46 @@ fn spec_and_truth_round_trip_through_json() {
     assert_eq!(gback, gb);
 }
 
+#[test]
+fn forearm_enters_from_the_bottom_or_a_lower_side() {
+    for (i, p) in all_poses().into_iter().cycle().take(90).enumerate() {
+        let d = DIFFS[i % 3];
+        let mut spec = SceneSpec::sample(7000 + i as u64, p, 320, 240, d);
+        let tilt = spec.tilt_deg;
+        assert!(tilt.abs() <= if d == Difficulty::Clean { 10.0 } else { 35.0 });
+        assert!(spec.hand_len_px >= 60.0 - 1e-3 && spec.hand_len_px <= 240.0);
+        spec.hand.sleeve = None;
+        let (mut out, mut mask) = (Vec::new(), Vec::new());
+        let gt = render_with_mask(&spec, &mut out, &mut mask);
+        // Some skin touches the frame border, below the wrist line and not at the top edge.
+        let [(ax, ay), (bx, by)] = gt.wrist;
+        let (cx, cy) = gt.palm_centre;
+        let side = |x: f32, y: f32| ((x - ax) * -(by - ay) + (y - ay) * (bx - ax)).signum();
+        let palm = side(cx, cy);
+        let mut border = Vec::new();
+        for x in 0..320 {
+            border.push((x, 239));
+        }
+        for y in 0..240 {
+            border.push((0, y));
+            border.push((319, y));
+        }
+        let enters = border.iter().any(|&(x, y)| {
+            mask[y * 320 + x] > 128 && side(x as f32 + 0.5, y as f32 + 0.5) != palm && y as f32 > cy
+        });
+        assert!(
+            enters,
+            "{p:?} seed {}: the forearm does not reach the bottom or a lower side",
+            spec.seed
+        );
+        assert!(
+            (0..320).all(|x| mask[x] == 0),
+            "{p:?} seed {}: skin on the top edge",
+            spec.seed
+        );
+    }
+}
+
 /// FNV-1a, 64 bit: a stable fingerprint of a frame.
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
