@@ -894,7 +894,7 @@ pub(crate) fn sample(
     let usual = rh.chance(usual_p);
     let wide = log_range(&mut rh, lo, (short * hi_f).max(lo));
     let mut len = if usual {
-        short * rh.range(0.3, 0.72)
+        (short * rh.range(0.3, 0.72)).max(lo)
     } else {
         wide
     };
