@@ -467,10 +467,11 @@ impl HandModel {
             .iter()
             .map(|(_, t)| box_grow(t.bbox(), crease_w * 3.0))
             .collect();
+        // Folded parts also shade the palm up to `shadow_off` beyond themselves.
         let fold_boxes: Vec<Bbox> = self
             .folded
             .iter()
-            .map(|t| box_grow(t.bbox(), crease_w * 3.0))
+            .map(|t| box_grow(t.bbox(), crease_w * 3.0 + shadow_off))
             .collect();
         let line_boxes: Vec<Bbox> = self
             .palm_lines
