@@ -5,6 +5,7 @@
 use alloc::vec::Vec;
 
 use super::raster::{coverage, pixel_range, soft_exp_neg, Canvas};
+use super::scene::ValueNoise;
 use super::sdf::{
     box_contains, box_grow, box_union, circle_box, v2, Bbox, RoundPoly, Taper, EMPTY_BOX, V2,
 };
@@ -36,10 +37,10 @@ struct FingerDim {
 
 const FINGERS: [FingerDim; 5] = [
     FingerDim {
-        base: (0.13, 0.17),
-        len: 0.44,
-        r0: 0.066,
-        r1: 0.054,
+        base: (0.12, 0.23),
+        len: 0.42,
+        r0: 0.06,
+        r1: 0.05,
     },
     FingerDim {
         base: (0.135, 0.5),
@@ -75,6 +76,7 @@ const FOREARM_LEN: f32 = 1.3;
 const WRIST_Y: f32 = 0.06;
 
 /// One hand to place: the operator's or someone else's.
+#[derive(Clone, Copy)]
 pub(crate) struct Placement<'a> {
     pub(crate) fingers: FingerSet,
     pub(crate) pose: Option<Pose>,
@@ -93,6 +95,8 @@ pub(crate) struct HandModel {
     /// Folded fingers: the knuckle bump and the curled finger lying on the palm.
     folded: Vec<Taper>,
     thumb_fold: Option<Taper>,
+    /// Palm creases (heart, head and life lines) as thin segments.
+    palm_lines: Vec<Taper>,
     forearm: [Taper; 2],
     sleeve: Option<Taper>,
     centre: V2,
@@ -105,17 +109,18 @@ pub(crate) struct HandModel {
     len: f32,
 }
 
-/// The palm centre (largest inscribed circle) of the palm polygon scaled by `pw`, in the
-/// hand frame: a coarse grid then two refinements, all deterministic.
+/// The palm centre (largest inscribed circle) of the palm shape, in the hand frame: a
+/// coarse grid then refinements, all deterministic. This places the hand; the ground
+/// truth then refines it on the whole drawn hand ([`HandModel::inscribed_centre`]).
 fn palm_centre(palm: &RoundPoly) -> (V2, f32) {
     let b = palm.bbox();
     let mut best = v2((b[0] + b[2]) * 0.5, (b[1] + b[3]) * 0.5);
     let mut best_d = palm.sd(best);
-    let mut step = (b[2] - b[0]).max(b[3] - b[1]) / 16.0;
+    let mut step = (b[2] - b[0]).max(b[3] - b[1]) / 8.0;
     let mut c = best;
-    for _ in 0..4 {
-        for j in -8i32..=8 {
-            for i in -8i32..=8 {
+    for _ in 0..6 {
+        for j in -4i32..=4 {
+            for i in -4i32..=4 {
                 let p = v2(c.x + i as f32 * step, c.y + j as f32 * step);
                 let d = palm.sd(p);
                 if d < best_d {
@@ -125,7 +130,7 @@ fn palm_centre(palm: &RoundPoly) -> (V2, f32) {
             }
         }
         c = best;
-        step *= 0.25;
+        step *= 0.3;
     }
     (best, -best_d)
 }
@@ -153,6 +158,12 @@ impl HandModel {
     }
 
     pub(crate) fn new(pl: &Placement<'_>) -> HandModel {
+        HandModel::build(pl, true)
+    }
+
+    /// `exact_centre`: search the inscribed circle of the whole drawn hand (the ground
+    /// truth); without it the palm shape's centre stands in (enough for bounding boxes).
+    fn build(pl: &Placement<'_>, exact_centre: bool) -> HandModel {
         let hp = pl.params;
         let sane = |v: f32, lo: f32, hi: f32, dflt: f32| {
             if v.is_finite() {
@@ -241,7 +252,10 @@ impl HandModel {
         // The wrist is never wider than the heel of the palm, so nothing of the forearm
         // shows beside the palm above the wrist line.
         let w0 = (WRIST_R * aw).min(0.10 * pw + 0.055);
-        let w1 = ELBOW_R * aw;
+        // The forearm stays narrower than the palm's inscribed circle, so the distance
+        // transform of hand + forearm still peaks in the palm (at the ground-truth centre).
+        let w1 = (ELBOW_R * aw).min(0.92 * hr);
+        let w0 = w0.min(w1);
         let forearm = [
             Taper::new(map(0.0, 0.0), map(0.0, -FOREARM_LEN), w0 * len, w1 * len),
             Taper::new(
@@ -268,11 +282,26 @@ impl HandModel {
         if let Some(t) = &thumb_fold {
             hand_box = box_union(hand_box, t.bbox());
         }
-        HandModel {
+        // Heart, head and life lines as polylines in the hand frame.
+        const LINES: [&[(f32, f32)]; 3] = [
+            &[(-0.21, 0.43), (-0.08, 0.455), (0.03, 0.47), (0.09, 0.50)],
+            &[(0.20, 0.36), (0.06, 0.37), (-0.06, 0.34), (-0.15, 0.29)],
+            &[(0.17, 0.39), (0.10, 0.30), (0.075, 0.18), (0.07, 0.06)],
+        ];
+        let mut palm_lines = Vec::new();
+        for pts in LINES {
+            for seg in pts.windows(2) {
+                if let [a, b] = seg {
+                    palm_lines.push(Taper::new(map(a.0 * pw, a.1), map(b.0 * pw, b.1), 0.0, 0.0));
+                }
+            }
+        }
+        let mut m = HandModel {
             palm,
             fingers,
             folded,
             thumb_fold,
+            palm_lines,
             forearm,
             sleeve,
             centre: v2(cx, cy),
@@ -282,7 +311,55 @@ impl HandModel {
             hand_box,
             up,
             len,
+        };
+        // The ground-truth centre is the largest inscribed circle of everything drawn (what
+        // a distance transform of a perfect skin mask finds); a thumb or tucked thumb beside
+        // the palm moves it a little from the palm shape's own centre.
+        // The search runs on the same hand at unit size, upright and unmirrored, so the
+        // result moves rigidly with the hand: θmax and the radius do not depend on where
+        // and how the hand is placed (the maximum can be a flat ridge, where a search in
+        // image space would land on a different point for each placement).
+        if exact_centre && len > 0.0 {
+            let unit = HandModel::build(
+                &Placement {
+                    left: false,
+                    len_px: 1.0,
+                    centre: (0.0, 0.0),
+                    tilt_deg: 0.0,
+                    ..*pl
+                },
+                false,
+            );
+            let (c, r) = unit.inscribed_centre(v2(0.0, 0.0), 0.03);
+            // Unit-model image coordinates → hand frame (its up is image −y) → this image.
+            m.centre = v2(cx, cy)
+                .add(right.scale(c.x * len))
+                .add(up.scale(-c.y * len));
+            m.radius = r * len;
         }
+        m
+    }
+
+    /// Grid search with refinement for the maximum of −(union distance) near `start`.
+    fn inscribed_centre(&self, start: V2, step0: f32) -> (V2, f32) {
+        let mut best = start;
+        let mut best_d = self.union_sd(best);
+        let mut step = step0;
+        for _ in 0..5 {
+            let c = best;
+            for j in -4i32..=4 {
+                for i in -4i32..=4 {
+                    let p = v2(c.x + i as f32 * step, c.y + j as f32 * step);
+                    let d = self.union_sd(p);
+                    if d < best_d {
+                        best_d = d;
+                        best = p;
+                    }
+                }
+            }
+            step *= 0.3;
+        }
+        (best, -best_d)
     }
 
     /// The exact distance to the union of all skin shapes (hand and forearm).
@@ -347,6 +424,7 @@ impl HandModel {
         skin: Rgb,
         hp: &HandParams,
         light_deg: f32,
+        texture_seed: u64,
         mut mask: Option<&mut [f32]>,
     ) {
         if self.len.is_nan() || self.len <= 0.5 {
@@ -378,6 +456,8 @@ impl HandModel {
         let edge_w = 0.04 * len;
         let crease_w = 0.7 + 0.006 * len;
         let shadow_off = 0.03 * len;
+        let noise = ValueNoise::new(texture_seed);
+        let inv_cell = 1.0 / (0.08 * len);
 
         let mut bbox = box_union(self.hand_box, self.forearm[0].bbox());
         bbox = box_union(bbox, self.forearm[1].bbox());
@@ -387,11 +467,20 @@ impl HandModel {
             .iter()
             .map(|(_, t)| box_grow(t.bbox(), crease_w * 3.0))
             .collect();
+        // Folded parts also shade the palm up to `shadow_off` beyond themselves.
         let fold_boxes: Vec<Bbox> = self
             .folded
             .iter()
+            .map(|t| box_grow(t.bbox(), crease_w * 3.0 + shadow_off))
+            .collect();
+        let line_boxes: Vec<Bbox> = self
+            .palm_lines
+            .iter()
             .map(|t| box_grow(t.bbox(), crease_w * 3.0))
             .collect();
+        let thumb_box = self.thumb_fold.as_ref().map_or(EMPTY_BOX, |t| {
+            box_grow(t.bbox(), crease_w * 3.0 + shadow_off)
+        });
         let arm_boxes = [
             box_grow(self.forearm[0].bbox(), 1.0),
             box_grow(self.forearm[1].bbox(), 1.0),
@@ -434,17 +523,32 @@ impl HandModel {
                         // Folded fingers and the tucked thumb lie on the palm: a thin edge line
                         // and a soft shadow on the palm on their wrist side.
                         let ps = p.add(self.up.scale(shadow_off));
+                        let mut on_fold = false;
                         for (i, t) in self.folded.iter().enumerate() {
                             if box_contains(&fold_boxes[i], p) {
                                 let s = t.sd(p);
                                 d = d.min(s);
+                                on_fold |= s < 0.0;
                                 fold_line = fold_line.max(fold_shadow(s, t.sd(ps), crease_w) * 0.4);
                             }
                         }
-                        if let Some(t) = &self.thumb_fold {
+                        if let Some(t) = self
+                            .thumb_fold
+                            .as_ref()
+                            .filter(|_| box_contains(&thumb_box, p))
+                        {
                             let s = t.sd(p);
                             d = d.min(s);
+                            on_fold |= s < 0.0;
                             fold_line = fold_line.max(fold_shadow(s, t.sd(ps), crease_w) * 0.6);
+                        }
+                        // The palm's own creases where nothing lies over it.
+                        if !on_fold && d < -crease_w && box_contains(&palm_box, p) {
+                            for (l, lb) in self.palm_lines.iter().zip(&line_boxes) {
+                                if box_contains(lb, p) {
+                                    fold_line = fold_line.max(line(l.sd(p), crease_w) * 0.16);
+                                }
+                            }
                         }
                         let mut da = f32::MAX;
                         for (i, t) in self.forearm.iter().enumerate() {
@@ -468,6 +572,11 @@ impl HandModel {
                         let mut shade = 1.0 - 0.24 * soft_exp_neg(depth / edge_w);
                         let rel = p.sub(self.centre);
                         shade *= 1.0 + 0.12 * (rel.dot(light) / len).clamp(-1.0, 1.0);
+                        // Skin is not flat: faint mottling at two scales.
+                        shade *= 1.0
+                            + 0.07 * noise.at(p.x * inv_cell, p.y * inv_cell)
+                            + 0.04
+                                * noise.at(p.x * inv_cell * 3.7 + 17.0, p.y * inv_cell * 3.7 + 5.0);
                         let mut cr = fold_line;
                         // Joint creases across the extended fingers.
                         for (i, (f, t)) in self.fingers.iter().enumerate() {
@@ -566,7 +675,7 @@ fn line(s: f32, w: f32) -> f32 {
 
 /// Bounding box of the hand (without forearm) of `pl`, relative to its palm centre.
 pub(crate) fn relative_hand_box(pl: &Placement<'_>) -> Bbox {
-    let m = HandModel::new(pl);
+    let m = HandModel::build(pl, false);
     let b = m.hand_bbox();
     let c = m.centre;
     if b == EMPTY_BOX {

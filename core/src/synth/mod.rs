@@ -15,6 +15,22 @@
 //!
 //! Frames are capped at [`MAX_DIM`] × [`MAX_DIM`]: larger sizes are clamped (the returned
 //! ground truth and the buffer use the clamped size, see [`SceneSpec::effective_size`]).
+//! Rendering works in an f32 RGB canvas, so a frame needs about 12 bytes per pixel of
+//! scratch memory (200 MB at the cap; 0.9 MB at 320 × 240).
+//!
+//! What a sampled scene guarantees (tested in `core/tests/synth_*.rs`):
+//! * the operator's hand, fingers included, is inside the frame, with exactly the pose's
+//!   fingers extended ([`crate::pose::Pose::fingers`]);
+//! * θmax, the largest angle between two fingertips seen from the ground-truth palm centre,
+//!   is on the pose's side of its decision-table threshold (docs/poses.md) by more than 10°;
+//! * the forearm enters from the bottom or a lower side and is narrower than the palm, so the
+//!   distance transform of a perfect hand mask peaks at the ground-truth palm centre;
+//! * skin-coloured clutter (faces, necks, arms, other hands) keeps a gap from the operator's
+//!   hand: 0.3 hand lengths in Clean, 0.12 in Typical, 3 px in Hard (skin-coloured walls and
+//!   wood are behind it in Hard); in Hard, 40 % of hands hold adjacent fingers together.
+//!
+//! The hand is seen palm-on; a right hand has its thumb on the image's right when upright,
+//! a left hand is its mirror image.
 
 mod hand;
 mod raster;
@@ -27,7 +43,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::pose::{finger, Pose};
 
-pub use scene::{Arm, Block, Clutter, OtherHand, Person, Wall};
+pub use scene::{Arm, Block, Brick, Clutter, OtherHand, Person, Wall};
 
 /// The largest width or height [`render`] produces; larger requests are clamped to it.
 pub const MAX_DIM: u32 = 4096;
@@ -103,6 +119,11 @@ pub enum Difficulty {
     Hard,
 }
 
+impl Difficulty {
+    /// All three, easiest first.
+    pub const ALL: [Difficulty; 3] = [Difficulty::Clean, Difficulty::Typical, Difficulty::Hard];
+}
+
 /// The five fingers, in the order of [`crate::pose::finger`] bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[non_exhaustive]
@@ -174,6 +195,10 @@ pub struct HandParams {
     /// Strength of the dark crease where fingers touch (0 = none: touching fingers merge in
     /// colour, 1 = clearly drawn).
     pub crease: f32,
+    /// Adjacent extended fingers are held together (they touch and may merge); otherwise
+    /// they fan out. Kept when the pose changes ([`SceneSpec::with_pose`]).
+    #[serde(default)]
+    pub touching: bool,
     /// A sleeve over the forearm, if any.
     pub sleeve: Option<Sleeve>,
 }
@@ -187,6 +212,7 @@ impl Default for HandParams {
             finger_width: 1.0,
             forearm_width: 1.0,
             crease: 0.6,
+            touching: false,
             sleeve: None,
         }
     }
@@ -205,7 +231,9 @@ pub struct SceneSpec {
     pub left_hand: bool,
     /// Hand length in pixels: wrist to the tip of the middle finger when extended.
     pub hand_len_px: f32,
-    /// Where the palm centre is, in pixels.
+    /// Where the centre of the palm shape is placed, in pixels. The ground truth's
+    /// [`GroundTruth::palm_centre`] is the inscribed-circle centre of the whole drawn hand,
+    /// which a thumb beside the palm moves by a few pixels from here.
     pub centre: (f32, f32),
     /// Hand axis against image up, degrees, positive leaning right (clockwise).
     pub tilt_deg: f32,
@@ -217,9 +245,12 @@ pub struct SceneSpec {
     pub blur_px: f32,
     /// Sensor noise, standard deviation in 8-bit levels.
     pub noise_sigma: f32,
+    /// Camera-style YUYV 4:2:2: the colour (not the brightness) of each horizontal pixel
+    /// pair is averaged, which smears skin-colour edges as real webcams do.
+    pub chroma_subsample: bool,
     /// What is behind the hand.
     pub clutter: Clutter,
-    /// Seed of the sensor-noise stream.
+    /// Seed of the sensor-noise stream and the skin texture.
     pub seed: u64,
     /// Finger directions and proportions.
     pub hand: HandParams,
@@ -233,9 +264,10 @@ pub struct GroundTruth {
     /// `[xmin, ymin, xmax, ymax]`, inclusive pixel coordinates, of the hand with its fingers
     /// and without the forearm below the wrist, clipped to the frame.
     pub hand_box: [u32; 4],
-    /// Centre of the palm's largest inscribed circle, pixels.
+    /// Centre of the largest circle inside the drawn hand and forearm (the maximum of the
+    /// distance transform of a perfect mask; it lies in the palm), pixels.
     pub palm_centre: (f32, f32),
-    /// Radius of that circle, pixels.
+    /// Radius of that circle (the palm's inscribed radius), pixels.
     pub palm_radius: f32,
     /// The wrist line's ends, thumb side first, pixels.
     pub wrist: [(f32, f32); 2],
@@ -286,6 +318,16 @@ impl SceneSpec {
         scene::sample(seed, pose, width, height, difficulty)
     }
 
+    /// The same scene with the operator showing `pose` instead (for sequences: a rank pose,
+    /// then a material pose, in one room). Finger directions are drawn anew from `seed` with
+    /// the same θmax margins as [`SceneSpec::sample`]; proportions, skin, sleeve, light and
+    /// clutter are kept; the hand is shifted (or, if it no longer fits, shrunk) to stay in
+    /// the frame. The clutter is not moved, so a larger pose may come closer to it.
+    #[must_use]
+    pub fn with_pose(&self, pose: Option<Pose>, seed: u64) -> SceneSpec {
+        scene::repose(self, pose, seed)
+    }
+
     /// The frame size actually rendered: the requested size clamped to [`MAX_DIM`].
     #[must_use]
     pub fn effective_size(&self) -> (u32, u32) {
@@ -324,9 +366,13 @@ fn render_inner(spec: &SceneSpec, out: &mut Vec<u8>, mask: Option<&mut Vec<u8>>)
         spec.skin,
         &spec.hand,
         spec.light.gradient_dir_deg,
+        spec.seed,
         mask_f.as_deref_mut(),
     );
     canvas.blur(spec.blur_px);
+    if spec.chroma_subsample {
+        canvas.chroma_422();
+    }
     let mut rng = rng::SplitMix64::new(spec.seed ^ 0x6E01_5E00_D15E_A5E5);
     canvas.finish(&spec.light, spec.noise_sigma, &mut rng, out);
     if let (Some(m), Some(mf)) = (mask, mask_f) {
