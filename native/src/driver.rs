@@ -341,12 +341,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// `length` bytes at `address` of servo `id`.
-    pub fn read(
-        &mut self,
-        id: u8,
-        address: u16,
-        length: u16,
-    ) -> Result<Vec<u8>, DriverError> {
+    pub fn read(&mut self, id: u8, address: u16, length: u16) -> Result<Vec<u8>, DriverError> {
         self.read_status(id, address, length)?
             .check_len(usize::from(length))
     }
@@ -367,12 +362,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// Write one control table item.
-    pub fn write_item(
-        &mut self,
-        id: u8,
-        item: &Item,
-        value: i32,
-    ) -> Result<(), DriverError> {
+    pub fn write_item(&mut self, id: u8, item: &Item, value: i32) -> Result<(), DriverError> {
         let (bytes, n) = item.encode(value);
         self.write(id, item.address, bytes.get(..n).unwrap_or_default())
     }
@@ -400,11 +390,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// The same item to several servos: `(id, data)` with equal data lengths. No reply.
-    pub fn sync_write(
-        &mut self,
-        address: u16,
-        entries: &[(u8, &[u8])],
-    ) -> Result<(), DriverError> {
+    pub fn sync_write(&mut self, address: u16, entries: &[(u8, &[u8])]) -> Result<(), DriverError> {
         let length = entries.first().map_or(0, |(_, d)| d.len());
         let length = u16::try_from(length).map_err(|_| EncodeError::TooLong {
             len: length,
@@ -426,10 +412,7 @@ impl<P: Port> Driver<P> {
     }
 
     /// Different items from several servos (one status each, in order).
-    pub fn bulk_read(
-        &mut self,
-        items: &[BulkReadEntry],
-    ) -> Result<Vec<Vec<u8>>, DriverError> {
+    pub fn bulk_read(&mut self, items: &[BulkReadEntry]) -> Result<Vec<Vec<u8>>, DriverError> {
         let want: Vec<(u8, usize)> = items
             .iter()
             .map(|e| (e.id, usize::from(e.length)))
