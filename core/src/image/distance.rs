@@ -9,39 +9,49 @@ const INF: f32 = 1.0e12;
 /// Scratch for [`distance_transform_into`], reused across frames.
 #[derive(Debug, Clone, Default)]
 pub struct DistanceScratch {
-    f: Vec<f32>,
-    d: Vec<f32>,
+    g: Vec<u32>,
+    row: Vec<u32>,
+    out: Vec<f32>,
     v: Vec<usize>,
     z: Vec<f32>,
 }
 
-// 1-D squared-distance transform of sampled function f (lower envelope of parabolas).
-fn dt_1d(s: &mut DistanceScratch, n: usize) {
-    let DistanceScratch { f, d, v, z } = s;
-    v.clear();
-    v.resize(n, 0);
-    z.clear();
-    z.resize(n + 1, 0.0);
-    d.clear();
-    d.resize(n, 0.0);
+/// Lower envelope of the parabolas `(q − p)² + g[p]²` over `g` (Felzenszwalb–Huttenlocher),
+/// sampled at every `q` into `out`. `g[p]` = `u32::MAX` marks "no background in this column".
+fn envelope(g: &[u32], out: &mut [f32], v: &mut Vec<usize>, z: &mut Vec<f32>) {
+    let n = g.len();
+    if v.len() < n {
+        v.resize(n, 0);
+    }
+    if z.len() < n + 1 {
+        z.resize(n + 1, 0.0);
+    }
+    let f = |p: usize| -> f32 {
+        let d = g[p];
+        if d == u32::MAX {
+            INF
+        } else {
+            (d as f32) * (d as f32)
+        }
+    };
     let mut k = 0usize;
+    v[0] = 0;
     z[0] = -INF;
     z[1] = INF;
     for q in 1..n {
+        let fq = f(q) + (q * q) as f32;
         loop {
             let p = v[k];
-            let sq = ((f[q] + (q * q) as f32) - (f[p] + (p * p) as f32))
-                / (2.0 * q as f32 - 2.0 * p as f32);
-            if sq <= z[k] && k > 0 {
+            let sq = (fq - (f(p) + (p * p) as f32)) / (2.0 * (q as f32 - p as f32));
+            if sq <= z[k] {
+                if k == 0 {
+                    v[0] = q;
+                    z[0] = -INF;
+                    z[1] = INF;
+                    break;
+                }
                 k -= 1;
                 continue;
-            }
-            if sq <= z[k] {
-                // k == 0: the new parabola replaces the first one.
-                v[0] = q;
-                z[0] = -INF;
-                z[1] = INF;
-                break;
             }
             k += 1;
             v[k] = q;
@@ -51,47 +61,73 @@ fn dt_1d(s: &mut DistanceScratch, n: usize) {
         }
     }
     k = 0;
-    for (q, out) in d.iter_mut().enumerate() {
+    for (q, o) in out.iter_mut().enumerate().take(n) {
         while z[k + 1] < q as f32 {
             k += 1;
         }
         let p = v[k];
         let dq = q as f32 - p as f32;
-        *out = dq * dq + f[p];
+        *o = dq * dq + f(p);
     }
 }
 
 /// Writes into `dst` the *squared* distance from each non-zero pixel of `mask` to the
 /// nearest zero pixel or the outside of the plane; 0 on background.
+///
+/// Meijster's split: per column, the distance to the nearest background pixel in that column
+/// comes from two row-major sweeps (cache-friendly, no division); each row then takes the
+/// lower envelope of parabolas over those column distances.
 pub fn distance_transform_into(mask: &Plane<u8>, dst: &mut Plane<f32>, s: &mut DistanceScratch) {
     let (w, h) = (mask.width, mask.height);
     dst.reset(w, h, 0.0);
     if w == 0 || h == 0 {
         return;
     }
-    // Columns, with a virtual background row above and below.
-    for x in 0..w {
-        s.f.clear();
-        s.f.push(0.0);
-        for y in 0..h {
-            s.f.push(if mask.data[y * w + x] != 0 { INF } else { 0.0 });
-        }
-        s.f.push(0.0);
-        dt_1d(s, h + 2);
-        for y in 0..h {
-            dst.data[y * w + x] = s.d[y + 1];
+    // Column distances, counting the outside of the plane as background.
+    let g = &mut s.g;
+    g.clear();
+    g.resize(w * h, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            g[i] = if mask.data[i] == 0 {
+                0
+            } else if y == 0 {
+                1
+            } else {
+                g[i - w] + 1
+            };
         }
     }
-    // Rows, with virtual background columns.
+    for v in g[(h - 1) * w..].iter_mut() {
+        *v = (*v).min(1);
+    }
+    for y in (0..h.saturating_sub(1)).rev() {
+        for x in 0..w {
+            let i = y * w + x;
+            let below = g[i + w] + 1;
+            if below < g[i] {
+                g[i] = below;
+            }
+        }
+    }
+    // Rows, with a virtual background column at each end (distance 0).
+    s.row.clear();
+    s.row.resize(w + 2, 0);
+    s.out.clear();
+    s.out.resize(w + 2, 0.0);
     for y in 0..h {
-        s.f.clear();
-        s.f.push(0.0);
-        s.f.extend_from_slice(&dst.data[y * w..(y + 1) * w]);
-        s.f.push(0.0);
-        dt_1d(s, w + 2);
+        let row = &g[y * w..(y + 1) * w];
+        if row.iter().all(|&d| d == 0) {
+            continue;
+        }
+        s.row[0] = 0;
+        s.row[1..=w].copy_from_slice(row);
+        s.row[w + 1] = 0;
+        envelope(&s.row, &mut s.out, &mut s.v, &mut s.z);
         for x in 0..w {
             dst.data[y * w + x] = if mask.data[y * w + x] != 0 {
-                s.d[x + 1]
+                s.out[x + 1]
             } else {
                 0.0
             };

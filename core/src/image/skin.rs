@@ -125,6 +125,8 @@ pub struct SkinTable {
     table: Vec<u8>,
     model: Option<ChromaGaussian>,
     max_d2: f32,
+    /// Cb and Cr ranges (inclusive) written by the last build.
+    span: (usize, usize, usize, usize),
 }
 
 impl Default for SkinTable {
@@ -133,32 +135,51 @@ impl Default for SkinTable {
             table: vec![0; 256 * 256],
             model: None,
             max_d2: 0.0,
+            span: (0, 0, 0, 0),
         }
     }
 }
 
 impl SkinTable {
     /// Rebuilds the table for `model`: score falls linearly from 255 at the mean to 0 at
-    /// squared distance `max_d2`. Skips the work when nothing changed.
+    /// squared distance `max_d2`. Skips the work when nothing changed, and touches only the
+    /// bounding box of the model's ellipse (plus clearing the previous one), which is a few
+    /// thousand entries instead of 65 536.
     pub fn build(&mut self, model: &ChromaGaussian, max_d2: f32) {
         if self.model.as_ref() == Some(model) && self.max_d2 == max_d2 && self.table.len() == 65536
         {
             return;
         }
         self.table.resize(65536, 0);
-        for cb in 0..256u32 {
-            for cr in 0..256u32 {
+        let (c0, c1, r0, r1) = self.span;
+        for cb in c0..=c1 {
+            if let Some(row) = self.table.get_mut(cb * 256 + r0..=cb * 256 + r1) {
+                row.fill(0);
+            }
+        }
+        // |Δcb| ≤ sqrt(max_d2 · var_cb) on the ellipse (and likewise for Cr).
+        let reach = |var: f32| libm::sqrtf(max_d2.max(0.0) * var.max(0.0)) + 1.0;
+        let lim = |mean: f32, r: f32| -> (usize, usize) {
+            let lo = (mean - r).clamp(0.0, 255.0) as usize;
+            let hi = (mean + r).clamp(0.0, 255.0) as usize;
+            (lo, hi)
+        };
+        let (c0, c1) = lim(model.mean_cb, reach(model.var_cb));
+        let (r0, r1) = lim(model.mean_cr, reach(model.var_cr));
+        for cb in c0..=c1 {
+            for cr in r0..=r1 {
                 let d2 = model.mahalanobis2(cb as f32, cr as f32);
                 let s = if d2 >= max_d2 {
                     0.0
                 } else {
                     255.0 * (1.0 - d2 / max_d2)
                 };
-                if let Some(v) = self.table.get_mut((cb * 256 + cr) as usize) {
+                if let Some(v) = self.table.get_mut(cb * 256 + cr) {
                     *v = s as u8;
                 }
             }
         }
+        self.span = (c0, c1, r0, r1);
         self.model = Some(*model);
         self.max_d2 = max_d2;
     }
@@ -245,6 +266,29 @@ mod tests {
         ] {
             let [_, cb, cr] = ycbcr(rgb);
             assert_eq!(t.score(cb, cr), 0, "{rgb:?}");
+        }
+    }
+
+    #[test]
+    fn restricted_build_equals_a_full_evaluation() {
+        let mut t = SkinTable::default();
+        let other = ChromaGaussian {
+            mean_cb: 90.0,
+            mean_cr: 170.0,
+            ..ChromaGaussian::PRIOR
+        };
+        t.build(&other, 9.0);
+        t.build(&ChromaGaussian::PRIOR, 9.0);
+        for cb in 0..=255u8 {
+            for cr in 0..=255u8 {
+                let d2 = ChromaGaussian::PRIOR.mahalanobis2(f32::from(cb), f32::from(cr));
+                let want = if d2 >= 9.0 {
+                    0
+                } else {
+                    (255.0 * (1.0 - d2 / 9.0)) as u8
+                };
+                assert_eq!(t.score(cb, cr), want, "cb {cb} cr {cr}");
+            }
         }
     }
 
