@@ -13,6 +13,7 @@ use std::io::{self, Read, Write};
 use std::os::unix::io::AsRawFd;
 use std::path::{Path, PathBuf};
 
+use hrc_core::arm::ToolPose;
 use hrc_core::pose::{Pose, PoseKind};
 use serde::{Deserialize, Serialize};
 
@@ -27,8 +28,6 @@ pub struct PhaseTimes {
     pub rank: u64,
     /// From the rank until the material was accepted.
     pub material: u64,
-    /// Carrying it to its place and releasing it.
-    pub place: u64,
 }
 
 /// The recogniser's confidence in each accepted pose, 0..=1.
@@ -52,8 +51,9 @@ pub struct InspectionRecord {
     pub rank: Pose,
     /// The material, 1 … 9.
     pub material: Pose,
-    /// Name of the layout place the object was put.
-    pub place: String,
+    /// Where the object is placed (tool pose in the base frame). The record is written
+    /// before the arm moves there: the planner places only what is on disk.
+    pub place: ToolPose,
     /// Phase durations.
     pub phase_ms: PhaseTimes,
     /// Recognition confidence.
@@ -333,13 +333,17 @@ mod tests {
             cycle,
             rank: Pose::RB,
             material: Pose::M7,
-            place: "RB".to_owned(),
+            place: ToolPose {
+                x_mm: 120.5,
+                y_mm: -135.0,
+                z_mm: 30.0,
+                pitch_deg: 90.0,
+            },
             phase_ms: PhaseTimes {
                 pick: 1200,
                 present: 900,
                 rank: 2100,
                 material: 1800,
-                place: 1500,
             },
             confidence: Confidence {
                 rank: 0.93,

@@ -1,26 +1,39 @@
-//! `hrc-station`: the station binary. One module per subcommand; this file only dispatches.
+//! `hrc-station`: the station binary. `main` only parses the command line and dispatches to
+//! one module per subcommand (all of them live in the `hrc_station` library); errors become
+//! `anyhow` reports here and nowhere deeper.
 
 use clap::{Parser, Subcommand};
-use hrc_station::classify;
+use hrc_station::{bus_cmd, classify, samples, sim, simbus};
 
 /// The hrc-inspect station.
-#[derive(Parser)]
-#[command(version, about)]
+#[derive(Debug, Parser)]
+#[command(name = "hrc-station", version, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
-#[derive(Subcommand)]
+#[derive(Debug, Subcommand)]
 enum Command {
     /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
     Classify(classify::Args),
+    /// Write synthetic frames of the 14 poses with a labels CSV.
+    Samples(samples::Args),
+    /// The whole inspection cycle with no hardware: simulated servos, synthetic operator.
+    Sim(sim::SimArgs),
+    /// Simulated XM430-W350 servos on a pseudo-terminal.
+    SimBus(simbus::SimBusArgs),
+    /// Servo bus tools (scan).
+    Bus(bus_cmd::BusArgs),
 }
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
+    let result = match Cli::parse().command {
         Command::Classify(args) => classify::run(args),
+        Command::Samples(args) => samples::run(args),
+        Command::Sim(args) => sim::cli(args),
+        Command::SimBus(args) => simbus::run(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::Bus(args) => bus_cmd::run(args).map(|()| std::process::ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,

@@ -5,10 +5,32 @@
 //!
 //! This module also finds the U2D2 when no bus path is given (by its USB id in sysfs).
 
+use std::cell::Cell;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use hrc_core::arm::{ArmLimits, DriveProfile};
+use hrc_core::image::{ImageView, PixelFormat as CorePixelFormat};
+use hrc_core::planner::{
+    ArmCommand, ArmStatus, Input, LayoutError, Outcome, Output, Planner, PlannerEvent, Target,
+};
+use hrc_core::pose::Pose;
+use hrc_core::protocol::{prompt_text, Event as ProtocolEvent, Phase, Reading};
+use hrc_core::recognizer::{Observation, Recognizer};
+use hrc_core::servo::control_table::xm430;
 use hrc_core::time::Millis;
+use serde::Serialize;
+
+use crate::camera::CameraError;
+use crate::config::ConfigError;
+use crate::driver::{Driver, DriverError};
+use crate::inspection_log::{Confidence, InspectionLog, InspectionRecord, LogError, PhaseTimes};
+use crate::serial::Port;
 
 /// Where time comes from. The loop never reads a clock any other way, so the simulation
 /// runs on simulated time as fast as the CPU allows.
@@ -54,29 +76,923 @@ impl Clock for WallClock {
     }
 }
 
-/// Simulated time: `sleep_until` jumps forward, nothing waits.
+/// Simulated time: `sleep_until` jumps forward, nothing waits. Clones share one time, so
+/// the simulated servo bus and the loop see the same clock.
 #[derive(Debug, Clone, Default)]
 pub struct SimClock {
-    now: Millis,
+    now: Rc<Cell<Millis>>,
 }
 
 impl SimClock {
     /// A clock at `start`.
     #[must_use]
     pub fn new(start: Millis) -> SimClock {
-        SimClock { now: start }
+        SimClock {
+            now: Rc::new(Cell::new(start)),
+        }
     }
 }
 
 impl Clock for SimClock {
     fn now(&self) -> Millis {
-        self.now
+        self.now.get()
     }
 
     fn sleep_until(&mut self, t: Millis) {
         // Time never runs backwards.
-        self.now = self.now.max(t);
+        self.now.set(self.now.get().max(t));
     }
+}
+
+/// One frame handed to the loop: packed RGB8.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameRef<'a> {
+    /// `width * height * 3` bytes.
+    pub data: &'a [u8],
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+/// Where frames come from: the V4L2 camera, or the synthetic operator.
+pub trait FrameSource {
+    /// The next frame. With `want == false` the loop will not look at it (no answer is being
+    /// asked for): a source may skip decoding or rendering and return `None`, but a camera
+    /// still drains its queue so that the next wanted frame is fresh.
+    ///
+    /// # Errors
+    /// A source that failed for good (camera unplugged).
+    fn next_frame(&mut self, now: Millis, want: bool)
+        -> Result<Option<FrameRef<'_>>, StationError>;
+
+    /// How long after one frame the loop should ask for the next, ms (0 for a camera, whose
+    /// `next_frame` waits for the device).
+    fn frame_interval_ms(&self) -> u64;
+
+    /// Every planner event, for sources that react to the station (the synthetic operator
+    /// watches the prompts and the display).
+    fn on_event(&mut self, _now: Millis, _event: &PlannerEvent) {}
+
+    /// What the operator meant in `cycle`, when the source knows (a simulation).
+    fn intended(&self, _cycle: u32) -> Option<(Pose, Pose)> {
+        None
+    }
+
+    /// Times the operator had to correct a misread in `cycle`, when the source knows.
+    fn corrections(&self, _cycle: u32) -> u32 {
+        0
+    }
+}
+
+/// Why the station stopped or could not start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StationError {
+    /// The camera failed.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// The inspection log failed.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The configuration is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The layout does not fit the arm.
+    #[error("layout: {0}")]
+    Layout(#[from] LayoutError),
+    /// The servo bus could not be found or opened.
+    #[error("servo bus: {0}")]
+    Bus(String),
+    /// Servos missing or silent at start-up.
+    #[error("{0}")]
+    Servos(String),
+    /// A frame source other than the camera failed.
+    #[error("frame source: {0}")]
+    Source(String),
+}
+
+/// Servo IDs of the arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ArmIds {
+    /// Joints 1–4.
+    pub joints: [u8; 4],
+    /// The gripper.
+    pub gripper: u8,
+}
+
+impl ArmIds {
+    /// All five, joints first.
+    #[must_use]
+    pub fn all(&self) -> [u8; 5] {
+        let [a, b, c, d] = self.joints;
+        [a, b, c, d, self.gripper]
+    }
+}
+
+impl Default for ArmIds {
+    fn default() -> Self {
+        ArmIds {
+            joints: [11, 12, 13, 14],
+            gripper: 15,
+        }
+    }
+}
+
+/// What went wrong on the bus, reduced to what the planner must know.
+#[derive(Debug)]
+pub(crate) enum LinkError {
+    /// The bus is gone or silent: [`Input::BusLost`].
+    Lost(DriverError),
+    /// A command the shell refuses to send (outside the joint limits): stop.
+    Refused(String),
+}
+
+/// The planner's arm commands on a real [`Driver`]: the one place that knows which control
+/// table items each command writes.
+pub(crate) struct DriverArm<P: Port> {
+    driver: Driver<P>,
+    ids: ArmIds,
+    limits: ArmLimits,
+    last: ArmStatus,
+}
+
+fn le4(v: i64) -> [u8; 4] {
+    // Two's complement of the low 32 bits, as the control table stores signed items.
+    (v as i32).to_le_bytes()
+}
+
+impl<P: Port> DriverArm<P> {
+    /// Pings every servo and sets the modes the planner assumes. A missing servo, or one that
+    /// is not an XM430-W350, stops the start with a message that names it.
+    pub(crate) fn connect(
+        mut driver: Driver<P>,
+        ids: ArmIds,
+        limits: ArmLimits,
+        profile: DriveProfile,
+    ) -> Result<(DriverArm<P>, Vec<String>), StationError> {
+        let mut missing = Vec::new();
+        let mut found = Vec::new();
+        let mut wrong_model = Vec::new();
+        for id in ids.all() {
+            match driver.ping(id) {
+                Ok(info) if info.model == xm430::MODEL => {
+                    found.push(format!("{id} (fw {})", info.firmware));
+                }
+                Ok(info) => wrong_model.push(format!("ID {id} is model {}", info.model)),
+                Err(e) => missing.push(format!("{id} ({e})")),
+            }
+        }
+        let port = driver.port().name();
+        if found.is_empty() && wrong_model.is_empty() {
+            return Err(StationError::Servos(format!(
+                "no servo answered on {port}: is the 12 V supply on (the U2D2 does not power the servos), the bus cable plugged in, and the baud rate right?"
+            )));
+        }
+        if !missing.is_empty() {
+            return Err(StationError::Servos(format!(
+                "servos not answering on {port}: {}; answering: {}. Check each servo's cable and ID",
+                missing.join(", "),
+                if found.is_empty() { "none".to_owned() } else { found.join(", ") }
+            )));
+        }
+        if !wrong_model.is_empty() {
+            return Err(StationError::Servos(format!(
+                "{}; the station drives XM430-W350 servos (model {})",
+                wrong_model.join(", "),
+                xm430::MODEL
+            )));
+        }
+        let joint_drive = match profile {
+            DriveProfile::VelocityBased => 0,
+            _ => i32::from(xm430::DRIVE_MODE_TIME_BASED),
+        };
+        // Joints: position mode. Gripper: current-based position, reversed + time-based, as
+        // the arm model's gripper calibration assumes (robot.md §3.4–3.5).
+        let wanted: Vec<(u8, i32, i32)> = ids
+            .joints
+            .iter()
+            .map(|&id| (id, 3, joint_drive))
+            .chain(std::iter::once((ids.gripper, 5, 5)))
+            .collect();
+        let mut notes = Vec::new();
+        let lost = |e: DriverError| StationError::Servos(format!("servo setup failed: {e}"));
+        for (id, mode, drive) in wanted {
+            let have_mode = driver.read_item(id, &xm430::OPERATING_MODE).map_err(lost)?;
+            let have_drive = driver.read_item(id, &xm430::DRIVE_MODE).map_err(lost)?;
+            let have_delay = driver
+                .read_item(id, &xm430::RETURN_DELAY_TIME)
+                .map_err(lost)?;
+            if (have_mode, have_drive, have_delay) != (mode, drive, 0) {
+                // EEPROM items are writable only with torque off.
+                driver
+                    .write_item(id, &xm430::TORQUE_ENABLE, 0)
+                    .map_err(lost)?;
+                driver
+                    .write_item(id, &xm430::OPERATING_MODE, mode)
+                    .map_err(lost)?;
+                driver
+                    .write_item(id, &xm430::DRIVE_MODE, drive)
+                    .map_err(lost)?;
+                driver
+                    .write_item(id, &xm430::RETURN_DELAY_TIME, 0)
+                    .map_err(lost)?;
+                notes.push(format!(
+                    "servo {id}: set Operating Mode {mode}, Drive Mode {drive}, Return Delay 0 (were {have_mode}, {have_drive}, {have_delay})"
+                ));
+            }
+        }
+        // The gripper squeezes with ≈ 0.54 A (ROBOTIS `main`) rather than the 3.2 A limit.
+        driver
+            .write_item(ids.gripper, &xm430::GOAL_CURRENT, 200)
+            .map_err(lost)?;
+        Ok((
+            DriverArm {
+                driver,
+                ids,
+                limits,
+                last: ArmStatus::default(),
+            },
+            notes,
+        ))
+    }
+
+    pub(crate) fn driver_mut(&mut self) -> &mut Driver<P> {
+        &mut self.driver
+    }
+
+    fn sync_write_all(
+        &mut self,
+        address: u16,
+        ids: &[u8],
+        values: &[i64],
+    ) -> Result<(), DriverError> {
+        let bytes: Vec<[u8; 4]> = values.iter().map(|&v| le4(v)).collect();
+        let entries: Vec<(u8, &[u8])> = ids
+            .iter()
+            .zip(&bytes)
+            .map(|(&id, b)| (id, &b[..]))
+            .collect();
+        self.driver.sync_write(address, &entries)
+    }
+
+    /// Sends one planner command.
+    pub(crate) fn execute(&mut self, cmd: &ArmCommand) -> Result<(), LinkError> {
+        let all = self.ids.all();
+        let joints = self.ids.joints;
+        let r = match cmd {
+            ArmCommand::TorqueOn | ArmCommand::TorqueOff => {
+                let v = i64::from(matches!(cmd, ArmCommand::TorqueOn));
+                let entries: Vec<(u8, &[u8])> = all
+                    .iter()
+                    .map(|&id| (id, if v == 1 { &[1u8][..] } else { &[0u8][..] }))
+                    .collect();
+                self.driver
+                    .sync_write(xm430::TORQUE_ENABLE.address, &entries)
+            }
+            ArmCommand::MoveJoints {
+                goal,
+                profile_velocity,
+                profile_acceleration,
+                ..
+            } => {
+                // The planner only sends validated goals; check again here, where the bytes
+                // leave, so nothing can move the arm outside its limits.
+                for (j, q) in goal.0.iter().enumerate() {
+                    let (lo, hi) = (self.limits.min_rad[j], self.limits.max_rad[j]);
+                    if !(q.is_finite() && *q >= lo && *q <= hi) {
+                        return Err(LinkError::Refused(format!(
+                            "joint {} goal {q} rad is outside {lo} … {hi} rad",
+                            j + 1
+                        )));
+                    }
+                }
+                let acc: Vec<i64> = profile_acceleration.iter().map(|&v| i64::from(v)).collect();
+                let vel: Vec<i64> = profile_velocity.iter().map(|&v| i64::from(v)).collect();
+                let ticks: Vec<i64> = goal.to_ticks().iter().map(|&t| i64::from(t)).collect();
+                self.sync_write_all(xm430::PROFILE_ACCELERATION.address, &joints, &acc)
+                    .and_then(|()| {
+                        self.sync_write_all(xm430::PROFILE_VELOCITY.address, &joints, &vel)
+                    })
+                    .and_then(|()| {
+                        self.sync_write_all(xm430::GOAL_POSITION.address, &joints, &ticks)
+                    })
+            }
+            ArmCommand::Gripper { ticks, .. } => {
+                self.driver
+                    .write_item(self.ids.gripper, &xm430::GOAL_POSITION, *ticks)
+            }
+            ArmCommand::HoldPosition => {
+                // Goal = where each servo is now, torque kept.
+                match self
+                    .driver
+                    .sync_read(xm430::PRESENT_POSITION.address, 4, &all)
+                {
+                    Ok(present) => {
+                        let ticks: Vec<i64> = present
+                            .iter()
+                            .map(|b| i64::from(xm430::PRESENT_POSITION.decode(b)))
+                            .collect();
+                        self.sync_write_all(xm430::GOAL_POSITION.address, &all, &ticks)
+                    }
+                    Err(e) => Err(e),
+                }
+            }
+            // A command this shell does not know: refuse rather than guess.
+            other => return Err(LinkError::Refused(format!("unsupported command {other:?}"))),
+        };
+        r.map_err(LinkError::Lost)
+    }
+
+    /// Reads positions, motion and hardware errors of all five servos.
+    pub(crate) fn status(&mut self) -> Result<ArmStatus, LinkError> {
+        match self.read_status() {
+            Ok(s) => Ok(s),
+            // One retry: a single corrupted reply is not a lost bus.
+            Err(
+                DriverError::Crc { .. }
+                | DriverError::BadReply { .. }
+                | DriverError::WrongId { .. },
+            ) => self.read_status().map_err(|e| self.judge(e)),
+            Err(e) => Err(self.judge(e)),
+        }
+    }
+
+    /// A servo that flags the Alert bit still answers: report its hardware error rather than
+    /// a lost bus, so the planner faults with the right reason.
+    fn judge(&mut self, e: DriverError) -> LinkError {
+        if matches!(
+            e,
+            DriverError::Alert { .. } | DriverError::Status { alert: true, .. }
+        ) {
+            let mut status = self.last;
+            status.alert = true;
+            for (i, id) in self.ids.all().iter().enumerate() {
+                if let (Ok(h), Some(slot)) = (
+                    self.driver.hardware_error(*id),
+                    status.hardware_error.get_mut(i),
+                ) {
+                    *slot = h.0;
+                }
+            }
+            self.last = status;
+            return LinkError::Refused(format!(
+                "servo alert: hardware error status {:?}",
+                status.hardware_error
+            ));
+        }
+        LinkError::Lost(e)
+    }
+
+    fn read_status(&mut self) -> Result<ArmStatus, DriverError> {
+        let all = self.ids.all();
+        let pos = self
+            .driver
+            .sync_read(xm430::PRESENT_POSITION.address, 4, &all)?;
+        let moving = self
+            .driver
+            .sync_read(xm430::MOVING.address, 1, &self.ids.joints)?;
+        let hw = self
+            .driver
+            .sync_read(xm430::HARDWARE_ERROR_STATUS.address, 1, &all)?;
+        let mut s = ArmStatus::default();
+        for (i, b) in pos.iter().enumerate() {
+            let t = xm430::PRESENT_POSITION.decode(b);
+            match s.present_ticks.get_mut(i) {
+                Some(slot) => *slot = t,
+                None => s.gripper_ticks = t,
+            }
+        }
+        s.moving = moving.iter().any(|b| b.first().copied().unwrap_or(0) != 0);
+        for (slot, b) in s.hardware_error.iter_mut().zip(&hw) {
+            *slot = b.first().copied().unwrap_or(0);
+        }
+        self.last = s;
+        Ok(s)
+    }
+
+    /// The last status read.
+    pub(crate) fn last_status(&self) -> ArmStatus {
+        self.last
+    }
+}
+
+/// How one cycle went, as printed and summarised.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CycleReport {
+    /// Cycle number.
+    pub cycle: u32,
+    /// What the operator meant (simulation only).
+    pub intended: Option<(Pose, Pose)>,
+    /// What was filed; `None` = unresolved (or cut short by a fault).
+    pub filed: Option<(Pose, Pose)>,
+    /// From CycleStarted to CycleDone, ms.
+    pub cycle_ms: u64,
+    /// Prompts beyond the two of a clean answer.
+    pub reprompts: u32,
+    /// Misreads the operator corrected (simulation only).
+    pub corrections: u32,
+}
+
+impl fmt::Display for CycleReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let pair = |p: Option<(Pose, Pose)>| {
+            p.map_or_else(
+                || "—".to_owned(),
+                |(r, m)| format!("{}/{}", r.label(), m.label()),
+            )
+        };
+        write!(f, "cycle {:>3}: ", self.cycle)?;
+        if self.intended.is_some() {
+            write!(f, "meant {:<5} ", pair(self.intended))?;
+        }
+        let filed = if self.filed.is_some() {
+            pair(self.filed)
+        } else {
+            "unresolved".to_owned()
+        };
+        write!(
+            f,
+            "filed {:<10} {:>6.1} s  re-prompts {}",
+            filed,
+            self.cycle_ms as f64 / 1000.0,
+            self.reprompts
+        )?;
+        if self.intended.is_some() {
+            write!(f, "  corrections {}", self.corrections)?;
+            if self.filed.is_some() && self.filed != self.intended {
+                write!(f, "  MISMATCH")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The whole run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Every finished cycle.
+    pub cycles: Vec<CycleReport>,
+    /// The fault that ended the run, if one did.
+    pub fault: Option<String>,
+    /// Records written to the log in this run.
+    pub logged: u32,
+}
+
+impl Summary {
+    /// Results filed per rank label.
+    #[must_use]
+    pub fn per_rank(&self) -> BTreeMap<&'static str, u32> {
+        let mut m = BTreeMap::new();
+        for (r, _) in self.cycles.iter().filter_map(|c| c.filed) {
+            *m.entry(r.label()).or_insert(0) += 1;
+        }
+        m
+    }
+
+    /// Results filed per material label.
+    #[must_use]
+    pub fn per_material(&self) -> BTreeMap<&'static str, u32> {
+        let mut m = BTreeMap::new();
+        for (_, mat) in self.cycles.iter().filter_map(|c| c.filed) {
+            *m.entry(mat.label()).or_insert(0) += 1;
+        }
+        m
+    }
+
+    /// Cycles without a result.
+    #[must_use]
+    pub fn unresolved(&self) -> usize {
+        self.cycles.iter().filter(|c| c.filed.is_none()).count()
+    }
+
+    /// Filed results that differ from what the operator meant (simulation).
+    #[must_use]
+    pub fn mismatches(&self) -> usize {
+        self.cycles
+            .iter()
+            .filter(|c| c.intended.is_some() && c.filed.is_some() && c.filed != c.intended)
+            .count()
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let n = self.cycles.len();
+        let times: Vec<u64> = self.cycles.iter().map(|c| c.cycle_ms).collect();
+        let mean = if n == 0 {
+            0.0
+        } else {
+            times.iter().sum::<u64>() as f64 / n as f64 / 1000.0
+        };
+        let max = times.iter().max().copied().unwrap_or(0) as f64 / 1000.0;
+        let list = |m: BTreeMap<&str, u32>| {
+            let v: Vec<String> = m.iter().map(|(k, c)| format!("{k}:{c}")).collect();
+            if v.is_empty() {
+                "none".to_owned()
+            } else {
+                v.join(" ")
+            }
+        };
+        writeln!(
+            f,
+            "{n} cycles, {} filed, {} unresolved, {} logged",
+            n - self.unresolved(),
+            self.unresolved(),
+            self.logged
+        )?;
+        writeln!(f, "per rank:     {}", list(self.per_rank()))?;
+        writeln!(f, "per material: {}", list(self.per_material()))?;
+        writeln!(f, "cycle time:   mean {mean:.1} s, max {max:.1} s")?;
+        let reprompts: u32 = self.cycles.iter().map(|c| c.reprompts).sum();
+        let corrections: u32 = self.cycles.iter().map(|c| c.corrections).sum();
+        write!(f, "re-prompts:   {reprompts}")?;
+        if self.cycles.iter().any(|c| c.intended.is_some()) {
+            write!(
+                f,
+                "\noperator corrections of misreads: {corrections}; filed ≠ meant: {}",
+                self.mismatches()
+            )?;
+        }
+        if let Some(fault) = &self.fault {
+            write!(f, "\nstopped by a fault: {fault}")?;
+        }
+        Ok(())
+    }
+}
+
+/// What a loop run needs besides its three plug-ins.
+pub struct LoopSetup<'a> {
+    /// The planner (layout validated).
+    pub planner: Planner,
+    /// The recogniser.
+    pub recognizer: Recognizer,
+    /// The durable log.
+    pub log: InspectionLog,
+    /// Stop after this many cycles (`None`: until stopped).
+    pub cycles: Option<u32>,
+    /// Servo status period, ms.
+    pub status_period_ms: u64,
+    /// Per-cycle lines and prompts go here.
+    pub out: &'a mut dyn Write,
+    /// Record times as Unix wall-clock ms (real station) rather than loop time (simulation).
+    pub wall_time: bool,
+    /// Set from outside (Ctrl-C) to stop after the current step.
+    pub stop: Option<&'a AtomicBool>,
+    /// The e-stop: when it reads true the planner gets [`Input::EStop`] (once).
+    pub estop: Option<Rc<Cell<bool>>>,
+    /// Also print every planner event and every reading that changes, with its time.
+    pub verbose: bool,
+}
+
+#[derive(Debug, Default)]
+struct CycleTrack {
+    started: Millis,
+    to_present: Option<Millis>,
+    first_prompt: Option<Millis>,
+    rank_at: Option<Millis>,
+    material_at: Option<Millis>,
+    prompts: u32,
+    filed: Option<(Pose, Pose)>,
+    /// Sum and count of the recogniser's confidence per pose in the current phase.
+    conf: BTreeMap<Pose, (f32, u32)>,
+    rank_conf: f32,
+    material_conf: f32,
+}
+
+impl CycleTrack {
+    fn mean_conf(&self, p: Pose) -> f32 {
+        self.conf
+            .get(&p)
+            .map_or(0.0, |(s, n)| if *n == 0 { 0.0 } else { s / *n as f32 })
+    }
+}
+
+struct Runner<'a, F, P: Port, C> {
+    setup: LoopSetup<'a>,
+    source: F,
+    arm: DriverArm<P>,
+    clock: C,
+    asking: bool,
+    deadline: Millis,
+    track: CycleTrack,
+    summary: Summary,
+    finished: bool,
+    stop_sent: bool,
+    estop_sent: bool,
+    last_reading: Option<Reading>,
+}
+
+fn reading_of(obs: &Observation) -> Reading {
+    match obs.pose {
+        Some(p) => Reading::Pose(p),
+        None if obs.is_fist() => Reading::Fist,
+        None => Reading::NoHand,
+    }
+}
+
+fn unix_ms() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
+}
+
+impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
+    fn feed(&mut self, input: Input) -> Result<(), StationError> {
+        self.setup.planner.handle_input(input);
+        self.drain()
+    }
+
+    /// Drain the planner until it asks for a timeout, acting on every output.
+    fn drain(&mut self) -> Result<(), StationError> {
+        loop {
+            match self.setup.planner.poll_output() {
+                Output::Timeout(t) => {
+                    self.deadline = t;
+                    return Ok(());
+                }
+                Output::Command(cmd) => {
+                    let now = self.clock.now();
+                    match self.arm.execute(&cmd) {
+                        Ok(()) => {}
+                        Err(LinkError::Lost(e)) => {
+                            let _ = writeln!(self.setup.out, "servo bus: {e}");
+                            self.setup.planner.handle_input(Input::BusLost { now });
+                        }
+                        Err(LinkError::Refused(why)) => {
+                            let _ = writeln!(self.setup.out, "refused: {why}; stopping the arm");
+                            self.setup.planner.handle_input(Input::EStop { now });
+                        }
+                    }
+                }
+                Output::Event(ev) => self.on_event(ev)?,
+                // Outputs added to the core later are shown, not guessed at.
+                other => {
+                    let _ = writeln!(self.setup.out, "(unhandled planner output {other:?})");
+                }
+            }
+        }
+    }
+
+    fn on_event(&mut self, ev: PlannerEvent) -> Result<(), StationError> {
+        let now = self.clock.now();
+        if self.setup.verbose {
+            let _ = writeln!(self.setup.out, "    [{:>8} ms] {ev:?}", now.0);
+        }
+        self.source.on_event(now, &ev);
+        match &ev {
+            PlannerEvent::CycleStarted { .. } => {
+                self.track = CycleTrack {
+                    started: now,
+                    ..CycleTrack::default()
+                };
+            }
+            PlannerEvent::Moving {
+                target: Target::Present,
+                ..
+            } => {
+                self.track.to_present.get_or_insert(now);
+            }
+            PlannerEvent::Protocol { event, .. } => self.on_protocol(now, event),
+            PlannerEvent::ResultConfirmed {
+                cycle,
+                rank,
+                material,
+                place,
+            } => {
+                let t = &self.track;
+                let since = |a: Option<Millis>, b: Option<Millis>| match (a, b) {
+                    (Some(a), Some(b)) => b.since(a),
+                    _ => 0,
+                };
+                let record = InspectionRecord {
+                    time_ms: if self.setup.wall_time {
+                        unix_ms()
+                    } else {
+                        now.0
+                    },
+                    cycle: u64::from(*cycle),
+                    rank: *rank,
+                    material: *material,
+                    place: *place,
+                    phase_ms: PhaseTimes {
+                        pick: since(Some(t.started), t.to_present),
+                        present: since(t.to_present, t.first_prompt),
+                        rank: since(t.first_prompt, t.rank_at),
+                        material: since(t.rank_at, t.material_at),
+                    },
+                    confidence: Confidence {
+                        rank: t.rank_conf,
+                        material: t.material_conf,
+                    },
+                };
+                // Written and fsynced before the planner hears it is logged; on failure the
+                // planner's log timeout stops the arm with the result unfiled.
+                match self.setup.log.append(&record) {
+                    Ok(()) => {
+                        self.summary.logged += 1;
+                        self.track.filed = Some((*rank, *material));
+                        self.setup
+                            .planner
+                            .handle_input(Input::ResultLogged { now, cycle: *cycle });
+                    }
+                    Err(e) => {
+                        let _ = writeln!(self.setup.out, "inspection log: {e}");
+                    }
+                }
+            }
+            PlannerEvent::CycleDone { cycle, outcome } => {
+                let filed = match outcome {
+                    Outcome::Filed { rank, material } => Some((*rank, *material)),
+                    _ => None,
+                };
+                let report = CycleReport {
+                    cycle: *cycle,
+                    intended: self.source.intended(*cycle),
+                    filed,
+                    cycle_ms: now.since(self.track.started),
+                    reprompts: self.track.prompts.saturating_sub(2),
+                    corrections: self.source.corrections(*cycle),
+                };
+                let _ = writeln!(self.setup.out, "{report}");
+                self.summary.cycles.push(report);
+                let done = self
+                    .setup
+                    .cycles
+                    .is_some_and(|n| self.summary.cycles.len() >= n as usize);
+                let stop = self.setup.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+                if done || stop {
+                    self.stop_sent = true;
+                    self.setup.planner.handle_input(Input::Stop { now });
+                } else {
+                    self.setup.planner.handle_input(Input::Start { now });
+                }
+            }
+            PlannerEvent::Fault { cycle, fault } => {
+                self.asking = false;
+                let msg = format!("cycle {cycle}: {fault:?}; the arm holds its position, nothing unconfirmed was filed");
+                let _ = writeln!(self.setup.out, "FAULT {msg}");
+                self.summary.fault = Some(msg);
+                self.finished = true;
+            }
+            PlannerEvent::Stopped => self.finished = true,
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn on_protocol(&mut self, now: Millis, event: &ProtocolEvent) {
+        let t = &mut self.track;
+        match event {
+            ProtocolEvent::Prompt(_) => {
+                self.asking = true;
+                t.prompts += 1;
+                t.first_prompt.get_or_insert(now);
+                t.conf.clear();
+                let _ = writeln!(self.setup.out, "  {}", prompt_text(event));
+            }
+            ProtocolEvent::Accepted { phase, pose } => {
+                let c = t.mean_conf(*pose);
+                match phase {
+                    Phase::Rank => {
+                        t.rank_at = Some(now);
+                        t.rank_conf = c;
+                    }
+                    _ => {
+                        t.material_at = Some(now);
+                        t.material_conf = c;
+                    }
+                }
+            }
+            ProtocolEvent::Result { .. } | ProtocolEvent::Unresolved { .. } => {
+                self.asking = false;
+            }
+            // Holding progress is a display matter; the rest is worth a line.
+            ProtocolEvent::Holding { .. } => {}
+            other => {
+                let _ = writeln!(self.setup.out, "  {}", prompt_text(other));
+            }
+        }
+    }
+
+    fn run_inner(&mut self) -> Result<(), StationError> {
+        let now = self.clock.now();
+        self.feed(Input::Start { now })?;
+        let period = self.setup.status_period_ms.max(1);
+        let mut next_status = now;
+        let mut next_frame = now;
+        while !self.finished {
+            let now = self.clock.now();
+            if !self.stop_sent
+                && self.setup.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+                && !self.asking
+            {
+                self.stop_sent = true;
+                self.feed(Input::Stop { now })?;
+                continue;
+            }
+            if !self.estop_sent && self.setup.estop.as_ref().is_some_and(|e| e.get()) {
+                self.estop_sent = true;
+                let _ = writeln!(self.setup.out, "E-STOP pressed");
+                self.feed(Input::EStop { now })?;
+            }
+            if now >= self.deadline {
+                self.feed(Input::Timeout { now })?;
+            }
+            if now >= next_status {
+                next_status = now.plus(period);
+                match self.arm.status() {
+                    Ok(status) => self.feed(Input::ServoStatus { now, status })?,
+                    Err(LinkError::Lost(e)) => {
+                        let _ = writeln!(self.setup.out, "servo bus: {e}");
+                        self.feed(Input::BusLost { now })?;
+                    }
+                    Err(LinkError::Refused(_)) => {
+                        // An alert: the planner sees it in the status.
+                        let status = self.arm.last_status();
+                        self.feed(Input::ServoStatus { now, status })?;
+                    }
+                }
+            }
+            if now >= next_frame && !self.finished {
+                let want = self.asking;
+                let frame = self.source.next_frame(now, want)?;
+                let t = self.clock.now();
+                if let Some(f) = frame {
+                    let reading =
+                        match ImageView::packed(f.data, f.width, f.height, CorePixelFormat::Rgb8) {
+                            Ok(view) => {
+                                let obs = self.setup.recognizer.process(&view);
+                                let r = reading_of(obs);
+                                if let Reading::Pose(p) = r {
+                                    let e = self.track.conf.entry(p).or_insert((0.0, 0));
+                                    e.0 += obs.confidence;
+                                    e.1 += 1;
+                                }
+                                Some((r, obs.confidence))
+                            }
+                            Err(e) => {
+                                let _ = writeln!(self.setup.out, "bad frame: {e}");
+                                None
+                            }
+                        };
+                    if let Some((reading, confidence)) = reading {
+                        if self.setup.verbose && self.last_reading != Some(reading) {
+                            let _ = writeln!(
+                                self.setup.out,
+                                "    [{:>8} ms] reading {reading:?} ({confidence:.2})",
+                                t.0
+                            );
+                        }
+                        self.last_reading = Some(reading);
+                        self.feed(Input::Reading {
+                            now: t,
+                            reading,
+                            confidence,
+                        })?;
+                    }
+                }
+                next_frame = t.plus(self.source.frame_interval_ms());
+            }
+            let wake = self.deadline.min(next_status).min(next_frame);
+            self.clock.sleep_until(wake);
+        }
+        Ok(())
+    }
+}
+
+/// The station loop: one loop for the real station and the simulation, generic over where
+/// frames come from, the servo port and the clock. `at_end` sees the arm once the loop is
+/// over (the simulation inspects its bus there).
+pub(crate) fn run_loop<F: FrameSource, P: Port, C: Clock>(
+    setup: LoopSetup<'_>,
+    source: F,
+    arm: DriverArm<P>,
+    clock: C,
+    at_end: impl FnOnce(&mut DriverArm<P>),
+) -> Result<Summary, StationError> {
+    let start = clock.now();
+    let mut runner = Runner {
+        setup,
+        source,
+        arm,
+        clock,
+        asking: false,
+        deadline: start,
+        track: CycleTrack::default(),
+        summary: Summary {
+            cycles: Vec::new(),
+            fault: None,
+            logged: 0,
+        },
+        finished: false,
+        stop_sent: false,
+        estop_sent: false,
+        last_reading: None,
+    };
+    let result = runner.run_inner();
+    at_end(&mut runner.arm);
+    result.map(|()| runner.summary)
 }
 
 /// The U2D2's USB vendor:product (FTDI FT232H, robot.md §4).
