@@ -11,7 +11,7 @@ use std::cell::Cell;
 use std::path::PathBuf;
 use std::rc::Rc;
 
-use hrc_core::planner::{Planner, PlannerEvent};
+use hrc_core::planner::{Planner, PlannerEvent, Target};
 use hrc_core::pose::{Pose, PoseKind};
 use hrc_core::protocol::{Event as ProtocolEvent, Phase, PromptKind};
 use hrc_core::recognizer::Recognizer;
@@ -177,10 +177,14 @@ fn deal<T: Copy>(rng: &mut SplitMix64, deck: &[T], n: usize) -> Vec<T> {
 /// 5 consecutive cycles (aligned) use every rank and any 9 every material; quirks likewise.
 #[must_use]
 pub fn plan(seed: u64, cycles: usize) -> Vec<CyclePlan> {
-    let mut rng = SplitMix64::new(seed);
-    let ranks = deal(&mut rng, &RANKS, cycles);
-    let materials = deal(&mut rng, &MATERIALS, cycles);
-    let quirks = deal(&mut rng, &QUIRK_DECK, cycles * 2);
+    // One stream per deck, so the plan for n cycles is the start of the plan for more.
+    let ranks = deal(&mut SplitMix64::new(seed ^ 0x52414E4B), &RANKS, cycles);
+    let materials = deal(&mut SplitMix64::new(seed ^ 0x4D415445), &MATERIALS, cycles);
+    let quirks = deal(
+        &mut SplitMix64::new(seed ^ 0x5155524B),
+        &QUIRK_DECK,
+        cycles * 2,
+    );
     (0..cycles)
         .map(|i| CyclePlan {
             rank: ranks[i],
@@ -399,13 +403,15 @@ impl Operator {
     }
 
     /// The station's display shows it holding (or refusing as the wrong kind) `read` while
-    /// the operator shows its answer: if that is not what is meant, present again.
+    /// the operator's hand is up: if that is not the answer meant, the hand goes down and
+    /// comes up again with the answer (whatever the hand was doing: answering, a deliberate
+    /// slip, or a fist).
     pub fn on_reading_shown(&mut self, now: Millis, read: Pose) {
         let Some(ask) = self.asking else { return };
         let Some(target) = self.target(ask) else {
             return;
         };
-        if read == target || self.shown(now) != Shown::Pose(target) {
+        if read == target || self.shown(now) == Shown::NoHand {
             return;
         }
         // Already pulling the hand away?
@@ -493,51 +499,43 @@ fn other_kind(p: Pose, rng: &mut SplitMix64) -> Pose {
     pool.get(i).copied().unwrap_or(Pose::M5)
 }
 
-/// A fault the simulation injects, to show the station ends safe.
+/// What goes wrong in a simulated fault.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[non_exhaustive]
-pub enum SimFault {
-    /// The e-stop is pressed this long after the material prompt of `cycle`.
-    EStop {
-        /// Cycle number (1-based).
-        cycle: u32,
-        /// Delay after the prompt, ms.
-        after_ms: u64,
-    },
-    /// The bus cable is pulled this long after the material prompt of `cycle`.
-    Disconnect {
-        /// Cycle number (1-based).
-        cycle: u32,
-        /// Delay after the prompt, ms.
-        after_ms: u64,
-    },
-    /// Servo `id` reports an overload this long after the material prompt of `cycle`.
+pub enum FaultKind {
+    /// The e-stop is pressed.
+    EStop,
+    /// The bus cable is pulled: the port fails from then on.
+    Disconnect,
+    /// A servo reports an overload (Hardware Error Status bit 5, Alert bit).
     ServoAlert {
-        /// Cycle number (1-based).
-        cycle: u32,
-        /// Delay after the prompt, ms.
-        after_ms: u64,
         /// Servo ID.
         id: u8,
     },
 }
 
-impl SimFault {
-    fn cycle(self) -> u32 {
-        match self {
-            SimFault::EStop { cycle, .. }
-            | SimFault::Disconnect { cycle, .. }
-            | SimFault::ServoAlert { cycle, .. } => cycle,
-        }
-    }
+/// When a simulated fault strikes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum FaultWhen {
+    /// During the material prompt: the rank is accepted, the answer is not complete.
+    MaterialPrompt,
+    /// During the move to the place, after the result was confirmed and logged.
+    PlaceMove,
+}
 
-    fn after_ms(self) -> u64 {
-        match self {
-            SimFault::EStop { after_ms, .. }
-            | SimFault::Disconnect { after_ms, .. }
-            | SimFault::ServoAlert { after_ms, .. } => after_ms,
-        }
-    }
+/// A fault the simulation injects, to show the station ends safe: `after_ms` after the
+/// first `when` in a cycle numbered `from_cycle` or later.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SimFault {
+    /// What goes wrong.
+    pub kind: FaultKind,
+    /// Earliest cycle (1-based).
+    pub from_cycle: u32,
+    /// The moment it is tied to.
+    pub when: FaultWhen,
+    /// Delay after that moment, ms.
+    pub after_ms: u64,
 }
 
 /// Switches the simulation's faults flip: shared by the frame source (which knows when) and
@@ -726,6 +724,15 @@ impl SynthSource {
         }
     }
 
+    /// Starts the fault's countdown at the first matching moment.
+    fn arm_fault(&mut self, now: Millis, cycle: u32, when: FaultWhen, matches: bool) {
+        if let Some(f) = self.fault {
+            if matches && self.fault_at.is_none() && f.when == when && cycle >= f.from_cycle {
+                self.fault_at = Some(now.plus(f.after_ms));
+            }
+        }
+    }
+
     fn check_fault(&mut self, now: Millis) {
         let (Some(fault), Some(at)) = (self.fault, self.fault_at) else {
             return;
@@ -733,10 +740,10 @@ impl SynthSource {
         if now < at {
             return;
         }
-        match fault {
-            SimFault::EStop { .. } => self.switches.estop.set(true),
-            SimFault::Disconnect { .. } => self.switches.disconnected.set(true),
-            SimFault::ServoAlert { id, .. } => self.switches.alert.set(Some(id)),
+        match fault.kind {
+            FaultKind::EStop => self.switches.estop.set(true),
+            FaultKind::Disconnect => self.switches.disconnected.set(true),
+            FaultKind::ServoAlert { id } => self.switches.alert.set(Some(id)),
         }
         self.fault = None;
         self.fault_at = None;
@@ -781,6 +788,11 @@ impl FrameSource for SynthSource {
 
     fn on_event(&mut self, now: Millis, event: &PlannerEvent) {
         match event {
+            PlannerEvent::Moving {
+                cycle,
+                target: Target::PlaceApproach { .. },
+                ..
+            } => self.arm_fault(now, *cycle, FaultWhen::PlaceMove, true),
             PlannerEvent::CycleStarted { cycle } => {
                 self.operator
                     .begin_cycle(usize::try_from(cycle.saturating_sub(1)).unwrap_or(0));
@@ -791,9 +803,7 @@ impl FrameSource for SynthSource {
                         PromptKind::ShowRank => Ask::Rank,
                         _ => Ask::Material,
                     };
-                    if ask == Ask::Material && self.fault.is_some_and(|f| f.cycle() == *cycle) {
-                        self.fault_at = self.fault.map(|f| now.plus(f.after_ms()));
-                    }
+                    self.arm_fault(now, *cycle, FaultWhen::MaterialPrompt, ask == Ask::Material);
                     self.operator.on_prompt(now, ask);
                 }
                 ProtocolEvent::Holding { pose, .. } => self.operator.on_reading_shown(now, *pose),
@@ -964,8 +974,8 @@ pub struct SimArgs {
     /// Scene difficulty: clean, typical or hard.
     #[arg(long, default_value = "clean", value_parser = parse_difficulty)]
     difficulty: Difficulty,
-    /// Inject a fault: estop:CYCLE, disconnect:CYCLE or alert:CYCLE:ID (during that cycle's
-    /// material prompt).
+    /// Inject a fault: estop:CYCLE, disconnect:CYCLE or alert@ID:CYCLE, 600 ms into the first
+    /// material prompt from that cycle on; append :place for 600 ms into the move to a place.
     #[arg(long, value_parser = parse_fault)]
     fault: Option<SimFault>,
     /// Print every planner event and every change of reading, with its simulated time.
@@ -982,35 +992,40 @@ fn parse_difficulty(s: &str) -> Result<Difficulty, String> {
     }
 }
 
-/// `estop:CYCLE`, `disconnect:CYCLE`, `alert:CYCLE:ID`.
+/// `KIND:CYCLE[:place]` with KIND `estop`, `disconnect` or `alert@ID`: the fault strikes
+/// 600 ms into the first material prompt of cycle CYCLE or later, or with `:place` 600 ms
+/// into the first move to a place.
+///
+/// # Errors
+/// Text that is not of that form.
 pub fn parse_fault(s: &str) -> Result<SimFault, String> {
-    let parts: Vec<&str> = s.split(':').collect();
-    let num = |i: usize| -> Result<u32, String> {
-        parts
-            .get(i)
-            .ok_or_else(|| format!("{s:?}: missing number"))?
-            .parse::<u32>()
-            .map_err(|e| format!("{s:?}: {e}"))
+    let bad = || {
+        format!("{s:?}: expected estop:CYCLE, disconnect:CYCLE or alert@ID:CYCLE, optionally followed by :place")
     };
-    let after_ms = 600;
-    match parts.first().copied() {
-        Some("estop") if parts.len() == 2 => Ok(SimFault::EStop {
-            cycle: num(1)?,
-            after_ms,
-        }),
-        Some("disconnect") if parts.len() == 2 => Ok(SimFault::Disconnect {
-            cycle: num(1)?,
-            after_ms,
-        }),
-        Some("alert") if parts.len() == 3 => Ok(SimFault::ServoAlert {
-            cycle: num(1)?,
-            after_ms,
-            id: u8::try_from(num(2)?).map_err(|e| format!("{s:?}: {e}"))?,
-        }),
-        _ => Err(format!(
-            "{s:?}: expected estop:CYCLE, disconnect:CYCLE or alert:CYCLE:ID"
-        )),
+    let parts: Vec<&str> = s.split(':').collect();
+    let kind = match parts.first().copied() {
+        Some("estop") => FaultKind::EStop,
+        Some("disconnect") => FaultKind::Disconnect,
+        Some(k) if k.starts_with("alert@") => FaultKind::ServoAlert {
+            id: k.trim_start_matches("alert@").parse().map_err(|_| bad())?,
+        },
+        _ => return Err(bad()),
+    };
+    let from_cycle = parts.get(1).and_then(|c| c.parse().ok()).ok_or_else(bad)?;
+    let when = match parts.get(2).copied() {
+        None => FaultWhen::MaterialPrompt,
+        Some("place") => FaultWhen::PlaceMove,
+        Some(_) => return Err(bad()),
+    };
+    if parts.len() > 3 {
+        return Err(bad());
     }
+    Ok(SimFault {
+        kind,
+        from_cycle,
+        when,
+        after_ms: 600,
+    })
 }
 
 /// Runs `hrc-station sim` and prints each cycle and the summary.
@@ -1072,6 +1087,11 @@ mod tests {
     fn the_same_seed_gives_the_same_plan() {
         assert_eq!(plan(7, 20), plan(7, 20));
         assert_ne!(plan(7, 20), plan(8, 20));
+        assert_eq!(
+            plan(7, 8)[..],
+            plan(7, 20)[..8],
+            "a shorter run is a prefix"
+        );
     }
 
     #[test]

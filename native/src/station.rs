@@ -17,7 +17,8 @@ use std::time::Instant;
 use hrc_core::arm::{ArmLimits, DriveProfile};
 use hrc_core::image::{ImageView, PixelFormat as CorePixelFormat};
 use hrc_core::planner::{
-    ArmCommand, ArmStatus, Input, LayoutError, Outcome, Output, Planner, PlannerEvent, Target,
+    ArmCommand, ArmStatus, Fault, Input, LayoutError, Outcome, Output, Planner, PlannerEvent,
+    Target,
 };
 use hrc_core::pose::Pose;
 use hrc_core::protocol::{prompt_text, Event as ProtocolEvent, Phase, Reading};
@@ -488,7 +489,7 @@ pub struct CycleReport {
     pub filed: Option<(Pose, Pose)>,
     /// From CycleStarted to CycleDone, ms.
     pub cycle_ms: u64,
-    /// Prompts beyond the two of a clean answer.
+    /// Prompts repeated after a time-out or a fist cancel.
     pub reprompts: u32,
     /// Misreads the operator corrected (simulation only).
     pub corrections: u32,
@@ -533,8 +534,8 @@ impl fmt::Display for CycleReport {
 pub struct Summary {
     /// Every finished cycle.
     pub cycles: Vec<CycleReport>,
-    /// The fault that ended the run, if one did.
-    pub fault: Option<String>,
+    /// The fault that ended the run, if one did, and the cycle it struck in.
+    pub fault: Option<(u32, Fault)>,
     /// Records written to the log in this run.
     pub logged: u32,
 }
@@ -614,8 +615,8 @@ impl fmt::Display for Summary {
                 self.mismatches()
             )?;
         }
-        if let Some(fault) = &self.fault {
-            write!(f, "\nstopped by a fault: {fault}")?;
+        if let Some((cycle, fault)) = &self.fault {
+            write!(f, "\nstopped by a fault in cycle {cycle}: {fault:?}")?;
         }
         Ok(())
     }
@@ -652,7 +653,8 @@ struct CycleTrack {
     first_prompt: Option<Millis>,
     rank_at: Option<Millis>,
     material_at: Option<Millis>,
-    prompts: u32,
+    /// Prompts repeated after a time-out or a cancel.
+    reprompts: u32,
     filed: Option<(Pose, Pose)>,
     /// Sum and count of the recogniser's confidence per pose in the current phase.
     conf: BTreeMap<Pose, (f32, u32)>,
@@ -811,7 +813,7 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
                     intended: self.source.intended(*cycle),
                     filed,
                     cycle_ms: now.since(self.track.started),
-                    reprompts: self.track.prompts.saturating_sub(2),
+                    reprompts: self.track.reprompts,
                     corrections: self.source.corrections(*cycle),
                 };
                 let _ = writeln!(self.setup.out, "{report}");
@@ -830,9 +832,11 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
             }
             PlannerEvent::Fault { cycle, fault } => {
                 self.asking = false;
-                let msg = format!("cycle {cycle}: {fault:?}; the arm holds its position, nothing unconfirmed was filed");
-                let _ = writeln!(self.setup.out, "FAULT {msg}");
-                self.summary.fault = Some(msg);
+                let _ = writeln!(
+                    self.setup.out,
+                    "FAULT in cycle {cycle}: {fault:?}; the arm holds its position, nothing unconfirmed was filed"
+                );
+                self.summary.fault = Some((*cycle, fault.clone()));
                 self.finished = true;
             }
             PlannerEvent::Stopped => self.finished = true,
@@ -846,7 +850,6 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
         match event {
             ProtocolEvent::Prompt(_) => {
                 self.asking = true;
-                t.prompts += 1;
                 t.first_prompt.get_or_insert(now);
                 t.conf.clear();
                 let _ = writeln!(self.setup.out, "  {}", prompt_text(event));
@@ -869,6 +872,10 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
             }
             // Holding progress is a display matter; the rest is worth a line.
             ProtocolEvent::Holding { .. } => {}
+            ProtocolEvent::TimedOut { .. } | ProtocolEvent::Cancelled { .. } => {
+                t.reprompts += 1;
+                let _ = writeln!(self.setup.out, "  {}", prompt_text(event));
+            }
             other => {
                 let _ = writeln!(self.setup.out, "  {}", prompt_text(other));
             }
