@@ -177,12 +177,12 @@ pub enum CameraError {
         op: &'static str,
     },
     /// The path is not a V4L2 device at all.
-    #[error("{} is not a V4L2 video device ({source}); give a /dev/videoN path", path.display())]
+    #[error("{} is not a V4L2 video device ({reason}); give a /dev/videoN path", path.display())]
     NotV4l2 {
         /// The path as given.
         path: PathBuf,
         /// What the kernel said.
-        source: io::Error,
+        reason: io::Error,
     },
     /// A V4L2 device that cannot capture single-planar video with streaming I/O.
     #[error("{} ({card}) is not a streaming video capture device (capabilities: {caps}); a UVC webcam also creates a metadata node, try the camera's other /dev/videoN", path.display())]
@@ -217,12 +217,12 @@ pub enum CameraError {
         got: ([u8; 4], u32, u32),
     },
     /// The camera went away (unplugged).
-    #[error("camera {}: disconnected ({source}); check the USB cable", path.display())]
+    #[error("camera {}: disconnected ({reason}); check the USB cable", path.display())]
     Disconnected {
         /// The path as given.
         path: PathBuf,
         /// What the kernel said.
-        source: io::Error,
+        reason: io::Error,
     },
     /// No frame arrived in time.
     #[error("camera {}: no frame within {timeout_ms} ms; is the lens covered or the USB bus saturated?", path.display())]
@@ -233,14 +233,14 @@ pub enum CameraError {
         timeout_ms: u64,
     },
     /// Any other system error, with the operation that failed.
-    #[error("camera {}: {op} failed: {source}", path.display())]
+    #[error("camera {}: {op} failed: {reason}", path.display())]
     Io {
         /// The path as given.
         path: PathBuf,
         /// The operation.
         op: &'static str,
         /// What the kernel said.
-        source: io::Error,
+        reason: io::Error,
     },
     /// One frame could not be converted; the next one may be fine.
     #[error("camera frame: {0}")]
@@ -265,8 +265,8 @@ pub fn classify_os_error(path: &Path, op: &'static str, err: io::Error) -> Camer
         Some(libc::ENOENT) => CameraError::NotFound { path },
         Some(libc::EACCES | libc::EPERM) => CameraError::PermissionDenied { path },
         Some(libc::EBUSY) => CameraError::Busy { path, op },
-        Some(libc::ENOTTY | libc::EISDIR) => CameraError::NotV4l2 { path, source: err },
-        Some(libc::ENODEV | libc::ENXIO) => CameraError::Disconnected { path, source: err },
+        Some(libc::ENOTTY | libc::EISDIR) => CameraError::NotV4l2 { path, reason: err },
+        Some(libc::ENODEV | libc::ENXIO) => CameraError::Disconnected { path, reason: err },
         _ if err.kind() == io::ErrorKind::NotFound => CameraError::NotFound { path },
         _ if err.kind() == io::ErrorKind::PermissionDenied => {
             CameraError::PermissionDenied { path }
@@ -274,7 +274,7 @@ pub fn classify_os_error(path: &Path, op: &'static str, err: io::Error) -> Camer
         _ => CameraError::Io {
             path,
             op,
-            source: err,
+            reason: err,
         },
     }
 }
@@ -761,7 +761,7 @@ impl Camera {
         let caps = device.query_caps().map_err(|e| match e.raw_os_error() {
             Some(libc::ENOTTY | libc::EINVAL) => CameraError::NotV4l2 {
                 path: path.to_path_buf(),
-                source: e,
+                reason: e,
             },
             _ => classify_os_error(path, "VIDIOC_QUERYCAP", e),
         })?;
@@ -831,6 +831,24 @@ impl Camera {
     #[must_use]
     pub fn card(&self) -> &str {
         &self.card
+    }
+
+    /// Waits for the next frame and drops it unconverted (keeps the queue fresh while nobody
+    /// looks).
+    ///
+    /// # Errors
+    /// Timeout or disconnection.
+    pub fn skip_frame(&mut self) -> Result<(), CameraError> {
+        self.stream.next().map(|_| ()).map_err(|e| {
+            if e.kind() == io::ErrorKind::TimedOut {
+                CameraError::Timeout {
+                    path: self.path.clone(),
+                    timeout_ms: self.timeout_ms,
+                }
+            } else {
+                classify_os_error(&self.path, "VIDIOC_DQBUF", e)
+            }
+        })
     }
 
     /// Waits for the next frame and returns it as RGB8. A [`CameraError::Frame`] means this

@@ -175,12 +175,12 @@ impl fmt::Display for Invalid {
 #[non_exhaustive]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("config {}: {source}", path.display())]
+    #[error("config {}: {reason}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
         /// The OS error.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// The file is not valid TOML for this schema (the message names the key and line).
     #[error("config {}: {message}", path.display())]
@@ -320,9 +320,9 @@ impl StationConfig {
     /// # Errors
     /// [`ConfigError`].
     pub fn load(path: &Path) -> Result<StationConfig, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        let text = std::fs::read_to_string(path).map_err(|reason| ConfigError::Read {
             path: path.to_path_buf(),
-            source,
+            reason,
         })?;
         StationConfig::from_toml(path, &text)
     }

@@ -65,14 +65,14 @@ pub struct InspectionRecord {
 #[non_exhaustive]
 pub enum LogError {
     /// A system call on the log file failed.
-    #[error("inspection log {}: {op}: {source}", path.display())]
+    #[error("inspection log {}: {op}: {reason}", path.display())]
     Io {
         /// The log file.
         path: PathBuf,
         /// What was being done.
         op: &'static str,
         /// The OS error.
-        source: io::Error,
+        reason: io::Error,
     },
     /// Another process has the log open for appending.
     #[error("inspection log {} is in use by another station process; stop it first", path.display())]
@@ -198,10 +198,10 @@ pub fn parse_log(path: &Path, bytes: &[u8]) -> Result<LogContents, LogError> {
 /// # Errors
 /// I/O errors and [`LogError::Corrupt`].
 pub fn read_log(path: &Path) -> Result<LogContents, LogError> {
-    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+    let bytes = std::fs::read(path).map_err(|reason| LogError::Io {
         path: path.to_path_buf(),
         op: "read",
-        source,
+        reason,
     })?;
     parse_log(path, &bytes)
 }
@@ -227,7 +227,7 @@ impl InspectionLog {
     pub fn open(path: &Path) -> Result<(InspectionLog, LogContents), LogError> {
         let io_err = |op: &'static str| {
             let path = path.to_path_buf();
-            move |source| LogError::Io { path, op, source }
+            move |reason| LogError::Io { path, op, reason }
         };
         let existed = path.exists();
         let mut file = OpenOptions::new()
@@ -248,7 +248,7 @@ impl InspectionLog {
                 LogError::Io {
                     path: path.to_path_buf(),
                     op: "flock",
-                    source: err,
+                    reason: err,
                 }
             });
         }
@@ -309,13 +309,13 @@ impl InspectionLog {
             .file
             .write_all(&self.scratch)
             .and_then(|()| self.file.sync_data());
-        if let Err(source) = written {
+        if let Err(reason) = written {
             // Best effort: do not leave a fragment that the next append would follow.
             let _ = self.file.set_len(self.len);
             return Err(LogError::Io {
                 path: self.path.clone(),
                 op: "append",
-                source,
+                reason,
             });
         }
         self.len += u64::try_from(self.scratch.len()).unwrap_or(u64::MAX);

@@ -3,7 +3,7 @@
 //! `anyhow` reports here and nowhere deeper.
 
 use clap::{Parser, Subcommand};
-use hrc_station::{bus_cmd, classify, samples, sim, simbus};
+use hrc_station::{bus_cmd, classify, samples, sim, simbus, station};
 
 /// The hrc-inspect station.
 #[derive(Debug, Parser)]
@@ -19,6 +19,8 @@ enum Command {
     Classify(classify::Args),
     /// Write synthetic frames of the 14 poses with a labels CSV.
     Samples(samples::Args),
+    /// The station: V4L2 camera, servos on the U2D2, durable inspection log.
+    Run(station::RunArgs),
     /// The whole inspection cycle with no hardware: simulated servos, synthetic operator.
     Sim(sim::SimArgs),
     /// Simulated XM430-W350 servos on a pseudo-terminal.
@@ -31,6 +33,7 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().command {
         Command::Classify(args) => classify::run(args),
         Command::Samples(args) => samples::run(args),
+        Command::Run(args) => station::cli_run(args),
         Command::Sim(args) => sim::cli(args),
         Command::SimBus(args) => simbus::run(args).map(|()| std::process::ExitCode::SUCCESS),
         Command::Bus(args) => bus_cmd::run(args).map(|()| std::process::ExitCode::SUCCESS),

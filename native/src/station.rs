@@ -3,13 +3,14 @@
 //! port; `hrc-station sim` plugs in simulated time, the synthetic operator's frames and the
 //! simulated servo bus. Everything else is the same code.
 //!
-//! This module also finds the U2D2 when no bus path is given (by its USB id in sysfs).
+//! `hrc-station run` (real camera, real servos) is at the end of this module; the
+//! simulation's plug-ins are in [`crate::sim`].
 
 use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::rc::Rc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -27,11 +28,11 @@ use hrc_core::servo::control_table::xm430;
 use hrc_core::time::Millis;
 use serde::Serialize;
 
-use crate::camera::CameraError;
-use crate::config::ConfigError;
+use crate::camera::{Camera, CameraError};
+use crate::config::{BusPath, ConfigError, StationConfig};
 use crate::driver::{Driver, DriverError};
 use crate::inspection_log::{Confidence, InspectionLog, InspectionRecord, LogError, PhaseTimes};
-use crate::serial::Port;
+use crate::serial::{Port, SerialPort};
 
 /// Where time comes from. The loop never reads a clock any other way, so the simulation
 /// runs on simulated time as fast as the CPU allows.
@@ -923,7 +924,17 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
             }
             if now >= next_frame && !self.finished {
                 let want = self.asking;
-                let frame = self.source.next_frame(now, want)?;
+                let frame = match self.source.next_frame(now, want) {
+                    Ok(f) => f,
+                    Err(e) => {
+                        // Without its camera the station must not go on moving: stop the
+                        // arm where it is first, then report.
+                        let _ = writeln!(self.setup.out, "{e}; stopping the arm");
+                        self.setup.planner.handle_input(Input::EStop { now });
+                        self.drain()?;
+                        return Err(e);
+                    }
+                };
                 let t = self.clock.now();
                 if let Some(f) = frame {
                     let reading =
@@ -1002,121 +1013,213 @@ pub(crate) fn run_loop<F: FrameSource, P: Port, C: Clock>(
     result.map(|()| runner.summary)
 }
 
-/// The U2D2's USB vendor:product (FTDI FT232H, robot.md §4).
-pub const U2D2_USB_ID: (u16, u16) = (0x0403, 0x6014);
-
-/// One USB serial device found in sysfs.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SerialDevice {
-    /// `/dev/ttyUSBn`.
-    pub dev: PathBuf,
-    /// USB vendor and product id.
-    pub usb_id: (u16, u16),
-    /// The FTDI latency timer in ms, if the driver exposes it.
-    pub latency_timer_ms: Option<u32>,
+/// The V4L2 camera as the loop's frame source.
+pub struct CameraSource {
+    camera: Camera,
+    /// Frames that could not be converted (skipped).
+    pub bad_frames: u64,
 }
 
-fn read_hex(path: &Path) -> Option<u16> {
-    let text = std::fs::read_to_string(path).ok()?;
-    u16::from_str_radix(text.trim(), 16).ok()
-}
-
-/// Every `ttyUSB*`/`ttyACM*` device under `sysfs` (normally `/sys`) with its USB id, sorted
-/// by name. Devices whose USB ancestry cannot be read are left out.
-#[must_use]
-pub fn list_usb_serial(sysfs: &Path) -> Vec<SerialDevice> {
-    let Ok(entries) = std::fs::read_dir(sysfs.join("class/tty")) else {
-        return Vec::new();
-    };
-    let mut found: Vec<SerialDevice> = entries
-        .filter_map(Result::ok)
-        .filter_map(|e| {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if !(name.starts_with("ttyUSB") || name.starts_with("ttyACM")) {
-                return None;
-            }
-            // class/tty/ttyUSB0/device -> .../<usb device>/<interface>/ttyUSB0; the USB
-            // device directory is the nearest ancestor with an idVendor file.
-            let dev_dir = std::fs::canonicalize(e.path().join("device")).ok()?;
-            let usb = dev_dir
-                .ancestors()
-                .find(|d| d.join("idVendor").is_file())?
-                .to_path_buf();
-            let usb_id = (
-                read_hex(&usb.join("idVendor"))?,
-                read_hex(&usb.join("idProduct"))?,
-            );
-            let latency_timer_ms = std::fs::read_to_string(dev_dir.join("latency_timer"))
-                .ok()
-                .and_then(|t| t.trim().parse().ok());
-            Some(SerialDevice {
-                dev: PathBuf::from("/dev").join(&name),
-                usb_id,
-                latency_timer_ms,
-            })
-        })
-        .collect();
-    found.sort_by(|a, b| a.dev.cmp(&b.dev));
-    found
-}
-
-/// Why the U2D2 could not be picked automatically.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[non_exhaustive]
-pub enum FindBusError {
-    /// No device with the U2D2's USB id.
-    #[error("no U2D2 (USB 0403:6014) found; plug it in, or give the port with --bus /dev/ttyUSBn (serial devices seen: {})", seen_list(seen))]
-    NotFound {
-        /// The USB serial devices that are there.
-        seen: Vec<SerialDevice>,
-    },
-    /// More than one: the user must choose.
-    #[error("{} U2D2s found ({}); choose one with --bus", found.len(), seen_list(found))]
-    Ambiguous {
-        /// The candidates.
-        found: Vec<SerialDevice>,
-    },
-}
-
-fn seen_list(devs: &[SerialDevice]) -> String {
-    if devs.is_empty() {
-        return "none".to_owned();
+impl CameraSource {
+    /// Wraps an open camera.
+    #[must_use]
+    pub fn new(camera: Camera) -> CameraSource {
+        CameraSource {
+            camera,
+            bad_frames: 0,
+        }
     }
-    let parts: Vec<String> = devs
-        .iter()
-        .map(|d| format!("{} {:04x}:{:04x}", d.dev.display(), d.usb_id.0, d.usb_id.1))
-        .collect();
-    parts.join(", ")
 }
 
-/// Finds the one U2D2 under `sysfs`.
+impl FrameSource for CameraSource {
+    fn next_frame(
+        &mut self,
+        _now: Millis,
+        want: bool,
+    ) -> Result<Option<FrameRef<'_>>, StationError> {
+        if !want {
+            self.camera.skip_frame()?;
+            return Ok(None);
+        }
+        match self.camera.next_frame() {
+            Ok(f) => Ok(Some(FrameRef {
+                data: f.data,
+                width: f.width,
+                height: f.height,
+            })),
+            // One corrupt frame costs that frame only.
+            Err(e) if e.is_transient() => {
+                self.bad_frames += 1;
+                Ok(None)
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    fn frame_interval_ms(&self) -> u64 {
+        // `next_frame` waits for the device.
+        0
+    }
+}
+
+/// Everything `hrc-station run` takes.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The configuration.
+    pub config: StationConfig,
+    /// Camera device (overrides the config).
+    pub camera: Option<PathBuf>,
+    /// Servo bus (overrides the config; `None` and config `auto` find the U2D2).
+    pub bus: Option<PathBuf>,
+    /// The inspection log.
+    pub log: PathBuf,
+    /// Stop after this many cycles.
+    pub cycles: Option<u32>,
+    /// Print every event.
+    pub verbose: bool,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// Runs the real station: the servo bus is opened and every servo pinged first, then the
+/// camera, then the log; each start-up failure says what to check.
 ///
 /// # Errors
-/// None or several found.
-pub fn find_u2d2(sysfs: &Path) -> Result<SerialDevice, FindBusError> {
-    let all = list_usb_serial(sysfs);
-    let mut u2d2: Vec<SerialDevice> = all
-        .iter()
-        .filter(|d| d.usb_id == U2D2_USB_ID)
-        .cloned()
-        .collect();
-    match u2d2.len() {
-        0 => Err(FindBusError::NotFound { seen: all }),
-        1 => Ok(u2d2.remove(0)),
-        _ => Err(FindBusError::Ambiguous { found: u2d2 }),
+/// Start-up failures, or a camera that fails mid-run (after the arm was stopped).
+pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, StationError> {
+    let cfg = &opts.config;
+    let planner_cfg = cfg.planner_config();
+    let bus_path = match (&opts.bus, &cfg.bus.path) {
+        (Some(p), _) => Some(p.clone()),
+        (None, BusPath::Path(p)) => Some(p.clone()),
+        (None, BusPath::Auto) => None,
+    };
+    let port = SerialPort::open(bus_path.as_deref(), cfg.bus.baud)
+        .map_err(|e| StationError::Bus(e.to_string()))?;
+    if let Some(w) = port.latency_warning() {
+        let _ = writeln!(out, "{w}");
     }
+    let ids = ArmIds {
+        joints: cfg.bus.joint_ids,
+        gripper: cfg.bus.gripper_id,
+    };
+    let (arm, notes) = DriverArm::connect(
+        Driver::new(port),
+        ids,
+        planner_cfg.limits.clone(),
+        planner_cfg.drive_profile,
+    )?;
+    for n in notes {
+        let _ = writeln!(out, "{n}");
+    }
+    let camera_path = opts
+        .camera
+        .clone()
+        .unwrap_or_else(|| cfg.camera.device.clone());
+    let camera = Camera::open(&camera_path, &cfg.camera_request())?;
+    let n = camera.negotiated();
+    let _ = writeln!(
+        out,
+        "camera {} ({}): {:?} {}x{} (asked {}x{})",
+        camera_path.display(),
+        camera.card(),
+        n.format,
+        n.width,
+        n.height,
+        n.requested.0,
+        n.requested.1
+    );
+    let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
+    let (log, existing) = InspectionLog::open(&opts.log)?;
+    for w in existing.warnings(&opts.log) {
+        let _ = writeln!(out, "warning: {w}");
+    }
+    let _ = writeln!(
+        out,
+        "{} earlier records in {}; Ctrl-C stops the station",
+        existing.records.len(),
+        opts.log.display()
+    );
+    let handler = nix::sys::signal::SigAction::new(
+        nix::sys::signal::SigHandler::Handler(on_signal),
+        nix::sys::signal::SaFlags::empty(),
+        nix::sys::signal::SigSet::empty(),
+    );
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    if let Err(e) =
+        unsafe { nix::sys::signal::sigaction(nix::sys::signal::Signal::SIGINT, &handler) }
+    {
+        let _ = writeln!(out, "warning: Ctrl-C handler not installed ({e}); Ctrl-C will kill the station without stopping the arm");
+    }
+    let setup = LoopSetup {
+        planner,
+        recognizer: Recognizer::new(cfg.recognizer),
+        log,
+        cycles: opts.cycles,
+        status_period_ms: cfg.timings.servo_poll_ms,
+        out,
+        wall_time: true,
+        stop: Some(&STOP),
+        estop: None,
+        verbose: opts.verbose,
+    };
+    run_loop(
+        setup,
+        CameraSource::new(camera),
+        arm,
+        WallClock::new(),
+        |_| {},
+    )
 }
 
-/// A warning when the FTDI latency timer will make every servo round trip slow.
-#[must_use]
-pub fn latency_warning(dev: &SerialDevice) -> Option<String> {
-    let ms = dev.latency_timer_ms?;
-    let name = dev.dev.file_name()?.to_string_lossy();
-    (ms > 1).then(|| {
-        format!(
-            "{}: FTDI latency timer is {ms} ms, so each servo round trip takes ≈{ms} ms; set it to 1 with `echo 1 | sudo tee /sys/bus/usb-serial/devices/{name}/latency_timer`",
-            dev.dev.display()
-        )
+/// `hrc-station run`: the real station.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// V4L2 camera (default: camera.device of the config).
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Servo bus serial port (default: bus.path of the config; "auto" finds the U2D2).
+    #[arg(long)]
+    bus: Option<PathBuf>,
+    /// Station configuration.
+    #[arg(long, default_value = "station.toml")]
+    config: PathBuf,
+    /// Inspection log to append to.
+    #[arg(long, default_value = "inspection.jsonl")]
+    log: PathBuf,
+    /// Stop after this many cycles (default: until Ctrl-C).
+    #[arg(long)]
+    cycles: Option<u32>,
+    /// Print every planner event and every change of reading.
+    #[arg(long, short)]
+    verbose: bool,
+}
+
+/// Runs `hrc-station run` and prints each cycle and the summary.
+///
+/// # Errors
+/// Start-up and camera failures, with what to check.
+pub fn cli_run(args: RunArgs) -> anyhow::Result<std::process::ExitCode> {
+    let config = StationConfig::load(&args.config)?;
+    let opts = RunOptions {
+        config,
+        camera: args.camera,
+        bus: args.bus,
+        log: args.log,
+        cycles: args.cycles,
+        verbose: args.verbose,
+    };
+    let mut stdout = std::io::stdout();
+    let summary = run_station(&opts, &mut stdout)?;
+    println!("{summary}");
+    Ok(if summary.fault.is_none() {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::FAILURE
     })
 }
 
@@ -1131,82 +1234,5 @@ mod tests {
         assert_eq!(c.now(), Millis(250));
         c.sleep_until(Millis(200));
         assert_eq!(c.now(), Millis(250));
-    }
-
-    /// Builds a fake sysfs: `class/tty/<name>/device` linking into a USB device tree.
-    fn fake_sysfs(tag: &str, devs: &[(&str, &str, &str, Option<&str>)]) -> PathBuf {
-        let root = std::env::temp_dir().join(format!("hrc-sysfs-{}-{tag}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&root);
-        for (i, (name, vid, pid, latency)) in devs.iter().enumerate() {
-            let usb = root.join(format!("devices/pci0/usb1/1-{i}"));
-            let tty = usb.join(format!("1-{i}:1.0/{name}"));
-            std::fs::create_dir_all(&tty).unwrap();
-            std::fs::write(usb.join("idVendor"), format!("{vid}\n")).unwrap();
-            std::fs::write(usb.join("idProduct"), format!("{pid}\n")).unwrap();
-            if let Some(l) = latency {
-                std::fs::write(tty.join("latency_timer"), format!("{l}\n")).unwrap();
-            }
-            let class = root.join("class/tty").join(name);
-            std::fs::create_dir_all(&class).unwrap();
-            std::os::unix::fs::symlink(&tty, class.join("device")).unwrap();
-        }
-        std::fs::create_dir_all(root.join("class/tty/tty0")).unwrap();
-        root
-    }
-
-    #[test]
-    fn finds_the_u2d2_among_serial_devices() {
-        let root = fake_sysfs(
-            "one",
-            &[
-                ("ttyUSB0", "10c4", "ea60", None),
-                ("ttyUSB1", "0403", "6014", Some("16")),
-            ],
-        );
-        let d = find_u2d2(&root).unwrap();
-        assert_eq!(d.dev, PathBuf::from("/dev/ttyUSB1"));
-        assert_eq!(d.latency_timer_ms, Some(16));
-        let w = latency_warning(&d).unwrap();
-        assert!(
-            w.contains("/sys/bus/usb-serial/devices/ttyUSB1/latency_timer"),
-            "{w}"
-        );
-        std::fs::remove_dir_all(&root).unwrap();
-    }
-
-    #[test]
-    fn none_or_two_u2d2s_are_errors_that_list_what_is_there() {
-        let root = fake_sysfs("none", &[("ttyACM0", "2341", "0043", None)]);
-        let err = find_u2d2(&root).unwrap_err();
-        assert!(err.to_string().contains("/dev/ttyACM0 2341:0043"), "{err}");
-        std::fs::remove_dir_all(&root).unwrap();
-
-        let root = fake_sysfs(
-            "two",
-            &[
-                ("ttyUSB0", "0403", "6014", Some("1")),
-                ("ttyUSB1", "0403", "6014", Some("1")),
-            ],
-        );
-        assert!(matches!(
-            find_u2d2(&root),
-            Err(FindBusError::Ambiguous { found }) if found.len() == 2
-        ));
-        std::fs::remove_dir_all(&root).unwrap();
-
-        assert!(matches!(
-            find_u2d2(Path::new("/nonexistent")),
-            Err(FindBusError::NotFound { seen }) if seen.is_empty()
-        ));
-    }
-
-    #[test]
-    fn a_one_ms_latency_timer_needs_no_warning() {
-        let d = SerialDevice {
-            dev: PathBuf::from("/dev/ttyUSB0"),
-            usb_id: U2D2_USB_ID,
-            latency_timer_ms: Some(1),
-        };
-        assert_eq!(latency_warning(&d), None);
     }
 }

@@ -1,0 +1,115 @@
+//! `hrc-station run` start-up as a user meets it: each missing or wrong piece of hardware is
+//! named with what to do, and nothing moves. The servo bus is the simulator on a pty
+//! (`hrc-station sim-bus`); there is no camera on the test machine.
+
+mod servo_util;
+
+use servo_util::{temp_link, Peer};
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn station() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hrc-station"))
+}
+
+fn sim_bus(ids: &str) -> Peer {
+    let link = temp_link("station");
+    let mut cmd = station();
+    cmd.args(["sim-bus", "--pty", "--ids", ids, "--link"])
+        .arg(&link);
+    Peer::start(cmd, link)
+}
+
+fn sample_config() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("station.toml")
+}
+
+fn run(args: &[&str], bus: Option<&Path>) -> (Output, String) {
+    let log = std::env::temp_dir().join(format!("hrc-station-cli-{}.jsonl", std::process::id()));
+    let mut cmd = station();
+    cmd.arg("run")
+        .arg("--config")
+        .arg(sample_config())
+        .arg("--log")
+        .arg(&log)
+        .args(args);
+    if let Some(b) = bus {
+        cmd.arg("--bus").arg(b);
+    }
+    let out = cmd.output().expect("run hrc-station");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    (out, text)
+}
+
+#[test]
+fn a_missing_camera_is_named_after_the_servos_answered() {
+    let peer = sim_bus("11,12,13,14,15");
+    let (out, text) = run(&["--camera", "/dev/video99"], Some(&peer.link));
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains("camera /dev/video99: no such device"),
+        "{text}"
+    );
+    assert!(text.contains("ls /dev/video*"), "{text}");
+}
+
+#[test]
+fn something_that_is_not_a_camera_is_named() {
+    let peer = sim_bus("11,12,13,14,15");
+    let (out, text) = run(&["--camera", "/dev/null"], Some(&peer.link));
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains("/dev/null is not a V4L2 video device"),
+        "{text}"
+    );
+}
+
+#[test]
+fn absent_servos_are_listed_by_id() {
+    let peer = sim_bus("11,12,13");
+    let (out, text) = run(&["--camera", "/dev/video99"], Some(&peer.link));
+    assert!(!out.status.success(), "{text}");
+    assert!(text.contains("servos not answering"), "{text}");
+    assert!(text.contains("14 (") && text.contains("15 ("), "{text}");
+    assert!(
+        text.contains("answering: 11 (fw 48), 12 (fw 48), 13 (fw 48)"),
+        "{text}"
+    );
+    // The check comes before the camera is even opened.
+    assert!(!text.contains("/dev/video99"), "{text}");
+}
+
+#[test]
+fn a_silent_bus_says_check_the_power() {
+    // A bus with servos at other IDs: nobody answers 11–15.
+    let peer = sim_bus("1,2");
+    let (out, text) = run(&["--camera", "/dev/video99"], Some(&peer.link));
+    assert!(!out.status.success(), "{text}");
+    assert!(text.contains("no servo answered"), "{text}");
+    assert!(text.contains("12 V"), "{text}");
+}
+
+#[test]
+fn a_missing_bus_port_is_named() {
+    let (out, text) = run(
+        &["--camera", "/dev/video99"],
+        Some(Path::new("/dev/ttyUSB99")),
+    );
+    assert!(!out.status.success(), "{text}");
+    assert!(text.contains("/dev/ttyUSB99"), "{text}");
+}
+
+#[test]
+fn a_missing_config_is_named() {
+    let out = station()
+        .args(["run", "--config", "/nonexistent/station.toml"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("/nonexistent/station.toml"), "{err}");
+}
