@@ -1234,5 +1234,148 @@ mod tests {
         assert_eq!(c.now(), Millis(250));
         c.sleep_until(Millis(200));
         assert_eq!(c.now(), Millis(250));
+        // Clones share the time (the simulated bus reads the loop's clock).
+        let other = c.clone();
+        c.sleep_until(Millis(400));
+        assert_eq!(other.now(), Millis(400));
+    }
+
+    use crate::sim::{FaultSwitches, SimTimePort};
+    use hrc_core::arm::JointAngles;
+    use hrc_core::servo::sim::{SimBus, SimConfig};
+
+    fn arm(ids: &[u8]) -> Result<(DriverArm<SimTimePort>, SimClock, FaultSwitches), StationError> {
+        let clock = SimClock::new(Millis(0));
+        let switches = FaultSwitches::default();
+        let port = SimTimePort::new(
+            SimBus::new_at(SimConfig::with_ids(ids), Millis(0)),
+            clock.clone(),
+            switches.clone(),
+        );
+        let (arm, _) = DriverArm::connect(
+            Driver::new(port),
+            ArmIds::default(),
+            ArmLimits::default(),
+            DriveProfile::TimeBased,
+        )?;
+        Ok((arm, clock, switches))
+    }
+
+    fn bus(a: &mut DriverArm<SimTimePort>) -> &SimBus {
+        a.driver_mut().port().bus()
+    }
+
+    #[test]
+    fn connect_sets_the_modes_the_planner_assumes() {
+        let (mut a, _, _) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        for id in 11..=14 {
+            let s = bus(&mut a).servo(id).unwrap();
+            assert_eq!(s.get(&xm430::OPERATING_MODE), 3);
+            assert_eq!(s.get(&xm430::DRIVE_MODE), 4);
+            assert_eq!(s.get(&xm430::RETURN_DELAY_TIME), 0);
+        }
+        let g = bus(&mut a).servo(15).unwrap();
+        assert_eq!(g.get(&xm430::OPERATING_MODE), 5);
+        assert_eq!(g.get(&xm430::GOAL_CURRENT), 200);
+    }
+
+    #[test]
+    fn connect_names_missing_servos() {
+        let err = arm(&[11, 12, 14]).err().unwrap().to_string();
+        assert!(err.contains("13 (") && err.contains("15 ("), "{err}");
+        let err = arm(&[]).err().unwrap().to_string();
+        assert!(err.contains("no servo answered"), "{err}");
+    }
+
+    #[test]
+    fn commands_write_the_right_items() {
+        let (mut a, mut clock, _) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        a.execute(&ArmCommand::TorqueOn).ok().unwrap();
+        assert!(bus(&mut a).servos().iter().all(|s| s.torque_enabled()));
+        let goal = JointAngles([0.2, -0.5, 0.4, 0.1]);
+        a.execute(&ArmCommand::MoveJoints {
+            goal,
+            profile_velocity: [1000, 1100, 1200, 1300],
+            profile_acceleration: [200, 210, 220, 230],
+            duration_ms: 1300,
+        })
+        .ok()
+        .unwrap();
+        for (i, id) in (11..=14).enumerate() {
+            let s = bus(&mut a).servo(id).unwrap();
+            assert_eq!(s.get(&xm430::GOAL_POSITION), goal.to_ticks()[i]);
+            assert_eq!(s.get(&xm430::PROFILE_VELOCITY), 1000 + 100 * i as i32);
+            assert_eq!(s.get(&xm430::PROFILE_ACCELERATION), 200 + 10 * i as i32);
+        }
+        a.execute(&ArmCommand::Gripper {
+            opening_mm: 60.0,
+            ticks: 2559,
+        })
+        .ok()
+        .unwrap();
+        assert_eq!(
+            bus(&mut a).servo(15).unwrap().get(&xm430::GOAL_POSITION),
+            2559
+        );
+        // Half way through the move, hold: every goal becomes the present position.
+        clock.sleep_until(Millis(650));
+        let mid = a.status().ok().unwrap();
+        assert!(mid.moving);
+        a.execute(&ArmCommand::HoldPosition).ok().unwrap();
+        for (i, id) in (11..=14).enumerate() {
+            let s = bus(&mut a).servo(id).unwrap();
+            assert_eq!(
+                s.get(&xm430::GOAL_POSITION),
+                s.get(&xm430::PRESENT_POSITION)
+            );
+            assert_ne!(
+                s.get(&xm430::GOAL_POSITION),
+                goal.to_ticks()[i],
+                "stopped short"
+            );
+            assert!(s.torque_enabled(), "torque kept");
+        }
+    }
+
+    #[test]
+    fn a_goal_outside_the_limits_is_refused_before_it_reaches_the_bus() {
+        let (mut a, _, _) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        let before = bus(&mut a).stats().instructions;
+        let r = a.execute(&ArmCommand::MoveJoints {
+            goal: JointAngles([0.0, 2.5, 0.0, 0.0]),
+            profile_velocity: [1000; 4],
+            profile_acceleration: [200; 4],
+            duration_ms: 1000,
+        });
+        assert!(matches!(r, Err(LinkError::Refused(ref m)) if m.contains("joint 2")));
+        assert_eq!(bus(&mut a).stats().instructions, before);
+        let r = a.execute(&ArmCommand::MoveJoints {
+            goal: JointAngles([f32::NAN, 0.0, 0.0, 0.0]),
+            profile_velocity: [1000; 4],
+            profile_acceleration: [200; 4],
+            duration_ms: 1000,
+        });
+        assert!(matches!(r, Err(LinkError::Refused(_))));
+    }
+
+    #[test]
+    fn status_reads_positions_motion_and_alerts() {
+        let (mut a, _, switches) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        let s = a.status().ok().unwrap();
+        assert_eq!(s.present_ticks, [2048; 4]);
+        assert_eq!(s.gripper_ticks, 2048);
+        assert!(!s.moving && !s.has_alert());
+        switches.alert.set(Some(12));
+        // The alert is injected at the next write; the status after it reports it.
+        let _ = a.status();
+        let after = match a.status() {
+            Ok(s) => s,
+            Err(LinkError::Refused(_)) => a.last_status(),
+            Err(LinkError::Lost(e)) => panic!("{e}"),
+        };
+        assert!(after.has_alert(), "{after:?}");
+        assert_eq!(after.hardware_error[1], 0x20);
+        switches.disconnected.set(true);
+        assert!(matches!(a.status(), Err(LinkError::Lost(_))));
     }
 }
