@@ -85,8 +85,17 @@ fn oversized_frames_are_clamped_and_degenerate_specs_do_not_panic() {
     render(&spec, &mut out);
     assert_eq!(out.len(), 2 * MAX_DIM as usize * 3);
 
-    let base = SceneSpec::sample(2, Some(Pose::RE), 64, 48, Difficulty::Hard);
-    for f in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -5.0, 0.0, 1.0e9] {
+    // Hard scenes of several seeds carry every kind of clutter between them.
+    let bases: Vec<SceneSpec> = (0..12)
+        .map(|seed| SceneSpec::sample(seed, Some(Pose::RE), 64, 48, Difficulty::Hard))
+        .collect();
+    assert!(
+        bases.iter().any(|b| !b.clutter.people.is_empty())
+            && bases.iter().any(|b| b.clutter.wall.brick.is_some())
+    );
+    for (base, f) in bases.iter().flat_map(|b| {
+        [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -5.0, 0.0, 1.0e9].map(|f| (b, f))
+    }) {
         let mut s = base.clone();
         s.hand_len_px = f;
         s.centre = (f, f);
@@ -98,6 +107,27 @@ fn oversized_frames_are_clamped_and_degenerate_specs_do_not_panic() {
         s.hand.finger_dir_deg = [f; 5];
         s.hand.palm_width = f;
         s.hand.crease = f;
+        s.light.cast = [f; 3];
+        s.clutter.wall.corner_x = f;
+        for b in &mut s.clutter.blocks {
+            b.rect = [f; 4];
+            b.frame_px = f;
+        }
+        for p in &mut s.clutter.people {
+            p.face_centre = (f, f);
+            p.face_rx = f;
+            p.beard = f;
+        }
+        for a in &mut s.clutter.arms {
+            a.radius = f;
+        }
+        for o in &mut s.clutter.other_hands {
+            o.hand_len_px = f;
+        }
+        if let Some(b) = &mut s.clutter.wall.brick {
+            b.width_px = f;
+            b.mortar_px = f;
+        }
         let gt = render(&s, &mut out);
         assert_eq!(out.len(), 64 * 48 * 3);
         assert!(gt.hand_box[2] < 64 && gt.hand_box[3] < 48);
@@ -237,6 +267,72 @@ fn ground_truth_matches_the_pixels() {
     assert_eq!(n, 360);
 }
 
+/// Euclidean distance transform of `mask >= 128`: per pixel, the distance from its centre
+/// to the nearest pixel centre outside (brute force over the boundary: fine at test sizes).
+fn distance_transform(mask: &[u8], w: usize, h: usize) -> Vec<f32> {
+    let inside = |x: i64, y: i64| {
+        x >= 0
+            && y >= 0
+            && (x as usize) < w
+            && (y as usize) < h
+            && mask[y as usize * w + x as usize] >= 128
+    };
+    let mut edge = Vec::new();
+    for y in -1..=h as i64 {
+        for x in -1..=w as i64 {
+            if !inside(x, y)
+                && [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|(dx, dy)| inside(x + dx, y + dy))
+            {
+                edge.push((x as f32, y as f32));
+            }
+        }
+    }
+    let mut dt = vec![0.0f32; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            if mask[y * w + x] >= 128 {
+                let (fx, fy) = (x as f32, y as f32);
+                let d2 = edge
+                    .iter()
+                    .map(|&(ex, ey)| (ex - fx).powi(2) + (ey - fy).powi(2))
+                    .fold(f32::MAX, f32::min);
+                dt[y * w + x] = d2.sqrt();
+            }
+        }
+    }
+    dt
+}
+
+#[test]
+fn palm_centre_is_the_distance_transform_maximum() {
+    // What the recogniser's step 4 finds on a perfect skin mask (hand and forearm): the
+    // distance transform at the palm centre is its maximum (up to the pixel grid; the
+    // maximum can be a ridge, so positions along it are equally right), and its value is
+    // the palm radius.
+    for (i, p) in all_poses().into_iter().enumerate() {
+        for k in 0..3u64 {
+            let spec = SceneSpec::sample(500 + 3 * i as u64 + k, p, 160, 120, DIFFS[k as usize]);
+            let (mut out, mut mask) = (Vec::new(), Vec::new());
+            let gt = render_with_mask(&spec, &mut out, &mut mask);
+            let dt = distance_transform(&mask, 160, 120);
+            let max = dt.iter().copied().fold(0.0f32, f32::max);
+            let (cx, cy) = (gt.palm_centre.0 as usize, gt.palm_centre.1 as usize);
+            let at_centre = dt[cy * 160 + cx];
+            let r = gt.palm_radius;
+            assert!(
+                at_centre >= max - 1.5,
+                "{p:?} #{k}: DT {at_centre:.1} at the palm centre, max {max:.1}"
+            );
+            assert!(
+                (max - r).abs() <= 0.08 * r + 1.0,
+                "{p:?} #{k}: DT max {max:.1} vs palm radius {r:.1}"
+            );
+        }
+    }
+}
+
 #[test]
 fn spec_and_truth_round_trip_through_json() {
     let spec = SceneSpec::sample(77, Some(Pose::RB), 320, 240, Difficulty::Hard);
@@ -251,6 +347,46 @@ fn spec_and_truth_round_trip_through_json() {
     assert_eq!(gback, gb);
 }
 
+#[test]
+fn forearm_enters_from_the_bottom_or_a_lower_side() {
+    for (i, p) in all_poses().into_iter().cycle().take(90).enumerate() {
+        let d = DIFFS[i % 3];
+        let mut spec = SceneSpec::sample(7000 + i as u64, p, 320, 240, d);
+        let tilt = spec.tilt_deg;
+        assert!(tilt.abs() <= if d == Difficulty::Clean { 10.0 } else { 35.0 });
+        assert!(spec.hand_len_px >= 60.0 - 1e-3 && spec.hand_len_px <= 240.0);
+        spec.hand.sleeve = None;
+        let (mut out, mut mask) = (Vec::new(), Vec::new());
+        let gt = render_with_mask(&spec, &mut out, &mut mask);
+        // Some skin touches the frame border, below the wrist line and not at the top edge.
+        let [(ax, ay), (bx, by)] = gt.wrist;
+        let (cx, cy) = gt.palm_centre;
+        let side = |x: f32, y: f32| ((x - ax) * -(by - ay) + (y - ay) * (bx - ax)).signum();
+        let palm = side(cx, cy);
+        let mut border = Vec::new();
+        for x in 0..320 {
+            border.push((x, 239));
+        }
+        for y in 0..240 {
+            border.push((0, y));
+            border.push((319, y));
+        }
+        let enters = border.iter().any(|&(x, y)| {
+            mask[y * 320 + x] > 128 && side(x as f32 + 0.5, y as f32 + 0.5) != palm && y as f32 > cy
+        });
+        assert!(
+            enters,
+            "{p:?} seed {}: the forearm does not reach the bottom or a lower side",
+            spec.seed
+        );
+        assert!(
+            (0..320).all(|x| mask[x] == 0),
+            "{p:?} seed {}: skin on the top edge",
+            spec.seed
+        );
+    }
+}
+
 /// FNV-1a, 64 bit: a stable fingerprint of a frame.
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
@@ -259,7 +395,8 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 /// Pins the exact bytes of three sampled frames. A wasm or other-target build must give the
-/// same fingerprints (the parity harness can reuse these). When the renderer or the sampler
+/// same fingerprints (the parity harness can reuse these; a wasm32-unknown-unknown build run
+/// under Node gave the same values as x86_64 for these and 45 more scenes). When the renderer or the sampler
 /// is changed on purpose, update the constants from the failure message and say so in the
 /// commit.
 #[test]
@@ -278,7 +415,7 @@ fn golden_fingerprints() {
             fnv1a(&out)
         })
         .collect();
-    let want: [u64; 3] = [0x031e700329d1b06b, 0x1ec845071544d598, 0x0ff89b3dac289140];
+    let want: [u64; 3] = [0x2b0ebf76a3ddd1d1, 0x18c382e00c17d738, 0xd2e372391dc24238];
     assert_eq!(got, want, "frame fingerprints changed: {got:#018x?}");
 }
 

@@ -37,7 +37,7 @@ pub struct Args {
 
 /// One line of `--json` output: the contract of the classify command.
 #[derive(Serialize)]
-pub(crate) struct Line<'a> {
+pub struct Line<'a> {
     file: &'a str,
     pose: Option<&'static str>,
     fingers: usize,
@@ -50,7 +50,7 @@ pub(crate) struct Line<'a> {
 }
 
 impl<'a> Line<'a> {
-    pub(crate) fn new(file: &'a str, obs: &Observation, ms: f64) -> Line<'a> {
+    pub fn new(file: &'a str, obs: &Observation, ms: f64) -> Line<'a> {
         let hand = obs.hand.as_ref();
         Line {
             file,
@@ -77,7 +77,7 @@ fn is_image(p: &Path) -> bool {
 }
 
 /// Expands directories (sorted, non-recursive into hidden entries) into image files.
-pub(crate) fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in paths {
         if p.is_dir() {
@@ -101,7 +101,7 @@ pub(crate) fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
 }
 
 /// Decodes an image file to RGB8.
-pub(crate) fn load_rgb(path: &Path) -> Result<(Vec<u8>, u32, u32)> {
+pub fn load_rgb(path: &Path) -> Result<(Vec<u8>, u32, u32)> {
     let img = image::ImageReader::open(path)
         .with_context(|| format!("cannot open {}", path.display()))?
         .with_guessed_format()
@@ -177,7 +177,7 @@ fn normalise(p: &Path) -> PathBuf {
 }
 
 /// Intersection over union of two inclusive boxes.
-pub(crate) fn iou(a: [u32; 4], b: [u32; 4]) -> f64 {
+pub fn iou(a: [u32; 4], b: [u32; 4]) -> f64 {
     let ix = (a[2].min(b[2]) as i64 - a[0].max(b[0]) as i64 + 1).max(0);
     let iy = (a[3].min(b[3]) as i64 - a[1].max(b[1]) as i64 + 1).max(0);
     let inter = (ix * iy) as f64;
@@ -236,6 +236,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     );
     // counts[truth][predicted] over finger counts 0..=5 (6 = other).
     let mut confusion = [[0usize; 7]; 7];
+    // pose_confusion[truth][read], index 14 = no pose.
+    let mut pose_confusion = [[0usize; 15]; 15];
+    let mut any_pose_label = false;
     let mut total_ms = 0.0;
     if !args.json {
         writeln!(
@@ -328,6 +331,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
             }
             if let Some(Some(p)) = t.pose {
                 pose.add(obs.pose == Some(p));
+                any_pose_label = true;
+                pose_confusion[p.index()][obs.pose.map_or(14, Pose::index)] += 1;
             }
             if let Some(b) = t.hand_box {
                 located.add(line.hand_box.is_some_and(|h| iou(h, b) >= 0.3));
@@ -367,6 +372,30 @@ pub fn run(args: Args) -> Result<ExitCode> {
                     s,
                     "  {t:>3} {}",
                     row.iter().map(|v| format!("{v:>5}")).collect::<String>()
+                )?;
+            }
+        }
+    }
+    if any_pose_label {
+        writeln!(
+            s,
+            "pose confusion (rows: truth, columns: read; - = no pose)"
+        )?;
+        let name = |i: usize| Pose::ALL.get(i).map_or("-", |p| p.label());
+        writeln!(
+            s,
+            "      {}",
+            (0..15)
+                .map(|c| format!("{:>4}", name(c)))
+                .collect::<String>()
+        )?;
+        for (t, row) in pose_confusion.iter().enumerate() {
+            if row.iter().any(|&v| v > 0) {
+                writeln!(
+                    s,
+                    "  {:>3} {}",
+                    name(t),
+                    row.iter().map(|v| format!("{v:>4}")).collect::<String>()
                 )?;
             }
         }

@@ -1,9 +1,10 @@
 //! `hrc-station`: the station binary. `main` only parses the command line and dispatches to
-//! one module per subcommand (all of them live in the `hrc_station` library); errors become
-//! `anyhow` reports here and nowhere deeper.
+//! one module per subcommand (all in the `hrc_station` library); errors become `anyhow`
+//! reports here and nowhere deeper.
 
 use clap::{Parser, Subcommand};
 use hrc_station::{bus_cmd, classify, samples, sim, simbus, station};
+use std::process::ExitCode;
 
 /// The hrc-inspect station.
 #[derive(Debug, Parser)]
@@ -15,34 +16,34 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
-    Classify(classify::Args),
-    /// Write synthetic frames of the 14 poses with a labels CSV.
-    Samples(samples::Args),
     /// The station: V4L2 camera, servos on the U2D2, durable inspection log.
     Run(station::RunArgs),
     /// The whole inspection cycle with no hardware: simulated servos, synthetic operator.
     Sim(sim::SimArgs),
+    /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
+    Classify(classify::Args),
+    /// Write synthetic frames of the 14 poses with a labels CSV.
+    Samples(samples::Args),
     /// Simulated XM430-W350 servos on a pseudo-terminal.
     SimBus(simbus::SimBusArgs),
     /// Servo bus tools (scan).
     Bus(bus_cmd::BusArgs),
 }
 
-fn main() -> std::process::ExitCode {
+fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Classify(args) => classify::run(args),
-        Command::Samples(args) => samples::run(args),
         Command::Run(args) => station::cli_run(args),
         Command::Sim(args) => sim::cli(args),
-        Command::SimBus(args) => simbus::run(args).map(|()| std::process::ExitCode::SUCCESS),
-        Command::Bus(args) => bus_cmd::run(args).map(|()| std::process::ExitCode::SUCCESS),
+        Command::Classify(args) => classify::run(args),
+        Command::Samples(args) => samples::run(args),
+        Command::SimBus(args) => simbus::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Bus(args) => bus_cmd::run(args).map(|()| ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
+            ExitCode::FAILURE
         }
     }
 }

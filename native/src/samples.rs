@@ -31,7 +31,7 @@ pub struct Args {
     seed: u64,
 }
 
-pub(crate) fn difficulty(name: &str) -> Result<Difficulty> {
+pub fn difficulty(name: &str) -> Result<Difficulty> {
     Ok(match name {
         "clean" => Difficulty::Clean,
         "typical" => Difficulty::Typical,

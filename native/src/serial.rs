@@ -7,18 +7,18 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// USB vendor:product of the U2D2 (FTDI FT232H).
-pub(crate) const U2D2_VID: u16 = 0x0403;
+pub const U2D2_VID: u16 = 0x0403;
 /// USB product ID of the U2D2.
-pub(crate) const U2D2_PID: u16 = 0x6014;
+pub const U2D2_PID: u16 = 0x6014;
 /// Bus speed ROBOTIS software uses for the OpenMANIPULATOR-X.
-pub(crate) const DEFAULT_BAUD: u32 = 1_000_000;
+pub const DEFAULT_BAUD: u32 = 1_000_000;
 /// The FTDI driver's default latency timer, also what dynamixel-sdk assumes.
-pub(crate) const DEFAULT_LATENCY: Duration = Duration::from_millis(16);
+pub const DEFAULT_LATENCY: Duration = Duration::from_millis(16);
 
 /// Why the transport failed.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub(crate) enum PortError {
+pub enum PortError {
     /// The device could not be opened.
     #[error("cannot open serial port {path}: {reason}")]
     Open {
@@ -37,7 +37,7 @@ pub(crate) enum PortError {
 }
 
 /// A byte pipe to the servo bus.
-pub(crate) trait Port {
+pub trait Port {
     /// Send every byte.
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), PortError>;
     /// Read what has arrived into `buf`, waiting at most until `deadline`. `Ok(0)` means the
@@ -55,7 +55,7 @@ pub(crate) trait Port {
 }
 
 /// Classify an I/O error: hang-up, EIO, ENXIO and ENODEV mean the device is gone.
-pub(crate) fn io_error(path: &str, reason: io::Error) -> PortError {
+pub fn io_error(path: &str, reason: io::Error) -> PortError {
     let gone = matches!(reason.kind(), io::ErrorKind::BrokenPipe | io::ErrorKind::UnexpectedEof)
         || matches!(reason.raw_os_error(), Some(5 | 6 | 19))
         // serialport reports errno as text only ("I/O error" = EIO, from nix's descriptions).
@@ -76,7 +76,7 @@ pub(crate) fn io_error(path: &str, reason: io::Error) -> PortError {
 }
 
 /// A real serial device.
-pub(crate) struct SerialPort {
+pub struct SerialPort {
     port: serialport::TTYPort,
     path: String,
     baud: u32,
@@ -85,7 +85,7 @@ pub(crate) struct SerialPort {
 
 impl SerialPort {
     /// Open `path`, or the first U2D2 when `path` is `None`, at `baud` 8N1.
-    pub(crate) fn open(path: Option<&Path>, baud: u32) -> Result<SerialPort, PortError> {
+    pub fn open(path: Option<&Path>, baud: u32) -> Result<SerialPort, PortError> {
         let path = match path {
             Some(p) => p.to_path_buf(),
             None => find_u2d2()?,
@@ -107,26 +107,29 @@ impl SerialPort {
     }
 
     /// The FTDI latency timer read from sysfs, if the device has one.
-    pub(crate) fn latency_timer(&self) -> Option<Duration> {
+    pub fn latency_timer(&self) -> Option<Duration> {
         self.latency
     }
 
     /// A warning with the fix when the latency timer is above 1 ms.
-    pub(crate) fn latency_warning(&self) -> Option<String> {
-        let latency = self.latency?;
-        if latency <= Duration::from_millis(1) {
-            return None;
-        }
+    pub fn latency_warning(&self) -> Option<String> {
         let tty = tty_name(Path::new(&self.path)).unwrap_or_else(|| "ttyUSB0".into());
-        Some(format!(
-            "warning: {} has a USB latency timer of {} ms, so every servo round trip takes about \
-             that long. Fix now: echo 1 | sudo tee /sys/bus/usb-serial/devices/{tty}/latency_timer\n\
-             Fix for good, as a udev rule (e.g. /etc/udev/rules.d/99-u2d2.rules):\n  \
-             KERNEL==\"ttyUSB*\", DRIVERS==\"ftdi_sio\", MODE=\"0666\", ATTR{{device/latency_timer}}=\"1\"",
-            self.path,
-            latency.as_millis()
-        ))
+        latency_warning(&self.path, &tty, self.latency?)
     }
+}
+
+/// The warning for a USB serial adapter whose latency timer holds replies back.
+fn latency_warning(path: &str, tty: &str, latency: Duration) -> Option<String> {
+    if latency <= Duration::from_millis(1) {
+        return None;
+    }
+    Some(format!(
+        "warning: {path} has a USB latency timer of {} ms, so every servo round trip takes about \
+         that long. Fix now: echo 1 | sudo tee /sys/bus/usb-serial/devices/{tty}/latency_timer\n\
+         Fix for good, as a udev rule (e.g. /etc/udev/rules.d/99-u2d2.rules):\n  \
+         KERNEL==\"ttyUSB*\", DRIVERS==\"ftdi_sio\", MODE=\"0666\", ATTR{{device/latency_timer}}=\"1\"",
+        latency.as_millis()
+    ))
 }
 
 fn tty_name(path: &Path) -> Option<String> {
@@ -210,5 +213,41 @@ impl Port for SerialPort {
 
     fn name(&self) -> String {
         self.path.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latency_warning_names_the_fix() {
+        let w = latency_warning("/dev/ttyUSB0", "ttyUSB0", DEFAULT_LATENCY).unwrap_or_default();
+        assert!(w.contains("16 ms"), "{w}");
+        assert!(
+            w.contains("echo 1 | sudo tee /sys/bus/usb-serial/devices/ttyUSB0/latency_timer"),
+            "{w}"
+        );
+        assert!(w.contains("ATTR{device/latency_timer}=\"1\""), "{w}");
+        assert_eq!(
+            latency_warning("/dev/ttyUSB0", "ttyUSB0", Duration::from_millis(1)),
+            None
+        );
+    }
+
+    #[test]
+    fn io_errors_are_classified() {
+        assert!(matches!(
+            io_error("p", io::Error::from_raw_os_error(5)),
+            PortError::Disconnected { .. }
+        ));
+        assert!(matches!(
+            io_error("p", io::Error::other("I/O error")),
+            PortError::Disconnected { .. }
+        ));
+        assert!(matches!(
+            io_error("p", io::Error::from_raw_os_error(13)),
+            PortError::Io { .. }
+        ));
     }
 }

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 /// The simulated bus behind the [`Port`] trait: writes are handled at once, replies wait
 /// in a buffer; a read with nothing buffered waits out its deadline, as a silent bus would.
-pub(crate) struct SimPort {
+pub struct SimPort {
     bus: SimBus,
     epoch: Instant,
     pending: Vec<u8>,
@@ -24,7 +24,7 @@ pub(crate) struct SimPort {
 
 impl SimPort {
     /// A simulated bus whose clock starts now.
-    pub(crate) fn new(config: SimConfig) -> SimPort {
+    pub fn new(config: SimConfig) -> SimPort {
         SimPort {
             bus: SimBus::new(config),
             epoch: Instant::now(),
@@ -34,21 +34,21 @@ impl SimPort {
     }
 
     /// Latency margin the driver should use (default 5 ms; nothing here is slow).
-    pub(crate) fn with_margin(mut self, margin: Duration) -> SimPort {
+    pub fn with_margin(mut self, margin: Duration) -> SimPort {
         self.margin = margin;
         self
     }
 
     /// The bus clock now.
-    pub(crate) fn now(&self) -> Millis {
+    pub fn now(&self) -> Millis {
         Millis(u64::try_from(self.epoch.elapsed().as_millis()).unwrap_or(u64::MAX))
     }
 
-    pub(crate) fn bus(&self) -> &SimBus {
+    pub fn bus(&self) -> &SimBus {
         &self.bus
     }
 
-    pub(crate) fn bus_mut(&mut self) -> &mut SimBus {
+    pub fn bus_mut(&mut self) -> &mut SimBus {
         &mut self.bus
     }
 }
@@ -117,6 +117,9 @@ pub struct SimBusArgs {
     /// Silent time after Reboot, ms.
     #[arg(long, default_value_t = 100)]
     reboot_ms: u64,
+    /// Start the last ID in current-based position mode (5), like the OpenMANIPULATOR-X gripper.
+    #[arg(long)]
+    gripper_preset: bool,
     /// Log every packet (hex) to stderr.
     #[arg(long)]
     verbose: bool,
@@ -272,12 +275,20 @@ pub fn run(args: SimBusArgs) -> anyhow::Result<()> {
         };
         let rx = &buf[..n];
         if args.verbose {
-            eprintln!("sim-bus: rx {}", hex(rx));
+            eprintln!(
+                "sim-bus: {:>9.3} ms rx {}",
+                epoch.elapsed().as_secs_f64() * 1e3,
+                hex(rx)
+            );
         }
         bus.handle(now, rx, &mut tx);
         if !tx.is_empty() {
             if args.verbose {
-                eprintln!("sim-bus: tx {}", hex(&tx));
+                eprintln!(
+                    "sim-bus: {:>9.3} ms tx {}",
+                    epoch.elapsed().as_secs_f64() * 1e3,
+                    hex(&tx)
+                );
             }
             if let Err(e) = master.write_all(&tx) {
                 break Err(anyhow::Error::from(e).context("writing to the pty"));

@@ -2,17 +2,9 @@
 //! dropped bytes, extra garbage, silence, alert bit, wrong ID, disconnect. Each must give
 //! its typed error (or, for recoverable garbage, success) and never a panic.
 
-// The test compiles the servo modules directly (they are crate-private in the library) and
-// uses only part of them; the CLI entry points the binary reaches are `pub` there.
-#[allow(dead_code, unreachable_pub)]
-#[path = "../src/driver.rs"]
-mod driver;
-#[allow(dead_code, unreachable_pub)]
-#[path = "../src/serial.rs"]
-mod serial;
-#[allow(dead_code, unreachable_pub)]
-#[path = "../src/simbus.rs"]
-mod simbus;
+use hrc_station::driver;
+use hrc_station::serial;
+use hrc_station::simbus;
 
 use driver::{Driver, DriverError};
 use hrc_core::servo::control_table::xm430;
@@ -23,6 +15,10 @@ use serial::{Port, PortError};
 use simbus::SimPort;
 use std::io;
 use std::time::{Duration, Instant};
+
+/// Reboot silence: long, so "silent while rebooting" holds even if this thread is
+/// descheduled for a while on a loaded machine.
+const REBOOT_MS: u64 = 400;
 
 /// What to do to the next reply.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,7 +52,11 @@ struct FaultyPort {
 impl FaultyPort {
     fn new() -> FaultyPort {
         FaultyPort {
-            inner: SimPort::new(SimConfig::default()).with_margin(Duration::from_millis(3)),
+            inner: SimPort::new(SimConfig {
+                reboot_ms: REBOOT_MS,
+                ..SimConfig::default()
+            })
+            .with_margin(Duration::from_millis(3)),
             fault: Fault::None,
             pending: Vec::new(),
         }
@@ -178,6 +178,13 @@ fn clean_bus_round_trips() {
         .expect("sync write");
     let got = d.sync_read(116, 4, &[12, 13]).expect("sync read");
     assert_eq!(got, vec![goal.to_vec(), goal.to_vec()]);
+    let fast = d
+        .fast_sync_read(116, 4, &[12, 13, 11])
+        .expect("fast sync read");
+    assert_eq!(
+        fast,
+        vec![goal.to_vec(), goal.to_vec(), 0i32.to_le_bytes().to_vec()]
+    );
     d.bulk_write(&[
         BulkWriteEntry {
             id: 14,
@@ -211,7 +218,7 @@ fn clean_bus_round_trips() {
         matches!(d.ping(12), Err(DriverError::Timeout { id: 12, .. })),
         "silent while rebooting"
     );
-    std::thread::sleep(Duration::from_millis(110));
+    std::thread::sleep(Duration::from_millis(REBOOT_MS + 20));
     d.ping(12).expect("back after reboot");
 }
 
@@ -250,6 +257,11 @@ fn missing_id_times_out() {
         d.sync_read(132, 4, &[11, 3, 12]),
         Err(DriverError::Timeout { id: 3, .. })
     ));
+    // A fast reply without the missing servo's part.
+    assert!(matches!(
+        d.fast_sync_read(132, 4, &[11, 12, 4]),
+        Err(DriverError::Timeout { id: 4, .. })
+    ));
     d.ping(11).expect("bus fine afterwards");
 }
 
@@ -273,11 +285,17 @@ fn dropped_bytes_time_out() {
         d.read(11, 132, 4),
         Err(DriverError::Timeout { id: 11, .. })
     ));
-    // A byte lost in the middle: LEN no longer matches, the CRC check fails.
+    // A byte lost in the middle: the frame its LEN announces never completes.
     set_fault(&mut d, Fault::DropAt(9));
     assert!(matches!(
         d.read(11, 132, 4),
-        Err(DriverError::Crc { .. } | DriverError::Timeout { .. })
+        Err(DriverError::Timeout { id: 11, .. })
+    ));
+    // A bit flipped in the ID byte: the CRC check catches it.
+    set_fault(&mut d, Fault::Mangle(vec![(4, 0x01)]));
+    assert!(matches!(
+        d.read(11, 132, 4),
+        Err(DriverError::Crc { id: 10, .. })
     ));
     set_fault(&mut d, Fault::None);
     assert_eq!(
@@ -351,7 +369,7 @@ fn alert_bit() {
         |e| assert!(matches!(e, DriverError::Alert { id: 13 })),
         |()| panic!("alert on reboot status"),
     );
-    std::thread::sleep(Duration::from_millis(110));
+    std::thread::sleep(Duration::from_millis(REBOOT_MS + 20));
     d.ping(13).expect("clean after reboot");
 }
 

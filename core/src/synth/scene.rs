@@ -25,6 +25,102 @@ pub struct Wall {
     pub right_bottom: Rgb,
     /// The corner's x position in pixels (beyond the frame = one wall).
     pub corner_x: f32,
+    /// Brickwork on the left wall (the whole wall without a corner), if any.
+    pub brick: Option<Brick>,
+}
+
+/// A brick pattern: running bond, each brick's brightness varied, mortar lines between.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Brick {
+    /// Brick width in pixels.
+    pub width_px: f32,
+    /// Brick height (course) in pixels.
+    pub height_px: f32,
+    /// Mortar line thickness in pixels.
+    pub mortar_px: f32,
+    /// Mortar colour.
+    pub mortar: Rgb,
+    /// Relative brightness spread between bricks.
+    pub variation: f32,
+    /// Seed of the per-brick variation.
+    pub seed: u64,
+}
+
+/// A value in [0, 1) from two lattice coordinates and a seed (integer mixing only).
+pub(crate) fn hash2(a: i64, b: i64, seed: u64) -> f32 {
+    let mut z = seed
+        ^ (a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    ((z >> 40) as u32) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// ⌊x⌋ as an integer, exact for |x| < 2²³ (NaN gives 0); cheaper than `libm::floorf` in
+/// per-pixel loops.
+pub(crate) fn floor_i(x: f32) -> i64 {
+    let i = x as i64;
+    if (i as f32) > x {
+        i - 1
+    } else {
+        i
+    }
+}
+
+/// Smooth value noise in about [−0.5, 0.5] with unit lattice spacing: a 64 × 64 periodic
+/// lattice of [`hash2`] values, interpolated bilinearly with a smoothstep.
+pub(crate) struct ValueNoise {
+    lattice: Vec<f32>,
+}
+
+impl ValueNoise {
+    const N: i64 = 64;
+
+    pub(crate) fn new(seed: u64) -> ValueNoise {
+        let mut lattice = Vec::with_capacity((Self::N * Self::N) as usize);
+        for j in 0..Self::N {
+            for i in 0..Self::N {
+                lattice.push(hash2(i, j, seed) - 0.5);
+            }
+        }
+        ValueNoise { lattice }
+    }
+
+    fn at_lattice(&self, i: i64, j: i64) -> f32 {
+        let idx = ((j & (Self::N - 1)) * Self::N + (i & (Self::N - 1))) as usize;
+        self.lattice.get(idx).copied().unwrap_or(0.0)
+    }
+
+    pub(crate) fn at(&self, x: f32, y: f32) -> f32 {
+        let (ix, iy) = (floor_i(x), floor_i(y));
+        let (tx, ty) = (x - ix as f32, y - iy as f32);
+        let (sx, sy) = (tx * tx * (3.0 - 2.0 * tx), ty * ty * (3.0 - 2.0 * ty));
+        let a = self.at_lattice(ix, iy);
+        let b = self.at_lattice(ix + 1, iy);
+        let c = self.at_lattice(ix, iy + 1);
+        let d = self.at_lattice(ix + 1, iy + 1);
+        let top = a + (b - a) * sx;
+        let bottom = c + (d - c) * sx;
+        top + (bottom - top) * sy
+    }
+}
+
+/// Brick shading at `(x, y)`: (mortar coverage, brick brightness factor).
+fn brick_at(b: &Brick, x: f32, y: f32) -> (f32, f32) {
+    let bh = b.height_px.max(2.0);
+    let bw = b.width_px.max(2.0);
+    let row = floor_i(y / bh);
+    // Running bond: every other course is shifted by half a brick.
+    let shift = if row & 1 == 1 { bw * 0.5 } else { 0.0 };
+    let col = floor_i((x + shift) / bw);
+    let ly = y - row as f32 * bh;
+    let lx = x + shift - col as f32 * bw;
+    let half = b.mortar_px.max(0.0) * 0.5;
+    let edge = ly.min(bh - ly).min(lx.min(bw - lx));
+    let mortar = coverage(edge - half);
+    let v = hash2(row, col, b.seed) - 0.5;
+    (mortar, 1.0 + b.variation.clamp(0.0, 1.0) * v)
 }
 
 /// A rectangular thing in the room: a door, a door frame, a window, a shelf, a desk.
@@ -62,6 +158,9 @@ pub struct Person {
     pub glasses: bool,
     /// Beard density, 0 = none, 1 = full.
     pub beard: f32,
+    /// Strength of a check (plaid) pattern on the shirt, 0 = plain.
+    #[serde(default)]
+    pub plaid: f32,
 }
 
 /// Another person's arm reaching into the frame from an edge.
@@ -125,6 +224,7 @@ impl Clutter {
                 right_top: c,
                 right_bottom: c,
                 corner_x: f32::MAX,
+                brick: None,
             },
             blocks: Vec::new(),
             other_hands: Vec::new(),
@@ -166,7 +266,14 @@ pub(crate) fn draw_clutter(c: &mut Canvas, cl: &Clutter) {
             tilt_deg: o.tilt_deg,
             params: &o.hand,
         });
-        m.draw(c, o.skin, &o.hand, 0.0, None);
+        m.draw(
+            c,
+            o.skin,
+            &o.hand,
+            0.0,
+            o.hand_len_px.to_bits().into(),
+            None,
+        );
     }
     for a in &cl.arms {
         draw_arm(c, a);
@@ -184,18 +291,32 @@ fn draw_wall(c: &mut Canvas, w: &Wall) {
         w.right_bottom.f(),
     );
     let hf = (c.h as f32).max(1.0);
-    for y in 0..c.h {
+    let mortar = w.brick.map(|b| b.mortar.f());
+    if c.w == 0 {
+        return;
+    }
+    for (y, row) in c.px.chunks_exact_mut(c.w * 3).enumerate() {
         let t = (y as f32 + 0.5) / hf;
         let l = lerp3(lt, lb, t);
         let r = lerp3(rt, rb, t);
-        for x in 0..c.w {
-            // A one-pixel soft corner.
+        for (x, p) in row.chunks_exact_mut(3).enumerate() {
+            // A one-pixel soft corner; the (costlier) brick only where the left wall shows.
             let a = coverage(w.corner_x - (x as f32 + 0.5));
-            let col = lerp3(l, r, 1.0 - a);
-            let i = (y * c.w + x) * 3;
-            if let Some(p) = c.px.get_mut(i..i + 3) {
-                p.copy_from_slice(&col);
-            }
+            let col = if a <= 0.0 {
+                r
+            } else {
+                let mut left = l;
+                if let (Some(b), Some(m_c)) = (&w.brick, mortar) {
+                    let (m, k) = brick_at(b, x as f32 + 0.5, y as f32 + 0.5);
+                    left = lerp3(mul3(l, k), m_c, m);
+                }
+                if a >= 1.0 {
+                    left
+                } else {
+                    lerp3(left, r, 1.0 - a)
+                }
+            };
+            p.copy_from_slice(&col);
         }
     }
 }
@@ -211,18 +332,21 @@ fn draw_block(c: &mut Canvas, b: &Block) {
     };
     let frame = b.frame_px;
     let round = b.round.max(0.0);
-    c.paint(&r, |p| {
-        let sd = sd_rect(p, &r, round);
-        let sd = if frame > 0.0 {
-            // A ring of thickness `frame` just inside the rectangle's edge.
-            let half = frame * 0.5;
-            (sd + half).abs() - half
-        } else {
-            sd
-        };
-        let t = (p.y - r[1]) / hgt;
-        Some((coverage(sd), mul3(col, 1.0 + shade * t)))
-    });
+    c.paint_sd(
+        &r,
+        1.0,
+        |p| {
+            let sd = sd_rect(p, &r, round);
+            if frame > 0.0 {
+                // A ring of thickness `frame` just inside the rectangle's edge.
+                let half = frame * 0.5;
+                (sd + half).abs() - half
+            } else {
+                sd
+            }
+        },
+        |p, _| mul3(col, 1.0 + shade * (p.y - r[1]) / hgt),
+    );
 }
 
 /// Skin-like colour painter for a shape: darker towards the edge over `edge_w` pixels.
@@ -236,32 +360,40 @@ fn draw_arm(c: &mut Canvas, a: &Arm) {
     let r = a.radius.max(0.5);
     let t = Taper::new(from, to, r * 1.15, r);
     let col = a.skin.f();
-    c.paint(&t.bbox(), |p| {
-        let sd = t.sd(p);
-        Some((coverage(sd), skin_shade(col, sd, r * 0.5)))
-    });
+    c.paint_sd(
+        &t.bbox(),
+        1.0,
+        |p| t.sd(p),
+        |_, sd| skin_shade(col, sd, r * 0.5),
+    );
     // The fist at the end.
     let fist = Ellipse::new(to, r * 1.35, r * 1.35, 0.0);
-    c.paint(&fist.bbox(), |p| {
-        let sd = fist.sd(p);
-        Some((coverage(sd), skin_shade(col, sd, r * 0.5)))
-    });
+    c.paint_sd(
+        &fist.bbox(),
+        1.0,
+        |p| fist.sd(p),
+        |_, sd| skin_shade(col, sd, r * 0.5),
+    );
     if let Some(s) = a.sleeve {
         let mid = from.add(to.sub(from).scale(0.45));
         let st = Taper::new(from, mid, r * 1.45, r * 1.3);
         let sc = s.f();
-        c.paint(&st.bbox(), |p| {
-            let sd = st.sd(p);
-            Some((coverage(sd), skin_shade(sc, sd, r * 0.6)))
-        });
+        c.paint_sd(
+            &st.bbox(),
+            1.0,
+            |p| st.sd(p),
+            |_, sd| skin_shade(sc, sd, r * 0.6),
+        );
     }
 }
 
 fn draw_ellipse(c: &mut Canvas, e: &Ellipse, col: [f32; 3], edge_w: f32) {
-    c.paint(&e.bbox(), |p| {
-        let sd = e.sd(p);
-        Some((coverage(sd), skin_shade(col, sd, edge_w)))
-    });
+    c.paint_sd(
+        &e.bbox(),
+        1.0,
+        |p| e.sd(p),
+        |_, sd| skin_shade(col, sd, edge_w),
+    );
 }
 
 fn draw_person(c: &mut Canvas, pe: &Person) {
@@ -273,11 +405,28 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
     let shirt = pe.shirt.f();
     let bottom = (c.h as f32) + 4.0 * ry;
     // Shirt with shoulders.
-    let torso: Bbox = [fc.x - 2.6 * rx, fc.y + 1.45 * ry, fc.x + 2.6 * rx, bottom];
-    c.paint(&torso, |p| {
-        let sd = sd_rect(p, &torso, 1.1 * rx);
-        Some((coverage(sd), skin_shade(shirt, sd, rx * 0.6)))
-    });
+    let torso: Bbox = [fc.x - 2.8 * rx, fc.y + 1.45 * ry, fc.x + 2.8 * rx, bottom];
+    let plaid = if pe.plaid.is_finite() {
+        pe.plaid.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let period = 0.45 * rx;
+    // A triangle wave in [0, 1] peaking once per period: the check's dark bands.
+    let band = |v: f32| {
+        let t = v / period;
+        let tri = (2.0 * (t - floor_i(t) as f32) - 1.0).abs();
+        ((tri - 0.6) * 3.0).clamp(0.0, 1.0)
+    };
+    c.paint_sd(
+        &torso,
+        1.0,
+        |p| sd_rect(p, &torso, 1.1 * rx),
+        |p, sd| {
+            let k = 1.0 - plaid * 0.35 * (band(p.x - fc.x) + band(p.y - fc.y));
+            skin_shade(mul3(shirt, k), sd, rx * 0.6)
+        },
+    );
     // Neck, in the shadow of the chin.
     let neck = Taper::new(
         v2(fc.x, fc.y + 0.5 * ry),
@@ -286,10 +435,12 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
         0.6 * rx,
     );
     let neck_c = mul3(skin, 0.86);
-    c.paint(&neck.bbox(), |p| {
-        let sd = neck.sd(p);
-        Some((coverage(sd), skin_shade(neck_c, sd, rx * 0.3)))
-    });
+    c.paint_sd(
+        &neck.bbox(),
+        1.0,
+        |p| neck.sd(p),
+        |_, sd| skin_shade(neck_c, sd, rx * 0.3),
+    );
     // Collar: a shirt band across the base of the neck.
     let collar = Taper::new(
         v2(fc.x - 0.75 * rx, fc.y + 1.5 * ry),
@@ -297,10 +448,12 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
         0.14 * ry,
         0.14 * ry,
     );
-    c.paint(&collar.bbox(), |p| {
-        let sd = collar.sd(p);
-        Some((coverage(sd), mul3(shirt, 0.9)))
-    });
+    c.paint_sd(
+        &collar.bbox(),
+        1.0,
+        |p| collar.sd(p),
+        |_, _| mul3(shirt, 0.9),
+    );
     // Hair behind the head, ears, face.
     let back = Ellipse::new(v2(fc.x, fc.y - 0.18 * ry), 1.1 * rx, 1.0 * ry, 0.0);
     draw_ellipse(c, &back, hair, rx * 0.2);
@@ -317,17 +470,21 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
     draw_ellipse(c, &face, skin, rx * 0.3);
     // Fringe: the face ellipse cut by a lower ellipse edge.
     let cap = Ellipse::new(v2(fc.x, fc.y - 0.98 * ry), 1.25 * rx, 0.6 * ry, 0.0);
-    c.paint(&face.bbox(), |p| {
-        let sd = face.sd(p).max(cap.sd(p));
-        Some((coverage(sd), hair))
-    });
+    c.paint_sd(
+        &face.bbox(),
+        1.0,
+        |p| face.sd(p).max(cap.sd(p)),
+        |_, _| hair,
+    );
     if pe.beard > 0.0 {
         let beard = Ellipse::new(v2(fc.x, fc.y + 0.55 * ry), 0.95 * rx, 0.6 * ry, 0.0);
         let k = pe.beard.clamp(0.0, 1.0) * 0.6;
-        c.paint(&face.bbox(), |p| {
-            let sd = face.sd(p).max(beard.sd(p));
-            Some((coverage(sd) * k, hair))
-        });
+        c.paint_sd(
+            &face.bbox(),
+            k,
+            |p| face.sd(p).max(beard.sd(p)),
+            |_, _| hair,
+        );
     }
     let dark = [38.0, 30.0, 28.0];
     for s in [-1.0f32, 1.0] {
@@ -344,10 +501,7 @@ fn draw_person(c: &mut Canvas, pe: &Person) {
             let th = (0.035 * rx).max(0.7);
             let g = v2(ex, ey);
             let bb = box_grow([ex - rr, ey - rr, ex + rr, ey + rr], th);
-            c.paint(&bb, |p| {
-                let sd = (p.sub(g).len() - rr).abs() - th;
-                Some((coverage(sd), dark))
-            });
+            c.paint_sd(&bb, 1.0, |p| (p.sub(g).len() - rr).abs() - th, |_, _| dark);
         }
     }
     let nose = Ellipse::new(v2(fc.x, fc.y + 0.22 * ry), 0.12 * rx, 0.07 * ry, 0.0);
@@ -435,6 +589,13 @@ const WOOD: [[u8; 3]; 5] = [
     [205, 165, 118],
     [96, 64, 44],
 ];
+const BRICKS: [[u8; 3]; 5] = [
+    [204, 174, 132],
+    [188, 150, 108],
+    [172, 112, 82],
+    [214, 190, 150],
+    [150, 84, 62],
+];
 const FURNITURE: [[u8; 3]; 6] = [
     [60, 60, 64],
     [235, 235, 235],
@@ -473,29 +634,29 @@ fn spread_ranges(pose: Option<Pose>, touching: bool) -> [(f32, f32); 5] {
         Some(p) => match (p, touching) {
             (Pose::RA, _) => [(0.0, 22.0), Z, Z, Z, Z],
             (Pose::M1, _) => [Z, (-8.0, 8.0), Z, Z, Z],
-            (Pose::RB, _) => [(65.0, 85.0), (0.0, 12.0), Z, Z, (-40.0, -28.0)],
-            (Pose::M8, false) => [(35.0, 60.0), (2.0, 14.0), (-6.0, 4.0), Z, Z],
-            (Pose::M8, true) => [(35.0, 60.0), (-1.5, 1.0), (-0.5, 1.5), Z, Z],
+            (Pose::RB, _) => [(72.0, 94.0), (0.0, 12.0), Z, Z, (-40.0, -28.0)],
+            (Pose::M8, false) => [(38.0, 66.0), (2.0, 14.0), (-6.0, 4.0), Z, Z],
+            (Pose::M8, true) => [(38.0, 66.0), (-1.5, 1.0), (-0.5, 1.5), Z, Z],
             (Pose::RC, _) => [Z, (20.0, 34.0), Z, Z, (-50.0, -38.0)],
             (Pose::M2, false) => [Z, (2.0, 16.0), (-16.0, -2.0), Z, Z],
             (Pose::M2, true) => [Z, (-1.5, 1.0), (-0.5, 1.5), Z, Z],
             (Pose::RD, _) => [Z, (26.0, 36.0), (-2.0, 6.0), Z, (-56.0, -42.0)],
             (Pose::M3, false) => [Z, (2.0, 14.0), (-4.0, 4.0), (-16.0, -4.0), Z],
             (Pose::M3, true) => [Z, (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), Z],
-            (Pose::RE, _) => [(80.0, 100.0), Z, (-3.0, 5.0), (-18.0, -8.0), (-48.0, -36.0)],
-            (Pose::M9, false) => [(35.0, 65.0), (4.0, 16.0), (-4.0, 4.0), (-16.0, -6.0), Z],
-            (Pose::M9, true) => [(35.0, 65.0), (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), Z],
+            (Pose::RE, _) => [(88.0, 108.0), Z, (-3.0, 5.0), (-18.0, -8.0), (-48.0, -36.0)],
+            (Pose::M9, false) => [(38.0, 70.0), (4.0, 16.0), (-4.0, 4.0), (-16.0, -6.0), Z],
+            (Pose::M9, true) => [(38.0, 70.0), (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), Z],
             (Pose::M4, false) => [Z, (4.0, 16.0), (-3.0, 3.0), (-15.0, -5.0), (-30.0, -13.0)],
             (Pose::M4, true) => [Z, (-1.5, 1.0), (-0.5, 0.5), (-1.0, 1.5), (-1.0, 3.0)],
             (Pose::M5, _) => [
-                (35.0, 80.0),
+                (40.0, 86.0),
                 (5.0, 18.0),
                 (-4.0, 4.0),
                 (-16.0, -6.0),
                 (-35.0, -18.0),
             ],
-            (Pose::M6, _) => [(55.0, 85.0), Z, Z, Z, (-40.0, -22.0)],
-            (Pose::M7, _) => [(40.0, 68.0), (0.0, 10.0), Z, Z, Z],
+            (Pose::M6, _) => [(60.0, 90.0), Z, Z, Z, (-40.0, -22.0)],
+            (Pose::M7, _) => [(42.0, 72.0), (0.0, 10.0), Z, Z, Z],
         },
     }
 }
@@ -545,11 +706,65 @@ fn theta_max(pose: Option<Pose>, hp: &HandParams) -> f32 {
         light: Lighting::default(),
         blur_px: 0.0,
         noise_sigma: 0.0,
+        chroma_subsample: false,
         clutter: Clutter::plain(Rgb::new(0, 0, 0)),
         seed: 0,
         hand: hp.clone(),
     };
     m.ground_truth(&spec_dummy).theta_max_deg()
+}
+
+/// Finger directions for `pose` from its ranges; unless `touching`, adjacent extended
+/// fingers fan out.
+fn sample_dirs(r: &mut SplitMix64, pose: Option<Pose>, touching: bool) -> [f32; 5] {
+    let ranges = spread_ranges(pose, touching);
+    let mut dirs = [0.0f32; 5];
+    for (i, (lo, hi)) in ranges.iter().enumerate() {
+        dirs[i] = r.range(*lo, *hi);
+    }
+    if !touching {
+        // Adjacent extended fingers fan out by at least 8° per finger between them, so they
+        // are separated where the recogniser samples them.
+        let ext = pose.map_or(0, |p| p.fingers().0);
+        let mut prev: Option<(usize, f32)> = None;
+        for (i, dir) in dirs.iter_mut().enumerate().skip(1) {
+            if ext & (1 << i) == 0 {
+                continue;
+            }
+            if let Some((j, pd)) = prev {
+                let max_dir = pd - 8.0 * (i - j) as f32;
+                if *dir > max_dir {
+                    *dir = max_dir;
+                }
+            }
+            prev = Some((i, *dir));
+        }
+    }
+    dirs
+}
+
+/// Spread (or close) every extended finger's direction away from (towards) the hand axis
+/// until θmax clears the pose's threshold by [`SPREAD_MARGIN_DEG`]; the ranges make this
+/// rare and small.
+fn enforce_margin(pose: Option<Pose>, hp: &mut HandParams) {
+    let Some((th, above)) = pose.and_then(threshold_side) else {
+        return;
+    };
+    for _ in 0..60 {
+        let t = theta_max(pose, hp);
+        let ok = if above {
+            t > th + SPREAD_MARGIN_DEG
+        } else {
+            t <= th - SPREAD_MARGIN_DEG
+        };
+        if ok {
+            break;
+        }
+        let k = if above { 1.04 } else { 0.96 };
+        for v in &mut hp.finger_dir_deg {
+            *v = (*v * k).clamp(-110.0, 110.0);
+        }
+    }
 }
 
 /// Hand parameters for `pose`: proportions, spread from the pose's ranges, then nudged until
@@ -560,29 +775,7 @@ pub(crate) fn sample_hand(
     touching: bool,
     d: Difficulty,
 ) -> HandParams {
-    let ranges = spread_ranges(pose, touching);
-    let mut dirs = [0.0f32; 5];
-    for (i, (lo, hi)) in ranges.iter().enumerate() {
-        dirs[i] = r.range(*lo, *hi);
-    }
-    if !touching {
-        // Adjacent extended fingers fan out by at least 6° per finger between them, so they
-        // are separated where the recogniser samples them.
-        let ext = pose.map_or(0, |p| p.fingers().0);
-        let mut prev: Option<(usize, f32)> = None;
-        for (i, dir) in dirs.iter_mut().enumerate().skip(1) {
-            if ext & (1 << i) == 0 {
-                continue;
-            }
-            if let Some((j, pd)) = prev {
-                let max_dir = pd - 6.0 * (i - j) as f32;
-                if *dir > max_dir {
-                    *dir = max_dir;
-                }
-            }
-            prev = Some((i, *dir));
-        }
-    }
+    let dirs = sample_dirs(r, pose, touching);
     let var = if d == Difficulty::Clean { 0.04 } else { 0.09 };
     let mut hp = HandParams {
         finger_dir_deg: dirs,
@@ -595,28 +788,56 @@ pub(crate) fn sample_hand(
         } else {
             r.range(0.4, 0.9)
         },
+        touching,
         sleeve: None,
     };
-    if let Some((th, above)) = pose.and_then(threshold_side) {
-        // Spread (or close) every extended finger's direction away from (towards) the hand
-        // axis until the margin holds; the ranges make this rare and small.
-        for _ in 0..60 {
-            let t = theta_max(pose, &hp);
-            let ok = if above {
-                t > th + SPREAD_MARGIN_DEG
-            } else {
-                t <= th - SPREAD_MARGIN_DEG
-            };
-            if ok {
-                break;
-            }
-            let k = if above { 1.04 } else { 0.96 };
-            for v in &mut hp.finger_dir_deg {
-                *v = (*v * k).clamp(-110.0, 110.0);
-            }
-        }
-    }
+    enforce_margin(pose, &mut hp);
     hp
+}
+
+/// The same scene with the operator showing `pose` instead: new finger directions (drawn
+/// from `seed`, same proportions, sleeve and touching style), the hand moved back inside
+/// the frame if the new fingers would leave it. The clutter stays where it was.
+pub(crate) fn repose(spec: &SceneSpec, pose: Option<Pose>, seed: u64) -> SceneSpec {
+    let mut r = SplitMix64::new(seed ^ 0x0BAD_5EED_F1A6_E125);
+    let mut out = spec.clone();
+    out.pose = pose;
+    out.hand.finger_dir_deg = sample_dirs(&mut r, pose, spec.hand.touching);
+    enforce_margin(pose, &mut out.hand);
+    let (w, h) = spec.effective_size();
+    let (wf, hf) = (w as f32, h as f32);
+    let margin = 2.0;
+    let fingers = pose.map_or(FingerSet(0), Pose::fingers);
+    let mut rel = [0.0f32; 4];
+    for _ in 0..16 {
+        rel = relative_hand_box(&Placement {
+            fingers,
+            pose,
+            left: out.left_hand,
+            len_px: out.hand_len_px,
+            centre: (0.0, 0.0),
+            tilt_deg: out.tilt_deg,
+            params: &out.hand,
+        });
+        if rel[2] - rel[0] + 2.0 * margin <= wf && rel[3] - rel[1] + 2.0 * margin <= hf {
+            break;
+        }
+        out.hand_len_px *= 0.9;
+    }
+    let fit = |c: f32, lo: f32, hi: f32| {
+        if hi >= lo {
+            c.clamp(lo, hi)
+        } else {
+            (lo + hi) * 0.5
+        }
+    };
+    if out.centre.0.is_finite() && out.centre.1.is_finite() {
+        out.centre = (
+            fit(out.centre.0, -rel[0] + margin, wf - rel[2] - margin),
+            fit(out.centre.1, -rel[1] + margin, hf - rel[3] - margin),
+        );
+    }
+    out
 }
 
 fn log_range(r: &mut SplitMix64, lo: f32, hi: f32) -> f32 {
@@ -662,13 +883,21 @@ pub(crate) fn sample(
     let left = rh.chance(0.3);
     let tilt_max = if d == Difficulty::Clean { 10.0 } else { 35.0 };
     let tilt = rh.range(-tilt_max, tilt_max);
-    let (lo_f, hi_f) = match d {
-        Difficulty::Clean => (0.45, 0.75),
-        Difficulty::Typical => (0.0, 0.85),
-        Difficulty::Hard => (0.0, 0.92),
+    // Hand length: mostly like the webcam scenes (hand boxes of 0.33–0.69 of the frame
+    // height, median 0.54), otherwise anywhere from 60 px to most of the frame.
+    let (lo_f, hi_f, usual_p) = match d {
+        Difficulty::Clean => (0.45, 0.75, 0.0),
+        Difficulty::Typical => (0.0, 0.85, 0.7),
+        Difficulty::Hard => (0.0, 0.92, 0.6),
     };
     let lo = (short * lo_f).max(60.0f32.min(short * 0.5));
-    let mut len = log_range(&mut rh, lo, (short * hi_f).max(lo));
+    let usual = rh.chance(usual_p);
+    let wide = log_range(&mut rh, lo, (short * hi_f).max(lo));
+    let mut len = if usual {
+        (short * rh.range(0.3, 0.72)).max(lo)
+    } else {
+        wide
+    };
     let skin = sample_skin(&mut rh);
     let place = |len: f32, hp: &HandParams| -> Bbox {
         relative_hand_box(&Placement {
@@ -762,6 +991,11 @@ pub(crate) fn sample(
     let res = (short / 240.0).clamp(0.5, 4.0);
     let blur_px = rl.range(blur.0, blur.1) * libm::sqrtf(res);
     let noise_sigma = rl.range(noise.0, noise.1);
+    let chroma_subsample = match d {
+        Difficulty::Clean => false,
+        Difficulty::Typical => rl.chance(0.5),
+        Difficulty::Hard => rl.chance(0.8),
+    };
 
     // --- clutter
     let clutter = sample_clutter(&mut rc, d, w, h, len, &hand_box, wrist, arm_end, skin);
@@ -778,6 +1012,7 @@ pub(crate) fn sample(
         light,
         blur_px,
         noise_sigma,
+        chroma_subsample,
         clutter,
         seed,
         hand: hp,
@@ -839,6 +1074,34 @@ fn sample_clutter(
     } else {
         (lt, lb, f32::MAX)
     };
+    // Brickwork (the webcam scenes have beige brick walls): tan, buff or red bricks.
+    let brick_p = match d {
+        Difficulty::Clean => 0.0,
+        Difficulty::Typical => 0.2,
+        Difficulty::Hard => 0.35,
+    };
+    let (mut lt, mut lb) = (lt, lb);
+    let brick = if r.chance(brick_p) {
+        let c = pick_j(r, &BRICKS, 0.08);
+        lt = c;
+        lb = jitter(r, c, shade_k);
+        let bw = r.range(0.06, 0.16) * wf.max(hf);
+        Some(Brick {
+            width_px: bw,
+            height_px: bw * r.range(0.3, 0.4),
+            mortar_px: (bw * r.range(0.03, 0.07)).max(0.6),
+            mortar: jitter(r, Rgb::new(196, 188, 172), 0.08),
+            variation: r.range(0.08, 0.25),
+            seed: r.next_u64(),
+        })
+    } else {
+        None
+    };
+    let (rt, rb) = if corner_x == f32::MAX {
+        (lt, lb)
+    } else {
+        (rt, rb)
+    };
     let mut cl = Clutter {
         wall: Wall {
             left_top: lt,
@@ -846,6 +1109,7 @@ fn sample_clutter(
             right_top: rt,
             right_bottom: rb,
             corner_x,
+            brick,
         },
         blocks: Vec::new(),
         other_hands: Vec::new(),
@@ -1073,6 +1337,11 @@ fn person(r: &mut SplitMix64, c: (f32, f32), rx: f32) -> Person {
         shirt: pick_j(r, &SHIRTS, 0.1),
         glasses: r.chance(0.35),
         beard: if r.chance(0.3) {
+            r.range(0.3, 1.0)
+        } else {
+            0.0
+        },
+        plaid: if r.chance(0.3) {
             r.range(0.3, 1.0)
         } else {
             0.0
