@@ -133,14 +133,14 @@ impl Default for BusConfig {
     }
 }
 
-/// `[timings]`: shell-side time limits, milliseconds.
+/// `[timings]`: shell-side time limits, milliseconds. (Servo reply timeouts are not a
+/// setting: the driver derives them from the packet sizes, the baud rate and the adapter's
+/// latency timer.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Timings {
     /// Longest wait for a camera frame before the camera counts as failed.
     pub frame_timeout_ms: u64,
-    /// Longest wait for a servo status packet.
-    pub servo_timeout_ms: u64,
     /// Period of the servo status poll.
     pub servo_poll_ms: u64,
 }
@@ -149,7 +149,6 @@ impl Default for Timings {
     fn default() -> Self {
         Timings {
             frame_timeout_ms: 2000,
-            servo_timeout_ms: 50,
             servo_poll_ms: 20,
         }
     }
@@ -385,7 +384,6 @@ impl StationConfig {
         let t = &self.timings;
         for (name, v) in [
             ("timings.frame_timeout_ms", t.frame_timeout_ms),
-            ("timings.servo_timeout_ms", t.servo_timeout_ms),
             ("timings.servo_poll_ms", t.servo_poll_ms),
         ] {
             if v == 0 || v > 60_000 {

@@ -656,6 +656,8 @@ struct CycleTrack {
     material_at: Option<Millis>,
     /// Prompts repeated after a time-out or a cancel.
     reprompts: u32,
+    /// The pose last shown as being held.
+    holding: Option<Pose>,
     filed: Option<(Pose, Pose)>,
     /// Sum and count of the recogniser's confidence per pose in the current phase.
     conf: BTreeMap<Pose, (f32, u32)>,
@@ -851,6 +853,7 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
         match event {
             ProtocolEvent::Prompt(_) => {
                 self.asking = true;
+                t.holding = None;
                 t.first_prompt.get_or_insert(now);
                 t.conf.clear();
                 let _ = writeln!(self.setup.out, "  {}", prompt_text(event));
@@ -871,8 +874,14 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
             ProtocolEvent::Result { .. } | ProtocolEvent::Unresolved { .. } => {
                 self.asking = false;
             }
-            // Holding progress is a display matter; the rest is worth a line.
-            ProtocolEvent::Holding { .. } => {}
+            // At the real station the operator sees which pose is being held (once per pose;
+            // the simulation's operator reads the event itself).
+            ProtocolEvent::Holding { pose, .. } => {
+                if self.setup.wall_time && t.holding != Some(*pose) {
+                    let _ = writeln!(self.setup.out, "  holding {} …", pose.label());
+                }
+                t.holding = Some(*pose);
+            }
             ProtocolEvent::TimedOut { .. } | ProtocolEvent::Cancelled { .. } => {
                 t.reprompts += 1;
                 let _ = writeln!(self.setup.out, "  {}", prompt_text(event));
