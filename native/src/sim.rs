@@ -694,34 +694,33 @@ impl SynthSource {
         }
     }
 
-    fn spec_for(&mut self, shown: Shown, scene: u32) -> &SceneSpec {
+    fn spec_for(&mut self, shown: Shown, scene: u32) -> SceneSpec {
         let cycle = self.operator.cycle_index();
         let key = (cycle, scene, shown);
-        if self.cache.as_ref().map(|(k, _)| *k) != Some(key) {
-            let target = self.operator.current().map_or(Pose::M5, |p| p.rank);
-            let scene_seed = mix(self.seed, cycle as u64, u64::from(scene));
-            let (w, h, d) = (
-                self.camera.width,
-                self.camera.height,
-                self.camera.difficulty,
-            );
-            let spec = match shown {
-                Shown::Pose(p) => SceneSpec::sample(scene_seed, Some(p), w, h, d),
-                Shown::Fist => SceneSpec::sample(scene_seed, None, w, h, d),
-                Shown::NoHand => {
-                    // The same room with the hand out of view.
-                    let mut s = SceneSpec::sample(scene_seed, Some(target), w, h, d);
-                    s.centre = (-10.0 * w as f32, -10.0 * h as f32);
-                    s
-                }
-            };
-            self.cache = Some((key, spec));
+        if let Some((k, spec)) = &self.cache {
+            if *k == key {
+                return spec.clone();
+            }
         }
-        match &self.cache {
-            Some((_, spec)) => spec,
-            // Just filled above.
-            None => unreachable_spec(),
-        }
+        let target = self.operator.current().map_or(Pose::M5, |p| p.rank);
+        let scene_seed = mix(self.seed, cycle as u64, u64::from(scene));
+        let (w, h, d) = (
+            self.camera.width,
+            self.camera.height,
+            self.camera.difficulty,
+        );
+        let spec = match shown {
+            Shown::Pose(p) => SceneSpec::sample(scene_seed, Some(p), w, h, d),
+            Shown::Fist => SceneSpec::sample(scene_seed, None, w, h, d),
+            Shown::NoHand => {
+                // The same room with the hand out of view.
+                let mut s = SceneSpec::sample(scene_seed, Some(target), w, h, d);
+                s.centre = (-10.0 * w as f32, -10.0 * h as f32);
+                s
+            }
+        };
+        self.cache = Some((key, spec.clone()));
+        spec
     }
 
     /// Starts the fault's countdown at the first matching moment.
@@ -750,13 +749,6 @@ impl SynthSource {
     }
 }
 
-fn unreachable_spec() -> &'static SceneSpec {
-    // `spec_for` always fills the cache before reading it; a static blank spec keeps this
-    // path total without a panic.
-    static BLANK: std::sync::OnceLock<SceneSpec> = std::sync::OnceLock::new();
-    BLANK.get_or_init(|| SceneSpec::sample(0, None, 2, 2, Difficulty::Clean))
-}
-
 impl FrameSource for SynthSource {
     fn next_frame(
         &mut self,
@@ -770,7 +762,7 @@ impl FrameSource for SynthSource {
             return Ok(None);
         }
         let (shown, scene) = self.operator.shown_scene(now);
-        let mut spec = self.spec_for(shown, scene).clone();
+        let mut spec = self.spec_for(shown, scene);
         // Fresh sensor noise in every frame.
         spec.seed = mix(self.seed, 0xF4A3, self.frame_no);
         let (w, h) = spec.effective_size();
