@@ -25,10 +25,10 @@ use serde::{Deserialize, Serialize};
 use crate::config::StationConfig;
 use crate::driver::Driver;
 use crate::inspection_log::InspectionLog;
-use crate::serial::{Port, PortError};
+use crate::serial::{Port, PortError, SerialPort};
 use crate::station::{
     run_loop, ArmIds, Clock, DriverArm, FrameRef, FrameSource, LoopSetup, SimClock, StationError,
-    Summary,
+    Summary, WallClock,
 };
 
 /// A small deterministic generator (SplitMix64): the simulation must be reproducible from
@@ -846,6 +846,9 @@ pub struct SimOptions {
     pub fault: Option<SimFault>,
     /// Print every event and reading change.
     pub verbose: bool,
+    /// Drive the servos on this serial port (the real arm, or `sim-bus --pty`) on the wall
+    /// clock instead of the in-process bus on simulated time.
+    pub bus: Option<PathBuf>,
 }
 
 /// What a simulation run did, beyond the loop's summary.
@@ -882,24 +885,10 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
     };
     let n = usize::try_from(opts.cycles).unwrap_or(0);
     let operator = Operator::new(plan(opts.seed, n), timing, opts.seed);
-    let clock = SimClock::new(Millis(0));
     let switches = FaultSwitches::default();
-    let bus = SimBus::new_at(SimConfig::with_ids(&ids.all()), Millis(0));
-    let port = SimTimePort::new(bus, clock.clone(), switches.clone());
-    let (arm, notes) = DriverArm::connect(
-        Driver::new(port),
-        ids,
-        planner_cfg.limits.clone(),
-        planner_cfg.drive_profile,
-    )?;
-    for n in notes {
-        let _ = writeln!(out, "{n}");
-    }
+    let limits = planner_cfg.limits.clone();
+    let profile = planner_cfg.drive_profile;
     let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
-    let (log, existing) = InspectionLog::open(&opts.log)?;
-    for w in existing.warnings(&opts.log) {
-        let _ = writeln!(out, "warning: {w}");
-    }
     let source = SynthSource::new(
         operator,
         opts.camera,
@@ -907,6 +896,36 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         opts.fault,
         switches.clone(),
     );
+    // The servos: the in-process bus on simulated time, or a serial port on the wall clock.
+    enum Arm {
+        Sim(DriverArm<SimTimePort>, SimClock),
+        Serial(DriverArm<SerialPort>, WallClock),
+    }
+    let arm = match &opts.bus {
+        None => {
+            let clock = SimClock::new(Millis(0));
+            let bus = SimBus::new_at(SimConfig::with_ids(&ids.all()), Millis(0));
+            let port = SimTimePort::new(bus, clock.clone(), switches.clone());
+            let (arm, notes) = DriverArm::connect(Driver::new(port), ids, limits, profile)?;
+            for n in notes {
+                let _ = writeln!(out, "{n}");
+            }
+            Arm::Sim(arm, clock)
+        }
+        Some(path) => {
+            let port = SerialPort::open(Some(path), cfg.bus.baud)
+                .map_err(|e| StationError::Bus(e.to_string()))?;
+            let (arm, notes) = DriverArm::connect(Driver::new(port), ids, limits, profile)?;
+            for n in notes {
+                let _ = writeln!(out, "{n}");
+            }
+            Arm::Serial(arm, WallClock::new())
+        }
+    };
+    let (log, existing) = InspectionLog::open(&opts.log)?;
+    for w in existing.warnings(&opts.log) {
+        let _ = writeln!(out, "warning: {w}");
+    }
     let setup = LoopSetup {
         planner,
         recognizer: Recognizer::new(cfg.recognizer),
@@ -920,20 +939,41 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         verbose: opts.verbose,
     };
     let mut end = None;
-    let summary = run_loop(setup, source, arm, clock.clone(), |arm| {
-        let bus = arm.driver_mut().port().bus();
-        end = Some((
-            bus.servos()
-                .iter()
-                .map(|s| s.get(&xm430::PRESENT_POSITION))
-                .collect::<Vec<_>>(),
-            bus.servos().iter().all(|s| s.torque_enabled()),
-        ));
-    })?;
+    let (summary, sim_ms) = match arm {
+        Arm::Sim(arm, clock) => {
+            let summary = run_loop(setup, source, arm, clock.clone(), |arm| {
+                // The simulated servos themselves, not what the bus last said.
+                let bus = arm.driver_mut().port().bus();
+                end = Some((
+                    bus.servos()
+                        .iter()
+                        .map(|s| s.get(&xm430::PRESENT_POSITION))
+                        .collect::<Vec<_>>(),
+                    bus.servos().iter().all(|s| s.torque_enabled()),
+                ));
+            })?;
+            (summary, clock.now().0)
+        }
+        Arm::Serial(arm, clock) => {
+            let all = ids.all();
+            let summary = run_loop(setup, source, arm, clock.clone(), |arm| {
+                let s = arm.last_status();
+                let mut ticks = s.present_ticks.to_vec();
+                ticks.push(s.gripper_ticks);
+                let torque = all.iter().all(|&id| {
+                    arm.driver_mut()
+                        .read_item(id, &xm430::TORQUE_ENABLE)
+                        .is_ok_and(|t| t == 1)
+                });
+                end = Some((ticks, torque));
+            })?;
+            (summary, clock.now().0)
+        }
+    };
     let (final_ticks, torque_on) = end.unwrap_or_default();
     Ok(SimReport {
         summary,
-        sim_ms: clock.now().0,
+        sim_ms,
         final_ticks,
         torque_on,
     })
@@ -973,6 +1013,11 @@ pub struct SimArgs {
     /// Print every planner event and every change of reading, with its simulated time.
     #[arg(long, short)]
     verbose: bool,
+    /// Drive real servos on this serial port, on the wall clock, with the synthetic operator
+    /// (a dry run of the arm, or against `hrc-station sim-bus --pty`). Injected faults other
+    /// than the e-stop need the in-process bus.
+    #[arg(long)]
+    bus: Option<PathBuf>,
 }
 
 fn parse_difficulty(s: &str) -> Result<Difficulty, String> {
@@ -1043,6 +1088,7 @@ pub fn cli(args: SimArgs) -> anyhow::Result<std::process::ExitCode> {
         },
         fault: args.fault,
         verbose: args.verbose,
+        bus: args.bus.clone(),
     };
     let started = std::time::Instant::now();
     let mut stdout = std::io::stdout();

@@ -25,6 +25,7 @@ fn run(cycles: u32, seed: u64, log: &Path) -> (SimReport, String) {
         camera: CameraSim::default(),
         fault: None,
         verbose: false,
+        bus: None,
     };
     let mut out = Vec::new();
     let report = run_sim(&opts, &mut out).unwrap();

@@ -28,6 +28,7 @@ fn run(fault: SimFault, log: &Path) -> (SimReport, String) {
         camera: CameraSim::default(),
         fault: Some(fault),
         verbose: false,
+        bus: None,
     };
     let mut out = Vec::new();
     let report = run_sim(&opts, &mut out).unwrap();
