@@ -541,16 +541,19 @@ pub struct SimFault {
 /// Switches the simulation's faults flip: shared by the frame source (which knows when) and
 /// the port and loop (which act).
 #[derive(Debug, Clone, Default)]
-pub(crate) struct FaultSwitches {
-    pub(crate) estop: Rc<Cell<bool>>,
-    pub(crate) disconnected: Rc<Cell<bool>>,
-    pub(crate) alert: Rc<Cell<Option<u8>>>,
+pub struct FaultSwitches {
+    /// The e-stop button (read by the loop).
+    pub estop: Rc<Cell<bool>>,
+    /// The bus cable is out (read by [`SimTimePort`]).
+    pub disconnected: Rc<Cell<bool>>,
+    /// A servo to give an overload at the next bus write (read by [`SimTimePort`]).
+    pub alert: Rc<Cell<Option<u8>>>,
 }
 
 /// The simulated servo bus as a [`Port`] on simulated time: writes are answered at the
 /// simulation's now, and a read with nothing pending returns at once (a silent bus), so the
 /// real [`crate::driver::Driver`] runs unchanged without waiting on the wall clock.
-pub(crate) struct SimTimePort {
+pub struct SimTimePort {
     bus: SimBus,
     clock: SimClock,
     pending: Vec<u8>,
@@ -558,7 +561,7 @@ pub(crate) struct SimTimePort {
 }
 
 impl SimTimePort {
-    pub(crate) fn new(bus: SimBus, clock: SimClock, switches: FaultSwitches) -> SimTimePort {
+    pub fn new(bus: SimBus, clock: SimClock, switches: FaultSwitches) -> SimTimePort {
         SimTimePort {
             bus,
             clock,
@@ -581,7 +584,7 @@ impl SimTimePort {
         Ok(())
     }
 
-    pub(crate) fn bus(&self) -> &SimBus {
+    pub fn bus(&self) -> &SimBus {
         &self.bus
     }
 }
@@ -661,7 +664,7 @@ fn mix(seed: u64, a: u64, b: u64) -> u64 {
 
 /// The synthetic operator in front of a synthetic camera: renders what the operator shows
 /// with `hrc_core::synth`, and flips the fault switches at the planned moment.
-pub(crate) struct SynthSource {
+pub struct SynthSource {
     operator: Operator,
     camera: CameraSim,
     seed: u64,
@@ -674,7 +677,7 @@ pub(crate) struct SynthSource {
 }
 
 impl SynthSource {
-    pub(crate) fn new(
+    pub fn new(
         operator: Operator,
         camera: CameraSim,
         seed: u64,

@@ -203,7 +203,8 @@ impl Default for ArmIds {
 
 /// What went wrong on the bus, reduced to what the planner must know.
 #[derive(Debug)]
-pub(crate) enum LinkError {
+#[non_exhaustive]
+pub enum LinkError {
     /// The bus is gone or silent: [`Input::BusLost`].
     Lost(DriverError),
     /// A command the shell refuses to send (outside the joint limits): stop.
@@ -212,7 +213,7 @@ pub(crate) enum LinkError {
 
 /// The planner's arm commands on a real [`Driver`]: the one place that knows which control
 /// table items each command writes.
-pub(crate) struct DriverArm<P: Port> {
+pub struct DriverArm<P: Port> {
     driver: Driver<P>,
     ids: ArmIds,
     limits: ArmLimits,
@@ -227,7 +228,7 @@ fn le4(v: i64) -> [u8; 4] {
 impl<P: Port> DriverArm<P> {
     /// Pings every servo and sets the modes the planner assumes. A missing servo, or one that
     /// is not an XM430-W350, stops the start with a message that names it.
-    pub(crate) fn connect(
+    pub fn connect(
         mut driver: Driver<P>,
         ids: ArmIds,
         limits: ArmLimits,
@@ -319,7 +320,7 @@ impl<P: Port> DriverArm<P> {
         ))
     }
 
-    pub(crate) fn driver_mut(&mut self) -> &mut Driver<P> {
+    pub fn driver_mut(&mut self) -> &mut Driver<P> {
         &mut self.driver
     }
 
@@ -339,7 +340,7 @@ impl<P: Port> DriverArm<P> {
     }
 
     /// Sends one planner command.
-    pub(crate) fn execute(&mut self, cmd: &ArmCommand) -> Result<(), LinkError> {
+    pub fn execute(&mut self, cmd: &ArmCommand) -> Result<(), LinkError> {
         let all = self.ids.all();
         let joints = self.ids.joints;
         let r = match cmd {
@@ -407,7 +408,7 @@ impl<P: Port> DriverArm<P> {
     }
 
     /// Reads positions, motion and hardware errors of all five servos.
-    pub(crate) fn status(&mut self) -> Result<ArmStatus, LinkError> {
+    pub fn status(&mut self) -> Result<ArmStatus, LinkError> {
         match self.read_status() {
             Ok(s) => Ok(s),
             // One retry: a single corrupted reply is not a lost bus.
@@ -474,7 +475,7 @@ impl<P: Port> DriverArm<P> {
     }
 
     /// The last status read.
-    pub(crate) fn last_status(&self) -> ArmStatus {
+    pub fn last_status(&self) -> ArmStatus {
         self.last
     }
 }
@@ -991,7 +992,7 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
 /// The station loop: one loop for the real station and the simulation, generic over where
 /// frames come from, the servo port and the clock. `at_end` sees the arm once the loop is
 /// over (the simulation inspects its bus there).
-pub(crate) fn run_loop<F: FrameSource, P: Port, C: Clock>(
+pub fn run_loop<F: FrameSource, P: Port, C: Clock>(
     setup: LoopSetup<'_>,
     source: F,
     arm: DriverArm<P>,
