@@ -133,14 +133,14 @@ impl Default for BusConfig {
     }
 }
 
-/// `[timings]`: shell-side time limits, milliseconds.
+/// `[timings]`: shell-side time limits, milliseconds. (Servo reply timeouts are not a
+/// setting: the driver derives them from the packet sizes, the baud rate and the adapter's
+/// latency timer.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Timings {
     /// Longest wait for a camera frame before the camera counts as failed.
     pub frame_timeout_ms: u64,
-    /// Longest wait for a servo status packet.
-    pub servo_timeout_ms: u64,
     /// Period of the servo status poll.
     pub servo_poll_ms: u64,
 }
@@ -149,7 +149,6 @@ impl Default for Timings {
     fn default() -> Self {
         Timings {
             frame_timeout_ms: 2000,
-            servo_timeout_ms: 50,
             servo_poll_ms: 20,
         }
     }
@@ -175,12 +174,12 @@ impl fmt::Display for Invalid {
 #[non_exhaustive]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("config {}: {source}", path.display())]
+    #[error("config {}: {reason}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
         /// The OS error.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// The file is not valid TOML for this schema (the message names the key and line).
     #[error("config {}: {message}", path.display())]
@@ -320,9 +319,9 @@ impl StationConfig {
     /// # Errors
     /// [`ConfigError`].
     pub fn load(path: &Path) -> Result<StationConfig, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        let text = std::fs::read_to_string(path).map_err(|reason| ConfigError::Read {
             path: path.to_path_buf(),
-            source,
+            reason,
         })?;
         StationConfig::from_toml(path, &text)
     }
@@ -385,7 +384,6 @@ impl StationConfig {
         let t = &self.timings;
         for (name, v) in [
             ("timings.frame_timeout_ms", t.frame_timeout_ms),
-            ("timings.servo_timeout_ms", t.servo_timeout_ms),
             ("timings.servo_poll_ms", t.servo_poll_ms),
         ] {
             if v == 0 || v > 60_000 {

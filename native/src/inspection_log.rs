@@ -13,6 +13,7 @@ use std::io::{self, Read, Write};
 use std::os::unix::io::AsRawFd;
 use std::path::{Path, PathBuf};
 
+use hrc_core::arm::ToolPose;
 use hrc_core::pose::{Pose, PoseKind};
 use serde::{Deserialize, Serialize};
 
@@ -27,8 +28,6 @@ pub struct PhaseTimes {
     pub rank: u64,
     /// From the rank until the material was accepted.
     pub material: u64,
-    /// Carrying it to its place and releasing it.
-    pub place: u64,
 }
 
 /// The recogniser's confidence in each accepted pose, 0..=1.
@@ -52,8 +51,9 @@ pub struct InspectionRecord {
     pub rank: Pose,
     /// The material, 1 … 9.
     pub material: Pose,
-    /// Name of the layout place the object was put.
-    pub place: String,
+    /// Where the object is placed (tool pose in the base frame). The record is written
+    /// before the arm moves there: the planner places only what is on disk.
+    pub place: ToolPose,
     /// Phase durations.
     pub phase_ms: PhaseTimes,
     /// Recognition confidence.
@@ -65,14 +65,14 @@ pub struct InspectionRecord {
 #[non_exhaustive]
 pub enum LogError {
     /// A system call on the log file failed.
-    #[error("inspection log {}: {op}: {source}", path.display())]
+    #[error("inspection log {}: {op}: {reason}", path.display())]
     Io {
         /// The log file.
         path: PathBuf,
         /// What was being done.
         op: &'static str,
         /// The OS error.
-        source: io::Error,
+        reason: io::Error,
     },
     /// Another process has the log open for appending.
     #[error("inspection log {} is in use by another station process; stop it first", path.display())]
@@ -198,10 +198,10 @@ pub fn parse_log(path: &Path, bytes: &[u8]) -> Result<LogContents, LogError> {
 /// # Errors
 /// I/O errors and [`LogError::Corrupt`].
 pub fn read_log(path: &Path) -> Result<LogContents, LogError> {
-    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+    let bytes = std::fs::read(path).map_err(|reason| LogError::Io {
         path: path.to_path_buf(),
         op: "read",
-        source,
+        reason,
     })?;
     parse_log(path, &bytes)
 }
@@ -227,7 +227,7 @@ impl InspectionLog {
     pub fn open(path: &Path) -> Result<(InspectionLog, LogContents), LogError> {
         let io_err = |op: &'static str| {
             let path = path.to_path_buf();
-            move |source| LogError::Io { path, op, source }
+            move |reason| LogError::Io { path, op, reason }
         };
         let existed = path.exists();
         let mut file = OpenOptions::new()
@@ -248,7 +248,7 @@ impl InspectionLog {
                 LogError::Io {
                     path: path.to_path_buf(),
                     op: "flock",
-                    source: err,
+                    reason: err,
                 }
             });
         }
@@ -309,13 +309,13 @@ impl InspectionLog {
             .file
             .write_all(&self.scratch)
             .and_then(|()| self.file.sync_data());
-        if let Err(source) = written {
+        if let Err(reason) = written {
             // Best effort: do not leave a fragment that the next append would follow.
             let _ = self.file.set_len(self.len);
             return Err(LogError::Io {
                 path: self.path.clone(),
                 op: "append",
-                source,
+                reason,
             });
         }
         self.len += u64::try_from(self.scratch.len()).unwrap_or(u64::MAX);
@@ -333,13 +333,17 @@ mod tests {
             cycle,
             rank: Pose::RB,
             material: Pose::M7,
-            place: "RB".to_owned(),
+            place: ToolPose {
+                x_mm: 120.5,
+                y_mm: -135.0,
+                z_mm: 30.0,
+                pitch_deg: 90.0,
+            },
             phase_ms: PhaseTimes {
                 pick: 1200,
                 present: 900,
                 rank: 2100,
                 material: 1800,
-                place: 1500,
             },
             confidence: Confidence {
                 rank: 0.93,

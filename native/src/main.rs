@@ -3,7 +3,7 @@
 //! reports here and nowhere deeper.
 
 use clap::{Parser, Subcommand};
-use hrc_station::{bus_cmd, classify, samples, simbus};
+use hrc_station::{bus_cmd, classify, samples, sim, simbus, station};
 use std::process::ExitCode;
 
 /// The hrc-inspect station.
@@ -16,6 +16,10 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The station: V4L2 camera, servos on the U2D2, durable inspection log.
+    Run(station::RunArgs),
+    /// The whole inspection cycle with no hardware: simulated servos, synthetic operator.
+    Sim(sim::SimArgs),
     /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
     Classify(classify::Args),
     /// Write synthetic frames of the 14 poses with a labels CSV.
@@ -28,6 +32,8 @@ enum Command {
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
+        Command::Run(args) => station::cli_run(args),
+        Command::Sim(args) => sim::cli(args),
         Command::Classify(args) => classify::run(args),
         Command::Samples(args) => samples::run(args),
         Command::SimBus(args) => simbus::run(args).map(|()| ExitCode::SUCCESS),

@@ -7,9 +7,29 @@
 //! The operator only decides *what is shown when*; turning that into frames is the
 //! synthetic renderer's job, and reading the frames is the real recogniser's.
 
+use std::cell::Cell;
+use std::path::PathBuf;
+use std::rc::Rc;
+
+use hrc_core::planner::{Planner, PlannerEvent, Target};
 use hrc_core::pose::{Pose, PoseKind};
+use hrc_core::protocol::{Event as ProtocolEvent, Phase, PromptKind};
+use hrc_core::recognizer::Recognizer;
+use hrc_core::servo::control_table::xm430;
+use hrc_core::servo::sim::{SimBus, SimConfig};
+use hrc_core::servo::HardwareError;
+use hrc_core::synth::{self, Difficulty, SceneSpec};
 use hrc_core::time::Millis;
 use serde::{Deserialize, Serialize};
+
+use crate::config::StationConfig;
+use crate::driver::Driver;
+use crate::inspection_log::InspectionLog;
+use crate::serial::{Port, PortError, SerialPort};
+use crate::station::{
+    run_loop, ArmIds, Clock, DriverArm, FrameRef, FrameSource, LoopSetup, SimClock, StationError,
+    Summary, WallClock,
+};
 
 /// A small deterministic generator (SplitMix64): the simulation must be reproducible from
 /// its seed, on every platform, without a dependency.
@@ -157,10 +177,14 @@ fn deal<T: Copy>(rng: &mut SplitMix64, deck: &[T], n: usize) -> Vec<T> {
 /// 5 consecutive cycles (aligned) use every rank and any 9 every material; quirks likewise.
 #[must_use]
 pub fn plan(seed: u64, cycles: usize) -> Vec<CyclePlan> {
-    let mut rng = SplitMix64::new(seed);
-    let ranks = deal(&mut rng, &RANKS, cycles);
-    let materials = deal(&mut rng, &MATERIALS, cycles);
-    let quirks = deal(&mut rng, &QUIRK_DECK, cycles * 2);
+    // One stream per deck, so the plan for n cycles is the start of the plan for more.
+    let ranks = deal(&mut SplitMix64::new(seed ^ 0x52414E4B), &RANKS, cycles);
+    let materials = deal(&mut SplitMix64::new(seed ^ 0x4D415445), &MATERIALS, cycles);
+    let quirks = deal(
+        &mut SplitMix64::new(seed ^ 0x5155524B),
+        &QUIRK_DECK,
+        cycles * 2,
+    );
     (0..cycles)
         .map(|i| CyclePlan {
             rank: ranks[i],
@@ -176,10 +200,20 @@ pub fn plan(seed: u64, cycles: usize) -> Vec<CyclePlan> {
 struct Segment {
     until: Millis,
     shown: Shown,
+    /// Which presentation this is: a new one puts the hand somewhere else (a new scene).
+    scene: u32,
 }
 
-/// The synthetic operator: call [`Operator::on_prompt`] when the station asks, and
-/// [`Operator::shown`] for each frame.
+/// The operator's reaction time to what the station shows, ms.
+const REACTION_MS: u64 = 250;
+
+/// The synthetic operator: call [`Operator::on_prompt`] when the station asks, feed it the
+/// station's display events, and call [`Operator::shown`] for each frame.
+///
+/// Like a real operator it watches the display: when the station shows it holding a pose
+/// other than the one meant, or nothing happens for a while, it pulls the hand away and
+/// presents it again (a *correction*); when a wrong rank was taken anyway, it cancels with a
+/// fist. A wrong material cannot be taken back: that would be filed, and is reported.
 #[derive(Debug, Clone)]
 pub struct Operator {
     plans: Vec<CyclePlan>,
@@ -189,6 +223,14 @@ pub struct Operator {
     /// Quirks are used once per phase per cycle.
     rank_quirk_used: bool,
     material_quirk_used: bool,
+    /// What the station is asking for, as far as the operator knows.
+    asking: Option<Ask>,
+    /// A fist to take back a wrong rank is under way: the material prompt is ignored.
+    cancelling: bool,
+    /// Presentations so far (scene ids).
+    scene: u32,
+    /// Misreads corrected per cycle.
+    corrections: Vec<u32>,
     /// What is shown from now on, in order; NoHand after the last segment.
     timeline: Vec<Segment>,
 }
@@ -197,6 +239,7 @@ impl Operator {
     /// An operator following `plans`.
     #[must_use]
     pub fn new(plans: Vec<CyclePlan>, timing: OperatorTiming, seed: u64) -> Operator {
+        let n = plans.len();
         Operator {
             plans,
             cycle: 0,
@@ -206,6 +249,10 @@ impl Operator {
             rng: SplitMix64::new(seed ^ 0x5EED_0F0B_E7A7_0B00),
             rank_quirk_used: false,
             material_quirk_used: false,
+            asking: None,
+            cancelling: false,
+            scene: 0,
+            corrections: vec![0; n],
             timeline: Vec::new(),
         }
     }
@@ -216,22 +263,81 @@ impl Operator {
         self.plans.get(self.cycle)
     }
 
+    /// The plan of cycle `index` (0-based).
+    #[must_use]
+    pub fn plan_of(&self, index: usize) -> Option<&CyclePlan> {
+        self.plans.get(index)
+    }
+
     /// Index of the current cycle (0-based).
     #[must_use]
     pub fn cycle_index(&self) -> usize {
         self.cycle
     }
 
-    /// The current cycle is over (its result was filed or abandoned): the next one begins.
-    pub fn next_cycle(&mut self) {
-        self.cycle += 1;
+    /// Misreads corrected in cycle `index`.
+    #[must_use]
+    pub fn corrections(&self, index: usize) -> u32 {
+        self.corrections.get(index).copied().unwrap_or(0)
+    }
+
+    /// Cycle `index` (0-based) begins.
+    pub fn begin_cycle(&mut self, index: usize) {
+        self.cycle = index;
         self.rank_quirk_used = false;
         self.material_quirk_used = false;
+        self.asking = None;
+        self.cancelling = false;
         self.timeline.clear();
+    }
+
+    /// The current cycle is over: the next one begins.
+    pub fn next_cycle(&mut self) {
+        self.begin_cycle(self.cycle + 1);
+    }
+
+    fn target(&self, ask: Ask) -> Option<Pose> {
+        self.current().map(|p| match ask {
+            Ask::Rank => p.rank,
+            Ask::Material => p.material,
+        })
+    }
+
+    fn count_correction(&mut self) {
+        if let Some(c) = self.corrections.get_mut(self.cycle) {
+            *c += 1;
+        }
+    }
+
+    fn push(&mut self, at: &mut Millis, ms: u64, shown: Shown) {
+        *at = at.plus(ms);
+        self.timeline.push(Segment {
+            until: *at,
+            shown,
+            scene: self.scene,
+        });
+    }
+
+    /// Hand down, then up again somewhere else showing `target`.
+    fn represent(&mut self, now: Millis, keep_ms: u64, target: Pose) {
+        let current = self.shown(now);
+        self.timeline.clear();
+        let mut at = now;
+        if keep_ms > 0 {
+            self.push(&mut at, keep_ms, current);
+        }
+        self.push(&mut at, self.timing.max_gap_ms * 3, Shown::NoHand);
+        self.scene += 1;
+        self.push(&mut at, self.timing.hold_ms * 3, Shown::Pose(target));
     }
 
     /// The station asks for `ask` at `now`: the operator plans what to show.
     pub fn on_prompt(&mut self, now: Millis, ask: Ask) {
+        if self.cancelling && ask == Ask::Material {
+            return;
+        }
+        self.cancelling = false;
+        self.asking = Some(ask);
         let Some(plan) = self.current().copied() else {
             self.timeline.clear();
             return;
@@ -258,56 +364,128 @@ impl Operator {
         };
         let t = self.timing;
         let mut at = now;
-        let mut timeline = Vec::new();
-        let mut push = |at: &mut Millis, ms: u64, shown: Shown| {
-            *at = at.plus(ms);
-            timeline.push(Segment { until: *at, shown });
-        };
+        self.timeline.clear();
+        self.scene += 1;
         // Reaction time: the hand comes up a moment after the prompt.
         let reaction = self.rng.range(250, 600);
-        push(&mut at, reaction, Shown::NoHand);
+        self.push(&mut at, reaction, Shown::NoHand);
         match quirk {
             Quirk::Clean => {}
             Quirk::BriefWrongPose => {
                 // A third of the hold: never long enough to count.
-                push(&mut at, t.hold_ms / 3, Shown::Pose(target.info().twin));
+                self.push(&mut at, t.hold_ms / 3, Shown::Pose(target.info().twin));
             }
             Quirk::Pause => {
                 let pause = t.max_gap_ms * 4 + self.rng.range(0, 500);
-                push(&mut at, pause, Shown::NoHand);
+                self.push(&mut at, pause, Shown::NoHand);
             }
-            Quirk::BriefFist => push(&mut at, t.fist_cancel_ms / 3, Shown::Fist),
+            Quirk::BriefFist => self.push(&mut at, t.fist_cancel_ms / 3, Shown::Fist),
             Quirk::CancelFist => {
                 // Held past the cancel time; then the hand drops and the operator waits for
                 // the station to ask again (the new prompt replaces this timeline).
-                push(&mut at, t.fist_cancel_ms + 400, Shown::Fist);
-                self.timeline = timeline;
+                self.push(&mut at, t.fist_cancel_ms + 400, Shown::Fist);
                 return;
             }
             Quirk::WrongKind => {
                 let other = other_kind(target, &mut self.rng);
-                push(&mut at, t.hold_ms + 400, Shown::Pose(other));
-                push(&mut at, t.max_gap_ms * 3, Shown::NoHand);
+                self.push(&mut at, t.hold_ms + 400, Shown::Pose(other));
+                self.push(&mut at, t.max_gap_ms * 3, Shown::NoHand);
             }
             Quirk::Absent => {
                 // Away until the re-prompt replaces this timeline.
-                push(&mut at, t.phase_timeout_ms * 2, Shown::NoHand);
-                self.timeline = timeline;
+                self.push(&mut at, t.phase_timeout_ms * 2, Shown::NoHand);
+                self.asking = None;
                 return;
             }
         }
-        // The answer, held well past the hold time; then the hand drops.
-        push(&mut at, t.hold_ms * 3, Shown::Pose(target));
-        self.timeline = timeline;
+        // The answer, held well past the hold time.
+        self.push(&mut at, t.hold_ms * 3, Shown::Pose(target));
+    }
+
+    /// The station's display shows it holding (or refusing as the wrong kind) `read` while
+    /// the operator's hand is up: if that is not the answer meant, the hand goes down and
+    /// comes up again with the answer (whatever the hand was doing: answering, a deliberate
+    /// slip, or a fist).
+    pub fn on_reading_shown(&mut self, now: Millis, read: Pose) {
+        let Some(ask) = self.asking else { return };
+        let Some(target) = self.target(ask) else {
+            return;
+        };
+        if read == target || self.shown(now) == Shown::NoHand {
+            return;
+        }
+        // Already pulling the hand away?
+        if self
+            .timeline
+            .iter()
+            .any(|s| s.until > now && s.shown == Shown::NoHand)
+        {
+            return;
+        }
+        self.count_correction();
+        self.represent(now, REACTION_MS, target);
+    }
+
+    /// The station took `pose` for `ask`.
+    pub fn on_accepted(&mut self, now: Millis, ask: Ask, pose: Pose) {
+        self.asking = None;
+        if ask == Ask::Rank && self.target(Ask::Rank).is_some_and(|t| t != pose) {
+            // The wrong rank was taken: cancel it with a fist, then answer again.
+            self.count_correction();
+            self.timeline.clear();
+            let mut at = now;
+            self.push(&mut at, REACTION_MS, Shown::NoHand);
+            self.push(&mut at, self.timing.fist_cancel_ms + 400, Shown::Fist);
+            self.cancelling = true;
+        }
+    }
+
+    /// The answer ended (result or unresolved): the hand goes down.
+    pub fn on_answer_over(&mut self, now: Millis) {
+        self.asking = None;
+        self.cancelling = false;
+        self.timeline.retain(|s| s.until <= now);
+    }
+
+    /// Time passes: an operator whose answer has not been taken after showing it for a while
+    /// presents it again.
+    pub fn tick(&mut self, now: Millis) {
+        let ask = match (self.asking, self.cancelling) {
+            (Some(ask), _) => ask,
+            (None, true) => Ask::Rank,
+            (None, false) => return,
+        };
+        let Some(target) = self.target(ask) else {
+            return;
+        };
+        let ended = self.timeline.last().is_none_or(|s| s.until <= now);
+        if !ended {
+            return;
+        }
+        self.count_correction();
+        if self.cancelling {
+            // The fist did not take: try it again.
+            let mut at = now;
+            self.push(&mut at, self.timing.max_gap_ms * 3, Shown::NoHand);
+            self.push(&mut at, self.timing.fist_cancel_ms + 400, Shown::Fist);
+        } else {
+            self.represent(now, 0, target);
+        }
     }
 
     /// What the hand shows at `now`.
     #[must_use]
     pub fn shown(&self, now: Millis) -> Shown {
+        self.shown_scene(now).0
+    }
+
+    /// What the hand shows at `now` and in which presentation.
+    #[must_use]
+    pub fn shown_scene(&self, now: Millis) -> (Shown, u32) {
         self.timeline
             .iter()
             .find(|s| now < s.until)
-            .map_or(Shown::NoHand, |s| s.shown)
+            .map_or((Shown::NoHand, self.scene), |s| (s.shown, s.scene))
     }
 }
 
@@ -319,6 +497,620 @@ fn other_kind(p: Pose, rng: &mut SplitMix64) -> Pose {
     };
     let i = usize::try_from(rng.range(0, pool.len() as u64)).unwrap_or(0);
     pool.get(i).copied().unwrap_or(Pose::M5)
+}
+
+/// What goes wrong in a simulated fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum FaultKind {
+    /// The e-stop is pressed.
+    EStop,
+    /// The bus cable is pulled: the port fails from then on.
+    Disconnect,
+    /// A servo reports an overload (Hardware Error Status bit 5, Alert bit).
+    ServoAlert {
+        /// Servo ID.
+        id: u8,
+    },
+}
+
+/// When a simulated fault strikes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum FaultWhen {
+    /// During the material prompt: the rank is accepted, the answer is not complete.
+    MaterialPrompt,
+    /// During the move to the place, after the result was confirmed and logged.
+    PlaceMove,
+}
+
+/// A fault the simulation injects, to show the station ends safe: `after_ms` after the
+/// first `when` in a cycle numbered `from_cycle` or later.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SimFault {
+    /// What goes wrong.
+    pub kind: FaultKind,
+    /// Earliest cycle (1-based).
+    pub from_cycle: u32,
+    /// The moment it is tied to.
+    pub when: FaultWhen,
+    /// Delay after that moment, ms.
+    pub after_ms: u64,
+}
+
+/// Switches the simulation's faults flip: shared by the frame source (which knows when) and
+/// the port and loop (which act).
+#[derive(Debug, Clone, Default)]
+pub struct FaultSwitches {
+    /// The e-stop button (read by the loop).
+    pub estop: Rc<Cell<bool>>,
+    /// The bus cable is out (read by [`SimTimePort`]).
+    pub disconnected: Rc<Cell<bool>>,
+    /// A servo to give an overload at the next bus write (read by [`SimTimePort`]).
+    pub alert: Rc<Cell<Option<u8>>>,
+}
+
+/// The simulated servo bus as a [`Port`] on simulated time: writes are answered at the
+/// simulation's now, and a read with nothing pending returns at once (a silent bus), so the
+/// real [`crate::driver::Driver`] runs unchanged without waiting on the wall clock.
+pub struct SimTimePort {
+    bus: SimBus,
+    clock: SimClock,
+    pending: Vec<u8>,
+    switches: FaultSwitches,
+}
+
+impl SimTimePort {
+    pub fn new(bus: SimBus, clock: SimClock, switches: FaultSwitches) -> SimTimePort {
+        SimTimePort {
+            bus,
+            clock,
+            pending: Vec::new(),
+            switches,
+        }
+    }
+
+    fn now(&self) -> Millis {
+        self.clock.now()
+    }
+
+    fn gone(&self) -> Result<(), PortError> {
+        if self.switches.disconnected.get() {
+            return Err(PortError::Disconnected {
+                path: self.name(),
+                reason: std::io::Error::from_raw_os_error(libc::EIO),
+            });
+        }
+        Ok(())
+    }
+
+    pub fn bus(&self) -> &SimBus {
+        &self.bus
+    }
+}
+
+impl Port for SimTimePort {
+    fn write_all(&mut self, bytes: &[u8]) -> Result<(), PortError> {
+        self.gone()?;
+        if let Some(id) = self.switches.alert.take() {
+            self.bus.inject(id, HardwareError(0x20));
+        }
+        let now = self.now();
+        self.bus.handle(now, bytes, &mut self.pending);
+        Ok(())
+    }
+
+    fn read(&mut self, buf: &mut [u8], _deadline: std::time::Instant) -> Result<usize, PortError> {
+        self.gone()?;
+        if self.pending.is_empty() {
+            let now = self.now();
+            self.bus.advance(now);
+            return Ok(0);
+        }
+        let n = buf.len().min(self.pending.len());
+        if let (Some(dst), Some(src)) = (buf.get_mut(..n), self.pending.get(..n)) {
+            dst.copy_from_slice(src);
+        }
+        self.pending.drain(..n);
+        Ok(n)
+    }
+
+    fn discard_input(&mut self) -> Result<(), PortError> {
+        self.pending.clear();
+        Ok(())
+    }
+
+    fn baud(&self) -> u32 {
+        1_000_000
+    }
+
+    fn latency_margin(&self) -> std::time::Duration {
+        std::time::Duration::from_millis(2)
+    }
+
+    fn name(&self) -> String {
+        "simulated servo bus".to_owned()
+    }
+}
+
+/// How the synthetic camera renders the operator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraSim {
+    /// Frame width.
+    pub width: u32,
+    /// Frame height.
+    pub height: u32,
+    /// Frames per second (simulated).
+    pub fps: u32,
+    /// How hard the scenes are.
+    pub difficulty: Difficulty,
+}
+
+impl Default for CameraSim {
+    fn default() -> Self {
+        CameraSim {
+            width: 320,
+            height: 240,
+            fps: 20,
+            difficulty: Difficulty::Clean,
+        }
+    }
+}
+
+fn mix(seed: u64, a: u64, b: u64) -> u64 {
+    let mut r = SplitMix64::new(seed ^ a.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ b.rotate_left(32));
+    r.next_u64()
+}
+
+/// The synthetic operator in front of a synthetic camera: renders what the operator shows
+/// with `hrc_core::synth`, and flips the fault switches at the planned moment.
+pub struct SynthSource {
+    operator: Operator,
+    camera: CameraSim,
+    seed: u64,
+    buf: Vec<u8>,
+    cache: Option<((usize, u32, Shown), SceneSpec)>,
+    frame_no: u64,
+    fault: Option<SimFault>,
+    fault_at: Option<Millis>,
+    switches: FaultSwitches,
+}
+
+impl SynthSource {
+    pub fn new(
+        operator: Operator,
+        camera: CameraSim,
+        seed: u64,
+        fault: Option<SimFault>,
+        switches: FaultSwitches,
+    ) -> SynthSource {
+        SynthSource {
+            operator,
+            camera,
+            seed,
+            buf: Vec::new(),
+            cache: None,
+            frame_no: 0,
+            fault,
+            fault_at: None,
+            switches,
+        }
+    }
+
+    fn spec_for(&mut self, shown: Shown, scene: u32) -> SceneSpec {
+        let cycle = self.operator.cycle_index();
+        let key = (cycle, scene, shown);
+        if let Some((k, spec)) = &self.cache {
+            if *k == key {
+                return spec.clone();
+            }
+        }
+        let target = self.operator.current().map_or(Pose::M5, |p| p.rank);
+        let scene_seed = mix(self.seed, cycle as u64, u64::from(scene));
+        let (w, h, d) = (
+            self.camera.width,
+            self.camera.height,
+            self.camera.difficulty,
+        );
+        let spec = match shown {
+            Shown::Pose(p) => SceneSpec::sample(scene_seed, Some(p), w, h, d),
+            Shown::Fist => SceneSpec::sample(scene_seed, None, w, h, d),
+            Shown::NoHand => {
+                // The same room with the hand out of view.
+                let mut s = SceneSpec::sample(scene_seed, Some(target), w, h, d);
+                s.centre = (-10.0 * w as f32, -10.0 * h as f32);
+                s
+            }
+        };
+        self.cache = Some((key, spec.clone()));
+        spec
+    }
+
+    /// Starts the fault's countdown at the first matching moment.
+    fn arm_fault(&mut self, now: Millis, cycle: u32, when: FaultWhen, matches: bool) {
+        if let Some(f) = self.fault {
+            if matches && self.fault_at.is_none() && f.when == when && cycle >= f.from_cycle {
+                self.fault_at = Some(now.plus(f.after_ms));
+            }
+        }
+    }
+
+    fn check_fault(&mut self, now: Millis) {
+        let (Some(fault), Some(at)) = (self.fault, self.fault_at) else {
+            return;
+        };
+        if now < at {
+            return;
+        }
+        match fault.kind {
+            FaultKind::EStop => self.switches.estop.set(true),
+            FaultKind::Disconnect => self.switches.disconnected.set(true),
+            FaultKind::ServoAlert { id } => self.switches.alert.set(Some(id)),
+        }
+        self.fault = None;
+        self.fault_at = None;
+    }
+}
+
+impl FrameSource for SynthSource {
+    fn next_frame(
+        &mut self,
+        now: Millis,
+        want: bool,
+    ) -> Result<Option<FrameRef<'_>>, StationError> {
+        self.check_fault(now);
+        self.operator.tick(now);
+        self.frame_no += 1;
+        if !want {
+            return Ok(None);
+        }
+        let (shown, scene) = self.operator.shown_scene(now);
+        let mut spec = self.spec_for(shown, scene);
+        // Fresh sensor noise in every frame.
+        spec.seed = mix(self.seed, 0xF4A3, self.frame_no);
+        let (w, h) = spec.effective_size();
+        synth::render(&spec, &mut self.buf);
+        Ok(Some(FrameRef {
+            data: &self.buf,
+            width: w,
+            height: h,
+        }))
+    }
+
+    fn frame_interval_ms(&self) -> u64 {
+        1000 / u64::from(self.camera.fps.max(1))
+    }
+
+    fn on_event(&mut self, now: Millis, event: &PlannerEvent) {
+        match event {
+            PlannerEvent::Moving {
+                cycle,
+                target: Target::PlaceApproach { .. },
+                ..
+            } => self.arm_fault(now, *cycle, FaultWhen::PlaceMove, true),
+            PlannerEvent::CycleStarted { cycle } => {
+                self.operator
+                    .begin_cycle(usize::try_from(cycle.saturating_sub(1)).unwrap_or(0));
+            }
+            PlannerEvent::Protocol { cycle, event } => match event {
+                ProtocolEvent::Prompt(kind) => {
+                    let ask = match kind {
+                        PromptKind::ShowRank => Ask::Rank,
+                        _ => Ask::Material,
+                    };
+                    self.arm_fault(now, *cycle, FaultWhen::MaterialPrompt, ask == Ask::Material);
+                    self.operator.on_prompt(now, ask);
+                }
+                ProtocolEvent::Holding { pose, .. } => self.operator.on_reading_shown(now, *pose),
+                ProtocolEvent::WrongKind { got, .. } => self.operator.on_reading_shown(now, *got),
+                ProtocolEvent::Accepted { phase, pose } => {
+                    let ask = match phase {
+                        Phase::Rank => Ask::Rank,
+                        _ => Ask::Material,
+                    };
+                    self.operator.on_accepted(now, ask, *pose);
+                }
+                ProtocolEvent::Result { .. } | ProtocolEvent::Unresolved { .. } => {
+                    self.operator.on_answer_over(now);
+                }
+                _ => {}
+            },
+            _ => {}
+        }
+    }
+
+    fn intended(&self, cycle: u32) -> Option<(Pose, Pose)> {
+        let i = usize::try_from(cycle.checked_sub(1)?).ok()?;
+        self.operator.plan_of(i).map(|p| (p.rank, p.material))
+    }
+
+    fn corrections(&self, cycle: u32) -> u32 {
+        cycle
+            .checked_sub(1)
+            .and_then(|c| usize::try_from(c).ok())
+            .map_or(0, |i| self.operator.corrections(i))
+    }
+}
+
+/// Everything `hrc-station sim` takes.
+#[derive(Debug, Clone)]
+pub struct SimOptions {
+    /// Cycles to run.
+    pub cycles: u32,
+    /// Seed of the operator's script and the scenes.
+    pub seed: u64,
+    /// The inspection log to append to.
+    pub log: PathBuf,
+    /// The station configuration (layout, protocol, recogniser, bus IDs).
+    pub config: StationConfig,
+    /// The synthetic camera.
+    pub camera: CameraSim,
+    /// A fault to inject.
+    pub fault: Option<SimFault>,
+    /// Print every event and reading change.
+    pub verbose: bool,
+    /// Drive the servos on this serial port (the real arm, or `sim-bus --pty`) on the wall
+    /// clock instead of the in-process bus on simulated time.
+    pub bus: Option<PathBuf>,
+}
+
+/// What a simulation run did, beyond the loop's summary.
+#[derive(Debug, Clone)]
+pub struct SimReport {
+    /// The loop's summary.
+    pub summary: Summary,
+    /// Simulated time the run took, ms.
+    pub sim_ms: u64,
+    /// Present Position of servos 11–15 at the end, ticks.
+    pub final_ticks: Vec<i32>,
+    /// Whether every servo still had torque at the end (a held object is not dropped).
+    pub torque_on: bool,
+}
+
+/// Runs the whole station with no hardware: the planner drives the simulated servo bus
+/// through the real driver, the synthetic operator's frames go through the real recogniser,
+/// all on simulated time. Deterministic for a seed.
+///
+/// # Errors
+/// A bad layout, servos missing, or a log that cannot be opened.
+pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimReport, StationError> {
+    let cfg = &opts.config;
+    let planner_cfg = cfg.planner_config();
+    let ids = ArmIds {
+        joints: cfg.bus.joint_ids,
+        gripper: cfg.bus.gripper_id,
+    };
+    let timing = OperatorTiming {
+        hold_ms: planner_cfg.protocol.hold_ms,
+        max_gap_ms: planner_cfg.protocol.max_gap_ms,
+        fist_cancel_ms: planner_cfg.protocol.fist_cancel_ms,
+        phase_timeout_ms: planner_cfg.protocol.phase_timeout_ms,
+    };
+    let n = usize::try_from(opts.cycles).unwrap_or(0);
+    let operator = Operator::new(plan(opts.seed, n), timing, opts.seed);
+    let switches = FaultSwitches::default();
+    let limits = planner_cfg.limits.clone();
+    let profile = planner_cfg.drive_profile;
+    let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
+    let source = SynthSource::new(
+        operator,
+        opts.camera,
+        opts.seed,
+        opts.fault,
+        switches.clone(),
+    );
+    // The servos: the in-process bus on simulated time, or a serial port on the wall clock.
+    enum Arm {
+        Sim(DriverArm<SimTimePort>, SimClock),
+        Serial(DriverArm<SerialPort>, WallClock),
+    }
+    let arm = match &opts.bus {
+        None => {
+            let clock = SimClock::new(Millis(0));
+            let bus = SimBus::new_at(SimConfig::with_ids(&ids.all()), Millis(0));
+            let port = SimTimePort::new(bus, clock.clone(), switches.clone());
+            let (arm, notes) = DriverArm::connect(Driver::new(port), ids, limits, profile)?;
+            for n in notes {
+                let _ = writeln!(out, "{n}");
+            }
+            Arm::Sim(arm, clock)
+        }
+        Some(path) => {
+            let port = SerialPort::open(Some(path), cfg.bus.baud)
+                .map_err(|e| StationError::Bus(e.to_string()))?;
+            let (arm, notes) = DriverArm::connect(Driver::new(port), ids, limits, profile)?;
+            for n in notes {
+                let _ = writeln!(out, "{n}");
+            }
+            Arm::Serial(arm, WallClock::new())
+        }
+    };
+    let (log, existing) = InspectionLog::open(&opts.log)?;
+    for w in existing.warnings(&opts.log) {
+        let _ = writeln!(out, "warning: {w}");
+    }
+    let setup = LoopSetup {
+        planner,
+        recognizer: Recognizer::new(cfg.recognizer),
+        log,
+        cycles: Some(opts.cycles),
+        status_period_ms: cfg.timings.servo_poll_ms,
+        out,
+        wall_time: false,
+        stop: None,
+        estop: Some(switches.estop.clone()),
+        verbose: opts.verbose,
+    };
+    let mut end = None;
+    let (summary, sim_ms) = match arm {
+        Arm::Sim(arm, clock) => {
+            let summary = run_loop(setup, source, arm, clock.clone(), |arm| {
+                // The simulated servos themselves, not what the bus last said.
+                let bus = arm.driver_mut().port().bus();
+                end = Some((
+                    bus.servos()
+                        .iter()
+                        .map(|s| s.get(&xm430::PRESENT_POSITION))
+                        .collect::<Vec<_>>(),
+                    bus.servos().iter().all(|s| s.torque_enabled()),
+                ));
+            })?;
+            (summary, clock.now().0)
+        }
+        Arm::Serial(arm, clock) => {
+            let all = ids.all();
+            let summary = run_loop(setup, source, arm, clock.clone(), |arm| {
+                let s = arm.last_status();
+                let mut ticks = s.present_ticks.to_vec();
+                ticks.push(s.gripper_ticks);
+                let torque = all.iter().all(|&id| {
+                    arm.driver_mut()
+                        .read_item(id, &xm430::TORQUE_ENABLE)
+                        .is_ok_and(|t| t == 1)
+                });
+                end = Some((ticks, torque));
+            })?;
+            (summary, clock.now().0)
+        }
+    };
+    let (final_ticks, torque_on) = end.unwrap_or_default();
+    Ok(SimReport {
+        summary,
+        sim_ms,
+        final_ticks,
+        torque_on,
+    })
+}
+
+/// `hrc-station sim`: the whole station cycle with no hardware.
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// Number of inspection cycles.
+    #[arg(long, default_value_t = 20)]
+    cycles: u32,
+    /// Seed of the synthetic operator (answers, misreads, scenes): same seed, same run.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Inspection log to append to.
+    #[arg(long, default_value = "inspection-sim.jsonl")]
+    log: PathBuf,
+    /// Station configuration (layout, protocol, recogniser); built-in defaults without it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Synthetic camera frame rate.
+    #[arg(long, default_value_t = 20)]
+    fps: u32,
+    /// Synthetic camera width.
+    #[arg(long, default_value_t = 320)]
+    width: u32,
+    /// Synthetic camera height.
+    #[arg(long, default_value_t = 240)]
+    height: u32,
+    /// Scene difficulty: clean, typical or hard.
+    #[arg(long, default_value = "clean", value_parser = parse_difficulty)]
+    difficulty: Difficulty,
+    /// Inject a fault: estop:CYCLE, disconnect:CYCLE or alert@ID:CYCLE, 600 ms into the first
+    /// material prompt from that cycle on; append :place for 600 ms into the move to a place.
+    #[arg(long, value_parser = parse_fault)]
+    fault: Option<SimFault>,
+    /// Print every planner event and every change of reading, with its simulated time.
+    #[arg(long, short)]
+    verbose: bool,
+    /// Drive real servos on this serial port, on the wall clock, with the synthetic operator
+    /// (a dry run of the arm, or against `hrc-station sim-bus --pty`). Injected faults other
+    /// than the e-stop need the in-process bus.
+    #[arg(long)]
+    bus: Option<PathBuf>,
+}
+
+fn parse_difficulty(s: &str) -> Result<Difficulty, String> {
+    match s {
+        "clean" => Ok(Difficulty::Clean),
+        "typical" => Ok(Difficulty::Typical),
+        "hard" => Ok(Difficulty::Hard),
+        _ => Err(format!("{s:?}: expected clean, typical or hard")),
+    }
+}
+
+/// `KIND:CYCLE[:place]` with KIND `estop`, `disconnect` or `alert@ID`: the fault strikes
+/// 600 ms into the first material prompt of cycle CYCLE or later, or with `:place` 600 ms
+/// into the first move to a place.
+///
+/// # Errors
+/// Text that is not of that form.
+pub fn parse_fault(s: &str) -> Result<SimFault, String> {
+    let bad = || {
+        format!("{s:?}: expected estop:CYCLE, disconnect:CYCLE or alert@ID:CYCLE, optionally followed by :place")
+    };
+    let parts: Vec<&str> = s.split(':').collect();
+    let kind = match parts.first().copied() {
+        Some("estop") => FaultKind::EStop,
+        Some("disconnect") => FaultKind::Disconnect,
+        Some(k) if k.starts_with("alert@") => FaultKind::ServoAlert {
+            id: k.trim_start_matches("alert@").parse().map_err(|_| bad())?,
+        },
+        _ => return Err(bad()),
+    };
+    let from_cycle = parts.get(1).and_then(|c| c.parse().ok()).ok_or_else(bad)?;
+    let when = match parts.get(2).copied() {
+        None => FaultWhen::MaterialPrompt,
+        Some("place") => FaultWhen::PlaceMove,
+        Some(_) => return Err(bad()),
+    };
+    if parts.len() > 3 {
+        return Err(bad());
+    }
+    Ok(SimFault {
+        kind,
+        from_cycle,
+        when,
+        after_ms: 600,
+    })
+}
+
+/// Runs `hrc-station sim` and prints each cycle and the summary.
+///
+/// # Errors
+/// Start-up failures (config, layout, log).
+pub fn cli(args: SimArgs) -> anyhow::Result<std::process::ExitCode> {
+    use anyhow::Context;
+    let config = match &args.config {
+        Some(p) => StationConfig::load(p)?,
+        None => StationConfig::from_toml(std::path::Path::new("(defaults)"), "")?,
+    };
+    let opts = SimOptions {
+        cycles: args.cycles,
+        seed: args.seed,
+        log: args.log.clone(),
+        config,
+        camera: CameraSim {
+            width: args.width,
+            height: args.height,
+            fps: args.fps,
+            difficulty: args.difficulty,
+        },
+        fault: args.fault,
+        verbose: args.verbose,
+        bus: args.bus.clone(),
+    };
+    let started = std::time::Instant::now();
+    let mut stdout = std::io::stdout();
+    let report = run_sim(&opts, &mut stdout).context("simulation")?;
+    println!("{}", report.summary);
+    println!(
+        "simulated {:.1} s in {:.1} s; log: {}",
+        report.sim_ms as f64 / 1000.0,
+        started.elapsed().as_secs_f64(),
+        args.log.display()
+    );
+    let ok = report.summary.fault.is_none()
+        && report.summary.mismatches() == 0
+        && report.summary.cycles.len() == opts.cycles as usize;
+    Ok(if ok {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::FAILURE
+    })
 }
 
 #[cfg(test)]
@@ -336,6 +1128,11 @@ mod tests {
     fn the_same_seed_gives_the_same_plan() {
         assert_eq!(plan(7, 20), plan(7, 20));
         assert_ne!(plan(7, 20), plan(8, 20));
+        assert_eq!(
+            plan(7, 8)[..],
+            plan(7, 20)[..8],
+            "a shorter run is a prefix"
+        );
     }
 
     #[test]
@@ -418,6 +1215,11 @@ mod tests {
             0,
             "waits for the re-prompt"
         );
+        // The rank prompt that follows the cancel is answered.
+        op.on_prompt(Millis(3000), Ask::Rank);
+        assert!(longest_run(&sample(&op, 3000, 7000), Shown::Pose(Pose::RB)) > TIMING.hold_ms);
+
+        let mut op = Operator::new(plan_of(Quirk::Clean, Quirk::BriefFist), TIMING, 1);
         op.on_prompt(Millis(5000), Ask::Material);
         let s = sample(&op, 5000, 10_000);
         let run = longest_run(&s, Shown::Fist);
@@ -444,6 +1246,69 @@ mod tests {
         let mut op = Operator::new(plan_of(Quirk::Absent, Quirk::Clean), TIMING, 1);
         op.on_prompt(Millis(0), Ask::Rank);
         assert!(sample(&op, 0, 16_000).iter().all(|s| *s == Shown::NoHand));
+    }
+
+    #[test]
+    fn a_misread_on_the_display_makes_the_operator_present_again() {
+        let mut op = Operator::new(plan_of(Quirk::Clean, Quirk::Clean), TIMING, 1);
+        op.on_prompt(Millis(0), Ask::Rank);
+        let first_up = (0..2000)
+            .step_by(10)
+            .find(|&t| op.shown(Millis(t)) != Shown::NoHand)
+            .unwrap();
+        let (_, scene) = op.shown_scene(Millis(first_up));
+        // The display says it holds 8 while RB is shown.
+        op.on_reading_shown(Millis(first_up + 20), Pose::M8);
+        assert_eq!(op.corrections(0), 1);
+        // Still shown for the reaction time, then the hand goes down, then up in a new scene.
+        assert_eq!(op.shown(Millis(first_up + 100)), Shown::Pose(Pose::RB));
+        let s = sample(&op, first_up + 20, first_up + 3000);
+        assert!(longest_run(&s, Shown::NoHand) > TIMING.max_gap_ms);
+        let later = first_up + 20 + REACTION_MS + TIMING.max_gap_ms * 3 + 10;
+        let (shown, new_scene) = op.shown_scene(Millis(later));
+        assert_eq!(shown, Shown::Pose(Pose::RB));
+        assert_ne!(new_scene, scene);
+        // Reading it right needs no correction.
+        op.on_reading_shown(Millis(later), Pose::RB);
+        assert_eq!(op.corrections(0), 1);
+    }
+
+    #[test]
+    fn a_wrong_rank_taken_is_cancelled_with_a_fist() {
+        let mut op = Operator::new(plan_of(Quirk::Clean, Quirk::Clean), TIMING, 1);
+        op.on_prompt(Millis(0), Ask::Rank);
+        op.on_accepted(Millis(1500), Ask::Rank, Pose::RC);
+        op.on_prompt(Millis(1500), Ask::Material);
+        let s = sample(&op, 1500, 5000);
+        assert!(longest_run(&s, Shown::Fist) > TIMING.fist_cancel_ms);
+        assert!(
+            !s.contains(&Shown::Pose(Pose::M8)),
+            "no material before the cancel"
+        );
+        assert_eq!(op.corrections(0), 1);
+        // A right rank taken needs nothing.
+        let mut op = Operator::new(plan_of(Quirk::Clean, Quirk::Clean), TIMING, 1);
+        op.on_prompt(Millis(0), Ask::Rank);
+        op.on_accepted(Millis(1500), Ask::Rank, Pose::RB);
+        op.on_prompt(Millis(1500), Ask::Material);
+        assert!(longest_run(&sample(&op, 1500, 5000), Shown::Pose(Pose::M8)) > TIMING.hold_ms);
+        assert_eq!(op.corrections(0), 0);
+    }
+
+    #[test]
+    fn an_answer_not_taken_is_presented_again() {
+        let mut op = Operator::new(plan_of(Quirk::Clean, Quirk::Clean), TIMING, 1);
+        op.on_prompt(Millis(0), Ask::Rank);
+        for t in (0..10_000).step_by(50) {
+            op.tick(Millis(t));
+        }
+        assert!(op.corrections(0) >= 2, "{}", op.corrections(0));
+        // Once the answer is over nothing more is shown.
+        op.on_answer_over(Millis(10_000));
+        op.tick(Millis(10_050));
+        assert!(sample(&op, 10_100, 15_000)
+            .iter()
+            .all(|s| *s == Shown::NoHand));
     }
 
     #[test]

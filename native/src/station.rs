@@ -3,12 +3,36 @@
 //! port; `hrc-station sim` plugs in simulated time, the synthetic operator's frames and the
 //! simulated servo bus. Everything else is the same code.
 //!
-//! This module also finds the U2D2 when no bus path is given (by its USB id in sysfs).
+//! `hrc-station run` (real camera, real servos) is at the end of this module; the
+//! simulation's plug-ins are in [`crate::sim`].
 
-use std::path::{Path, PathBuf};
+use std::cell::Cell;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::io::Write;
+use std::path::PathBuf;
+use std::rc::Rc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use hrc_core::arm::{ArmLimits, DriveProfile};
+use hrc_core::image::{ImageView, PixelFormat as CorePixelFormat};
+use hrc_core::planner::{
+    ArmCommand, ArmStatus, Fault, Input, LayoutError, Outcome, Output, Planner, PlannerEvent,
+    Target,
+};
+use hrc_core::pose::Pose;
+use hrc_core::protocol::{prompt_text, Event as ProtocolEvent, Phase, Reading};
+use hrc_core::recognizer::{Observation, Recognizer};
+use hrc_core::servo::control_table::xm430;
 use hrc_core::time::Millis;
+use serde::Serialize;
+
+use crate::camera::{Camera, CameraError};
+use crate::config::{BusPath, ConfigError, StationConfig};
+use crate::driver::{Driver, DriverError};
+use crate::inspection_log::{Confidence, InspectionLog, InspectionRecord, LogError, PhaseTimes};
+use crate::serial::{Port, SerialPort};
 
 /// Where time comes from. The loop never reads a clock any other way, so the simulation
 /// runs on simulated time as fast as the CPU allows.
@@ -54,146 +78,1158 @@ impl Clock for WallClock {
     }
 }
 
-/// Simulated time: `sleep_until` jumps forward, nothing waits.
+/// Simulated time: `sleep_until` jumps forward, nothing waits. Clones share one time, so
+/// the simulated servo bus and the loop see the same clock.
 #[derive(Debug, Clone, Default)]
 pub struct SimClock {
-    now: Millis,
+    now: Rc<Cell<Millis>>,
 }
 
 impl SimClock {
     /// A clock at `start`.
     #[must_use]
     pub fn new(start: Millis) -> SimClock {
-        SimClock { now: start }
+        SimClock {
+            now: Rc::new(Cell::new(start)),
+        }
     }
 }
 
 impl Clock for SimClock {
     fn now(&self) -> Millis {
-        self.now
+        self.now.get()
     }
 
     fn sleep_until(&mut self, t: Millis) {
         // Time never runs backwards.
-        self.now = self.now.max(t);
+        self.now.set(self.now.get().max(t));
     }
 }
 
-/// The U2D2's USB vendor:product (FTDI FT232H, robot.md §4).
-pub const U2D2_USB_ID: (u16, u16) = (0x0403, 0x6014);
-
-/// One USB serial device found in sysfs.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SerialDevice {
-    /// `/dev/ttyUSBn`.
-    pub dev: PathBuf,
-    /// USB vendor and product id.
-    pub usb_id: (u16, u16),
-    /// The FTDI latency timer in ms, if the driver exposes it.
-    pub latency_timer_ms: Option<u32>,
+/// One frame handed to the loop: packed RGB8.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameRef<'a> {
+    /// `width * height * 3` bytes.
+    pub data: &'a [u8],
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
 }
 
-fn read_hex(path: &Path) -> Option<u16> {
-    let text = std::fs::read_to_string(path).ok()?;
-    u16::from_str_radix(text.trim(), 16).ok()
+/// Where frames come from: the V4L2 camera, or the synthetic operator.
+pub trait FrameSource {
+    /// The next frame. With `want == false` the loop will not look at it (no answer is being
+    /// asked for): a source may skip decoding or rendering and return `None`, but a camera
+    /// still drains its queue so that the next wanted frame is fresh.
+    ///
+    /// # Errors
+    /// A source that failed for good (camera unplugged).
+    fn next_frame(&mut self, now: Millis, want: bool)
+        -> Result<Option<FrameRef<'_>>, StationError>;
+
+    /// How long after one frame the loop should ask for the next, ms (0 for a camera, whose
+    /// `next_frame` waits for the device).
+    fn frame_interval_ms(&self) -> u64;
+
+    /// Every planner event, for sources that react to the station (the synthetic operator
+    /// watches the prompts and the display).
+    fn on_event(&mut self, _now: Millis, _event: &PlannerEvent) {}
+
+    /// What the operator meant in `cycle`, when the source knows (a simulation).
+    fn intended(&self, _cycle: u32) -> Option<(Pose, Pose)> {
+        None
+    }
+
+    /// Times the operator had to correct a misread in `cycle`, when the source knows.
+    fn corrections(&self, _cycle: u32) -> u32 {
+        0
+    }
 }
 
-/// Every `ttyUSB*`/`ttyACM*` device under `sysfs` (normally `/sys`) with its USB id, sorted
-/// by name. Devices whose USB ancestry cannot be read are left out.
-#[must_use]
-pub fn list_usb_serial(sysfs: &Path) -> Vec<SerialDevice> {
-    let Ok(entries) = std::fs::read_dir(sysfs.join("class/tty")) else {
-        return Vec::new();
-    };
-    let mut found: Vec<SerialDevice> = entries
-        .filter_map(Result::ok)
-        .filter_map(|e| {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if !(name.starts_with("ttyUSB") || name.starts_with("ttyACM")) {
-                return None;
-            }
-            // class/tty/ttyUSB0/device -> .../<usb device>/<interface>/ttyUSB0; the USB
-            // device directory is the nearest ancestor with an idVendor file.
-            let dev_dir = std::fs::canonicalize(e.path().join("device")).ok()?;
-            let usb = dev_dir
-                .ancestors()
-                .find(|d| d.join("idVendor").is_file())?
-                .to_path_buf();
-            let usb_id = (
-                read_hex(&usb.join("idVendor"))?,
-                read_hex(&usb.join("idProduct"))?,
-            );
-            let latency_timer_ms = std::fs::read_to_string(dev_dir.join("latency_timer"))
-                .ok()
-                .and_then(|t| t.trim().parse().ok());
-            Some(SerialDevice {
-                dev: PathBuf::from("/dev").join(&name),
-                usb_id,
-                latency_timer_ms,
-            })
-        })
-        .collect();
-    found.sort_by(|a, b| a.dev.cmp(&b.dev));
-    found
-}
-
-/// Why the U2D2 could not be picked automatically.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+/// Why the station stopped or could not start.
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum FindBusError {
-    /// No device with the U2D2's USB id.
-    #[error("no U2D2 (USB 0403:6014) found; plug it in, or give the port with --bus /dev/ttyUSBn (serial devices seen: {})", seen_list(seen))]
-    NotFound {
-        /// The USB serial devices that are there.
-        seen: Vec<SerialDevice>,
-    },
-    /// More than one: the user must choose.
-    #[error("{} U2D2s found ({}); choose one with --bus", found.len(), seen_list(found))]
-    Ambiguous {
-        /// The candidates.
-        found: Vec<SerialDevice>,
-    },
+pub enum StationError {
+    /// The camera failed.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// The inspection log failed.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The configuration is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The layout does not fit the arm.
+    #[error("layout: {0}")]
+    Layout(#[from] LayoutError),
+    /// The servo bus could not be found or opened.
+    #[error("servo bus: {0}")]
+    Bus(String),
+    /// Servos missing or silent at start-up.
+    #[error("{0}")]
+    Servos(String),
+    /// A frame source other than the camera failed.
+    #[error("frame source: {0}")]
+    Source(String),
 }
 
-fn seen_list(devs: &[SerialDevice]) -> String {
-    if devs.is_empty() {
-        return "none".to_owned();
+/// Servo IDs of the arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ArmIds {
+    /// Joints 1–4.
+    pub joints: [u8; 4],
+    /// The gripper.
+    pub gripper: u8,
+}
+
+impl ArmIds {
+    /// All five, joints first.
+    #[must_use]
+    pub fn all(&self) -> [u8; 5] {
+        let [a, b, c, d] = self.joints;
+        [a, b, c, d, self.gripper]
     }
-    let parts: Vec<String> = devs
-        .iter()
-        .map(|d| format!("{} {:04x}:{:04x}", d.dev.display(), d.usb_id.0, d.usb_id.1))
-        .collect();
-    parts.join(", ")
 }
 
-/// Finds the one U2D2 under `sysfs`.
+impl Default for ArmIds {
+    fn default() -> Self {
+        ArmIds {
+            joints: [11, 12, 13, 14],
+            gripper: 15,
+        }
+    }
+}
+
+/// What went wrong on the bus, reduced to what the planner must know.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum LinkError {
+    /// The bus is gone or silent: [`Input::BusLost`].
+    Lost(DriverError),
+    /// A command the shell refuses to send (outside the joint limits): stop.
+    Refused(String),
+}
+
+/// The planner's arm commands on a real [`Driver`]: the one place that knows which control
+/// table items each command writes.
+pub struct DriverArm<P: Port> {
+    driver: Driver<P>,
+    ids: ArmIds,
+    limits: ArmLimits,
+    last: ArmStatus,
+}
+
+fn le4(v: i64) -> [u8; 4] {
+    // Two's complement of the low 32 bits, as the control table stores signed items.
+    (v as i32).to_le_bytes()
+}
+
+impl<P: Port> DriverArm<P> {
+    /// Pings every servo and sets the modes the planner assumes. A missing servo, or one that
+    /// is not an XM430-W350, stops the start with a message that names it.
+    pub fn connect(
+        mut driver: Driver<P>,
+        ids: ArmIds,
+        limits: ArmLimits,
+        profile: DriveProfile,
+    ) -> Result<(DriverArm<P>, Vec<String>), StationError> {
+        let mut missing = Vec::new();
+        let mut found = Vec::new();
+        let mut wrong_model = Vec::new();
+        for id in ids.all() {
+            match driver.ping(id) {
+                Ok(info) if info.model == xm430::MODEL => {
+                    found.push(format!("{id} (fw {})", info.firmware));
+                }
+                Ok(info) => wrong_model.push(format!("ID {id} is model {}", info.model)),
+                Err(e) => missing.push(format!("{id} ({e})")),
+            }
+        }
+        let port = driver.port().name();
+        if found.is_empty() && wrong_model.is_empty() {
+            return Err(StationError::Servos(format!(
+                "no servo answered on {port}: is the 12 V supply on (the U2D2 does not power the servos), the bus cable plugged in, and the baud rate right?"
+            )));
+        }
+        if !missing.is_empty() {
+            return Err(StationError::Servos(format!(
+                "servos not answering on {port}: {}; answering: {}. Check each servo's cable and ID",
+                missing.join(", "),
+                if found.is_empty() { "none".to_owned() } else { found.join(", ") }
+            )));
+        }
+        if !wrong_model.is_empty() {
+            return Err(StationError::Servos(format!(
+                "{}; the station drives XM430-W350 servos (model {})",
+                wrong_model.join(", "),
+                xm430::MODEL
+            )));
+        }
+        let joint_drive = match profile {
+            DriveProfile::VelocityBased => 0,
+            _ => i32::from(xm430::DRIVE_MODE_TIME_BASED),
+        };
+        // Joints: position mode. Gripper: current-based position, reversed + time-based, as
+        // the arm model's gripper calibration assumes (robot.md §3.4–3.5).
+        let wanted: Vec<(u8, i32, i32)> = ids
+            .joints
+            .iter()
+            .map(|&id| (id, 3, joint_drive))
+            .chain(std::iter::once((ids.gripper, 5, 5)))
+            .collect();
+        let mut notes = Vec::new();
+        let lost = |e: DriverError| StationError::Servos(format!("servo setup failed: {e}"));
+        for (id, mode, drive) in wanted {
+            let have_mode = driver.read_item(id, &xm430::OPERATING_MODE).map_err(lost)?;
+            let have_drive = driver.read_item(id, &xm430::DRIVE_MODE).map_err(lost)?;
+            let have_delay = driver
+                .read_item(id, &xm430::RETURN_DELAY_TIME)
+                .map_err(lost)?;
+            if (have_mode, have_drive, have_delay) != (mode, drive, 0) {
+                // EEPROM items are writable only with torque off.
+                driver
+                    .write_item(id, &xm430::TORQUE_ENABLE, 0)
+                    .map_err(lost)?;
+                driver
+                    .write_item(id, &xm430::OPERATING_MODE, mode)
+                    .map_err(lost)?;
+                driver
+                    .write_item(id, &xm430::DRIVE_MODE, drive)
+                    .map_err(lost)?;
+                driver
+                    .write_item(id, &xm430::RETURN_DELAY_TIME, 0)
+                    .map_err(lost)?;
+                notes.push(format!(
+                    "servo {id}: set Operating Mode {mode}, Drive Mode {drive}, Return Delay 0 (were {have_mode}, {have_drive}, {have_delay})"
+                ));
+            }
+        }
+        // The gripper squeezes with ≈ 0.54 A (ROBOTIS `main`) rather than the 3.2 A limit.
+        driver
+            .write_item(ids.gripper, &xm430::GOAL_CURRENT, 200)
+            .map_err(lost)?;
+        Ok((
+            DriverArm {
+                driver,
+                ids,
+                limits,
+                last: ArmStatus::default(),
+            },
+            notes,
+        ))
+    }
+
+    pub fn driver_mut(&mut self) -> &mut Driver<P> {
+        &mut self.driver
+    }
+
+    fn sync_write_all(
+        &mut self,
+        address: u16,
+        ids: &[u8],
+        values: &[i64],
+    ) -> Result<(), DriverError> {
+        let bytes: Vec<[u8; 4]> = values.iter().map(|&v| le4(v)).collect();
+        let entries: Vec<(u8, &[u8])> = ids
+            .iter()
+            .zip(&bytes)
+            .map(|(&id, b)| (id, &b[..]))
+            .collect();
+        self.driver.sync_write(address, &entries)
+    }
+
+    /// Sends one planner command.
+    pub fn execute(&mut self, cmd: &ArmCommand) -> Result<(), LinkError> {
+        let all = self.ids.all();
+        let joints = self.ids.joints;
+        let r = match cmd {
+            ArmCommand::TorqueOn | ArmCommand::TorqueOff => {
+                let v = i64::from(matches!(cmd, ArmCommand::TorqueOn));
+                let entries: Vec<(u8, &[u8])> = all
+                    .iter()
+                    .map(|&id| (id, if v == 1 { &[1u8][..] } else { &[0u8][..] }))
+                    .collect();
+                self.driver
+                    .sync_write(xm430::TORQUE_ENABLE.address, &entries)
+            }
+            ArmCommand::MoveJoints {
+                goal,
+                profile_velocity,
+                profile_acceleration,
+                ..
+            } => {
+                // The planner only sends validated goals; check again here, where the bytes
+                // leave, so nothing can move the arm outside its limits.
+                for (j, q) in goal.0.iter().enumerate() {
+                    let (lo, hi) = (self.limits.min_rad[j], self.limits.max_rad[j]);
+                    if !(q.is_finite() && *q >= lo && *q <= hi) {
+                        return Err(LinkError::Refused(format!(
+                            "joint {} goal {q} rad is outside {lo} … {hi} rad",
+                            j + 1
+                        )));
+                    }
+                }
+                let acc: Vec<i64> = profile_acceleration.iter().map(|&v| i64::from(v)).collect();
+                let vel: Vec<i64> = profile_velocity.iter().map(|&v| i64::from(v)).collect();
+                let ticks: Vec<i64> = goal.to_ticks().iter().map(|&t| i64::from(t)).collect();
+                self.sync_write_all(xm430::PROFILE_ACCELERATION.address, &joints, &acc)
+                    .and_then(|()| {
+                        self.sync_write_all(xm430::PROFILE_VELOCITY.address, &joints, &vel)
+                    })
+                    .and_then(|()| {
+                        self.sync_write_all(xm430::GOAL_POSITION.address, &joints, &ticks)
+                    })
+            }
+            ArmCommand::Gripper { ticks, .. } => {
+                self.driver
+                    .write_item(self.ids.gripper, &xm430::GOAL_POSITION, *ticks)
+            }
+            ArmCommand::HoldPosition => {
+                // Goal = where each servo is now, torque kept.
+                match self
+                    .driver
+                    .sync_read(xm430::PRESENT_POSITION.address, 4, &all)
+                {
+                    Ok(present) => {
+                        let ticks: Vec<i64> = present
+                            .iter()
+                            .map(|b| i64::from(xm430::PRESENT_POSITION.decode(b)))
+                            .collect();
+                        self.sync_write_all(xm430::GOAL_POSITION.address, &all, &ticks)
+                    }
+                    Err(e) => Err(e),
+                }
+            }
+            // A command this shell does not know: refuse rather than guess.
+            other => return Err(LinkError::Refused(format!("unsupported command {other:?}"))),
+        };
+        r.map_err(LinkError::Lost)
+    }
+
+    /// Reads positions, motion and hardware errors of all five servos.
+    pub fn status(&mut self) -> Result<ArmStatus, LinkError> {
+        match self.read_status() {
+            Ok(s) => Ok(s),
+            // One retry: a single corrupted reply is not a lost bus.
+            Err(
+                DriverError::Crc { .. }
+                | DriverError::BadReply { .. }
+                | DriverError::WrongId { .. },
+            ) => self.read_status().map_err(|e| self.judge(e)),
+            Err(e) => Err(self.judge(e)),
+        }
+    }
+
+    /// A servo that flags the Alert bit still answers: report its hardware error rather than
+    /// a lost bus, so the planner faults with the right reason.
+    fn judge(&mut self, e: DriverError) -> LinkError {
+        if matches!(
+            e,
+            DriverError::Alert { .. } | DriverError::Status { alert: true, .. }
+        ) {
+            let mut status = self.last;
+            status.alert = true;
+            for (i, id) in self.ids.all().iter().enumerate() {
+                if let (Ok(h), Some(slot)) = (
+                    self.driver.hardware_error(*id),
+                    status.hardware_error.get_mut(i),
+                ) {
+                    *slot = h.0;
+                }
+            }
+            self.last = status;
+            return LinkError::Refused(format!(
+                "servo alert: hardware error status {:?}",
+                status.hardware_error
+            ));
+        }
+        LinkError::Lost(e)
+    }
+
+    fn read_status(&mut self) -> Result<ArmStatus, DriverError> {
+        let all = self.ids.all();
+        let pos = self
+            .driver
+            .sync_read(xm430::PRESENT_POSITION.address, 4, &all)?;
+        let moving = self
+            .driver
+            .sync_read(xm430::MOVING.address, 1, &self.ids.joints)?;
+        let hw = self
+            .driver
+            .sync_read(xm430::HARDWARE_ERROR_STATUS.address, 1, &all)?;
+        let mut s = ArmStatus::default();
+        for (i, b) in pos.iter().enumerate() {
+            let t = xm430::PRESENT_POSITION.decode(b);
+            match s.present_ticks.get_mut(i) {
+                Some(slot) => *slot = t,
+                None => s.gripper_ticks = t,
+            }
+        }
+        s.moving = moving.iter().any(|b| b.first().copied().unwrap_or(0) != 0);
+        for (slot, b) in s.hardware_error.iter_mut().zip(&hw) {
+            *slot = b.first().copied().unwrap_or(0);
+        }
+        self.last = s;
+        Ok(s)
+    }
+
+    /// The last status read.
+    pub fn last_status(&self) -> ArmStatus {
+        self.last
+    }
+}
+
+/// How one cycle went, as printed and summarised.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CycleReport {
+    /// Cycle number.
+    pub cycle: u32,
+    /// What the operator meant (simulation only).
+    pub intended: Option<(Pose, Pose)>,
+    /// What was filed; `None` = unresolved (or cut short by a fault).
+    pub filed: Option<(Pose, Pose)>,
+    /// From CycleStarted to CycleDone, ms.
+    pub cycle_ms: u64,
+    /// Prompts repeated after a time-out or a fist cancel.
+    pub reprompts: u32,
+    /// Misreads the operator corrected (simulation only).
+    pub corrections: u32,
+}
+
+impl fmt::Display for CycleReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let pair = |p: Option<(Pose, Pose)>| {
+            p.map_or_else(
+                || "—".to_owned(),
+                |(r, m)| format!("{}/{}", r.label(), m.label()),
+            )
+        };
+        write!(f, "cycle {:>3}: ", self.cycle)?;
+        if self.intended.is_some() {
+            write!(f, "meant {:<5} ", pair(self.intended))?;
+        }
+        let filed = if self.filed.is_some() {
+            pair(self.filed)
+        } else {
+            "unresolved".to_owned()
+        };
+        write!(
+            f,
+            "filed {:<10} {:>6.1} s  re-prompts {}",
+            filed,
+            self.cycle_ms as f64 / 1000.0,
+            self.reprompts
+        )?;
+        if self.intended.is_some() {
+            write!(f, "  corrections {}", self.corrections)?;
+            if self.filed.is_some() && self.filed != self.intended {
+                write!(f, "  MISMATCH")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The whole run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Every finished cycle.
+    pub cycles: Vec<CycleReport>,
+    /// The fault that ended the run, if one did, and the cycle it struck in.
+    pub fault: Option<(u32, Fault)>,
+    /// Records written to the log in this run.
+    pub logged: u32,
+}
+
+impl Summary {
+    /// Results filed per rank label.
+    #[must_use]
+    pub fn per_rank(&self) -> BTreeMap<&'static str, u32> {
+        let mut m = BTreeMap::new();
+        for (r, _) in self.cycles.iter().filter_map(|c| c.filed) {
+            *m.entry(r.label()).or_insert(0) += 1;
+        }
+        m
+    }
+
+    /// Results filed per material label.
+    #[must_use]
+    pub fn per_material(&self) -> BTreeMap<&'static str, u32> {
+        let mut m = BTreeMap::new();
+        for (_, mat) in self.cycles.iter().filter_map(|c| c.filed) {
+            *m.entry(mat.label()).or_insert(0) += 1;
+        }
+        m
+    }
+
+    /// Cycles without a result.
+    #[must_use]
+    pub fn unresolved(&self) -> usize {
+        self.cycles.iter().filter(|c| c.filed.is_none()).count()
+    }
+
+    /// Filed results that differ from what the operator meant (simulation).
+    #[must_use]
+    pub fn mismatches(&self) -> usize {
+        self.cycles
+            .iter()
+            .filter(|c| c.intended.is_some() && c.filed.is_some() && c.filed != c.intended)
+            .count()
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let n = self.cycles.len();
+        let times: Vec<u64> = self.cycles.iter().map(|c| c.cycle_ms).collect();
+        let mean = if n == 0 {
+            0.0
+        } else {
+            times.iter().sum::<u64>() as f64 / n as f64 / 1000.0
+        };
+        let max = times.iter().max().copied().unwrap_or(0) as f64 / 1000.0;
+        let list = |m: BTreeMap<&str, u32>| {
+            let v: Vec<String> = m.iter().map(|(k, c)| format!("{k}:{c}")).collect();
+            if v.is_empty() {
+                "none".to_owned()
+            } else {
+                v.join(" ")
+            }
+        };
+        writeln!(
+            f,
+            "{n} cycles, {} filed, {} unresolved, {} logged",
+            n - self.unresolved(),
+            self.unresolved(),
+            self.logged
+        )?;
+        writeln!(f, "per rank:     {}", list(self.per_rank()))?;
+        writeln!(f, "per material: {}", list(self.per_material()))?;
+        writeln!(f, "cycle time:   mean {mean:.1} s, max {max:.1} s")?;
+        let reprompts: u32 = self.cycles.iter().map(|c| c.reprompts).sum();
+        let corrections: u32 = self.cycles.iter().map(|c| c.corrections).sum();
+        write!(f, "re-prompts:   {reprompts}")?;
+        if self.cycles.iter().any(|c| c.intended.is_some()) {
+            write!(
+                f,
+                "\noperator corrections of misreads: {corrections}; filed ≠ meant: {}",
+                self.mismatches()
+            )?;
+        }
+        if let Some((cycle, fault)) = &self.fault {
+            write!(f, "\nstopped by a fault in cycle {cycle}: {fault:?}")?;
+        }
+        Ok(())
+    }
+}
+
+/// What a loop run needs besides its three plug-ins.
+pub struct LoopSetup<'a> {
+    /// The planner (layout validated).
+    pub planner: Planner,
+    /// The recogniser.
+    pub recognizer: Recognizer,
+    /// The durable log.
+    pub log: InspectionLog,
+    /// Stop after this many cycles (`None`: until stopped).
+    pub cycles: Option<u32>,
+    /// Servo status period, ms.
+    pub status_period_ms: u64,
+    /// Per-cycle lines and prompts go here.
+    pub out: &'a mut dyn Write,
+    /// Record times as Unix wall-clock ms (real station) rather than loop time (simulation).
+    pub wall_time: bool,
+    /// Set from outside (Ctrl-C) to stop after the current step.
+    pub stop: Option<&'a AtomicBool>,
+    /// The e-stop: when it reads true the planner gets [`Input::EStop`] (once).
+    pub estop: Option<Rc<Cell<bool>>>,
+    /// Also print every planner event and every reading that changes, with its time.
+    pub verbose: bool,
+}
+
+#[derive(Debug, Default)]
+struct CycleTrack {
+    started: Millis,
+    to_present: Option<Millis>,
+    first_prompt: Option<Millis>,
+    rank_at: Option<Millis>,
+    material_at: Option<Millis>,
+    /// Prompts repeated after a time-out or a cancel.
+    reprompts: u32,
+    /// The pose last shown as being held.
+    holding: Option<Pose>,
+    filed: Option<(Pose, Pose)>,
+    /// Sum and count of the recogniser's confidence per pose in the current phase.
+    conf: BTreeMap<Pose, (f32, u32)>,
+    rank_conf: f32,
+    material_conf: f32,
+}
+
+impl CycleTrack {
+    fn mean_conf(&self, p: Pose) -> f32 {
+        self.conf
+            .get(&p)
+            .map_or(0.0, |(s, n)| if *n == 0 { 0.0 } else { s / *n as f32 })
+    }
+}
+
+struct Runner<'a, F, P: Port, C> {
+    setup: LoopSetup<'a>,
+    source: F,
+    arm: DriverArm<P>,
+    clock: C,
+    asking: bool,
+    deadline: Millis,
+    track: CycleTrack,
+    summary: Summary,
+    finished: bool,
+    stop_sent: bool,
+    estop_sent: bool,
+    last_reading: Option<Reading>,
+}
+
+fn reading_of(obs: &Observation) -> Reading {
+    match obs.pose {
+        Some(p) => Reading::Pose(p),
+        None if obs.is_fist() => Reading::Fist,
+        None => Reading::NoHand,
+    }
+}
+
+fn unix_ms() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
+}
+
+impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
+    fn feed(&mut self, input: Input) -> Result<(), StationError> {
+        self.setup.planner.handle_input(input);
+        self.drain()
+    }
+
+    /// Drain the planner until it asks for a timeout, acting on every output.
+    fn drain(&mut self) -> Result<(), StationError> {
+        loop {
+            match self.setup.planner.poll_output() {
+                Output::Timeout(t) => {
+                    self.deadline = t;
+                    return Ok(());
+                }
+                Output::Command(cmd) => {
+                    let now = self.clock.now();
+                    match self.arm.execute(&cmd) {
+                        Ok(()) => {}
+                        Err(LinkError::Lost(e)) => {
+                            let _ = writeln!(self.setup.out, "servo bus: {e}");
+                            self.setup.planner.handle_input(Input::BusLost { now });
+                        }
+                        Err(LinkError::Refused(why)) => {
+                            let _ = writeln!(self.setup.out, "refused: {why}; stopping the arm");
+                            self.setup.planner.handle_input(Input::EStop { now });
+                        }
+                    }
+                }
+                Output::Event(ev) => self.on_event(ev)?,
+                // Outputs added to the core later are shown, not guessed at.
+                other => {
+                    let _ = writeln!(self.setup.out, "(unhandled planner output {other:?})");
+                }
+            }
+        }
+    }
+
+    fn on_event(&mut self, ev: PlannerEvent) -> Result<(), StationError> {
+        let now = self.clock.now();
+        if self.setup.verbose {
+            let _ = writeln!(self.setup.out, "    [{:>8} ms] {ev:?}", now.0);
+        }
+        self.source.on_event(now, &ev);
+        match &ev {
+            PlannerEvent::CycleStarted { .. } => {
+                self.track = CycleTrack {
+                    started: now,
+                    ..CycleTrack::default()
+                };
+            }
+            PlannerEvent::Moving {
+                target: Target::Present,
+                ..
+            } => {
+                self.track.to_present.get_or_insert(now);
+            }
+            PlannerEvent::Protocol { event, .. } => self.on_protocol(now, event),
+            PlannerEvent::ResultConfirmed {
+                cycle,
+                rank,
+                material,
+                place,
+            } => {
+                let t = &self.track;
+                let since = |a: Option<Millis>, b: Option<Millis>| match (a, b) {
+                    (Some(a), Some(b)) => b.since(a),
+                    _ => 0,
+                };
+                let record = InspectionRecord {
+                    time_ms: if self.setup.wall_time {
+                        unix_ms()
+                    } else {
+                        now.0
+                    },
+                    cycle: u64::from(*cycle),
+                    rank: *rank,
+                    material: *material,
+                    place: *place,
+                    phase_ms: PhaseTimes {
+                        pick: since(Some(t.started), t.to_present),
+                        present: since(t.to_present, t.first_prompt),
+                        rank: since(t.first_prompt, t.rank_at),
+                        material: since(t.rank_at, t.material_at),
+                    },
+                    confidence: Confidence {
+                        rank: t.rank_conf,
+                        material: t.material_conf,
+                    },
+                };
+                // Written and fsynced before the planner hears it is logged; on failure the
+                // planner's log timeout stops the arm with the result unfiled.
+                match self.setup.log.append(&record) {
+                    Ok(()) => {
+                        self.summary.logged += 1;
+                        self.track.filed = Some((*rank, *material));
+                        self.setup
+                            .planner
+                            .handle_input(Input::ResultLogged { now, cycle: *cycle });
+                    }
+                    Err(e) => {
+                        let _ = writeln!(self.setup.out, "inspection log: {e}");
+                    }
+                }
+            }
+            PlannerEvent::CycleDone { cycle, outcome } => {
+                let filed = match outcome {
+                    Outcome::Filed { rank, material } => Some((*rank, *material)),
+                    _ => None,
+                };
+                let report = CycleReport {
+                    cycle: *cycle,
+                    intended: self.source.intended(*cycle),
+                    filed,
+                    cycle_ms: now.since(self.track.started),
+                    reprompts: self.track.reprompts,
+                    corrections: self.source.corrections(*cycle),
+                };
+                let _ = writeln!(self.setup.out, "{report}");
+                self.summary.cycles.push(report);
+                let done = self
+                    .setup
+                    .cycles
+                    .is_some_and(|n| self.summary.cycles.len() >= n as usize);
+                let stop = self.setup.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+                if done || stop {
+                    self.stop_sent = true;
+                    self.setup.planner.handle_input(Input::Stop { now });
+                } else {
+                    self.setup.planner.handle_input(Input::Start { now });
+                }
+            }
+            PlannerEvent::Fault { cycle, fault } => {
+                self.asking = false;
+                let _ = writeln!(
+                    self.setup.out,
+                    "FAULT in cycle {cycle}: {fault:?}; the arm holds its position, nothing unconfirmed was filed"
+                );
+                self.summary.fault = Some((*cycle, fault.clone()));
+                self.finished = true;
+            }
+            PlannerEvent::Stopped => self.finished = true,
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn on_protocol(&mut self, now: Millis, event: &ProtocolEvent) {
+        let t = &mut self.track;
+        match event {
+            ProtocolEvent::Prompt(_) => {
+                self.asking = true;
+                t.holding = None;
+                t.first_prompt.get_or_insert(now);
+                t.conf.clear();
+                let _ = writeln!(self.setup.out, "  {}", prompt_text(event));
+            }
+            ProtocolEvent::Accepted { phase, pose } => {
+                let c = t.mean_conf(*pose);
+                match phase {
+                    Phase::Rank => {
+                        t.rank_at = Some(now);
+                        t.rank_conf = c;
+                    }
+                    _ => {
+                        t.material_at = Some(now);
+                        t.material_conf = c;
+                    }
+                }
+            }
+            ProtocolEvent::Result { .. } | ProtocolEvent::Unresolved { .. } => {
+                self.asking = false;
+            }
+            // At the real station the operator sees which pose is being held (once per pose;
+            // the simulation's operator reads the event itself).
+            ProtocolEvent::Holding { pose, .. } => {
+                if self.setup.wall_time && t.holding != Some(*pose) {
+                    let _ = writeln!(self.setup.out, "  holding {} …", pose.label());
+                }
+                t.holding = Some(*pose);
+            }
+            ProtocolEvent::TimedOut { .. } | ProtocolEvent::Cancelled { .. } => {
+                t.reprompts += 1;
+                let _ = writeln!(self.setup.out, "  {}", prompt_text(event));
+            }
+            other => {
+                let _ = writeln!(self.setup.out, "  {}", prompt_text(other));
+            }
+        }
+    }
+
+    fn run_inner(&mut self) -> Result<(), StationError> {
+        let now = self.clock.now();
+        self.feed(Input::Start { now })?;
+        let period = self.setup.status_period_ms.max(1);
+        let mut next_status = now;
+        let mut next_frame = now;
+        while !self.finished {
+            let now = self.clock.now();
+            if !self.stop_sent
+                && self.setup.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+                && !self.asking
+            {
+                self.stop_sent = true;
+                self.feed(Input::Stop { now })?;
+                continue;
+            }
+            if !self.estop_sent && self.setup.estop.as_ref().is_some_and(|e| e.get()) {
+                self.estop_sent = true;
+                let _ = writeln!(self.setup.out, "E-STOP pressed");
+                self.feed(Input::EStop { now })?;
+            }
+            if now >= self.deadline {
+                self.feed(Input::Timeout { now })?;
+            }
+            if now >= next_status {
+                next_status = now.plus(period);
+                match self.arm.status() {
+                    Ok(status) => self.feed(Input::ServoStatus { now, status })?,
+                    Err(LinkError::Lost(e)) => {
+                        let _ = writeln!(self.setup.out, "servo bus: {e}");
+                        self.feed(Input::BusLost { now })?;
+                    }
+                    Err(LinkError::Refused(_)) => {
+                        // An alert: the planner sees it in the status.
+                        let status = self.arm.last_status();
+                        self.feed(Input::ServoStatus { now, status })?;
+                    }
+                }
+            }
+            if now >= next_frame && !self.finished {
+                let want = self.asking;
+                let frame = match self.source.next_frame(now, want) {
+                    Ok(f) => f,
+                    Err(e) => {
+                        // Without its camera the station must not go on moving: stop the
+                        // arm where it is first, then report.
+                        let _ = writeln!(self.setup.out, "{e}; stopping the arm");
+                        self.setup.planner.handle_input(Input::EStop { now });
+                        self.drain()?;
+                        return Err(e);
+                    }
+                };
+                let t = self.clock.now();
+                if let Some(f) = frame {
+                    let reading =
+                        match ImageView::packed(f.data, f.width, f.height, CorePixelFormat::Rgb8) {
+                            Ok(view) => {
+                                let obs = self.setup.recognizer.process(&view);
+                                let r = reading_of(obs);
+                                if let Reading::Pose(p) = r {
+                                    let e = self.track.conf.entry(p).or_insert((0.0, 0));
+                                    e.0 += obs.confidence;
+                                    e.1 += 1;
+                                }
+                                Some((r, obs.confidence))
+                            }
+                            Err(e) => {
+                                let _ = writeln!(self.setup.out, "bad frame: {e}");
+                                None
+                            }
+                        };
+                    if let Some((reading, confidence)) = reading {
+                        if self.setup.verbose && self.last_reading != Some(reading) {
+                            let _ = writeln!(
+                                self.setup.out,
+                                "    [{:>8} ms] reading {reading:?} ({confidence:.2})",
+                                t.0
+                            );
+                        }
+                        self.last_reading = Some(reading);
+                        self.feed(Input::Reading {
+                            now: t,
+                            reading,
+                            confidence,
+                        })?;
+                    }
+                }
+                next_frame = t.plus(self.source.frame_interval_ms());
+            }
+            let wake = self.deadline.min(next_status).min(next_frame);
+            self.clock.sleep_until(wake);
+        }
+        Ok(())
+    }
+}
+
+/// The station loop: one loop for the real station and the simulation, generic over where
+/// frames come from, the servo port and the clock. `at_end` sees the arm once the loop is
+/// over (the simulation inspects its bus there).
+pub fn run_loop<F: FrameSource, P: Port, C: Clock>(
+    setup: LoopSetup<'_>,
+    source: F,
+    arm: DriverArm<P>,
+    clock: C,
+    at_end: impl FnOnce(&mut DriverArm<P>),
+) -> Result<Summary, StationError> {
+    let start = clock.now();
+    let mut runner = Runner {
+        setup,
+        source,
+        arm,
+        clock,
+        asking: false,
+        deadline: start,
+        track: CycleTrack::default(),
+        summary: Summary {
+            cycles: Vec::new(),
+            fault: None,
+            logged: 0,
+        },
+        finished: false,
+        stop_sent: false,
+        estop_sent: false,
+        last_reading: None,
+    };
+    let result = runner.run_inner();
+    at_end(&mut runner.arm);
+    result.map(|()| runner.summary)
+}
+
+/// The V4L2 camera as the loop's frame source.
+pub struct CameraSource {
+    camera: Camera,
+    /// Frames that could not be converted (skipped).
+    pub bad_frames: u64,
+}
+
+impl CameraSource {
+    /// Wraps an open camera.
+    #[must_use]
+    pub fn new(camera: Camera) -> CameraSource {
+        CameraSource {
+            camera,
+            bad_frames: 0,
+        }
+    }
+}
+
+impl FrameSource for CameraSource {
+    fn next_frame(
+        &mut self,
+        _now: Millis,
+        want: bool,
+    ) -> Result<Option<FrameRef<'_>>, StationError> {
+        if !want {
+            self.camera.skip_frame()?;
+            return Ok(None);
+        }
+        match self.camera.next_frame() {
+            Ok(f) => Ok(Some(FrameRef {
+                data: f.data,
+                width: f.width,
+                height: f.height,
+            })),
+            // One corrupt frame costs that frame only.
+            Err(e) if e.is_transient() => {
+                self.bad_frames += 1;
+                Ok(None)
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    fn frame_interval_ms(&self) -> u64 {
+        // `next_frame` waits for the device.
+        0
+    }
+}
+
+/// Everything `hrc-station run` takes.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The configuration.
+    pub config: StationConfig,
+    /// Camera device (overrides the config).
+    pub camera: Option<PathBuf>,
+    /// Servo bus (overrides the config; `None` and config `auto` find the U2D2).
+    pub bus: Option<PathBuf>,
+    /// The inspection log.
+    pub log: PathBuf,
+    /// Stop after this many cycles.
+    pub cycles: Option<u32>,
+    /// Print every event.
+    pub verbose: bool,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// Runs the real station: the servo bus is opened and every servo pinged first, then the
+/// camera, then the log; each start-up failure says what to check.
 ///
 /// # Errors
-/// None or several found.
-pub fn find_u2d2(sysfs: &Path) -> Result<SerialDevice, FindBusError> {
-    let all = list_usb_serial(sysfs);
-    let mut u2d2: Vec<SerialDevice> = all
-        .iter()
-        .filter(|d| d.usb_id == U2D2_USB_ID)
-        .cloned()
-        .collect();
-    match u2d2.len() {
-        0 => Err(FindBusError::NotFound { seen: all }),
-        1 => Ok(u2d2.remove(0)),
-        _ => Err(FindBusError::Ambiguous { found: u2d2 }),
+/// Start-up failures, or a camera that fails mid-run (after the arm was stopped).
+pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, StationError> {
+    let cfg = &opts.config;
+    let planner_cfg = cfg.planner_config();
+    let bus_path = match (&opts.bus, &cfg.bus.path) {
+        (Some(p), _) => Some(p.clone()),
+        (None, BusPath::Path(p)) => Some(p.clone()),
+        (None, BusPath::Auto) => None,
+    };
+    let port = SerialPort::open(bus_path.as_deref(), cfg.bus.baud)
+        .map_err(|e| StationError::Bus(e.to_string()))?;
+    if let Some(w) = port.latency_warning() {
+        let _ = writeln!(out, "{w}");
     }
+    let ids = ArmIds {
+        joints: cfg.bus.joint_ids,
+        gripper: cfg.bus.gripper_id,
+    };
+    let (arm, notes) = DriverArm::connect(
+        Driver::new(port),
+        ids,
+        planner_cfg.limits.clone(),
+        planner_cfg.drive_profile,
+    )?;
+    for n in notes {
+        let _ = writeln!(out, "{n}");
+    }
+    let camera_path = opts
+        .camera
+        .clone()
+        .unwrap_or_else(|| cfg.camera.device.clone());
+    let camera = Camera::open(&camera_path, &cfg.camera_request())?;
+    let n = camera.negotiated();
+    let _ = writeln!(
+        out,
+        "camera {} ({}): {:?} {}x{} (asked {}x{})",
+        camera_path.display(),
+        camera.card(),
+        n.format,
+        n.width,
+        n.height,
+        n.requested.0,
+        n.requested.1
+    );
+    let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
+    let (log, existing) = InspectionLog::open(&opts.log)?;
+    for w in existing.warnings(&opts.log) {
+        let _ = writeln!(out, "warning: {w}");
+    }
+    let _ = writeln!(
+        out,
+        "{} earlier records in {}; Ctrl-C stops the station",
+        existing.records.len(),
+        opts.log.display()
+    );
+    let handler = nix::sys::signal::SigAction::new(
+        nix::sys::signal::SigHandler::Handler(on_signal),
+        nix::sys::signal::SaFlags::empty(),
+        nix::sys::signal::SigSet::empty(),
+    );
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    if let Err(e) =
+        unsafe { nix::sys::signal::sigaction(nix::sys::signal::Signal::SIGINT, &handler) }
+    {
+        let _ = writeln!(out, "warning: Ctrl-C handler not installed ({e}); Ctrl-C will kill the station without stopping the arm");
+    }
+    let setup = LoopSetup {
+        planner,
+        recognizer: Recognizer::new(cfg.recognizer),
+        log,
+        cycles: opts.cycles,
+        status_period_ms: cfg.timings.servo_poll_ms,
+        out,
+        wall_time: true,
+        stop: Some(&STOP),
+        estop: None,
+        verbose: opts.verbose,
+    };
+    run_loop(
+        setup,
+        CameraSource::new(camera),
+        arm,
+        WallClock::new(),
+        |_| {},
+    )
 }
 
-/// A warning when the FTDI latency timer will make every servo round trip slow.
-#[must_use]
-pub fn latency_warning(dev: &SerialDevice) -> Option<String> {
-    let ms = dev.latency_timer_ms?;
-    let name = dev.dev.file_name()?.to_string_lossy();
-    (ms > 1).then(|| {
-        format!(
-            "{}: FTDI latency timer is {ms} ms, so each servo round trip takes ≈{ms} ms; set it to 1 with `echo 1 | sudo tee /sys/bus/usb-serial/devices/{name}/latency_timer`",
-            dev.dev.display()
-        )
+/// `hrc-station run`: the real station.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// V4L2 camera (default: camera.device of the config).
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Servo bus serial port (default: bus.path of the config; "auto" finds the U2D2).
+    #[arg(long)]
+    bus: Option<PathBuf>,
+    /// Station configuration.
+    #[arg(long, default_value = "station.toml")]
+    config: PathBuf,
+    /// Inspection log to append to.
+    #[arg(long, default_value = "inspection.jsonl")]
+    log: PathBuf,
+    /// Stop after this many cycles (default: until Ctrl-C).
+    #[arg(long)]
+    cycles: Option<u32>,
+    /// Print every planner event and every change of reading.
+    #[arg(long, short)]
+    verbose: bool,
+}
+
+/// Runs `hrc-station run` and prints each cycle and the summary.
+///
+/// # Errors
+/// Start-up and camera failures, with what to check.
+pub fn cli_run(args: RunArgs) -> anyhow::Result<std::process::ExitCode> {
+    let config = StationConfig::load(&args.config)?;
+    let opts = RunOptions {
+        config,
+        camera: args.camera,
+        bus: args.bus,
+        log: args.log,
+        cycles: args.cycles,
+        verbose: args.verbose,
+    };
+    let mut stdout = std::io::stdout();
+    let summary = run_station(&opts, &mut stdout)?;
+    println!("{summary}");
+    Ok(if summary.fault.is_none() {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::FAILURE
     })
 }
 
@@ -208,82 +1244,148 @@ mod tests {
         assert_eq!(c.now(), Millis(250));
         c.sleep_until(Millis(200));
         assert_eq!(c.now(), Millis(250));
+        // Clones share the time (the simulated bus reads the loop's clock).
+        let other = c.clone();
+        c.sleep_until(Millis(400));
+        assert_eq!(other.now(), Millis(400));
     }
 
-    /// Builds a fake sysfs: `class/tty/<name>/device` linking into a USB device tree.
-    fn fake_sysfs(tag: &str, devs: &[(&str, &str, &str, Option<&str>)]) -> PathBuf {
-        let root = std::env::temp_dir().join(format!("hrc-sysfs-{}-{tag}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&root);
-        for (i, (name, vid, pid, latency)) in devs.iter().enumerate() {
-            let usb = root.join(format!("devices/pci0/usb1/1-{i}"));
-            let tty = usb.join(format!("1-{i}:1.0/{name}"));
-            std::fs::create_dir_all(&tty).unwrap();
-            std::fs::write(usb.join("idVendor"), format!("{vid}\n")).unwrap();
-            std::fs::write(usb.join("idProduct"), format!("{pid}\n")).unwrap();
-            if let Some(l) = latency {
-                std::fs::write(tty.join("latency_timer"), format!("{l}\n")).unwrap();
-            }
-            let class = root.join("class/tty").join(name);
-            std::fs::create_dir_all(&class).unwrap();
-            std::os::unix::fs::symlink(&tty, class.join("device")).unwrap();
+    use crate::sim::{FaultSwitches, SimTimePort};
+    use hrc_core::arm::JointAngles;
+    use hrc_core::servo::sim::{SimBus, SimConfig};
+
+    fn arm(ids: &[u8]) -> Result<(DriverArm<SimTimePort>, SimClock, FaultSwitches), StationError> {
+        let clock = SimClock::new(Millis(0));
+        let switches = FaultSwitches::default();
+        let port = SimTimePort::new(
+            SimBus::new_at(SimConfig::with_ids(ids), Millis(0)),
+            clock.clone(),
+            switches.clone(),
+        );
+        let (arm, _) = DriverArm::connect(
+            Driver::new(port),
+            ArmIds::default(),
+            ArmLimits::default(),
+            DriveProfile::TimeBased,
+        )?;
+        Ok((arm, clock, switches))
+    }
+
+    fn bus(a: &mut DriverArm<SimTimePort>) -> &SimBus {
+        a.driver_mut().port().bus()
+    }
+
+    #[test]
+    fn connect_sets_the_modes_the_planner_assumes() {
+        let (mut a, _, _) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        for id in 11..=14 {
+            let s = bus(&mut a).servo(id).unwrap();
+            assert_eq!(s.get(&xm430::OPERATING_MODE), 3);
+            assert_eq!(s.get(&xm430::DRIVE_MODE), 4);
+            assert_eq!(s.get(&xm430::RETURN_DELAY_TIME), 0);
         }
-        std::fs::create_dir_all(root.join("class/tty/tty0")).unwrap();
-        root
+        let g = bus(&mut a).servo(15).unwrap();
+        assert_eq!(g.get(&xm430::OPERATING_MODE), 5);
+        assert_eq!(g.get(&xm430::GOAL_CURRENT), 200);
     }
 
     #[test]
-    fn finds_the_u2d2_among_serial_devices() {
-        let root = fake_sysfs(
-            "one",
-            &[
-                ("ttyUSB0", "10c4", "ea60", None),
-                ("ttyUSB1", "0403", "6014", Some("16")),
-            ],
-        );
-        let d = find_u2d2(&root).unwrap();
-        assert_eq!(d.dev, PathBuf::from("/dev/ttyUSB1"));
-        assert_eq!(d.latency_timer_ms, Some(16));
-        let w = latency_warning(&d).unwrap();
-        assert!(
-            w.contains("/sys/bus/usb-serial/devices/ttyUSB1/latency_timer"),
-            "{w}"
-        );
-        std::fs::remove_dir_all(&root).unwrap();
+    fn connect_names_missing_servos() {
+        let err = arm(&[11, 12, 14]).err().unwrap().to_string();
+        assert!(err.contains("13 (") && err.contains("15 ("), "{err}");
+        let err = arm(&[]).err().unwrap().to_string();
+        assert!(err.contains("no servo answered"), "{err}");
     }
 
     #[test]
-    fn none_or_two_u2d2s_are_errors_that_list_what_is_there() {
-        let root = fake_sysfs("none", &[("ttyACM0", "2341", "0043", None)]);
-        let err = find_u2d2(&root).unwrap_err();
-        assert!(err.to_string().contains("/dev/ttyACM0 2341:0043"), "{err}");
-        std::fs::remove_dir_all(&root).unwrap();
-
-        let root = fake_sysfs(
-            "two",
-            &[
-                ("ttyUSB0", "0403", "6014", Some("1")),
-                ("ttyUSB1", "0403", "6014", Some("1")),
-            ],
+    fn commands_write_the_right_items() {
+        let (mut a, mut clock, _) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        a.execute(&ArmCommand::TorqueOn).ok().unwrap();
+        assert!(bus(&mut a).servos().iter().all(|s| s.torque_enabled()));
+        let goal = JointAngles([0.2, -0.5, 0.4, 0.1]);
+        a.execute(&ArmCommand::MoveJoints {
+            goal,
+            profile_velocity: [1000, 1100, 1200, 1300],
+            profile_acceleration: [200, 210, 220, 230],
+            duration_ms: 1300,
+        })
+        .ok()
+        .unwrap();
+        for (i, id) in (11..=14).enumerate() {
+            let s = bus(&mut a).servo(id).unwrap();
+            assert_eq!(s.get(&xm430::GOAL_POSITION), goal.to_ticks()[i]);
+            assert_eq!(s.get(&xm430::PROFILE_VELOCITY), 1000 + 100 * i as i32);
+            assert_eq!(s.get(&xm430::PROFILE_ACCELERATION), 200 + 10 * i as i32);
+        }
+        a.execute(&ArmCommand::Gripper {
+            opening_mm: 60.0,
+            ticks: 2559,
+        })
+        .ok()
+        .unwrap();
+        assert_eq!(
+            bus(&mut a).servo(15).unwrap().get(&xm430::GOAL_POSITION),
+            2559
         );
-        assert!(matches!(
-            find_u2d2(&root),
-            Err(FindBusError::Ambiguous { found }) if found.len() == 2
-        ));
-        std::fs::remove_dir_all(&root).unwrap();
-
-        assert!(matches!(
-            find_u2d2(Path::new("/nonexistent")),
-            Err(FindBusError::NotFound { seen }) if seen.is_empty()
-        ));
+        // Half way through the move, hold: every goal becomes the present position.
+        clock.sleep_until(Millis(650));
+        let mid = a.status().ok().unwrap();
+        assert!(mid.moving);
+        a.execute(&ArmCommand::HoldPosition).ok().unwrap();
+        for (i, id) in (11..=14).enumerate() {
+            let s = bus(&mut a).servo(id).unwrap();
+            assert_eq!(
+                s.get(&xm430::GOAL_POSITION),
+                s.get(&xm430::PRESENT_POSITION)
+            );
+            assert_ne!(
+                s.get(&xm430::GOAL_POSITION),
+                goal.to_ticks()[i],
+                "stopped short"
+            );
+            assert!(s.torque_enabled(), "torque kept");
+        }
     }
 
     #[test]
-    fn a_one_ms_latency_timer_needs_no_warning() {
-        let d = SerialDevice {
-            dev: PathBuf::from("/dev/ttyUSB0"),
-            usb_id: U2D2_USB_ID,
-            latency_timer_ms: Some(1),
+    fn a_goal_outside_the_limits_is_refused_before_it_reaches_the_bus() {
+        let (mut a, _, _) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        let before = bus(&mut a).stats().instructions;
+        let r = a.execute(&ArmCommand::MoveJoints {
+            goal: JointAngles([0.0, 2.5, 0.0, 0.0]),
+            profile_velocity: [1000; 4],
+            profile_acceleration: [200; 4],
+            duration_ms: 1000,
+        });
+        assert!(matches!(r, Err(LinkError::Refused(ref m)) if m.contains("joint 2")));
+        assert_eq!(bus(&mut a).stats().instructions, before);
+        let r = a.execute(&ArmCommand::MoveJoints {
+            goal: JointAngles([f32::NAN, 0.0, 0.0, 0.0]),
+            profile_velocity: [1000; 4],
+            profile_acceleration: [200; 4],
+            duration_ms: 1000,
+        });
+        assert!(matches!(r, Err(LinkError::Refused(_))));
+    }
+
+    #[test]
+    fn status_reads_positions_motion_and_alerts() {
+        let (mut a, _, switches) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        let s = a.status().ok().unwrap();
+        assert_eq!(s.present_ticks, [2048; 4]);
+        assert_eq!(s.gripper_ticks, 2048);
+        assert!(!s.moving && !s.has_alert());
+        switches.alert.set(Some(12));
+        // The alert is injected at the next write; the status after it reports it.
+        let _ = a.status();
+        let after = match a.status() {
+            Ok(s) => s,
+            Err(LinkError::Refused(_)) => a.last_status(),
+            Err(LinkError::Lost(e)) => panic!("{e}"),
         };
-        assert_eq!(latency_warning(&d), None);
+        assert!(after.has_alert(), "{after:?}");
+        assert_eq!(after.hardware_error[1], 0x20);
+        switches.disconnected.set(true);
+        assert!(matches!(a.status(), Err(LinkError::Lost(_))));
     }
 }

@@ -3,6 +3,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
+use hrc_core::arm::ToolPose;
 use hrc_core::pose::Pose;
 use hrc_station::inspection_log::{
     read_log, Confidence, InspectionLog, InspectionRecord, LogError, PhaseTimes,
@@ -23,7 +24,12 @@ fn record(cycle: u64) -> InspectionRecord {
         cycle,
         rank,
         material,
-        place: rank.label().to_owned(),
+        place: ToolPose {
+            x_mm: cycle as f32,
+            y_mm: -100.0,
+            z_mm: 30.0,
+            pitch_deg: 90.0,
+        },
         phase_ms: PhaseTimes::default(),
         confidence: Confidence {
             rank: 0.9,

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use hrc_core::arm::ToolPose;
 use hrc_core::pose::Pose;
 use hrc_station::inspection_log::{
     read_log, Confidence, InspectionLog, InspectionRecord, PhaseTimes,
@@ -22,14 +23,17 @@ fn record(cycle: u64) -> InspectionRecord {
         cycle,
         rank: Pose::RC,
         material: Pose::M5,
-        // A long-ish line so that a kill lands inside a write now and then.
-        place: format!("RC-{}", "x".repeat((cycle % 300) as usize)),
+        place: ToolPose {
+            x_mm: (cycle % 300) as f32,
+            y_mm: -(cycle as f32),
+            z_mm: 30.0,
+            pitch_deg: 90.0,
+        },
         phase_ms: PhaseTimes {
             pick: cycle,
             present: cycle * 2,
             rank: cycle * 3,
             material: cycle * 4,
-            place: cycle * 5,
         },
         confidence: Confidence {
             rank: 0.5,
