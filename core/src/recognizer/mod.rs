@@ -28,7 +28,7 @@ pub use observation::{Candidate, Hand, MaskStats, NoPose, Observation, Segment, 
 
 use crate::image::components::{Components, Connectivity};
 use crate::image::skin::{white_balance_gains, ycbcr, ChromaGaussian, ChromaMoments, SkinTable};
-use crate::image::{ImageView, Plane};
+use crate::image::{ImageView, PixelFormat, Plane};
 use hand::HandScratch;
 
 /// The recogniser with its scratch buffers. Create one per camera and reuse it.
@@ -164,42 +164,78 @@ impl Recognizer {
         let off = if s >= 2 { s / 2 - 1 } else { 0 };
         let taps = if s >= 2 { 2 } else { 1 };
         self.ycc.reset(ww, wh, [0; 3]);
-        let (mut hr, mut hg, mut hb) = ([0u32; 256], [0u32; 256], [0u32; 256]);
+        let (hr, hg, hb) = ([0u32; 256], [0u32; 256], [0u32; 256]);
         // First pass: store averaged RGB in the ycc plane temporarily, build histograms.
-        for y in 0..wh {
-            for x in 0..ww {
-                let (fx, fy) = (x as u32 * s + off, y as u32 * s + off);
-                let mut acc = [0u32; 3];
-                for dy in 0..taps {
-                    for dx in 0..taps {
-                        let p = frame.rgb((fx + dx).min(w - 1), (fy + dy).min(h - 1));
-                        acc[0] += u32::from(p[0]);
-                        acc[1] += u32::from(p[1]);
-                        acc[2] += u32::from(p[2]);
+        // One specialised loop per pixel format keeps the format match out of the pixel loop.
+        let geometry = Reduce {
+            s,
+            off,
+            taps,
+            w,
+            h,
+            ww,
+            wh,
+        };
+        let hist = &mut [hr, hg, hb];
+        match frame.format() {
+            PixelFormat::Rgb8 => reduce(frame, geometry, &mut self.ycc, hist, |r, x| {
+                px3(r, x * 3, [0, 1, 2])
+            }),
+            PixelFormat::Rgba8 => reduce(frame, geometry, &mut self.ycc, hist, |r, x| {
+                px3(r, x * 4, [0, 1, 2])
+            }),
+            PixelFormat::Bgra8 => reduce(frame, geometry, &mut self.ycc, hist, |r, x| {
+                px3(r, x * 4, [2, 1, 0])
+            }),
+            _ => {}
+        }
+        // YUYV (and any later format) goes through the checked per-pixel path.
+        if !matches!(
+            frame.format(),
+            PixelFormat::Rgb8 | PixelFormat::Rgba8 | PixelFormat::Bgra8
+        ) {
+            *hist = [[0u32; 256]; 3];
+            for y in 0..wh {
+                for x in 0..ww {
+                    let (fx, fy) = (x as u32 * s + off, y as u32 * s + off);
+                    let mut acc = [0u32; 3];
+                    for dy in 0..taps {
+                        for dx in 0..taps {
+                            let p = frame.rgb((fx + dx).min(w - 1), (fy + dy).min(h - 1));
+                            for c in 0..3 {
+                                acc[c] += u32::from(p[c]);
+                            }
+                        }
                     }
+                    let n = taps * taps;
+                    let rgb = acc.map(|a| (a / n) as u8);
+                    for c in 0..3 {
+                        hist[c][usize::from(rgb[c])] += 1;
+                    }
+                    self.ycc.data[y * ww + x] = rgb;
                 }
-                let n = taps * taps;
-                let rgb = [(acc[0] / n) as u8, (acc[1] / n) as u8, (acc[2] / n) as u8];
-                hr[usize::from(rgb[0])] += 1;
-                hg[usize::from(rgb[1])] += 1;
-                hb[usize::from(rgb[2])] += 1;
-                self.ycc.data[y * ww + x] = rgb;
             }
         }
+        let [hr, hg, hb] = *hist;
         let gains = if c.white_balance {
             white_balance_gains(&hr, &hg, &hb, c.wb_top_fraction, c.wb_max_gain)
         } else {
             [1.0; 3]
         };
-        // Gains as 8.8 fixed point so the per-pixel work is integer.
+        // Gains as 8.8 fixed point, applied through one lookup table per channel.
         let g = gains.map(|v| (v * 256.0) as u32);
+        let mut lut = [[0u8; 256]; 3];
+        for (c, table) in lut.iter_mut().enumerate() {
+            for (v, out) in table.iter_mut().enumerate() {
+                *out = ((v as u32 * g[c]) >> 8).min(255) as u8;
+            }
+        }
         for p in self.ycc.data.iter_mut() {
-            let rgb = [
-                ((u32::from(p[0]) * g[0]) >> 8).min(255) as u8,
-                ((u32::from(p[1]) * g[1]) >> 8).min(255) as u8,
-                ((u32::from(p[2]) * g[2]) >> 8).min(255) as u8,
-            ];
-            *p = ycbcr(rgb);
+            *p = ycbcr([
+                lut[0][usize::from(p[0])],
+                lut[1][usize::from(p[1])],
+                lut[2][usize::from(p[2])],
+            ]);
         }
         gains
     }
@@ -360,6 +396,62 @@ impl Recognizer {
     }
 }
 
+/// Where the working pixels come from in the frame.
+#[derive(Clone, Copy)]
+struct Reduce {
+    s: u32,
+    off: u32,
+    taps: u32,
+    w: u32,
+    h: u32,
+    ww: usize,
+    wh: usize,
+}
+
+/// The pixel at byte `i` of a row, channels picked by `order`; black past the row's end.
+#[inline(always)]
+fn px3(row: &[u8], i: usize, order: [usize; 3]) -> [u8; 3] {
+    match row.get(i..i + 3) {
+        Some(p) => [p[order[0]], p[order[1]], p[order[2]]],
+        None => [0; 3],
+    }
+}
+
+/// Averages the `taps × taps` block at offset `off` of every `s × s` cell into `out`,
+/// counting channel histograms. `pixel(row, x)` reads pixel `x` of a frame row.
+#[inline(always)]
+fn reduce(
+    frame: &ImageView<'_>,
+    g: Reduce,
+    out: &mut Plane<[u8; 3]>,
+    hist: &mut [[u32; 256]; 3],
+    pixel: impl Fn(&[u8], usize) -> [u8; 3],
+) {
+    let n = g.taps * g.taps;
+    for y in 0..g.wh {
+        let fy = y as u32 * g.s + g.off;
+        let rows = [frame.row(fy.min(g.h - 1)), frame.row((fy + 1).min(g.h - 1))];
+        let dst = &mut out.data[y * g.ww..(y + 1) * g.ww];
+        for (x, d) in dst.iter_mut().enumerate() {
+            let fx = x as u32 * g.s + g.off;
+            let mut acc = [0u32; 3];
+            for row in rows.iter().take(g.taps as usize) {
+                for dx in 0..g.taps {
+                    let p = pixel(row, (fx + dx).min(g.w - 1) as usize);
+                    acc[0] += u32::from(p[0]);
+                    acc[1] += u32::from(p[1]);
+                    acc[2] += u32::from(p[2]);
+                }
+            }
+            let rgb = [(acc[0] / n) as u8, (acc[1] / n) as u8, (acc[2] / n) as u8];
+            hist[0][usize::from(rgb[0])] += 1;
+            hist[1][usize::from(rgb[1])] += 1;
+            hist[2][usize::from(rgb[2])] += 1;
+            *d = rgb;
+        }
+    }
+}
+
 /// `dst` = pixels of `src` with at least `need` set pixels in their 3×3 neighbourhood
 /// (outside counts as unset). Returns the number of set pixels. Separable: vertical
 /// 3-sums per column, then a horizontal sliding sum.
@@ -379,13 +471,21 @@ fn majority_filter(
     vsum.resize(w, 0);
     let mut n = 0;
     for y in 0..h {
-        for (x, v) in vsum.iter_mut().enumerate() {
-            let at = |yy: usize| src.data.get(yy * w + x).copied().unwrap_or(0);
-            *v = at(y) + if y > 0 { at(y - 1) } else { 0 } + if y + 1 < h { at(y + 1) } else { 0 };
+        let cur = &src.data[y * w..(y + 1) * w];
+        vsum.copy_from_slice(cur);
+        if y > 0 {
+            for (v, &a) in vsum.iter_mut().zip(&src.data[(y - 1) * w..y * w]) {
+                *v += a;
+            }
+        }
+        if y + 1 < h {
+            for (v, &b) in vsum.iter_mut().zip(&src.data[(y + 1) * w..(y + 2) * w]) {
+                *v += b;
+            }
         }
         let row = &mut dst.data[y * w..(y + 1) * w];
         for x in 0..w {
-            if src.data[y * w + x] == 0 {
+            if cur[x] == 0 {
                 continue;
             }
             let s = vsum[x]
