@@ -128,6 +128,13 @@ pub struct RecognizerConfig {
     pub thumb_min_angle_deg: f32,
     /// … and is separated from its neighbour by at least this angle (degrees).
     pub thumb_min_gap_deg: f32,
+    /// … and leaves the palm circle no higher than this along the axis, × the palm radius
+    /// (fingers leave it near the top; the thumb beside the palm centre).
+    pub thumb_max_base_ratio: f32,
+    /// A lone segment is a thumbs-up when it is at most this long (× palm radius) …
+    pub single_thumb_max_length_ratio: f32,
+    /// … and leans at least this far from the axis (degrees).
+    pub single_thumb_min_angle_deg: f32,
     /// The decision table's θmax thresholds.
     pub decision: DecisionThresholds,
 }
@@ -163,6 +170,9 @@ impl Default for RecognizerConfig {
             forearm_min_width_ratio: 0.95,
             thumb_min_angle_deg: 40.0,
             thumb_min_gap_deg: 28.0,
+            thumb_max_base_ratio: 0.75,
+            single_thumb_max_length_ratio: 1.2,
+            single_thumb_min_angle_deg: 18.0,
             decision: DecisionThresholds::default(),
         }
     }

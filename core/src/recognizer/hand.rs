@@ -345,11 +345,22 @@ pub(crate) fn analyse(
         ];
         let mut best: Option<(usize, f32)> = None;
         for &(i, g) in ends.iter().take(if n == 1 { 1 } else { 2 }) {
-            let a = hand.segments[i].angle_deg.abs();
+            let seg = &hand.segments[i];
+            let a = seg.angle_deg.abs();
+            // The thumb leaves the palm low, beside the palm centre; fingers leave above it.
+            let base = ((seg.base[0] - cx) * axis.0 + (seg.base[1] - cy) * axis.1) / r;
+            let low = base <= cfg.thumb_max_base_ratio;
             let lateral = a >= cfg.thumb_min_angle_deg;
             let separated = n == 1 || g >= cfg.thumb_min_gap_deg;
-            let score = (a - cfg.thumb_min_angle_deg) + (g - cfg.thumb_min_gap_deg);
-            if ((lateral && separated) || n == 5) && best.is_none_or(|(_, s)| score > s) {
+            // A thumbs-up has its thumb on top of the fist: short and leaning, unlike a
+            // raised index, which is long and nearly along the axis.
+            let thumbs_up = n == 1
+                && seg.length <= cfg.single_thumb_max_length_ratio * r
+                && a >= cfg.single_thumb_min_angle_deg;
+            let score = (a - cfg.thumb_min_angle_deg) + (g - cfg.thumb_min_gap_deg)
+                + 40.0 * (cfg.thumb_max_base_ratio - base);
+            let thumb = (lateral && separated && low) || thumbs_up || n == 5;
+            if thumb && best.is_none_or(|(_, s)| score > s) {
                 best = Some((i, score));
             }
         }
