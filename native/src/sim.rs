@@ -414,12 +414,16 @@ impl Operator {
         if read == target || self.shown(now) == Shown::NoHand {
             return;
         }
-        // Already pulling the hand away?
-        if self
-            .timeline
-            .iter()
-            .any(|s| s.until > now && s.shown == Shown::NoHand)
-        {
+        // Already pulling the hand away, within a reaction time? (A later planned pause
+        // does not count: the misread would be accepted before it comes.)
+        let mut upcoming = self.timeline.iter().filter(|s| s.until > now);
+        let (current, next) = (upcoming.next(), upcoming.next());
+        let pulling_away = match (current, next) {
+            (Some(c), _) if c.shown == Shown::NoHand => true,
+            (Some(c), Some(n)) => c.until <= now.plus(REACTION_MS) && n.shown == Shown::NoHand,
+            _ => false,
+        };
+        if pulling_away {
             return;
         }
         self.count_correction();

@@ -107,10 +107,11 @@ fn twenty_cycles_file_exactly_what_was_meant() {
             "{p:?} never meant"
         );
     }
-    assert!(
-        report.summary.cycles.iter().any(|c| c.filed.is_some()),
-        "nothing was filed"
-    );
+    // …and every rank and every material was filed at least once (the recogniser reads
+    // every pose of the synthetic operator well enough; misreads are corrected on screen).
+    let s = &report.summary;
+    assert_eq!(s.per_rank().len(), 5, "{s}");
+    assert_eq!(s.per_material().len(), 9, "{s}");
     // Each cycle printed a line.
     assert_eq!(out.lines().filter(|l| l.starts_with("cycle ")).count(), 20);
     std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
@@ -141,21 +142,5 @@ fn a_second_run_appends_to_the_log() {
     let (second, _) = run(2, 3, &log);
     let n = first.summary.logged + second.summary.logged;
     assert_eq!(read_log(&log).unwrap().records.len(), n as usize);
-    std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
-}
-
-/// The requirement that 20 cycles *file* every rank and every material needs the recogniser
-/// to read every pose of the synthetic operator; today it cannot read some (RA and RD on
-/// clean synthetic frames, see core/tests/recognizer_synth.rs), so those cycles end
-/// unresolved (safely). Run with `--ignored` to check.
-#[test]
-#[ignore = "needs recogniser accuracy on synthetic frames for all 14 poses"]
-fn twenty_cycles_file_every_rank_and_material() {
-    let log = temp_log("coverage");
-    let (report, _) = run(20, 1, &log);
-    check_integrity(&report, 20, &log);
-    let s = &report.summary;
-    assert_eq!(s.per_rank().len(), 5, "{s}");
-    assert_eq!(s.per_material().len(), 9, "{s}");
     std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
 }

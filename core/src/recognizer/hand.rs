@@ -357,7 +357,8 @@ pub(crate) fn analyse(
             let thumbs_up = n == 1
                 && seg.length <= cfg.single_thumb_max_length_ratio * r
                 && a >= cfg.single_thumb_min_angle_deg;
-            let score = (a - cfg.thumb_min_angle_deg) + (g - cfg.thumb_min_gap_deg)
+            let score = (a - cfg.thumb_min_angle_deg)
+                + (g - cfg.thumb_min_gap_deg)
                 + 40.0 * (cfg.thumb_max_base_ratio - base);
             let thumb = (lateral && separated && low) || thumbs_up || n == 5;
             if thumb && best.is_none_or(|(_, s)| score > s) {
