@@ -1,1 +1,24 @@
 //! Browser bindings of hrc-core (see issue "Operator training page").
+//!
+//! One module, two faces over the same [`session`] code:
+//! * a plain C ABI ([`abi`]: `hrc_alloc`, `hrc_free`, `hrc_process`, `hrc_protocol_step`,
+//!   `hrc_output_ptr`) that exchanges JSON through the module's memory and never calls into
+//!   JavaScript, so wasmtime can run the very `.wasm` file the browser loads in the parity
+//!   tests (its wasm-bindgen imports defined as traps);
+//! * on wasm32, a wasm-bindgen API (`WasmRecognizer`, `WasmProtocol`, `poses_json`) for the
+//!   training page, with `console_error_panic_hook` installed so any bug is visible.
+//!
+//! Built natively, the crate is an rlib whose [`session`] types the parity tests use to
+//! build the same JSON with the native core.
+
+pub mod abi;
+#[cfg(target_arch = "wasm32")]
+mod bindgen;
+pub mod session;
+
+#[cfg(target_arch = "wasm32")]
+pub use bindgen::{poses_json, WasmProtocol, WasmRecognizer};
+pub use session::{
+    format_from_code, protocol_step, reading_of, CallError, ErrorBody, ErrorReport, ProtocolInput,
+    ProtocolOutput, Session, FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
+};

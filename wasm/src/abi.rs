@@ -1,0 +1,163 @@
+//! The plain C ABI over one module-wide [`Session`]: what wasmtime calls in the parity tests,
+//! on the very `.wasm` file the browser loads. It never calls into JavaScript.
+//!
+//! Protocol: `hrc_alloc` a buffer, write the input into it, call `hrc_process` or
+//! `hrc_protocol_step` (both return the output's length), read that many bytes at
+//! `hrc_output_ptr()`, `hrc_free` the input. The output stays valid until the next call.
+//! Bad input gives a JSON `{"error": {"kind", "message"}}` object, never a trap.
+
+use crate::session::{CallError, Session};
+use std::alloc::Layout;
+use std::cell::RefCell;
+
+thread_local! {
+    // wasm32-unknown-unknown is single-threaded: this is the module's one session.
+    static SESSION: RefCell<Session> = RefCell::new(Session::default());
+}
+
+fn layout(len: u32) -> Option<Layout> {
+    Layout::from_size_align(usize::try_from(len).ok()?, 1).ok()
+}
+
+/// Allocates `len` bytes in the module's memory for an input; null if that is impossible.
+/// A zero length gives a non-null pointer that must not be read.
+#[no_mangle]
+pub extern "C" fn hrc_alloc(len: u32) -> *mut u8 {
+    match layout(len) {
+        Some(_) if len == 0 => std::ptr::NonNull::<u8>::dangling().as_ptr(),
+        // SAFETY: the layout has a non-zero size.
+        Some(l) => unsafe { std::alloc::alloc(l) },
+        None => std::ptr::null_mut(),
+    }
+}
+
+/// Frees a buffer from [`hrc_alloc`].
+///
+/// # Safety
+/// `ptr` must come from `hrc_alloc(len)` with this same `len` and not be freed already
+/// (null or a zero length is ignored).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_free(ptr: *mut u8, len: u32) {
+    if ptr.is_null() || len == 0 {
+        return;
+    }
+    if let Some(l) = layout(len) {
+        // SAFETY: per the contract, `ptr` was allocated with exactly this layout.
+        unsafe { std::alloc::dealloc(ptr, l) }
+    }
+}
+
+/// Makes the input slice; `None` for a null pointer with a non-zero length.
+///
+/// # Safety
+/// A non-null `ptr` must be valid for reads of `len` bytes for the returned lifetime.
+unsafe fn input<'a>(ptr: *const u8, len: u32) -> Result<&'a [u8], CallError> {
+    if len == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(CallError::NullInput { len });
+    }
+    let n = usize::try_from(len).map_err(|_| CallError::NullInput { len })?;
+    // SAFETY: non-null and, per the caller's contract, valid for `n` bytes.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+}
+
+fn with_session(f: impl FnOnce(&mut Session) -> usize) -> u32 {
+    let n = SESSION.with(|s| match s.try_borrow_mut() {
+        Ok(mut s) => f(&mut s),
+        // Unreachable from a single-threaded host that does not re-enter; still no panic.
+        Err(_) => 0,
+    });
+    u32::try_from(n).unwrap_or(u32::MAX)
+}
+
+/// Runs the recogniser on a packed frame (`format`: 0 RGB, 1 RGBA, 2 BGRA, 3 YUYV) held at
+/// `ptr`; the output is the observation's JSON. Returns the output's length.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_process(
+    ptr: *const u8,
+    len: u32,
+    width: u32,
+    height: u32,
+    format: u32,
+) -> u32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    with_session(|s| match data {
+        Ok(d) => s.process(d, width, height, format),
+        Err(e) => s.fail(&e),
+    })
+}
+
+/// Applies one JSON protocol input (see [`crate::ProtocolInput`]) held at `ptr`; the
+/// output is the [`crate::ProtocolOutput`] JSON. Returns the output's length.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_protocol_step(ptr: *const u8, len: u32) -> u32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    with_session(|s| match data {
+        Ok(d) => s.protocol_step(d),
+        Err(e) => s.fail(&e),
+    })
+}
+
+/// Where the output of the last call starts (its length was that call's return value).
+#[no_mangle]
+pub extern "C" fn hrc_output_ptr() -> *const u8 {
+    SESSION.with(|s| match s.try_borrow() {
+        Ok(s) => s.output().as_ptr(),
+        Err(_) => std::ptr::null(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn output(n: u32) -> String {
+        // SAFETY: the output buffer holds `n` bytes until the next call.
+        let b = unsafe { std::slice::from_raw_parts(hrc_output_ptr(), n as usize) };
+        String::from_utf8(b.to_vec()).unwrap()
+    }
+
+    #[test]
+    fn alloc_process_free() {
+        let (w, h) = (32u32, 24u32);
+        let len = w * h * 4;
+        let p = hrc_alloc(len);
+        assert!(!p.is_null());
+        // SAFETY: `p` holds `len` bytes.
+        unsafe { std::ptr::write_bytes(p, 40, len as usize) };
+        // SAFETY: as above.
+        let n = unsafe { hrc_process(p, len, w, h, 1) };
+        let s = output(n);
+        assert!(s.starts_with("{\"width\":32,\"height\":24"), "{s}");
+        // Truncated: one byte short.
+        // SAFETY: as above; `len - 1` bytes are readable.
+        let n = unsafe { hrc_process(p, len - 1, w, h, 1) };
+        assert!(output(n).contains("\"bad_frame\""));
+        // SAFETY: allocated above with this length.
+        unsafe { hrc_free(p, len) };
+    }
+
+    #[test]
+    fn null_and_empty_inputs_are_errors() {
+        // SAFETY: a null pointer is allowed by the contract.
+        let n = unsafe { hrc_process(std::ptr::null(), 12, 2, 2, 0) };
+        assert!(output(n).contains("\"null_input\""));
+        // SAFETY: as above.
+        let n = unsafe { hrc_protocol_step(std::ptr::null(), 0) };
+        assert!(output(n).contains("\"bad_json\""));
+        let p = hrc_alloc(0);
+        assert!(!p.is_null());
+        // SAFETY: zero length is ignored.
+        unsafe { hrc_free(p, 0) };
+    }
+}
