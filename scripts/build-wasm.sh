@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Builds the training page's module into www/pkg/ (hrc_wasm.js + hrc_wasm_bg.wasm):
+# cargo for wasm32-unknown-unknown, then wasm-bindgen --target web with a CLI of exactly the
+# version of the wasm-bindgen crate in Cargo.lock (the two must match, or the glue breaks).
+# The parity tests (tests/tests/parity.rs) load www/pkg/hrc_wasm_bg.wasm when it is current.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if ! rustc --print target-libdir --target wasm32-unknown-unknown >/dev/null 2>&1 \
+    || [ ! -d "$(rustc --print target-libdir --target wasm32-unknown-unknown)" ]; then
+    echo "build-wasm: adding the wasm32-unknown-unknown Rust target"
+    rustup target add wasm32-unknown-unknown
+fi
+
+want=$(awk '$0 == "name = \"wasm-bindgen\"" { getline; gsub(/^version = "|"$/, ""); print; exit }' Cargo.lock)
+if [ -z "$want" ]; then
+    echo "build-wasm: no wasm-bindgen in Cargo.lock; run 'cargo generate-lockfile' first" >&2
+    exit 1
+fi
+have=$(wasm-bindgen --version 2>/dev/null | awk '{ print $2 }' || true)
+if [ "$have" != "$want" ]; then
+    echo "build-wasm: installing wasm-bindgen-cli $want (found: ${have:-none}); this takes minutes"
+    nice -n 19 cargo install wasm-bindgen-cli --version "$want"
+fi
+
+target_dir="${CARGO_TARGET_DIR:-target}"
+nice -n 19 cargo build -p hrc-wasm --release --target wasm32-unknown-unknown
+wasm-bindgen --target web --out-dir www/pkg \
+    "$target_dir/wasm32-unknown-unknown/release/hrc_wasm.wasm"
+ls -l www/pkg/hrc_wasm_bg.wasm www/pkg/hrc_wasm.js
