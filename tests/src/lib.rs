@@ -1,1 +1,226 @@
-//! Cross-crate test helpers.
+//! Cross-crate test helpers: finding (or building) the browser's wasm module, and driving
+//! its C ABI under wasmtime with the bindgen imports defined as traps, so a call into
+//! JavaScript on the parity path fails loudly instead of diverging.
+
+use anyhow::{anyhow, bail, Context, Result};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use wasmtime::{Engine, Instance, Linker, Memory, Module, Store, TypedFunc};
+
+/// The workspace root (the parent of this crate).
+#[must_use]
+pub fn workspace_root() -> PathBuf {
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    here.parent()
+        .map_or_else(|| here.to_path_buf(), Path::to_path_buf)
+}
+
+/// The cargo target directory the workspace builds into.
+#[must_use]
+pub fn target_dir() -> PathBuf {
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(d) => {
+            let d = PathBuf::from(d);
+            if d.is_absolute() {
+                d
+            } else {
+                workspace_root().join(d)
+            }
+        }
+        None => workspace_root().join("target"),
+    }
+}
+
+/// The module the browser loads, written by `scripts/build-wasm.sh`.
+#[must_use]
+pub fn bindgen_module_path() -> PathBuf {
+    workspace_root().join("www/pkg/hrc_wasm_bg.wasm")
+}
+
+/// The module cargo writes for `-p hrc-wasm --release --target wasm32-unknown-unknown`.
+#[must_use]
+pub fn cargo_module_path() -> PathBuf {
+    target_dir().join("wasm32-unknown-unknown/release/hrc_wasm.wasm")
+}
+
+/// Whether the Rust standard library for wasm32-unknown-unknown is installed.
+#[must_use]
+pub fn wasm32_target_installed() -> bool {
+    let rustc = std::env::var_os("RUSTC").unwrap_or_else(|| "rustc".into());
+    let Ok(out) = Command::new(rustc).args(["--print", "sysroot"]).output() else {
+        return false;
+    };
+    let sysroot = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    Path::new(&sysroot)
+        .join("lib/rustlib/wasm32-unknown-unknown/lib")
+        .is_dir()
+}
+
+/// Which module a test run loaded, and why.
+#[derive(Debug, Clone)]
+pub struct ModuleChoice {
+    /// The file.
+    pub path: PathBuf,
+    /// A line for the test log.
+    pub note: String,
+}
+
+fn modified(p: &Path) -> Option<std::time::SystemTime> {
+    std::fs::metadata(p).and_then(|m| m.modified()).ok()
+}
+
+/// Builds `hrc-wasm` for wasm32 (a no-op when it is up to date) and picks the module to
+/// test: `www/pkg/hrc_wasm_bg.wasm` when it exists and is not older than cargo's build
+/// (so it holds the current code), else cargo's own output. `Ok(None)` when the wasm32
+/// target is not installed.
+pub fn locate_or_build_module() -> Result<Option<ModuleChoice>> {
+    if !wasm32_target_installed() {
+        return Ok(None);
+    }
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let status = Command::new(cargo)
+        .current_dir(workspace_root())
+        .args([
+            "build",
+            "-p",
+            "hrc-wasm",
+            "--release",
+            "--target",
+            "wasm32-unknown-unknown",
+        ])
+        .status()
+        .context("running cargo to build hrc-wasm for wasm32")?;
+    if !status.success() {
+        bail!("cargo build -p hrc-wasm --target wasm32-unknown-unknown failed: {status}");
+    }
+    let raw = cargo_module_path();
+    let pkg = bindgen_module_path();
+    let (raw_t, pkg_t) = (modified(&raw), modified(&pkg));
+    if raw_t.is_none() {
+        bail!("cargo reported success but {} is missing", raw.display());
+    }
+    Ok(Some(match pkg_t {
+        Some(p) if Some(p) >= raw_t => ModuleChoice {
+            note: format!("loading the browser's module {}", pkg.display()),
+            path: pkg,
+        },
+        Some(_) => ModuleChoice {
+            note: format!(
+                "{} is older than the current build (run scripts/build-wasm.sh); loading {}",
+                pkg.display(),
+                raw.display()
+            ),
+            path: raw,
+        },
+        None => ModuleChoice {
+            note: format!(
+                "{} is missing (run scripts/build-wasm.sh); loading {}",
+                pkg.display(),
+                raw.display()
+            ),
+            path: raw,
+        },
+    }))
+}
+
+/// One instance of the hrc-wasm module and its C ABI.
+pub struct WasmSession {
+    store: Store<()>,
+    memory: Memory,
+    alloc: TypedFunc<u32, u32>,
+    free: TypedFunc<(u32, u32), ()>,
+    process: TypedFunc<(u32, u32, u32, u32, u32), u32>,
+    step: TypedFunc<(u32, u32), u32>,
+    output_ptr: TypedFunc<(), u32>,
+}
+
+impl WasmSession {
+    /// Compiles and instantiates the module at `path`; every import is a trap.
+    pub fn load(path: &Path) -> Result<WasmSession> {
+        let engine = Engine::default();
+        let module = Module::from_file(&engine, path)
+            .map_err(anyhow::Error::from)
+            .with_context(|| format!("compiling {}", path.display()))?;
+        Self::instantiate(&engine, &module)
+    }
+
+    /// Instantiates an already compiled module (each instance has its own session).
+    pub fn instantiate(engine: &Engine, module: &Module) -> Result<WasmSession> {
+        let mut linker: Linker<()> = Linker::new(engine);
+        linker.define_unknown_imports_as_traps(module)?;
+        let mut store = Store::new(engine, ());
+        let instance: Instance = linker.instantiate(&mut store, module)?;
+        let memory = instance
+            .get_memory(&mut store, "memory")
+            .ok_or_else(|| anyhow!("the module exports no memory"))?;
+        Ok(WasmSession {
+            alloc: instance.get_typed_func(&mut store, "hrc_alloc")?,
+            free: instance.get_typed_func(&mut store, "hrc_free")?,
+            process: instance.get_typed_func(&mut store, "hrc_process")?,
+            step: instance.get_typed_func(&mut store, "hrc_protocol_step")?,
+            output_ptr: instance.get_typed_func(&mut store, "hrc_output_ptr")?,
+            memory,
+            store,
+        })
+    }
+
+    fn with_input(
+        &mut self,
+        bytes: &[u8],
+        call: impl FnOnce(&mut Self, u32, u32) -> Result<u32>,
+    ) -> Result<Vec<u8>> {
+        let len = u32::try_from(bytes.len()).context("input larger than 4 GiB")?;
+        let ptr = self.alloc.call(&mut self.store, len)?;
+        if ptr == 0 && len > 0 {
+            bail!("hrc_alloc({len}) returned null");
+        }
+        self.memory.write(&mut self.store, ptr as usize, bytes)?;
+        let n = call(self, ptr, len)?;
+        let out = self.output(n)?;
+        self.free.call(&mut self.store, (ptr, len))?;
+        Ok(out)
+    }
+
+    fn output(&mut self, n: u32) -> Result<Vec<u8>> {
+        let p = self.output_ptr.call(&mut self.store, ())?;
+        let mut out = vec![0u8; n as usize];
+        self.memory.read(&self.store, p as usize, &mut out)?;
+        Ok(out)
+    }
+
+    /// `hrc_process` on a packed frame: the JSON it returned.
+    pub fn process(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+        format: u32,
+    ) -> Result<Vec<u8>> {
+        self.with_input(data, |s, ptr, len| {
+            Ok(s.process
+                .call(&mut s.store, (ptr, len, width, height, format))?)
+        })
+    }
+
+    /// `hrc_process` with a pointer and length the host makes up (for bad-input tests).
+    pub fn process_raw(
+        &mut self,
+        ptr: u32,
+        len: u32,
+        width: u32,
+        height: u32,
+        format: u32,
+    ) -> Result<Vec<u8>> {
+        let n = self
+            .process
+            .call(&mut self.store, (ptr, len, width, height, format))?;
+        self.output(n)
+    }
+
+    /// `hrc_protocol_step` on one JSON input: the JSON it returned.
+    pub fn protocol_step(&mut self, input: &[u8]) -> Result<Vec<u8>> {
+        self.with_input(input, |s, ptr, len| {
+            Ok(s.step.call(&mut s.store, (ptr, len))?)
+        })
+    }
+}

@@ -1,0 +1,462 @@
+//! Native vs wasm parity: the browser's module, run under wasmtime through its C ABI, must
+//! return byte-identical JSON to the native core's `serde_json` output for the same frames
+//! and the same protocol trace.
+
+use hrc_core::image::ImageView;
+use hrc_core::pose::Pose;
+use hrc_core::protocol::{ProtocolConfig, Reading, TwoPose};
+use hrc_core::recognizer::Recognizer;
+use hrc_core::synth::{render, Difficulty, SceneSpec};
+use hrc_core::time::Millis;
+use hrc_tests::{locate_or_build_module, WasmSession};
+use hrc_wasm::{
+    format_from_code, protocol_step, CallError, ProtocolInput, FORMAT_BGRA8, FORMAT_RGB8,
+    FORMAT_RGBA8, FORMAT_YUYV,
+};
+use std::path::{Path, PathBuf};
+
+/// One frame as the host hands it over.
+struct Frame {
+    name: String,
+    data: Vec<u8>,
+    width: u32,
+    height: u32,
+    format: u32,
+}
+
+fn rgb_to_4(rgb: &[u8], bgra: bool) -> Vec<u8> {
+    rgb.chunks_exact(3)
+        .flat_map(|p| {
+            if bgra {
+                [p[2], p[1], p[0], 255]
+            } else {
+                [p[0], p[1], p[2], 255]
+            }
+        })
+        .collect()
+}
+
+/// RGB → YUYV 4:2:2 with BT.601 integer maths (the test only needs plausible bytes).
+fn rgb_to_yuyv(rgb: &[u8], width: u32) -> Vec<u8> {
+    let y = |p: &[u8]| ((66 * p[0] as i32 + 129 * p[1] as i32 + 25 * p[2] as i32 + 128) >> 8) + 16;
+    let u =
+        |p: &[u8]| ((-38 * p[0] as i32 - 74 * p[1] as i32 + 112 * p[2] as i32 + 128) >> 8) + 128;
+    let v = |p: &[u8]| ((112 * p[0] as i32 - 94 * p[1] as i32 - 18 * p[2] as i32 + 128) >> 8) + 128;
+    let mut out = Vec::with_capacity(rgb.len() / 3 * 2);
+    for row in rgb.chunks_exact(width as usize * 3) {
+        for pair in row.chunks_exact(6) {
+            let (a, b) = (&pair[..3], &pair[3..]);
+            for val in [y(a), u(a), y(b), v(a)] {
+                out.push(val.clamp(0, 255) as u8);
+            }
+        }
+    }
+    out
+}
+
+/// 15 subjects (the 14 poses and a fist) × Typical and Hard × 10 seeds = 300 frames, in
+/// two sizes and all four pixel formats.
+fn synthetic_frames() -> Vec<Frame> {
+    let mut frames = Vec::new();
+    let subjects: Vec<Option<Pose>> = Pose::ALL.iter().copied().map(Some).chain([None]).collect();
+    let mut rgb = Vec::new();
+    for (di, difficulty) in [Difficulty::Typical, Difficulty::Hard]
+        .into_iter()
+        .enumerate()
+    {
+        for (pi, pose) in subjects.iter().enumerate() {
+            for seed in 0..10u64 {
+                let (w, h) = if seed % 3 == 2 {
+                    (640, 480)
+                } else {
+                    (320, 240)
+                };
+                let spec = SceneSpec::sample(
+                    seed * 1000 + pi as u64 * 10 + di as u64,
+                    *pose,
+                    w,
+                    h,
+                    difficulty,
+                );
+                render(&spec, &mut rgb);
+                let (w, h) = spec.effective_size();
+                let format = [
+                    FORMAT_RGB8,
+                    FORMAT_RGBA8,
+                    FORMAT_RGBA8,
+                    FORMAT_BGRA8,
+                    FORMAT_YUYV,
+                ][seed as usize % 5];
+                let data = match format {
+                    FORMAT_RGBA8 => rgb_to_4(&rgb, false),
+                    FORMAT_BGRA8 => rgb_to_4(&rgb, true),
+                    FORMAT_YUYV => rgb_to_yuyv(&rgb, w),
+                    _ => rgb.clone(),
+                };
+                let label = pose.map_or("fist", Pose::label);
+                frames.push(Frame {
+                    name: format!("synth {difficulty:?} {label} seed {seed} fmt {format}"),
+                    data,
+                    width: w,
+                    height: h,
+                    format,
+                });
+            }
+        }
+    }
+    frames
+}
+
+fn data_dir() -> PathBuf {
+    match std::env::var_os("HRC_DATA") {
+        Some(d) => PathBuf::from(d),
+        None => hrc_tests::workspace_root().join("../shared/data"),
+    }
+}
+
+/// Every image under `../shared/data/*/images`, as RGB (even ones) or RGBA (odd ones).
+fn data_frames() -> Vec<Frame> {
+    let dir = data_dir();
+    let mut paths: Vec<PathBuf> = Vec::new();
+    for set in ["asl-digits", "webcam-scenes"] {
+        let Ok(rd) = std::fs::read_dir(dir.join(set).join("images")) else {
+            continue;
+        };
+        paths.extend(rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("png"))
+        }));
+    }
+    paths.sort();
+    if paths.is_empty() {
+        println!(
+            "NOTICE: no images under {} (set HRC_DATA); parity runs on synthetic frames only",
+            dir.display()
+        );
+    }
+    paths
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| decode(p, i % 2 == 1))
+        .collect()
+}
+
+fn decode(path: &Path, rgba: bool) -> Option<Frame> {
+    let img = match image::open(path) {
+        Ok(i) => i,
+        Err(e) => {
+            println!("NOTICE: skipping {}: {e}", path.display());
+            return None;
+        }
+    };
+    let (width, height) = (img.width(), img.height());
+    let (data, format) = if rgba {
+        (img.to_rgba8().into_raw(), FORMAT_RGBA8)
+    } else {
+        (img.to_rgb8().into_raw(), FORMAT_RGB8)
+    };
+    Some(Frame {
+        name: path.display().to_string(),
+        data,
+        width,
+        height,
+        format,
+    })
+}
+
+/// Bad frames: each must give the same JSON error object on both sides.
+fn bad_frames() -> Vec<Frame> {
+    let f = |name: &str, len: usize, width, height, format| Frame {
+        name: name.to_string(),
+        data: vec![90; len],
+        width,
+        height,
+        format,
+    };
+    vec![
+        f("truncated rgba", 320 * 240 * 4 - 1, 320, 240, FORMAT_RGBA8),
+        f("empty", 0, 0, 0, FORMAT_RGB8),
+        f("zero height", 30, 10, 0, FORMAT_RGB8),
+        f("too large", 64, 100_000, 3, FORMAT_RGBA8),
+        f("huge both", 64, u32::MAX, u32::MAX, FORMAT_RGBA8),
+        f("odd yuyv", 3 * 2 * 2, 3, 2, FORMAT_YUYV),
+        f("unknown format", 48, 4, 4, 7),
+        f("tiny", 3, 1, 1, FORMAT_RGB8),
+    ]
+}
+
+/// The native side: the core's recogniser and `serde_json`, nothing from the wasm crate
+/// but its error type.
+struct Native {
+    recognizer: Recognizer,
+    protocol: TwoPose,
+    processed: bool,
+}
+
+impl Native {
+    fn new() -> Native {
+        Native {
+            recognizer: Recognizer::default(),
+            protocol: TwoPose::new(ProtocolConfig::default()),
+            processed: false,
+        }
+    }
+
+    fn process(&mut self, f: &Frame) -> Vec<u8> {
+        let Some(format) = format_from_code(f.format) else {
+            let e = CallError::UnknownFormat { code: f.format };
+            return serde_json::to_vec(&e.report()).unwrap();
+        };
+        match ImageView::packed(&f.data, f.width, f.height, format) {
+            Ok(view) => {
+                self.processed = true;
+                serde_json::to_vec(self.recognizer.process(&view)).unwrap()
+            }
+            Err(e) => serde_json::to_vec(&CallError::View(e).report()).unwrap(),
+        }
+    }
+
+    fn step(&mut self, input: &[u8]) -> Vec<u8> {
+        match serde_json::from_slice::<ProtocolInput>(input) {
+            Ok(i) => {
+                let last = self.processed.then(|| self.recognizer.observation());
+                serde_json::to_vec(&protocol_step(&mut self.protocol, i, last)).unwrap()
+            }
+            Err(e) => serde_json::to_vec(&CallError::BadJson(e.to_string()).report()).unwrap(),
+        }
+    }
+}
+
+#[derive(Default)]
+struct Tally {
+    identical: usize,
+    different: Vec<String>,
+}
+
+impl Tally {
+    fn compare(&mut self, what: &str, native: &[u8], wasm: &[u8]) {
+        if native == wasm {
+            self.identical += 1;
+            return;
+        }
+        let at = native
+            .iter()
+            .zip(wasm)
+            .position(|(a, b)| a != b)
+            .unwrap_or(native.len().min(wasm.len()));
+        let ctx = |b: &[u8]| {
+            String::from_utf8_lossy(&b[at.saturating_sub(40)..(at + 40).min(b.len())]).into_owned()
+        };
+        self.different.push(format!(
+            "{what}: first difference at byte {at} (native {} bytes, wasm {} bytes)\n  native …{}…\n  wasm   …{}…",
+            native.len(),
+            wasm.len(),
+            ctx(native),
+            ctx(wasm)
+        ));
+    }
+}
+
+fn load() -> Option<WasmSession> {
+    let Some(choice) = locate_or_build_module().expect("building or finding the wasm module")
+    else {
+        println!(
+            "SKIP: the wasm32-unknown-unknown target is not installed \
+             (rustup target add wasm32-unknown-unknown); no parity checked"
+        );
+        return None;
+    };
+    println!("{}", choice.note);
+    Some(WasmSession::load(&choice.path).expect("loading the wasm module under wasmtime"))
+}
+
+/// A protocol trace exercising every input kind: a full answer, a wrong kind, a fist
+/// cancel, timeouts up to unresolved, `observed` readings of real frames, bad JSON.
+fn protocol_trace(frames: &[Frame]) -> Vec<TraceItem<'_>> {
+    let mut t = Vec::new();
+    let js = |i: &ProtocolInput| TraceItem::Step(serde_json::to_vec(i).unwrap());
+    let frame = |now: u64, reading: Reading, confidence: f32| ProtocolInput::Frame {
+        now: Millis(now),
+        reading,
+        confidence,
+    };
+    t.push(js(&ProtocolInput::Configure {
+        config: ProtocolConfig {
+            hold_ms: 400,
+            phase_timeout_ms: 3000,
+            ..ProtocolConfig::default()
+        },
+    }));
+    t.push(js(&ProtocolInput::Start { now: Millis(0) }));
+    let mut now = 0;
+    let hold = |t: &mut Vec<TraceItem>, now: &mut u64, reading: Reading, ms: u64, conf: f32| {
+        let end = *now + ms;
+        while *now < end {
+            *now += 33;
+            t.push(js(&frame(*now, reading, conf)));
+        }
+    };
+    hold(&mut t, &mut now, Reading::Pose(Pose::M4), 600, 0.9); // wrong kind
+    hold(&mut t, &mut now, Reading::Pose(Pose::RC), 500, 0.8); // accepted rank
+    hold(&mut t, &mut now, Reading::NoHand, 200, 0.0);
+    hold(&mut t, &mut now, Reading::Pose(Pose::M7), 100, 0.3); // low confidence
+    hold(&mut t, &mut now, Reading::Fist, 1700, 0.9); // cancel
+    hold(&mut t, &mut now, Reading::Pose(Pose::RA), 500, 0.95);
+    hold(&mut t, &mut now, Reading::NoHand, 100, 0.0);
+    hold(&mut t, &mut now, Reading::Pose(Pose::M9), 500, 0.7); // result
+    t.push(TraceItem::Step(br#"{"op":"start","now":"soon"}"#.to_vec()));
+    t.push(TraceItem::Step(b"not json".to_vec()));
+    t.push(js(&ProtocolInput::Start { now: Millis(now) }));
+    // Real frames, read through `observed`.
+    for f in frames.iter().take(60) {
+        now += 33;
+        t.push(TraceItem::Process(f));
+        t.push(js(&ProtocolInput::Observed { now: Millis(now) }));
+    }
+    for k in 1..=4 {
+        t.push(js(&ProtocolInput::Timeout {
+            now: Millis(now + k * 3100),
+        }));
+    }
+    t.push(js(&ProtocolInput::Reset));
+    t.push(js(&frame(now + 20_000, Reading::Pose(Pose::RB), 1.0)));
+    t
+}
+
+enum TraceItem<'a> {
+    Step(Vec<u8>),
+    Process(&'a Frame),
+}
+
+#[test]
+fn wasm_matches_native_byte_for_byte() {
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    let mut native = Native::new();
+    let mut tally = Tally::default();
+
+    let synth = synthetic_frames();
+    let real = data_frames();
+    let bad = bad_frames();
+    for f in synth.iter().chain(&real).chain(&bad) {
+        let w = wasm
+            .process(&f.data, f.width, f.height, f.format)
+            .unwrap_or_else(|e| panic!("{}: wasm call failed: {e:#}", f.name));
+        tally.compare(&f.name, &native.process(f), &w);
+    }
+    let frames_checked = synth.len() + real.len() + bad.len();
+    // A null pointer with a length.
+    let w = wasm.process_raw(0, 12, 2, 2, FORMAT_RGB8).unwrap();
+    let n = serde_json::to_vec(&CallError::NullInput { len: 12 }.report()).unwrap();
+    tally.compare("null input", &n, &w);
+
+    let trace = protocol_trace(&synth);
+    let mut steps = 0;
+    for (i, item) in trace.iter().enumerate() {
+        match item {
+            TraceItem::Process(f) => {
+                let w = wasm.process(&f.data, f.width, f.height, f.format).unwrap();
+                tally.compare(&format!("trace {i}: {}", f.name), &native.process(f), &w);
+            }
+            TraceItem::Step(input) => {
+                steps += 1;
+                let w = wasm.protocol_step(input).unwrap();
+                tally.compare(
+                    &format!("trace {i}: {}", String::from_utf8_lossy(input)),
+                    &native.step(input),
+                    &w,
+                );
+            }
+        }
+    }
+    println!(
+        "parity: {} of {} outputs byte-identical ({} synthetic + {} data-set + {} bad frames, \
+         1 null input, {} protocol steps and {} trace frames)",
+        tally.identical,
+        tally.identical + tally.different.len(),
+        synth.len(),
+        real.len(),
+        bad.len(),
+        steps,
+        trace.len() - steps
+    );
+    assert!(
+        frames_checked >= 300,
+        "only {frames_checked} frames checked"
+    );
+    assert!(
+        tally.different.is_empty(),
+        "{} outputs differ:\n{}",
+        tally.different.len(),
+        tally.different.join("\n")
+    );
+}
+
+/// The trace must actually reach the outcomes it is meant to exercise, or its parity says
+/// little.
+#[test]
+fn protocol_trace_covers_its_outcomes() {
+    let frames = synthetic_frames();
+    let mut native = Native::new();
+    let mut all = String::new();
+    for item in protocol_trace(&frames[..60]) {
+        match item {
+            TraceItem::Process(f) => {
+                native.process(f);
+            }
+            TraceItem::Step(input) => all.push_str(&String::from_utf8_lossy(&native.step(&input))),
+        }
+    }
+    for needle in [
+        "\"WrongKind\"",
+        "\"Accepted\"",
+        "\"Cancelled\"",
+        "\"Result\"",
+        "\"TimedOut\"",
+        "\"Unresolved\"",
+        "\"bad_json\"",
+    ] {
+        assert!(all.contains(needle), "trace never produced {needle}");
+    }
+}
+
+/// Wasm/native time ratio on the same frames (run with `--ignored --nocapture`).
+#[test]
+#[ignore = "a measurement, not a check"]
+fn wasm_native_time_ratio() {
+    use std::time::Instant;
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    let frames = synthetic_frames();
+    let mut native = Native::new();
+    // Warm both (buffers grown, code paged in).
+    for f in frames.iter().take(20) {
+        native.process(f);
+        wasm.process(&f.data, f.width, f.height, f.format).unwrap();
+    }
+    let rounds = 3;
+    let t = Instant::now();
+    for _ in 0..rounds {
+        for f in &frames {
+            std::hint::black_box(native.process(f));
+        }
+    }
+    let tn = t.elapsed();
+    let t = Instant::now();
+    for _ in 0..rounds {
+        for f in &frames {
+            std::hint::black_box(wasm.process(&f.data, f.width, f.height, f.format).unwrap());
+        }
+    }
+    let tw = t.elapsed();
+    let n = (frames.len() * rounds) as f64;
+    println!(
+        "time per frame over {n} frames (process + JSON): native {:.3} ms, wasm {:.3} ms, ratio wasm/native {:.2}",
+        tn.as_secs_f64() * 1e3 / n,
+        tw.as_secs_f64() * 1e3 / n,
+        tw.as_secs_f64() / tn.as_secs_f64()
+    );
+}
