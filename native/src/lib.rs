@@ -17,6 +17,8 @@ pub mod inspection_log;
 pub mod overlay;
 pub mod samples;
 pub mod serial;
+pub mod serve;
 pub mod sim;
 pub mod simbus;
 pub mod station;
+pub mod video;

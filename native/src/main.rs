@@ -3,7 +3,7 @@
 //! reports here and nowhere deeper.
 
 use clap::{Parser, Subcommand};
-use hrc_station::{bus_cmd, classify, samples, simbus};
+use hrc_station::{bus_cmd, classify, samples, serve, simbus, video};
 use std::process::ExitCode;
 
 /// The hrc-inspect station.
@@ -24,6 +24,10 @@ enum Command {
     SimBus(simbus::SimBusArgs),
     /// Servo bus tools (scan).
     Bus(bus_cmd::BusArgs),
+    /// Serve the training page (www/) on 127.0.0.1.
+    Serve(serve::Args),
+    /// Render a pose sequence as a y4m video (Chromium's fake camera).
+    Video(video::Args),
 }
 
 fn main() -> ExitCode {
@@ -32,6 +36,8 @@ fn main() -> ExitCode {
         Command::Samples(args) => samples::run(args),
         Command::SimBus(args) => simbus::run(args).map(|()| ExitCode::SUCCESS),
         Command::Bus(args) => bus_cmd::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Serve(args) => serve::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Video(args) => video::run(args),
     };
     match result {
         Ok(code) => code,

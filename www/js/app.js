@@ -1,0 +1,468 @@
+// The operator training page: camera (or synthetic frames) → wasm recogniser → overlay,
+// practice, the station drill (the station's own two-pose protocol) and scores.
+import { parseY4m, i420ToRgba } from './y4m.js';
+import { drawOverlay, calibrationBox, drawBox } from './overlay.js';
+import { describe, why, fingerNames, listWords } from './explain.js';
+
+const $ = (id) => document.getElementById(id);
+const HOLD_MS = 800;      // practice hold, as the station's default ProtocolConfig::hold_ms
+const GAP_MS = 150;       // a gap this short does not break a practice hold (max_gap_ms)
+const MAX_WIDTH = 640;    // frames are scaled down to this width before recognition
+const SCORE_KEY = 'hrc-inspect.scores.v1';
+
+const st = {
+  wasm: null, rec: null, poses: [], byLabel: {},
+  source: null, stream: null, synth: null, running: false, timer: 0,
+  obs: null, stats: { ms: 0, fps: 0, last: 0 },
+  practice: null, drill: null, calib: null,
+  work: document.createElement('canvas'),
+};
+
+function showError(msg) {
+  const e = $('error');
+  e.textContent = msg;
+  e.hidden = !msg;
+}
+
+function setStatus(msg) { $('source-status').textContent = msg; }
+
+// ---------------------------------------------------------------- wasm and pose cards
+
+async function loadWasm() {
+  try {
+    const m = await import('../pkg/hrc_wasm.js');
+    await m.default();
+    st.wasm = m;
+    st.rec = new m.WasmRecognizer();
+    st.poses = JSON.parse(m.poses_json());
+    for (const p of st.poses) st.byLabel[p.label] = p;
+    return true;
+  } catch (e) {
+    showError(`The recogniser module could not be loaded (${e.message || e}). Build it with scripts/build-wasm.sh, then reload.`);
+    return false;
+  }
+}
+
+function fingerChips(mask) {
+  return ['T', 'I', 'M', 'R', 'L'].map((f, i) =>
+    `<span class="chip ${mask & (1 << i) ? 'on' : 'off'}" title="${['thumb', 'index', 'middle', 'ring', 'little'][i]} ${mask & (1 << i) ? 'extended' : 'folded'}">${f}</span>`).join('');
+}
+
+function buildCards() {
+  const cards = $('cards');
+  cards.innerHTML = '';
+  const target = $('target');
+  target.innerHTML = '';
+  for (const p of st.poses) {
+    const names = listWords(fingerNames(p.fingers));
+    const el = document.createElement('article');
+    el.className = `card ${p.kind === 'Rank' ? 'rank' : 'material'}`;
+    el.dataset.pose = p.label;
+    el.innerHTML = `
+      <h3><span class="label">${p.label}</span> <small>${p.kind === 'Rank' ? 'rank ' + p.label.slice(1) : 'material ' + p.label}</small></h3>
+      <div class="chips" aria-label="extended: ${names}">${fingerChips(p.fingers)}</div>
+      <p class="how">${p.how}</p>
+      <p class="twin"><strong>vs ${p.twin}:</strong> ${p.distinguish}</p>
+      <p class="score" data-score="${p.label}"></p>
+      <button type="button" class="practise" data-pose="${p.label}">Practise ${p.label}</button>`;
+    cards.appendChild(el);
+    const o = document.createElement('option');
+    o.value = p.label; o.textContent = `${p.label} — ${p.how}`;
+    target.appendChild(o);
+  }
+  cards.addEventListener('click', (ev) => {
+    const b = ev.target.closest('button.practise');
+    if (!b) return;
+    $('target').value = b.dataset.pose;
+    startPractice();
+    $('practice').scrollIntoView({ behavior: 'smooth' });
+  });
+}
+
+// ---------------------------------------------------------------- scores
+
+function loadScores() {
+  try { return JSON.parse(localStorage.getItem(SCORE_KEY)) || {}; } catch { return {}; }
+}
+function saveScores(s) { try { localStorage.setItem(SCORE_KEY, JSON.stringify(s)); } catch { /* private mode */ } }
+function score(label, hit) {
+  const s = loadScores();
+  const e = s[label] || { hits: 0, tries: 0 };
+  e.tries += 1; if (hit) e.hits += 1;
+  s[label] = e; saveScores(s); renderScores();
+}
+function renderScores() {
+  const s = loadScores();
+  const rows = st.poses.map((p) => {
+    const e = s[p.label] || { hits: 0, tries: 0 };
+    const rate = e.tries ? `${Math.round(100 * e.hits / e.tries)} %` : '–';
+    const cell = document.querySelector(`[data-score="${p.label}"]`);
+    if (cell) cell.textContent = e.tries ? `Practice: ${e.hits}/${e.tries} confirmed` : 'Not practised yet';
+    return `<tr><th scope="row">${p.label}</th><td>${e.hits}</td><td>${e.tries}</td><td>${rate}</td></tr>`;
+  });
+  $('score-rows').innerHTML = rows.join('');
+}
+
+// ---------------------------------------------------------------- sources
+
+function cameraMessage(e) {
+  switch (e && e.name) {
+    case 'NotAllowedError': case 'SecurityError':
+      return 'Camera permission was denied. Allow the camera for this page in the browser\'s site settings, then press Start camera again.';
+    case 'NotFoundError': case 'OverconstrainedError': case 'DevicesNotFoundError':
+      return 'No camera found.';
+    case 'NotReadableError': case 'TrackStartError': case 'AbortError':
+      return 'The camera is busy or could not start (another program may be using it). Close that program and press Start camera again.';
+    default:
+      return `The camera could not start (${(e && (e.name || e.message)) || e}).`;
+  }
+}
+
+async function listCameras() {
+  if (!navigator.mediaDevices || !navigator.mediaDevices.enumerateDevices) return [];
+  const devices = await navigator.mediaDevices.enumerateDevices();
+  const cams = devices.filter((d) => d.kind === 'videoinput');
+  const sel = $('device');
+  const keep = sel.value;
+  sel.innerHTML = '<option value="">default camera</option>' + cams.map((d, i) =>
+    `<option value="${d.deviceId}">${d.label || 'camera ' + (i + 1)}</option>`).join('');
+  if ([...sel.options].some((o) => o.value === keep)) sel.value = keep;
+  return cams;
+}
+
+function stopSource() {
+  st.running = false;
+  clearTimeout(st.timer);
+  if (st.stream) st.stream.getTracks().forEach((t) => t.stop());
+  st.stream = null; st.synth = null; st.source = null;
+  $('video').srcObject = null;
+  $('stop-source').disabled = true;
+}
+
+async function startCamera() {
+  if (!navigator.mediaDevices || !navigator.mediaDevices.getUserMedia) {
+    setStatus('This browser gives the page no camera access (serve it from localhost or https). Playing built-in synthetic frames instead.');
+    return startSynthetic(true);
+  }
+  stopSource();
+  setStatus('Starting the camera…');
+  const id = $('device').value;
+  const video = { width: { ideal: 640 }, height: { ideal: 480 } };
+  if (id) video.deviceId = { exact: id };
+  try {
+    st.stream = await navigator.mediaDevices.getUserMedia({ video, audio: false });
+  } catch (e) {
+    const msg = cameraMessage(e);
+    setStatus(`${msg} Playing built-in synthetic frames meanwhile.`);
+    return startSynthetic(true);
+  }
+  const v = $('video');
+  v.srcObject = st.stream;
+  await v.play().catch(() => {});
+  const track = st.stream.getVideoTracks()[0];
+  st.source = 'camera';
+  setStatus(`Camera: ${track ? track.label || 'on' : 'on'}.`);
+  track && track.addEventListener('ended', () => setStatus('The camera stopped (unplugged or taken by another program).'));
+  listCameras().catch(() => {});
+  run();
+}
+
+async function startSynthetic(fallback) {
+  stopSource();
+  try {
+    const r = await fetch('synthetic/tour.y4m');
+    if (!r.ok) throw new Error(`synthetic/tour.y4m: HTTP ${r.status}`);
+    const y = parseY4m(await r.arrayBuffer());
+    st.synth = { ...y, t0: performance.now(), idx: -1, rgba: new Uint8ClampedArray(y.width * y.height * 4) };
+  } catch (e) {
+    setStatus(`Synthetic frames unavailable (${e.message}). They are served by "hrc-station serve".`);
+    return;
+  }
+  st.source = 'synthetic';
+  const prefix = fallback ? $('source-status').textContent.replace(/ Playing built-in synthetic frames.*$/, '') + ' ' : '';
+  setStatus(`${prefix}Playing built-in synthetic frames (all 14 poses, rendered by the station's scene renderer).`.trim());
+  run();
+}
+
+function run() {
+  st.running = true;
+  $('stop-source').disabled = false;
+  clearTimeout(st.timer);
+  tick();
+}
+
+// ---------------------------------------------------------------- the frame loop
+
+function grabFrame() {
+  const c = st.work;
+  const ctx = c.getContext('2d', { willReadFrequently: true });
+  if (st.source === 'camera') {
+    const v = $('video');
+    if (v.readyState < 2 || !v.videoWidth) return null;
+    const k = Math.min(1, MAX_WIDTH / v.videoWidth);
+    const w = Math.round(v.videoWidth * k) & ~1, h = Math.round(v.videoHeight * k) & ~1;
+    if (c.width !== w || c.height !== h) { c.width = w; c.height = h; }
+    ctx.drawImage(v, 0, 0, w, h);
+    return ctx.getImageData(0, 0, w, h);
+  }
+  if (st.source === 'synthetic' && st.synth) {
+    const s = st.synth;
+    const idx = Math.floor((performance.now() - s.t0) / 1000 * s.fps) % s.frames.length;
+    if (c.width !== s.width || c.height !== s.height) { c.width = s.width; c.height = s.height; s.idx = -1; }
+    if (idx !== s.idx) {
+      i420ToRgba(s.frames[idx], s.width, s.height, s.rgba);
+      ctx.putImageData(new ImageData(s.rgba, s.width, s.height), 0, 0);
+      s.idx = idx;
+    }
+    return ctx.getImageData(0, 0, s.width, s.height);
+  }
+  return null;
+}
+
+function overlayOpts() {
+  const o = {};
+  for (const k of ['all', 'mask', 'contour', 'palm', 'wrist', 'fingers', 'stats']) o[k] = $('ov-' + k).checked;
+  return o;
+}
+
+function tick() {
+  if (!st.running) return;
+  const t0 = performance.now();
+  try {
+    const frame = grabFrame();
+    if (frame) processFrame(frame, t0);
+  } catch (e) {
+    showError(`Frame processing failed: ${e.message || e}`);
+    st.running = false;
+    return;
+  }
+  const spent = performance.now() - t0;
+  st.timer = setTimeout(tick, Math.max(5, 33 - spent));
+}
+
+function processFrame(frame, t0) {
+  const { width: w, height: h, data } = frame;
+  if (st.calib && t0 >= st.calib.until) finishCalibration(data, w, h);
+  const json = st.rec.process_rgba(data, w, h);
+  const ms = performance.now() - t0;
+  const obs = JSON.parse(json);
+  st.obs = obs;
+  const s = st.stats;
+  const dt = s.last ? t0 - s.last : 0;
+  s.last = t0;
+  s.ms = s.ms ? s.ms * 0.9 + ms * 0.1 : ms;
+  if (dt > 0) s.fps = s.fps ? s.fps * 0.9 + (1000 / dt) * 0.1 : 1000 / dt;
+
+  const view = $('view');
+  if (view.width !== w || view.height !== h) { view.width = w; view.height = h; }
+  const ctx = view.getContext('2d');
+  ctx.putImageData(frame, 0, 0);
+  const opts = overlayOpts();
+  const maskInfo = opts.all && opts.mask ? {
+    mask: st.rec.mask(), width: st.rec.mask_width(), height: st.rec.mask_height(), scale: st.rec.mask_scale(),
+  } : null;
+  drawOverlay(ctx, obs, opts, maskInfo, s);
+  if (st.calib) {
+    const left = Math.max(0, Math.ceil((st.calib.until - t0) / 1000));
+    drawBox(ctx, st.calib.box, `Hold your palm in the box… ${left}`);
+  }
+
+  $('pose').value = obs.pose ?? '';
+  $('pose').textContent = obs.pose ?? '';
+  $('reading-text').textContent = describe(obs);
+  if (st.practice) practiceStep(obs, t0);
+  if (st.drill) drillObserved();
+}
+
+// ---------------------------------------------------------------- calibration
+
+function startCalibration() {
+  if (!st.running) { $('calib-status').textContent = 'Start the camera first.'; return; }
+  const c = st.work;
+  st.calib = { until: performance.now() + 3000, box: calibrationBox(c.width, c.height) };
+  $('calib-status').textContent = 'Hold your open palm inside the box for 3 seconds…';
+}
+
+function finishCalibration(data, w, h) {
+  const [x0, y0, x1, y1] = st.calib.box;
+  st.calib = null;
+  try {
+    const model = JSON.parse(st.rec.calibrate_rgba(data, w, h, x0, y0, x1, y1));
+    $('calib-status').textContent = model
+      ? 'Skin model calibrated to your palm (until you reload or clear it).'
+      : 'Too few skin-like pixels in the box: hold the palm so it fills the box, and try again. The model is unchanged.';
+  } catch (e) {
+    $('calib-status').textContent = `Calibration failed: ${e.message || e}`;
+  }
+}
+
+// ---------------------------------------------------------------- practice
+
+const RING_LEN = 2 * Math.PI * 42;
+function setRing(progress, label, ok) {
+  const fg = $('ring-fg');
+  fg.style.strokeDasharray = `${RING_LEN}`;
+  fg.style.strokeDashoffset = `${RING_LEN * (1 - Math.max(0, Math.min(1, progress)))}`;
+  fg.classList.toggle('ok', !!ok);
+  $('ring-label').textContent = label;
+  $('ring').setAttribute('aria-label', `hold progress ${Math.round(progress * 100)} %`);
+}
+
+function startPractice() {
+  const info = st.byLabel[$('target').value];
+  if (!info) return;
+  st.practice = { target: info, since: null, lastSeen: 0, doneAt: 0 };
+  $('practice-next').disabled = false;
+  $('practice-target').textContent = `Show ${info.label}: ${info.how}.`;
+  $('practice-why').textContent = st.running ? '' : 'Start the camera (or the synthetic frames) to practise.';
+  setRing(0, info.label);
+}
+
+function nextPractice(recordMiss) {
+  const p = st.practice;
+  if (!p) return startPractice();
+  if (recordMiss && !p.doneAt) score(p.target.label, false);
+  if ($('practice-random').checked) {
+    const others = st.poses.filter((q) => q.label !== p.target.label);
+    $('target').value = others[Math.floor(Math.random() * others.length)].label;
+  }
+  startPractice();
+}
+
+function practiceStep(obs, now) {
+  const p = st.practice;
+  if (p.doneAt) {
+    if (now - p.doneAt > 1500) nextPractice(false);
+    return;
+  }
+  const T = p.target.label;
+  if (obs.pose === T) {
+    if (p.since === null || now - p.lastSeen > GAP_MS) p.since = now;
+    p.lastSeen = now;
+    const prog = (now - p.since) / HOLD_MS;
+    setRing(prog, T);
+    $('practice-why').textContent = `That is ${T}. Hold it…`;
+    if (prog >= 1) {
+      p.doneAt = now;
+      score(T, true);
+      setRing(1, '✓', true);
+      $('practice-why').textContent = `${T} confirmed.`;
+    }
+    return;
+  }
+  if (p.since !== null && now - p.lastSeen <= GAP_MS) return; // a brief dropout
+  p.since = null;
+  setRing(0, T);
+  $('practice-why').textContent = why(obs, p.target, st.byLabel);
+}
+
+// ---------------------------------------------------------------- the station drill
+
+function drillLog(text) {
+  const li = document.createElement('li');
+  li.textContent = text;
+  const log = $('drill-log');
+  log.appendChild(li);
+  while (log.children.length > 12) log.removeChild(log.firstChild);
+}
+
+function startDrill() {
+  if (!st.wasm) return;
+  stopDrill();
+  st.drill = { proto: new st.wasm.WasmProtocol(), timer: 0 };
+  $('drill-result').value = ''; $('drill-result').textContent = '';
+  $('drill-log').innerHTML = '';
+  $('drill-start').disabled = true; $('drill-stop').disabled = false;
+  const out = st.drill.proto.step(JSON.stringify({ op: 'start', now: Math.round(performance.now()) }));
+  drillOutput(JSON.parse(out));
+  if (!st.running) drillLog('Start the camera (or the synthetic frames) to answer.');
+}
+
+function stopDrill() {
+  if (!st.drill) return;
+  clearTimeout(st.drill.timer);
+  st.drill.proto.free();
+  st.drill = null;
+  $('drill-start').disabled = false; $('drill-stop').disabled = true;
+}
+
+function drillObserved() {
+  const out = JSON.parse(st.drill.proto.step_observed(st.rec, performance.now()));
+  drillOutput(out);
+}
+
+function drillOutput(out) {
+  const d = st.drill;
+  if (!d) return;
+  out.events.forEach((ev, i) => {
+    const text = out.texts[i];
+    const kind = typeof ev === 'string' ? ev : Object.keys(ev)[0];
+    $('drill-prompt').textContent = text;
+    if (kind !== 'Holding') drillLog(text);
+    if (kind === 'Result') {
+      const r = `${ev.Result.rank}-${ev.Result.material}`;
+      $('drill-result').value = r; $('drill-result').textContent = r;
+    } else if (kind === 'Unresolved') {
+      $('drill-result').value = 'unresolved'; $('drill-result').textContent = 'unresolved';
+    }
+  });
+  $('drill-phase').textContent = out.phase ?? (out.done ? 'done' : '–');
+  if (out.done) { stopDrill(); return; }
+  // Frames call the protocol's timeout themselves; this covers a stalled source.
+  clearTimeout(d.timer);
+  if (out.next_timeout != null) {
+    const wait = Math.max(0, out.next_timeout - performance.now()) + 5;
+    d.timer = setTimeout(() => {
+      if (!st.drill) return;
+      drillOutput(JSON.parse(st.drill.proto.step(JSON.stringify({ op: 'timeout', now: Math.round(performance.now()) }))));
+    }, wait);
+  }
+}
+
+// ---------------------------------------------------------------- wiring
+
+function wire() {
+  $('start-camera').addEventListener('click', () => startCamera());
+  $('start-synthetic').addEventListener('click', () => startSynthetic(false));
+  $('stop-source').addEventListener('click', () => { stopSource(); setStatus('Stopped.'); });
+  $('device').addEventListener('change', () => { if (st.source === 'camera') startCamera(); });
+  $('calibrate').addEventListener('click', startCalibration);
+  $('clear-calib').addEventListener('click', () => { st.rec.clear_calibration(); $('calib-status').textContent = 'Skin model: built-in.'; });
+  $('practice-start').addEventListener('click', startPractice);
+  $('practice-next').addEventListener('click', () => nextPractice(true));
+  $('target').addEventListener('change', () => { if (st.practice) startPractice(); });
+  $('drill-start').addEventListener('click', startDrill);
+  $('drill-stop').addEventListener('click', () => { stopDrill(); $('drill-prompt').textContent = 'Drill stopped.'; });
+  $('scores-reset').addEventListener('click', () => {
+    if (confirm('Reset all practice scores?')) { saveScores({}); renderScores(); }
+  });
+  $('ov-all').addEventListener('change', () => {
+    document.querySelectorAll('.overlay-opts input:not(#ov-all)').forEach((i) => { i.disabled = !$('ov-all').checked; });
+  });
+  document.addEventListener('keydown', (e) => {
+    if (e.target.closest('input, select, textarea') || e.ctrlKey || e.metaKey || e.altKey) return;
+    if (e.key === 'o' || e.key === 'O') { $('ov-all').click(); }
+  });
+  if (navigator.mediaDevices && navigator.mediaDevices.addEventListener) {
+    navigator.mediaDevices.addEventListener('devicechange', () => listCameras().catch(() => {}));
+  }
+}
+
+async function main() {
+  wire();
+  if (!(await loadWasm())) return;
+  buildCards();
+  renderScores();
+  setRing(0, '–');
+  let cams = [];
+  try { cams = await listCameras(); } catch { cams = []; }
+  if (!cams.length) {
+    setStatus('No camera found.');
+    await startSynthetic(true);
+  } else {
+    setStatus(`${cams.length} camera${cams.length > 1 ? 's' : ''} available: press Start camera.`);
+  }
+  document.body.dataset.ready = '1';
+}
+
+main();

@@ -1,0 +1,102 @@
+// Plain-word explanations of a reading, built from the Observation (core/src/recognizer/
+// observation.rs) and the pose table (poses_json()).
+
+const FINGER_NAMES = ['thumb', 'index', 'middle', 'ring', 'little'];
+
+/** Names of the fingers in a FingerSet bit mask. */
+export function fingerNames(mask) {
+  return FINGER_NAMES.filter((_, i) => mask & (1 << i));
+}
+
+export function listWords(words) {
+  if (words.length <= 1) return words.join('');
+  return words.slice(0, -1).join(', ') + ' and ' + words[words.length - 1];
+}
+
+/** Segment count and thumb flag a pose shows (docs/poses.md). */
+export function expected(info) {
+  const n = fingerNames(info.fingers).length;
+  return { n, thumb: (info.fingers & 1) !== 0 };
+}
+
+// The side of its θmax threshold each angle-separated pose is on (poses.md decision table):
+// the wide ones are above it, their twins at or below it. The threshold values themselves
+// come from the observation whenever the reading is in the same row.
+const WIDE = new Set(['RB', 'RC', 'RD', 'RE', '6']);
+const DEFAULT_TH = { '2T': 90, '2': 50, '3T': 100, '3': 60, '4T': 120 };
+const rowKey = (n, thumb) => `${n}${thumb ? 'T' : ''}`;
+
+/** The pose's angle rule, if its row has one: {threshold, above}. */
+export function angleRule(info, obs) {
+  const e = expected(info);
+  const key = rowKey(e.n, e.thumb);
+  if (!(key in DEFAULT_TH)) return null;
+  const hand = obs && obs.hand;
+  let th = DEFAULT_TH[key];
+  if (hand && obs.threshold_deg != null && rowKey(hand.segments.length, hand.thumb) === key) th = obs.threshold_deg;
+  return { threshold: th, above: WIDE.has(info.label) };
+}
+
+const deg = (v) => `${Math.round(v)}°`;
+
+/** One sentence: what the recogniser sees. */
+export function describe(obs) {
+  if (!obs) return 'No frame yet.';
+  switch (obs.no_pose) {
+    case 'NoSkin': return 'I see no skin-coloured pixels: check the light, or calibrate the skin colour.';
+    case 'NoHand': {
+      const n = obs.candidates.length;
+      return `I see skin (${n} region${n === 1 ? '' : 's'}) but nothing shaped like a hand: hold the hand up, inside the frame.`;
+    }
+    case 'Fist': return 'I see a closed fist (no finger out): "no answer yet".';
+    case 'TooManySegments': return `I see ${obs.hand ? obs.hand.segments.length : 'too many'} segments, more than a hand has: is something skin-coloured touching the hand?`;
+    default: break;
+  }
+  const h = obs.hand;
+  if (!h) return 'No hand.';
+  const n = h.segments.length;
+  let s = `I see ${n} finger${n === 1 ? '' : 's'} ${h.thumb ? 'with' : 'without'} the thumb`;
+  if (n >= 2) {
+    s += `, widest angle ${deg(h.theta_max_deg)}`;
+    if (obs.threshold_deg != null) s += ` (threshold ${deg(obs.threshold_deg)})`;
+  }
+  if (obs.pose) s += ` → ${obs.pose}`;
+  return s;
+}
+
+/** Why the reading is not `target` (a PoseInfo) and what to change; '' when it is. */
+export function why(obs, target, posesByLabel) {
+  if (obs && obs.pose === target.label) return '';
+  const see = describe(obs);
+  const want = expected(target);
+  const names = listWords(fingerNames(target.fingers));
+  const h = obs && obs.hand;
+  const T = target.label;
+  if (!h || obs.no_pose === 'NoHand' || obs.no_pose === 'NoSkin') return `${see} For ${T} show ${names}.`;
+  const n = h.segments.length;
+  const advice = [];
+  if (n !== want.n) {
+    advice.push(`${T} needs ${want.n} finger${want.n === 1 ? '' : 's'} (${names}); I count ${n}`);
+    if (n < want.n) advice.push('spread the fingers so each one stands apart');
+    else advice.push('fold the others fully into the palm');
+  }
+  if (h.thumb !== want.thumb) {
+    advice.push(want.thumb ? 'stick the thumb out to the side' : 'fold the thumb across the palm');
+  }
+  if (n === want.n && h.thumb === want.thumb) {
+    const rule = angleRule(target, obs);
+    if (rule) {
+      const th = deg(rule.threshold);
+      const ends = fingerNames(target.fingers);
+      const pair = listWords([ends[0], ends[ends.length - 1]]);
+      advice.push(rule.above
+        ? `spread ${pair} past ${th}`
+        : `keep ${pair} closer together, ${th} or less`);
+    } else {
+      advice.push(`show ${names}`);
+    }
+  }
+  const got = obs.pose ? posesByLabel[obs.pose] : null;
+  const twin = got && got.twin === T ? ` (${got.label} is ${T}'s twin: ${target.distinguish})` : '';
+  return `${see}; for ${T} ${advice.join(', ')}.${twin}`;
+}
