@@ -73,7 +73,8 @@ impl Site {
     }
 
     fn tour(&self) -> &Result<Vec<u8>, String> {
-        self.tour.get_or_init(|| render_tour().map_err(|e| format!("{e:#}")))
+        self.tour
+            .get_or_init(|| render_tour().map_err(|e| format!("{e:#}")))
     }
 }
 
@@ -177,9 +178,16 @@ fn read_head<R: BufRead>(r: &mut R) -> std::io::Result<Option<Result<Head, u16>>
     let mut total = 0usize;
     loop {
         let mut line = Vec::new();
-        let n = r.by_ref().take(MAX_HEAD as u64 + 1).read_until(b'\n', &mut line)?;
+        let n = r
+            .by_ref()
+            .take(MAX_HEAD as u64 + 1)
+            .read_until(b'\n', &mut line)?;
         if n == 0 {
-            return Ok(if lines.is_empty() { None } else { Some(Err(400)) });
+            return Ok(if lines.is_empty() {
+                None
+            } else {
+                Some(Err(400))
+            });
         }
         total += n;
         if total > MAX_HEAD {
@@ -492,9 +500,18 @@ mod tests {
     #[test]
     fn mime_types() {
         assert_eq!(mime_type(Path::new("x/m_bg.wasm")), "application/wasm");
-        assert_eq!(mime_type(Path::new("a.JS")), "text/javascript; charset=utf-8");
-        assert_eq!(mime_type(Path::new("a.mjs")), "text/javascript; charset=utf-8");
-        assert_eq!(mime_type(Path::new("index.html")), "text/html; charset=utf-8");
+        assert_eq!(
+            mime_type(Path::new("a.JS")),
+            "text/javascript; charset=utf-8"
+        );
+        assert_eq!(
+            mime_type(Path::new("a.mjs")),
+            "text/javascript; charset=utf-8"
+        );
+        assert_eq!(
+            mime_type(Path::new("index.html")),
+            "text/html; charset=utf-8"
+        );
         assert_eq!(mime_type(Path::new("s.css")), "text/css; charset=utf-8");
         assert_eq!(mime_type(Path::new("noext")), "application/octet-stream");
     }
@@ -509,7 +526,10 @@ mod tests {
         assert!(r.contains("Content-Length: 24\r\n"));
         assert!(r.ends_with("<!doctype html><p>hi</p>"));
         let r = get(addr, "/app.js?v=2");
-        assert!(r.contains("Content-Type: text/javascript; charset=utf-8\r\n"), "{r}");
+        assert!(
+            r.contains("Content-Type: text/javascript; charset=utf-8\r\n"),
+            "{r}"
+        );
         let r = get(addr, "/pkg/m_bg.wasm");
         assert!(r.contains("Content-Type: application/wasm\r\n"), "{r}");
         assert!(r.contains("Content-Length: 8\r\n"));
@@ -518,14 +538,20 @@ mod tests {
         assert!(get(addr, "/../secret.txt").starts_with("HTTP/1.1 403 "));
         assert!(get(addr, "/%2e%2e/secret.txt").starts_with("HTTP/1.1 403 "));
         let r = get(addr, "/link.txt");
-        assert!(r.starts_with("HTTP/1.1 403 ") && !r.contains("outside"), "{r}");
+        assert!(
+            r.starts_with("HTTP/1.1 403 ") && !r.contains("outside"),
+            "{r}"
+        );
         let r = get(addr, "/sub");
         assert!(r.starts_with("HTTP/1.1 301 ") && r.contains("Location: /sub/\r\n"));
         assert!(get(addr, "/sub/").ends_with("sub"));
         let r = raw(addr, "POST / HTTP/1.1\r\nContent-Length: 2\r\n\r\nhi");
         assert!(r.starts_with("HTTP/1.1 405 ") && r.contains("Allow: GET, HEAD"));
         let r = raw(addr, "HEAD /app.js HTTP/1.1\r\nConnection: close\r\n\r\n");
-        assert!(r.contains("Content-Length: 19\r\n") && r.ends_with("\r\n\r\n"), "{r}");
+        assert!(
+            r.contains("Content-Length: 19\r\n") && r.ends_with("\r\n\r\n"),
+            "{r}"
+        );
         assert!(raw(addr, "nonsense\r\n\r\n").starts_with("HTTP/1.1 400 "));
         assert!(raw(addr, "GET / HTTP/2.0\r\n\r\n").starts_with("HTTP/1.1 505 "));
         let big = format!("GET / HTTP/1.1\r\nX: {}\r\n\r\n", "a".repeat(MAX_HEAD));

@@ -105,8 +105,7 @@ pub fn rgb_to_i420(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>> {
             let (r, g, b) = (s[0] / 4.0, s[1] / 4.0, s[2] / 4.0);
             u_plane[cy * cw + cx] =
                 clamp_u8(128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0);
-            v_plane[cy * cw + cx] =
-                clamp_u8(128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0);
+            v_plane[cy * cw + cx] = clamp_u8(128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0);
         }
     }
     Ok(out)
@@ -250,7 +249,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if poses.is_empty() {
         bail!("--poses is empty: give at least one pose label");
     }
-    if args.width % 2 != 0 || args.height % 2 != 0 || args.width == 0 || args.height == 0 {
+    if !args.width.is_multiple_of(2)
+        || !args.height.is_multiple_of(2)
+        || args.width == 0
+        || args.height == 0
+    {
         bail!(
             "4:2:0 needs an even, non-zero width and height; got {} × {}",
             args.width,

@@ -1,0 +1,122 @@
+// Browser test of the training page (run by scripts/browser-test.sh):
+//  1. Chromium with a fake camera playing a y4m of a rank then a material pose: start the
+//     camera, start the station drill, and require the drill result to be the expected one.
+//  2. Chromium with no camera at all: the page must fall back to the synthetic frames, read
+//     poses from them, and show no error.
+// Usage: node drill.mjs --url URL --y4m FILE --expect RB-3 --out DIR
+import { chromium } from 'playwright-core';
+import { mkdtempSync, rmSync, mkdirSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+
+const arg = (name, dflt) => {
+  const i = process.argv.indexOf(`--${name}`);
+  return i > 0 ? process.argv[i + 1] : dflt;
+};
+const url = arg('url');
+const y4m = arg('y4m');
+const expect = arg('expect');
+const out = arg('out', 'target/browser');
+const drillTimeout = Number(arg('drill-timeout-ms', '60000'));
+if (!url || !y4m || !expect) {
+  console.error('usage: node drill.mjs --url URL --y4m FILE --expect RB-3 [--out DIR]');
+  process.exit(2);
+}
+mkdirSync(out, { recursive: true });
+
+const BASE_ARGS = [
+  '--no-sandbox', '--headless', '--disable-gpu', '--use-fake-ui-for-media-stream',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run',
+];
+
+const failures = [];
+const fail = (msg) => { failures.push(msg); console.error(`FAIL: ${msg}`); };
+
+async function launch(extraArgs) {
+  const dir = mkdtempSync(join(tmpdir(), 'hrc-browser-'));
+  const ctx = await chromium.launchPersistentContext(dir, {
+    executablePath: '/usr/bin/chromium',
+    headless: true,
+    args: [...BASE_ARGS, ...extraArgs],
+    viewport: { width: 1280, height: 1000 },
+  });
+  const page = ctx.pages()[0] || (await ctx.newPage());
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(`page error: ${e.message}`));
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(`console error: ${m.text()}`); });
+  page.on('requestfailed', (r) => errors.push(`request failed: ${r.url()} ${r.failure()?.errorText}`));
+  page.on('response', (r) => { if (r.status() >= 400) errors.push(`HTTP ${r.status()}: ${r.url()}`); });
+  return { ctx, page, errors, close: async () => { await ctx.close(); rmSync(dir, { recursive: true, force: true }); } };
+}
+
+const text = (page, sel) => page.locator(sel).first().textContent().then((t) => (t || '').trim());
+
+async function ready(page) {
+  await page.goto(url, { waitUntil: 'load' });
+  await page.waitForSelector('body[data-ready="1"], #error:not([hidden])', { timeout: 30000 });
+  const err = await page.locator('#error').first();
+  if (await err.isVisible()) throw new Error(`page shows an error: ${await err.textContent()}`);
+}
+
+async function drillRun() {
+  const b = await launch(['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${y4m}`]);
+  try {
+    await ready(b.page);
+    await b.page.click('#start-camera');
+    await b.page.waitForFunction(() => document.querySelector('[data-testid=source]').textContent.startsWith('Camera'), null, { timeout: 15000 });
+    await b.page.click('#drill-start');
+    const seen = new Map();
+    const t0 = Date.now();
+    let result = '';
+    while (Date.now() - t0 < drillTimeout) {
+      const pose = await text(b.page, '[data-testid=pose]');
+      seen.set(pose || '(none)', (seen.get(pose || '(none)') || 0) + 1);
+      result = await text(b.page, '[data-testid=drill-result]');
+      if (result) break;
+      await b.page.waitForTimeout(100);
+    }
+    const log = await b.page.locator('#drill-log li').allTextContents();
+    console.log(`drill: readings sampled ${JSON.stringify(Object.fromEntries(seen))}`);
+    console.log(`drill: messages ${JSON.stringify(log)}`);
+    await b.page.screenshot({ path: join(out, 'drill.png'), fullPage: true });
+    if (!result) fail(`the drill gave no result within ${drillTimeout / 1000} s (expected ${expect})`);
+    else if (result !== expect) fail(`the drill result is ${result}, expected ${expect}`);
+    else console.log(`drill: result ${result} as expected (${((Date.now() - t0) / 1000).toFixed(1)} s)`);
+    b.errors.forEach((e) => fail(`camera run: ${e}`));
+  } finally {
+    await b.close();
+  }
+}
+
+async function noCameraRun() {
+  const b = await launch([]);
+  try {
+    await ready(b.page);
+    await b.page.waitForFunction(() => /synthetic frames/.test(document.querySelector('[data-testid=source]').textContent), null, { timeout: 20000 });
+    const status = await text(b.page, '[data-testid=source]');
+    console.log(`no camera: status "${status}"`);
+    if (!/No camera/.test(status)) fail(`no-camera status does not say so: "${status}"`);
+    // The fallback frames go through the recogniser: some pose must be read from them.
+    const got = await b.page.waitForFunction(() => document.querySelector('[data-testid=pose]').textContent.trim(), null, { timeout: 20000 })
+      .then((h) => h.jsonValue()).catch(() => '');
+    if (!got) fail('no pose was read from the synthetic frames within 20 s');
+    else console.log(`no camera: read ${got} from the synthetic frames`);
+    await b.page.screenshot({ path: join(out, 'nocamera.png'), fullPage: false });
+    if (await b.page.locator('#error').first().isVisible()) fail(`no-camera page shows an error: ${await text(b.page, '#error')}`);
+    b.errors.forEach((e) => fail(`no-camera run: ${e}`));
+  } finally {
+    await b.close();
+  }
+}
+
+try {
+  await drillRun();
+  await noCameraRun();
+} catch (e) {
+  fail(e.stack || String(e));
+}
+if (failures.length) {
+  console.error(`browser test: ${failures.length} failure(s)`);
+  process.exit(1);
+}
+console.log('browser test: drill and no-camera fallback passed');
