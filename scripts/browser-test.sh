@@ -25,6 +25,10 @@ if [ ! -f tests/browser/node_modules/playwright-core/package.json ]; then
 fi
 
 if [ ! -f www/pkg/hrc_wasm_bg.wasm ] || [ ! -f www/pkg/hrc_wasm.js ]; then
+    if [ ! -x scripts/build-wasm.sh ]; then
+        echo "browser-test: www/pkg is missing and scripts/build-wasm.sh is not here to build it" >&2
+        exit 1
+    fi
     echo "browser-test: building www/pkg"
     scripts/build-wasm.sh
 fi

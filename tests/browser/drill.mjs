@@ -82,10 +82,49 @@ async function drillRun() {
     if (!result) fail(`the drill gave no result within ${drillTimeout / 1000} s (expected ${expect})`);
     else if (result !== expect) fail(`the drill result is ${result}, expected ${expect}`);
     else console.log(`drill: result ${result} as expected (${((Date.now() - t0) / 1000).toFixed(1)} s)`);
+    await practiceRun(b.page);
     b.errors.forEach((e) => fail(`camera run: ${e}`));
   } finally {
     await b.close();
   }
+}
+
+// Practice on the material of the looping video: the hold ring confirms it, the score is
+// stored, survives a reload and is cleared by the reset button. While the other pose or no
+// hand is on show, the page explains the difference in words.
+async function practiceRun(page) {
+  const target = expect.split('-')[1];
+  await page.uncheck('#practice-random');
+  await page.selectOption('#target', target);
+  await page.click('#practice-start');
+  const whys = new Set();
+  const t0 = Date.now();
+  let confirmed = false;
+  while (Date.now() - t0 < 30000) {
+    const w = await text(page, '[data-testid=why]');
+    if (w.startsWith('I see')) whys.add(w);
+    // Confirmed after an explanation: the pose was shown again after something else.
+    if (w === `${target} confirmed.` && whys.size) { confirmed = true; break; }
+    await page.waitForTimeout(100);
+  }
+  if (!confirmed) return fail(`practice never confirmed ${target} within 30 s`);
+  console.log(`practice: ${target} confirmed; explanations seen: ${JSON.stringify([...whys])}`);
+  if (![...whys].some((w) => w.includes(`for ${target}`))) fail(`practice showed no explanation naming ${target}`);
+  const row = () => page.evaluate((t) => {
+    const tr = [...document.querySelectorAll('#score-rows tr')].find((r) => r.querySelector('th').textContent === t);
+    return tr ? [...tr.querySelectorAll('td')].map((td) => td.textContent) : [];
+  }, target);
+  const before = await row();
+  if (!(Number(before[0]) >= 1 && before[0] === before[1])) fail(`score row for ${target} is ${JSON.stringify(before)} after confirmations only`);
+  await page.reload();
+  await page.waitForSelector('body[data-ready="1"]', { timeout: 30000 });
+  const after = await row();
+  if (after[0] !== before[0]) fail(`the score of ${target} did not survive a reload: ${JSON.stringify(after)}`);
+  page.once('dialog', (d) => d.accept());
+  await page.click('#scores-reset');
+  const reset = await row();
+  if (reset[0] !== '0' || reset[1] !== '0') fail(`reset left ${JSON.stringify(reset)}`);
+  else console.log(`practice: score ${before[0]}/${before[1]} stored, kept over a reload, reset`);
 }
 
 async function noCameraRun() {
