@@ -1,8 +1,10 @@
 // Browser test of the training page (run by scripts/browser-test.sh):
 //  1. Chromium with a fake camera playing a y4m of a rank then a material pose: start the
 //     camera, start the station drill, and require the drill result to be the expected one.
+//     Then practice, score persistence and reset, and skin calibration on the same camera.
 //  2. Chromium with no camera at all: the page must fall back to the synthetic frames, read
 //     poses from them, and show no error.
+//  3. Camera permission refused: the page says so and falls back to the synthetic frames.
 // Usage: node drill.mjs --url URL --y4m FILE --expect RB-3 --out DIR
 import { chromium } from 'playwright-core';
 import { mkdtempSync, rmSync, mkdirSync } from 'node:fs';
@@ -32,12 +34,14 @@ const BASE_ARGS = [
 const failures = [];
 const fail = (msg) => { failures.push(msg); console.error(`FAIL: ${msg}`); };
 
-async function launch(extraArgs) {
+async function launch(extraArgs, deny = false) {
   const dir = mkdtempSync(join(tmpdir(), 'hrc-browser-'));
+  // Denying: without the fake UI, headless Chromium refuses the camera permission prompt.
+  const base = deny ? BASE_ARGS.filter((a) => a !== '--use-fake-ui-for-media-stream') : BASE_ARGS;
   const ctx = await chromium.launchPersistentContext(dir, {
     executablePath: '/usr/bin/chromium',
     headless: true,
-    args: [...BASE_ARGS, ...extraArgs],
+    args: [...base, ...extraArgs],
     viewport: { width: 1280, height: 1000 },
   });
   const page = ctx.pages()[0] || (await ctx.newPage());
@@ -83,6 +87,7 @@ async function drillRun() {
     else if (result !== expect) fail(`the drill result is ${result}, expected ${expect}`);
     else console.log(`drill: result ${result} as expected (${((Date.now() - t0) / 1000).toFixed(1)} s)`);
     await practiceRun(b.page);
+    await calibrationRun(b.page);
     b.errors.forEach((e) => fail(`camera run: ${e}`));
   } finally {
     await b.close();
@@ -127,6 +132,20 @@ async function practiceRun(page) {
   else console.log(`practice: score ${before[0]}/${before[1]} stored, kept over a reload, reset`);
 }
 
+// Skin calibration: after the 3 s countdown the status reports either a calibrated model
+// or too few skin pixels in the box (the looping video may show no hand at that moment).
+async function calibrationRun(page) {
+  await page.click('#start-camera');
+  await page.waitForFunction(() => document.querySelector('[data-testid=source]').textContent.startsWith('Camera'), null, { timeout: 15000 });
+  await page.click('#calibrate');
+  const ok = await page.waitForFunction(() => /calibrated|Too few skin-like/.test(document.getElementById('calib-status').textContent), null, { timeout: 10000 })
+    .then(() => true).catch(() => false);
+  const status = await text(page, '#calib-status');
+  if (!ok) fail(`calibration did not finish: "${status}"`);
+  else console.log(`calibration: "${status}"`);
+  await page.click('#clear-calib');
+}
+
 async function noCameraRun() {
   const b = await launch([]);
   try {
@@ -148,9 +167,28 @@ async function noCameraRun() {
   }
 }
 
+// A camera whose permission is refused: the page says so and falls back to synthetic frames.
+async function deniedRun() {
+  const b = await launch(['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${y4m}`], true);
+  try {
+    await ready(b.page);
+    await b.page.click('#start-camera');
+    const ok = await b.page.waitForFunction(() => /permission was denied.*synthetic frames/.test(document.querySelector('[data-testid=source]').textContent), null, { timeout: 15000 })
+      .then(() => true).catch(() => false);
+    const status = await text(b.page, '[data-testid=source]');
+    if (!ok) fail(`denied camera: status "${status}"`);
+    else console.log(`denied camera: status "${status}"`);
+    if (await b.page.locator('#error').first().isVisible()) fail(`denied camera: page shows an error: ${await text(b.page, '#error')}`);
+    b.errors.forEach((e) => fail(`denied-camera run: ${e}`));
+  } finally {
+    await b.close();
+  }
+}
+
 try {
   await drillRun();
   await noCameraRun();
+  await deniedRun();
 } catch (e) {
   fail(e.stack || String(e));
 }
@@ -158,4 +196,4 @@ if (failures.length) {
   console.error(`browser test: ${failures.length} failure(s)`);
   process.exit(1);
 }
-console.log('browser test: drill and no-camera fallback passed');
+console.log('browser test: drill, practice, scores, calibration, no-camera and denied-camera fallbacks passed');
