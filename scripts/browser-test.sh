@@ -3,13 +3,14 @@
 # rank + material video must complete the station drill with that result, and without a
 # camera the page must fall back to the synthetic frames with no error.
 # Writes target/browser/{drill.y4m,drill.png,nocamera.png,serve.log}. Bounded to about 3 min.
-#   RANK=RB MATERIAL=3 SEED=1 scripts/browser-test.sh
+#   RANK=RB MATERIAL=3 SEED=1 DIFFICULTY=clean scripts/browser-test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 RANK="${RANK:-RB}"
 MATERIAL="${MATERIAL:-3}"
 SEED="${SEED:-1}"
+DIFFICULTY="${DIFFICULTY:-clean}"
 out=target/browser
 mkdir -p "$out"
 
@@ -38,8 +39,12 @@ bin="${CARGO_TARGET_DIR:-target}/debug/hrc-station"
 
 # The drill video: no hand, the rank, no hand, the material, no hand (Chromium loops it).
 # --check runs the native recogniser on each pose frame after the 4:2:0 round trip.
-"$bin" video --out "$out/drill.y4m" --poses "$RANK,$MATERIAL" --difficulty clean \
-    --seconds-per-pose 2.5 --gap-seconds 0.8 --fps 15 --seed "$SEED" --check
+if ! "$bin" video --out "$out/drill.y4m" --poses "$RANK,$MATERIAL" --difficulty "$DIFFICULTY" \
+        --seconds-per-pose 2.5 --gap-seconds 0.8 --fps 15 --seed "$SEED" --check; then
+    echo "browser-test: the native recogniser misreads this video (see 'check:' above); the" \
+        "drill could not be expected to give $RANK-$MATERIAL: pick other poses or SEED" >&2
+    exit 1
+fi
 
 "$bin" serve --port 0 --root www > "$out/serve.log" 2>&1 &
 serve_pid=$!
