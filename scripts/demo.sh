@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# The README's main command: no hardware needed. Builds the station, renders synthetic frames of
-# all 14 poses (the embedded renderer), classifies them and prints accuracy and the confusion
-# matrix.
+# The README's main command: the whole inspection cycle with no hardware. Simulated servos
+# (the same driver code as the real U2D2 bus) and a synthetic operator whose frames go through
+# the real recogniser, two-pose protocol and planner; each result is written to a fresh
+# inspection log. Set CYCLES and SEED to change the run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 cargo build --release -p hrc-station
-out=target/demo-samples
-rm -rf "$out"
-./target/release/hrc-station samples --out "$out" --per-pose "${PER_POSE:-10}" --difficulty "${DIFFICULTY:-typical}"
-./target/release/hrc-station classify --labels "$out/labels.csv" "$out/images" > "$out/readings.txt"
-echo "per-image readings: $out/readings.txt"
+mkdir -p target/demo
+log=target/demo/inspection.jsonl
+rm -f "$log"
+./target/release/hrc-station sim --cycles "${CYCLES:-20}" --seed "${SEED:-1}" --log "$log"

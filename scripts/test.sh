@@ -10,6 +10,10 @@ echo "== clippy (native)"
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== core builds for wasm32 (no I/O, no std)"
 cargo build -p hrc-core --target wasm32-unknown-unknown
-cargo clippy -p hrc-core --target wasm32-unknown-unknown -- -D warnings
-echo "== tests"
+cargo clippy -p hrc-core -p hrc-wasm --target wasm32-unknown-unknown -- -D warnings
+echo "== the training page's wasm module (www/pkg), which the parity tests load"
+bash scripts/build-wasm.sh
+echo "== tests (unit, property, integration, servo interop, wasm/native parity)"
 cargo test --workspace
+echo "== browser test (Chromium with a fake camera runs the station drill)"
+bash scripts/browser-test.sh
