@@ -153,6 +153,22 @@ impl Pose {
         Pose::M9,
     ];
 
+    /// The five rank poses, RA … RE.
+    pub const RANKS: [Pose; 5] = [Pose::RA, Pose::RB, Pose::RC, Pose::RD, Pose::RE];
+
+    /// The nine material poses, 1 … 9.
+    pub const MATERIALS: [Pose; 9] = [
+        Pose::M1,
+        Pose::M2,
+        Pose::M3,
+        Pose::M4,
+        Pose::M5,
+        Pose::M6,
+        Pose::M7,
+        Pose::M8,
+        Pose::M9,
+    ];
+
     /// Index of the pose in [`POSES`] / [`Pose::ALL`].
     #[must_use]
     pub fn index(self) -> usize {
@@ -289,6 +305,15 @@ mod tests {
             let d_hi = th.decide(segs, thumb, 179.0).pose;
             assert!(d_lo == Some(p) || d_hi == Some(p), "{p:?} not reachable");
         }
+    }
+
+    #[test]
+    fn ranks_and_materials_split_the_table_by_kind() {
+        assert!(Pose::RANKS.iter().all(|p| p.kind() == PoseKind::Rank));
+        assert!(Pose::MATERIALS
+            .iter()
+            .all(|p| p.kind() == PoseKind::Material));
+        assert_eq!(Pose::RANKS.len() + Pose::MATERIALS.len(), Pose::ALL.len());
     }
 
     #[test]

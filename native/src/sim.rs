@@ -135,18 +135,8 @@ pub struct CyclePlan {
     pub material_quirk: Quirk,
 }
 
-const RANKS: [Pose; 5] = [Pose::RA, Pose::RB, Pose::RC, Pose::RD, Pose::RE];
-const MATERIALS: [Pose; 9] = [
-    Pose::M1,
-    Pose::M2,
-    Pose::M3,
-    Pose::M4,
-    Pose::M5,
-    Pose::M6,
-    Pose::M7,
-    Pose::M8,
-    Pose::M9,
-];
+const RANKS: [Pose; 5] = Pose::RANKS;
+const MATERIALS: [Pose; 9] = Pose::MATERIALS;
 const QUIRK_DECK: [Quirk; 10] = [
     Quirk::Clean,
     Quirk::Clean,

@@ -3,6 +3,7 @@
 //! The floors sit a little below the figures measured when they were set, so that a change
 //! that loses accuracy fails here; raise them as the recogniser improves.
 
+use hrc_station::classify::iou;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -76,65 +77,66 @@ fn by_file(lines: &[serde_json::Value]) -> HashMap<String, &serde_json::Value> {
         .collect()
 }
 
-fn iou(a: [i64; 4], b: [i64; 4]) -> f64 {
-    let ix = (a[2].min(b[2]) - a[0].max(b[0]) + 1).max(0);
-    let iy = (a[3].min(b[3]) - a[1].max(b[1]) + 1).max(0);
-    let inter = (ix * iy) as f64;
-    let area = |r: [i64; 4]| ((r[2] - r[0] + 1) * (r[3] - r[1] + 1)) as f64;
-    inter / (area(a) + area(b) - inter)
-}
-
-#[test]
-fn asl_digits_floors() {
-    let Some(d) = data_dir() else { return };
-    let d = d.join("asl-digits");
+/// Runs `classify --json` on one data set and scores each labelled image with `judge`,
+/// which returns two pass/fail marks; returns the image count and the two pass fractions.
+fn score(
+    set: &str,
+    judge: impl Fn(&HashMap<String, String>, &serde_json::Value) -> [bool; 2],
+) -> Option<(usize, [f64; 2])> {
+    let d = data_dir()?.join(set);
     let out = classify(&d);
     let got = by_file(&out);
-    let (mut n, mut fingers, mut thumb) = (0, 0, 0);
-    for l in labels(&d) {
+    let mut pass = [0usize; 2];
+    let rows = labels(&d);
+    for l in &rows {
         let name = Path::new(&l["file"])
             .file_name()
             .unwrap()
             .to_string_lossy()
             .into_owned();
-        let v = got[&name];
-        n += 1;
-        fingers += usize::from(v["fingers"].as_u64() == l["extended_fingers"].parse::<u64>().ok());
-        thumb += usize::from(v["thumb"].as_bool() == Some(l["thumb_extended"] == "1"));
+        let marks = judge(l, got[&name]);
+        for (p, m) in pass.iter_mut().zip(marks) {
+            *p += usize::from(m);
+        }
     }
-    let (f, t) = (fingers as f64 / n as f64, thumb as f64 / n as f64);
+    let n = rows.len();
+    Some((n, pass.map(|p| p as f64 / n as f64)))
+}
+
+#[test]
+fn asl_digits_floors() {
+    let Some((n, [f, t])) = score("asl-digits", |l, v| {
+        [
+            v["fingers"].as_u64() == l["extended_fingers"].parse::<u64>().ok(),
+            v["thumb"].as_bool() == Some(l["thumb_extended"] == "1"),
+        ]
+    }) else {
+        return;
+    };
     eprintln!(
         "asl-digits: {n} images, finger count {:.1} %, thumb {:.1} %",
         f * 100.0,
         t * 100.0
     );
     assert!(f >= 0.80, "finger count {f}");
-    assert!(t >= 0.88, "thumb flag {t}");
+    assert!(t >= 0.91, "thumb flag {t}");
 }
 
 #[test]
 fn webcam_scenes_floors() {
-    let Some(d) = data_dir() else { return };
-    let d = d.join("webcam-scenes");
-    let out = classify(&d);
-    let got = by_file(&out);
-    let (mut n, mut fingers, mut located) = (0, 0, 0);
-    for l in labels(&d) {
-        let name = Path::new(&l["file"])
-            .file_name()
-            .unwrap()
-            .to_string_lossy()
-            .into_owned();
-        let v = got[&name];
-        n += 1;
-        fingers += usize::from(v["fingers"].as_u64() == l["open_fingers"].parse::<u64>().ok());
-        let truth = ["xmin", "ymin", "xmax", "ymax"].map(|k| l[k].parse::<i64>().unwrap());
-        if let Some(b) = v["hand_box"].as_array() {
-            let b = [0, 1, 2, 3].map(|i| b[i].as_i64().unwrap());
-            located += usize::from(iou(b, truth) >= 0.3);
-        }
-    }
-    let (f, loc) = (fingers as f64 / n as f64, located as f64 / n as f64);
+    let Some((n, [loc, f])) = score("webcam-scenes", |l, v| {
+        let truth = ["xmin", "ymin", "xmax", "ymax"].map(|k| l[k].parse::<u32>().unwrap());
+        let located = v["hand_box"].as_array().is_some_and(|b| {
+            let b = [0, 1, 2, 3].map(|i| b[i].as_u64().unwrap() as u32);
+            iou(b, truth) >= 0.3
+        });
+        [
+            located,
+            v["fingers"].as_u64() == l["open_fingers"].parse::<u64>().ok(),
+        ]
+    }) else {
+        return;
+    };
     eprintln!(
         "webcam-scenes: {n} images, located {:.1} %, finger count {:.1} %",
         loc * 100.0,
