@@ -120,6 +120,9 @@ pub struct RecognizerConfig {
     pub palm_circle_ratio: f32,
     /// A finger reaches at least this far beyond the circle, × the palm radius.
     pub finger_min_length_ratio: f32,
+    /// A finger's tip lies above this line, × the palm radius along the axis below the palm
+    /// centre (a spread thumb may point a little downward; the wrist is at about −1).
+    pub finger_min_tip_ratio: f32,
     /// Width of one finger, × the palm radius (merged fingers are split by it).
     pub finger_width_ratio: f32,
     /// A protrusion at least this wide (× palm radius) and not a finger group is a forearm.
@@ -166,6 +169,7 @@ impl Default for RecognizerConfig {
             min_hand_score: 0.5,
             palm_circle_ratio: 1.35,
             finger_min_length_ratio: 0.45,
+            finger_min_tip_ratio: 0.7,
             finger_width_ratio: 0.45,
             forearm_min_width_ratio: 0.95,
             thumb_min_angle_deg: 40.0,

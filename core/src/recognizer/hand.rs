@@ -244,7 +244,7 @@ pub(crate) fn analyse(
         }
         let (tx, ty) = (p.tip.0 - cx, p.tip.1 - cy);
         // Below the wrist line: part of the arm, not a finger.
-        if tx * axis.0 + ty * axis.1 < -0.3 * r {
+        if tx * axis.0 + ty * axis.1 < -cfg.finger_min_tip_ratio * r {
             continue;
         }
         let width = p.area as f32 / len.max(1.0);
