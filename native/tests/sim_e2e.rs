@@ -112,6 +112,9 @@ fn twenty_cycles_file_exactly_what_was_meant() {
     let s = &report.summary;
     assert_eq!(s.per_rank().len(), 5, "{s}");
     assert_eq!(s.per_material().len(), 9, "{s}");
+    // All 20 answered and on disk: exactly the 20 records the issue asks for.
+    assert_eq!(s.logged, 20, "{s}");
+    assert_eq!(read_log(&log).unwrap().records.len(), 20);
     // Each cycle printed a line.
     assert_eq!(out.lines().filter(|l| l.starts_with("cycle ")).count(), 20);
     std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
