@@ -47,6 +47,7 @@ fn fourteen_poses_with_clutter() {
         eprintln!("  {m}");
     }
     assert!(n >= 1400);
-    // Regression floor at the figure measured when it was set (40.5 %); the target is 99 %.
-    assert!(acc >= 0.38, "accuracy {acc}");
+    // Regression floor just under the figure measured when it was set (48.4 %); the
+    // target is 99 %.
+    assert!(acc >= 0.46, "accuracy {acc}");
 }
