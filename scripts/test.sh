@@ -8,6 +8,8 @@ echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== clippy (native)"
 cargo clippy --workspace --all-targets -- -D warnings
+echo "== docs (broken links are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps -q
 echo "== core builds for wasm32 (no I/O, no std)"
 cargo build -p hrc-core --target wasm32-unknown-unknown
 cargo clippy -p hrc-core -p hrc-wasm --target wasm32-unknown-unknown -- -D warnings

@@ -138,7 +138,7 @@ impl JointAngles {
 }
 
 /// Gripper finger travel per tick, mm: the `main`/`jazzy` calibration of robot.md §3.5
-/// (finger [m] = (raw − 2048) × 17.626 µm, in the Drive Mode 5 = reversed coordinates).
+/// (finger \[m\] = (raw − 2048) × 17.626 µm, in the Drive Mode 5 = reversed coordinates).
 pub const GRIPPER_MM_PER_TICK: f32 = 0.017_626_622;
 /// Opening at finger joint 0: the URDF puts the finger frames at y = ±21 mm.
 pub const GRIPPER_OPENING_AT_ZERO_MM: f32 = 42.0;
