@@ -29,7 +29,10 @@ fn round_to_i32(x: f32) -> i32 {
 /// Position ticks → radians (2048 = 0 rad).
 #[must_use]
 pub fn ticks_to_rad(ticks: i32) -> f32 {
-    (ticks - CENTRE) as f32 * RAD_PER_PULSE
+    // In f64 so a raw value near i32::MIN from the bus cannot overflow the subtraction;
+    // i32 → f64 is exact and the product is rounded once to f32, so for every tick within
+    // ±2²⁴ of the centre this equals the plain f32 product.
+    ((f64::from(ticks) - f64::from(CENTRE)) * f64::from(RAD_PER_PULSE)) as f32
 }
 
 /// Radians → nearest position tick.
@@ -118,6 +121,8 @@ mod tests {
         assert!((voltage_to_volts(120) - 12.0).abs() < 1e-6);
         assert_eq!(amps_to_current(0.538), 200);
         assert_eq!(rad_to_ticks(f32::NAN), CENTRE);
+        // Extreme raw values from a corrupt reply convert without overflow.
+        assert!(ticks_to_rad(i32::MIN) < -3.0e6 && ticks_to_rad(i32::MAX) > 3.0e6);
     }
 
     proptest! {
