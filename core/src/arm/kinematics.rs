@@ -194,6 +194,7 @@ pub fn inverse(pose: &ToolPose, limits: &ArmLimits) -> Result<JointAngles, IkErr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::arm::test_support::joints_in_limits;
     use proptest::prelude::*;
 
     fn close(a: &ToolPose, b: &ToolPose, mm: f32, deg: f32) -> bool {
@@ -300,17 +301,6 @@ mod tests {
             inverse(&behind, &l),
             Err(IkError::JointOutOfLimits { joint: 1, .. })
         ));
-    }
-
-    fn joints_in_limits() -> impl Strategy<Value = JointAngles> {
-        let l = ArmLimits::default();
-        (
-            l.min_rad[0]..l.max_rad[0],
-            l.min_rad[1]..l.max_rad[1],
-            l.min_rad[2]..l.max_rad[2],
-            l.min_rad[3]..l.max_rad[3],
-        )
-            .prop_map(|(a, b, c, d)| JointAngles([a, b, c, d]))
     }
 
     proptest! {

@@ -93,25 +93,15 @@ fn joint_number(i: usize) -> u8 {
 }
 
 /// Servo ticks per revolution (robot.md §2).
-pub const TICKS_PER_REV: i32 = 4096;
+pub const TICKS_PER_REV: i32 = crate::servo::units::PULSES_PER_REV;
 /// The tick that means 0 rad (robot.md §3.2).
-pub const CENTRE_TICKS: i32 = 2048;
+pub const CENTRE_TICKS: i32 = crate::servo::units::CENTRE;
 /// Radians per tick: 2π / 4096.
-pub const RAD_PER_TICK: f32 = core::f32::consts::TAU / 4096.0;
+pub const RAD_PER_TICK: f32 = crate::servo::units::RAD_PER_PULSE;
 
-/// Joint radians → Goal Position ticks, rounded to the nearest tick (NaN → 2048 + 0).
-#[must_use]
-pub fn rad_to_ticks(rad: f32) -> i32 {
-    // `as` saturates and maps NaN to 0; callers validate goals against ArmLimits first.
-    CENTRE_TICKS.saturating_add(libm::roundf(rad / RAD_PER_TICK) as i32)
-}
-
-/// Present Position ticks → joint radians.
-#[must_use]
-pub fn ticks_to_rad(ticks: i32) -> f32 {
-    // i32 → f64 is exact; the result is rounded once to f32.
-    ((f64::from(ticks) - f64::from(CENTRE_TICKS)) * f64::from(RAD_PER_TICK)) as f32
-}
+// Joint radians ↔ Goal/Present Position ticks are the servo's own unit conversion (nearest
+// tick, NaN → centre, saturating; no overflow for any raw value).
+pub use crate::servo::units::{rad_to_ticks, ticks_to_rad};
 
 impl JointAngles {
     /// Goal Position ticks of servos 11–14.
@@ -169,6 +159,25 @@ pub fn gripper_mm_to_ticks(opening_mm: f32) -> i32 {
 pub fn gripper_ticks_to_mm(ticks: i32) -> f32 {
     let finger_mm = (f64::from(ticks) - f64::from(CENTRE_TICKS)) * f64::from(GRIPPER_MM_PER_TICK);
     (f64::from(GRIPPER_OPENING_AT_ZERO_MM) + 2.0 * finger_mm) as f32
+}
+
+/// Proptest strategies shared by the arm's test modules.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::{ArmLimits, JointAngles};
+    use proptest::prelude::*;
+
+    /// Any joint vector inside the default limits.
+    pub(crate) fn joints_in_limits() -> impl Strategy<Value = JointAngles> {
+        let l = ArmLimits::default();
+        (
+            l.min_rad[0]..l.max_rad[0],
+            l.min_rad[1]..l.max_rad[1],
+            l.min_rad[2]..l.max_rad[2],
+            l.min_rad[3]..l.max_rad[3],
+        )
+            .prop_map(|(a, b, c, d)| JointAngles([a, b, c, d]))
+    }
 }
 
 #[cfg(test)]

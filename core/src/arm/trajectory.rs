@@ -356,6 +356,7 @@ impl Trajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::arm::test_support::joints_in_limits;
     use crate::arm::{inverse, ToolPose};
     use proptest::prelude::*;
 
@@ -507,23 +508,12 @@ mod tests {
         ));
     }
 
-    fn joints() -> impl Strategy<Value = JointAngles> {
-        let l = ArmLimits::default();
-        (
-            l.min_rad[0]..l.max_rad[0],
-            l.min_rad[1]..l.max_rad[1],
-            l.min_rad[2]..l.max_rad[2],
-            l.min_rad[3]..l.max_rad[3],
-        )
-            .prop_map(|(a, b, c, d)| JointAngles([a, b, c, d]))
-    }
-
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
         /// Any in-limits move: joint speed/acceleration limits hold, and the tool speed in the
         /// zone stays at or under the cap when sampled every 0.25 ms.
         #[test]
-        fn random_moves_respect_limits_and_cap(a in joints(), b in joints()) {
+        fn random_moves_respect_limits_and_cap(a in joints_in_limits(), b in joints_in_limits()) {
             let l = ArmLimits { min_tool_z_mm: -1e9, ..fast_limits() };
             let zone = OperatorZone::default();
             let t = Trajectory::plan(&a, &b, &l, &zone).unwrap();
