@@ -25,3 +25,11 @@ if ! python3 -c 'import dynamixel_sdk' 2>/dev/null; then
     echo "setup: installing dynamixel-sdk (Python)"
     python3 -m pip install -q dynamixel-sdk 2>&1 | grep -v -i 'warning' || true
 fi
+
+# The hand-landmark model (core::nn) is converted from the tflite with the reference runtime
+# beside it, which also writes the golden outputs the nn tests compare against.
+if ! python3 -c 'import ai_edge_litert, tflite' 2>/dev/null; then
+    echo "setup: installing ai-edge-litert and tflite (Python)"
+    python3 -m pip install -q ai-edge-litert tflite 2>&1 | grep -v -i 'warning' || true
+fi
+bash scripts/fetch-model.sh
