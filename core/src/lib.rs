@@ -25,6 +25,7 @@ extern crate std;
 
 pub mod arm;
 pub mod image;
+pub mod nn;
 pub mod planner;
 pub mod pose;
 pub mod protocol;
