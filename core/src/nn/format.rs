@@ -486,12 +486,15 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Model, NnError> {
                 } else if geom.is_pointwise() {
                     scratch_len = scratch_len.max(ops::PX * x.c);
                     Op::Pointwise {
-                        weights: ops::pack_pointwise(&weights, y.c, x.c),
+                        weights: ops::pack_weights(&weights, y.c, x.c),
                         bias,
                     }
                 } else {
+                    // The weight blob was read, so taps·ic ≤ the file length: no overflow.
+                    let k = taps * x.c;
+                    scratch_len = scratch_len.max(ops::PX * k);
                     Op::Conv {
-                        weights: ops::transpose_conv(&weights, y.c, taps * x.c),
+                        weights: ops::pack_weights(&weights, y.c, k),
                         geom,
                         bias,
                     }

@@ -31,9 +31,10 @@ use ops::{Activation, Geometry, Shape};
 /// One operation of the net, with its weights in the layout its kernel reads.
 #[derive(Debug, Clone, PartialEq)]
 enum Op {
-    /// A 1×1, stride-1, unpadded convolution: weights packed by [`ops::pack_pointwise`].
+    /// A 1×1, stride-1, unpadded convolution: weights packed by [`ops::pack_weights`].
     Pointwise { weights: Vec<f32>, bias: Vec<f32> },
-    /// A general convolution: weights `[kh][kw][ic][oc]`.
+    /// A general convolution: weights `[kh][kw][ic]` per output channel, packed by
+    /// [`ops::pack_weights`].
     Conv {
         geom: Geometry,
         weights: Vec<f32>,
@@ -194,7 +195,17 @@ impl Model {
                         geom,
                         weights,
                         bias,
-                    } => ops::conv2d(x, ishape, weights, bias, geom, act, out, oshape),
+                    } => ops::conv2d(
+                        x,
+                        ishape,
+                        weights,
+                        bias,
+                        geom,
+                        act,
+                        out,
+                        oshape,
+                        &mut ws.scratch,
+                    ),
                     Op::Depthwise {
                         geom,
                         weights,

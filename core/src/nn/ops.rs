@@ -69,14 +69,24 @@ impl Activation {
                 }
             }
             Activation::Relu6 => {
-                if v > 6.0 {
-                    6.0
-                } else if v > 0.0 {
+                // Two selects (a max then a min); NaN becomes 0.
+                let v = if v > 0.0 { v } else { 0.0 };
+                if v < 6.0 {
                     v
                 } else {
-                    0.0
+                    6.0
                 }
             }
+        }
+    }
+
+    /// [`Activation::apply`] on a register block, the match outside the loop so it vectorises.
+    #[inline(always)]
+    fn apply_block<const N: usize>(self, v: &mut [f32; N]) {
+        match self {
+            Activation::None => {}
+            Activation::Relu => v.iter_mut().for_each(|x| *x = Activation::Relu.apply(*x)),
+            Activation::Relu6 => v.iter_mut().for_each(|x| *x = Activation::Relu6.apply(*x)),
         }
     }
 
@@ -101,18 +111,23 @@ fn taps(o: usize, s: usize, pad: usize, k_len: usize, n: usize) -> core::ops::Ra
     lo..hi.max(lo)
 }
 
-/// Output channels per register block of the pointwise kernel.
+/// Output channels per register block of the matrix kernel.
 pub(crate) const OB: usize = 8;
-/// Pixels per tile of the pointwise kernel.
+/// Pixels per tile of the matrix kernel.
 pub(crate) const PX: usize = 4;
+/// Channels per register block of the depthwise kernel.
+const DB: usize = 16;
+/// Largest kernel (taps) the depthwise fast path handles; larger ones take the plain loop.
+const MAX_TAPS: usize = 49;
 
-/// Packs 1×1 conv weights `[oc][ic]` into blocks of [`OB`] output channels,
-/// `[oc / OB][ic][OB]`, zero-filled past `oc`, so the kernel reads them sequentially.
-pub(crate) fn pack_pointwise(w: &[f32], oc: usize, ic: usize) -> Vec<f32> {
+/// Packs weights `[oc][k]` (1×1 conv: k = ic; conv: k = kh·kw·ic) into blocks of [`OB`]
+/// output channels, `[oc / OB][k][OB]`, zero-filled past `oc`, so [`matrix_tile`] reads them
+/// sequentially.
+pub(crate) fn pack_weights(w: &[f32], oc: usize, k: usize) -> Vec<f32> {
     let blocks = oc.div_ceil(OB);
-    let mut packed = vec![0.0; blocks * ic * OB];
-    for (o, row) in w.chunks_exact(ic.max(1)).take(oc).enumerate() {
-        let base = (o / OB) * ic * OB + o % OB;
+    let mut packed = vec![0.0; blocks * k * OB];
+    for (o, row) in w.chunks_exact(k.max(1)).take(oc).enumerate() {
+        let base = (o / OB) * k * OB + o % OB;
         for (i, &v) in row.iter().enumerate() {
             if let Some(p) = packed.get_mut(base + i * OB) {
                 *p = v;
@@ -122,22 +137,61 @@ pub(crate) fn pack_pointwise(w: &[f32], oc: usize, ic: usize) -> Vec<f32> {
     packed
 }
 
-/// Transposes conv weights `[oc][k]` (k = kh·kw·ic) into `[k][oc]`.
-pub(crate) fn transpose_conv(w: &[f32], oc: usize, k: usize) -> Vec<f32> {
-    let mut t = vec![0.0; w.len()];
-    for (o, row) in w.chunks_exact(k.max(1)).take(oc).enumerate() {
-        for (i, &v) in row.iter().enumerate() {
-            if let Some(p) = t.get_mut(i * oc + o) {
-                *p = v;
+/// `P` output pixels of a matrix product: `out[p][o] = act(bias[o] + Σ_i t[i][p]·w[i][o])`,
+/// the sum in `i` order. `t` is `[k][P]` (pixels transposed), `packed` from [`pack_weights`],
+/// `out` holds `P` rows of `bias.len()` values. Accumulators stay in registers: a block of
+/// `P × OB` outputs per pass over `k`.
+#[inline(always)]
+fn matrix_tile<const P: usize>(
+    t: &[f32],
+    packed: &[f32],
+    k: usize,
+    bias: &[f32],
+    act: Activation,
+    out: &mut [f32],
+) {
+    let oc = bias.len();
+    if k == 0 {
+        return;
+    }
+    for (b, wb) in packed.chunks_exact(k * OB).enumerate() {
+        let o0 = b * OB;
+        let n = OB.min(oc.saturating_sub(o0));
+        // Element loops, not `copy_from_slice`: a runtime-length copy becomes a memcpy call.
+        let mut init = [0.0f32; OB];
+        for (d, &b) in init.iter_mut().zip(&bias[o0..o0 + n]) {
+            *d = b;
+        }
+        let mut acc = [init; P];
+        for (wr, xr) in wb.chunks_exact(OB).zip(t.chunks_exact(P)) {
+            let (Ok(wr), Ok(xr)) = (<&[f32; OB]>::try_from(wr), <&[f32; P]>::try_from(xr)) else {
+                continue;
+            };
+            for p in 0..P {
+                let a = xr[p];
+                for j in 0..OB {
+                    acc[p][j] += a * wr[j];
+                }
+            }
+        }
+        for (p, a) in acc.iter_mut().enumerate() {
+            act.apply_block(a);
+            let dst = &mut out[p * oc + o0..p * oc + o0 + n];
+            if let Ok(dst) = <&mut [f32; OB]>::try_from(&mut *dst) {
+                *dst = *a;
+            } else {
+                for (d, &v) in dst.iter_mut().zip(a.iter()) {
+                    *d = v;
+                }
             }
         }
     }
-    t
 }
 
-/// 1×1 convolution: `out[p][o] = bias[o] + Σ_i x[p][i]·w[i][o]` (sum in `i` order), with
-/// weights from [`pack_pointwise`]. Pixels go in tiles of [`PX`], transposed into `scratch`
-/// (`≥ PX·ic`), and output channels in register blocks of [`OB`].
+/// 1×1 convolution: `out[p][o] = act(bias[o] + Σ_i x[p][i]·w[o][i])` (sum in `i` order),
+/// weights from [`pack_weights`]. Pixels go in tiles of [`PX`], transposed into `scratch`
+/// (`≥ PX·ic` values).
+#[inline(never)]
 pub(crate) fn pointwise(
     x: &[f32],
     ic: usize,
@@ -155,103 +209,86 @@ pub(crate) fn pointwise(
     let tiled = pixels / PX * PX;
     let (xa, xb) = x.split_at(tiled * ic);
     let (oa, ob) = out.split_at_mut(tiled * oc);
-    for (xt, ot) in xa.chunks_exact(PX * ic).zip(oa.chunks_exact_mut(PX * oc)) {
-        pointwise_tile::<PX>(xt, ic, packed, bias, act, ot, scratch);
-    }
-    for (xt, ot) in xb.chunks_exact(ic).zip(ob.chunks_exact_mut(oc)) {
-        pointwise_tile::<1>(xt, ic, packed, bias, act, ot, scratch);
-    }
-}
-
-#[inline(always)]
-fn pointwise_tile<const P: usize>(
-    x: &[f32],
-    ic: usize,
-    packed: &[f32],
-    bias: &[f32],
-    act: Activation,
-    out: &mut [f32],
-    scratch: &mut [f32],
-) {
-    let oc = bias.len();
-    let Some(t) = scratch.get_mut(..P * ic) else {
+    let Some(t) = scratch.get_mut(..PX * ic) else {
         return;
     };
-    for (i, tr) in t.chunks_exact_mut(P).enumerate() {
-        for (p, v) in tr.iter_mut().enumerate() {
-            *v = x[p * ic + i];
+    for (xt, ot) in xa.chunks_exact(PX * ic).zip(oa.chunks_exact_mut(PX * oc)) {
+        for (i, tr) in t.chunks_exact_mut(PX).enumerate() {
+            for (p, v) in tr.iter_mut().enumerate() {
+                *v = xt[p * ic + i];
+            }
         }
+        matrix_tile::<PX>(t, packed, ic, bias, act, ot);
     }
-    let t = &*t;
-    for (b, wb) in packed.chunks_exact(ic * OB).enumerate() {
-        let o0 = b * OB;
-        let n = OB.min(oc - o0);
-        let mut init = [0.0f32; OB];
-        init[..n].copy_from_slice(&bias[o0..o0 + n]);
-        let mut acc = [init; P];
-        for (wr, xr) in wb.chunks_exact(OB).zip(t.chunks_exact(P)) {
-            let (Ok(wr), Ok(xr)) = (<&[f32; OB]>::try_from(wr), <&[f32; P]>::try_from(xr)) else {
-                continue;
-            };
-            for p in 0..P {
-                let a = xr[p];
-                for j in 0..OB {
-                    acc[p][j] += a * wr[j];
-                }
-            }
-        }
-        for (p, a) in acc.iter().enumerate() {
-            let dst = &mut out[p * oc + o0..p * oc + o0 + n];
-            for (d, &v) in dst.iter_mut().zip(a) {
-                *d = act.apply(v);
-            }
-        }
+    for (xt, ot) in xb.chunks_exact(ic).zip(ob.chunks_exact_mut(oc)) {
+        matrix_tile::<1>(xt, packed, ic, bias, act, ot);
     }
 }
 
-/// General convolution, weights `[kh][kw][ic][oc]`: `out = bias + Σ_(ky, kx, i) x·w` over
-/// the taps inside the input (padding contributes nothing).
+/// General convolution, weights from [`pack_weights`] of `[oc][kh][kw][ic]`:
+/// `out = act(bias + Σ_(ky, kx, i) x·w)`, the sum over all `kh·kw·ic` taps in that order with
+/// padded cells read as 0. Each tile of [`PX`] output pixels is unrolled (im2col) into
+/// `scratch` (`≥ PX·kh·kw·ic` values) and goes through the same matrix kernel as 1×1 convs.
 #[allow(clippy::too_many_arguments)]
+#[inline(never)]
 pub(crate) fn conv2d(
     x: &[f32],
     xs: Shape,
-    w: &[f32],
+    packed: &[f32],
     bias: &[f32],
     g: &Geometry,
     act: Activation,
     out: &mut [f32],
     ys: Shape,
+    scratch: &mut [f32],
 ) {
     let (ic, oc) = (xs.c, ys.c);
-    if ic == 0 || oc == 0 || ys.w == 0 {
+    let k = g.kh * g.kw * ic;
+    if k == 0 || oc == 0 || ys.w == 0 {
         return;
     }
-    for (oy, orow) in out.chunks_exact_mut(ys.w * oc).enumerate() {
-        let ry = taps(oy, g.sh, g.pt, g.kh, xs.h);
-        for (ox, o) in orow.chunks_exact_mut(oc).enumerate() {
+    let pixels = out.len() / oc;
+    let Some(t) = scratch.get_mut(..PX * k) else {
+        return;
+    };
+    // im2col of output pixels `first..first + P` into `t` as `[k][P]`.
+    let unroll = |t: &mut [f32], first: usize, p_n: usize| {
+        t.fill(0.0);
+        for p in 0..p_n {
+            let (oy, ox) = ((first + p) / ys.w, (first + p) % ys.w);
             let rx = taps(ox, g.sw, g.pl, g.kw, xs.w);
-            o.copy_from_slice(bias);
-            for ky in ry.clone() {
+            for ky in taps(oy, g.sh, g.pt, g.kh, xs.h) {
                 let iy = oy * g.sh + ky - g.pt;
                 for kx in rx.clone() {
                     let ix = ox * g.sw + kx - g.pl;
-                    let xi = &x[(iy * xs.w + ix) * ic..][..ic];
-                    let wk = &w[(ky * g.kw + kx) * ic * oc..][..ic * oc];
-                    for (&a, wrow) in xi.iter().zip(wk.chunks_exact(oc)) {
-                        for (d, &b) in o.iter_mut().zip(wrow) {
-                            *d += a * b;
-                        }
+                    let src = &x[(iy * xs.w + ix) * ic..][..ic];
+                    let dst = (ky * g.kw + kx) * ic;
+                    for (i, &v) in src.iter().enumerate() {
+                        t[(dst + i) * p_n + p] = v;
                     }
                 }
             }
-            act.apply_all(o);
         }
+    };
+    let tiled = pixels / PX * PX;
+    let (oa, ob) = out.split_at_mut(tiled * oc);
+    for (tile, ot) in oa.chunks_exact_mut(PX * oc).enumerate() {
+        unroll(t, tile * PX, PX);
+        matrix_tile::<PX>(t, packed, k, bias, act, ot);
+    }
+    for (j, ot) in ob.chunks_exact_mut(oc).enumerate() {
+        let t1 = &mut t[..k];
+        unroll(t1, tiled + j, 1);
+        matrix_tile::<1>(t1, packed, k, bias, act, ot);
     }
 }
 
 /// Depthwise convolution (depth multiplier 1), weights `[kh][kw][c]`:
-/// `out[c] = bias[c] + Σ_(ky, kx) x[c]·w[c]` over the taps inside the input.
+/// `out[c] = act(bias[c] + Σ_(ky, kx) x[c]·w[c])` over the taps inside the input, in tap
+/// order. Per output pixel the in-bounds taps are listed once, then each block of [`DB`]
+/// channels sums over them in registers.
 #[allow(clippy::too_many_arguments)]
+#[inline(never)]
 pub(crate) fn depthwise(
     x: &[f32],
     xs: Shape,
@@ -266,6 +303,90 @@ pub(crate) fn depthwise(
     if c == 0 || ys.w == 0 {
         return;
     }
+    if g.kh * g.kw > MAX_TAPS {
+        depthwise_plain(x, xs, w, bias, g, act, out, ys);
+        return;
+    }
+    let mut offs = [(0usize, 0usize); MAX_TAPS];
+    for (oy, orow) in out.chunks_exact_mut(ys.w * c).enumerate() {
+        let ry = taps(oy, g.sh, g.pt, g.kh, xs.h);
+        for (ox, o) in orow.chunks_exact_mut(c).enumerate() {
+            let rx = taps(ox, g.sw, g.pl, g.kw, xs.w);
+            // (input offset, weight offset) of each in-bounds tap, in tap order.
+            let mut n = 0;
+            for ky in ry.clone() {
+                let iy = oy * g.sh + ky - g.pt;
+                for kx in rx.clone() {
+                    let ix = ox * g.sw + kx - g.pl;
+                    if let Some(slot) = offs.get_mut(n) {
+                        *slot = ((iy * xs.w + ix) * c, (ky * g.kw + kx) * c);
+                        n += 1;
+                    }
+                }
+            }
+            let list = &offs[..n];
+            let (head, rest) = o.split_at_mut(c / DB * DB);
+            for (b, ob) in head.chunks_exact_mut(DB).enumerate() {
+                depthwise_block::<DB>(x, w, bias, list, b * DB, act, ob);
+            }
+            let c8 = c / DB * DB;
+            let (mid, tail) = rest.split_at_mut(rest.len() / 8 * 8);
+            for (b, ob) in mid.chunks_exact_mut(8).enumerate() {
+                depthwise_block::<8>(x, w, bias, list, c8 + b * 8, act, ob);
+            }
+            let c1 = c8 + mid.len();
+            for (j, d) in tail.iter_mut().enumerate() {
+                depthwise_block::<1>(x, w, bias, list, c1 + j, act, core::slice::from_mut(d));
+            }
+        }
+    }
+}
+
+/// `N` channels from `c0` of one depthwise output pixel, summed over the taps of `list`
+/// (input offset, weight offset) in registers.
+#[inline(always)]
+fn depthwise_block<const N: usize>(
+    x: &[f32],
+    w: &[f32],
+    bias: &[f32],
+    list: &[(usize, usize)],
+    c0: usize,
+    act: Activation,
+    out: &mut [f32],
+) {
+    let Ok(&(mut acc)) = <&[f32; N]>::try_from(&bias[c0..c0 + N]) else {
+        return;
+    };
+    for &(xo, wo) in list {
+        let (Ok(xv), Ok(wv)) = (
+            <&[f32; N]>::try_from(&x[xo + c0..xo + c0 + N]),
+            <&[f32; N]>::try_from(&w[wo + c0..wo + c0 + N]),
+        ) else {
+            continue;
+        };
+        for j in 0..N {
+            acc[j] += xv[j] * wv[j];
+        }
+    }
+    act.apply_block(&mut acc);
+    if let Ok(out) = <&mut [f32; N]>::try_from(out) {
+        *out = acc;
+    }
+}
+
+/// [`depthwise`] for kernels of more than [`MAX_TAPS`] taps: same sums, same order.
+#[allow(clippy::too_many_arguments)]
+fn depthwise_plain(
+    x: &[f32],
+    xs: Shape,
+    w: &[f32],
+    bias: &[f32],
+    g: &Geometry,
+    act: Activation,
+    out: &mut [f32],
+    ys: Shape,
+) {
+    let c = xs.c;
     for (oy, orow) in out.chunks_exact_mut(ys.w * c).enumerate() {
         let ry = taps(oy, g.sh, g.pt, g.kh, xs.h);
         for (ox, o) in orow.chunks_exact_mut(c).enumerate() {
@@ -288,6 +409,7 @@ pub(crate) fn depthwise(
 }
 
 /// Max pooling over the taps inside the input (padding never wins).
+#[inline(never)]
 pub(crate) fn max_pool(
     x: &[f32],
     xs: Shape,
@@ -328,6 +450,7 @@ pub(crate) fn max_pool(
 }
 
 /// Elementwise `out = act(a + b)`.
+#[inline(never)]
 pub(crate) fn add(a: &[f32], b: &[f32], act: Activation, out: &mut [f32]) {
     for ((d, &p), &q) in out.iter_mut().zip(a).zip(b) {
         *d = act.apply(p + q);
@@ -335,6 +458,7 @@ pub(crate) fn add(a: &[f32], b: &[f32], act: Activation, out: &mut [f32]) {
 }
 
 /// Mean over height and width: `out[c] = (Σ_pixels x[c]) / (h·w)`, pixels in order.
+#[inline(never)]
 pub(crate) fn mean(x: &[f32], xs: Shape, out: &mut [f32]) {
     out.fill(0.0);
     if xs.c == 0 {
@@ -353,6 +477,7 @@ pub(crate) fn mean(x: &[f32], xs: Shape, out: &mut [f32]) {
 }
 
 /// `out[o] = act(bias[o] + Σ_i x[i]·w[o][i])`, weights `[out][in]`.
+#[inline(never)]
 pub(crate) fn fully_connected(
     x: &[f32],
     w: &[f32],
@@ -373,6 +498,7 @@ pub(crate) fn fully_connected(
 }
 
 /// `out = 1 / (1 + e^-x)`, with `libm::expf` so every target rounds alike.
+#[inline(never)]
 pub(crate) fn logistic(x: &[f32], out: &mut [f32]) {
     for (d, &a) in out.iter_mut().zip(x) {
         *d = 1.0 / (1.0 + libm::expf(-a));
