@@ -60,7 +60,7 @@ fn case_input(spec: &Value) -> Vec<f32> {
 }
 
 #[test]
-fn matches_reference_runtime() {
+fn nn_matches_reference_runtime() {
     let Some((model, golden)) = load() else {
         return;
     };
@@ -117,7 +117,7 @@ fn matches_reference_runtime() {
 }
 
 #[test]
-fn runs_are_repeatable_and_workspaces_independent() {
+fn nn_runs_are_repeatable_and_workspaces_independent() {
     let Some((model, golden)) = load() else {
         return;
     };

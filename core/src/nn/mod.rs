@@ -20,6 +20,8 @@
 
 pub mod format;
 mod ops;
+#[cfg(test)]
+mod tests;
 
 use alloc::string::String;
 use alloc::vec;
@@ -115,6 +117,12 @@ impl Model {
     /// Multiply-adds of one [`Model::run`] (convolutions and fully connected layers).
     pub fn macs(&self) -> u64 {
         self.macs
+    }
+
+    /// Values (f32) of all workspace buffers a [`Workspace`] for this model holds, at most
+    /// [`MAX_TENSOR_ELEMENTS`] plus one scratch tile.
+    pub fn workspace_len(&self) -> usize {
+        self.slot_len.iter().sum::<usize>() + self.scratch_len
     }
 
     /// Runs the net on an NHWC f32 input of `input_shape()` length; outputs stay in `ws`

@@ -58,7 +58,7 @@ impl Activation {
     /// Comparisons rather than `f32::max`, whose NaN and signed-zero choices are not pinned
     /// down across targets.
     #[inline(always)]
-    fn apply(self, v: f32) -> f32 {
+    pub(crate) fn apply(self, v: f32) -> f32 {
         match self {
             Activation::None => v,
             Activation::Relu => {
@@ -502,5 +502,352 @@ pub(crate) fn fully_connected(
 pub(crate) fn logistic(x: &[f32], out: &mut [f32]) {
     for (d, &a) in out.iter_mut().zip(x) {
         *d = 1.0 / (1.0 + libm::expf(-a));
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    //! Each kernel against a naive loop that sums in the documented order: results must be
+    //! bit-identical, whatever the tiling did with the pixels and channels.
+    use super::*;
+    use proptest::prelude::*;
+    use std::vec::Vec;
+
+    /// Deterministic values in [-2, 2) from a seed (an LCG; proptest picks the seed).
+    pub(crate) fn values(seed: u64, n: usize) -> Vec<f32> {
+        let mut s = seed | 1;
+        (0..n)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                ((s >> 40) as f32 / (1u64 << 24) as f32) * 4.0 - 2.0
+            })
+            .collect()
+    }
+
+    pub(crate) fn bits(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// Input index of tap `k` of output `o`, or `None` in the padding.
+    fn at(o: usize, s: usize, pad: usize, k: usize, n: usize) -> Option<usize> {
+        (o * s + k).checked_sub(pad).filter(|&i| i < n)
+    }
+
+    pub(crate) fn out_size(n: usize, k: usize, s: usize, p0: usize, p1: usize) -> usize {
+        (n + p0 + p1 - k) / s + 1
+    }
+
+    /// Conv, weights `[oc][kh][kw][ic]`: bias, then every tap in (ky, kx, i) order, padding
+    /// read as 0 (as the im2col kernel does).
+    pub(crate) fn naive_conv(
+        x: &[f32],
+        xs: Shape,
+        w: &[f32],
+        bias: &[f32],
+        g: &Geometry,
+        act: Activation,
+        ys: Shape,
+    ) -> Vec<f32> {
+        let mut out = vec![0.0; ys.len()];
+        for oy in 0..ys.h {
+            for ox in 0..ys.w {
+                for o in 0..ys.c {
+                    let mut s = bias[o];
+                    for ky in 0..g.kh {
+                        for kx in 0..g.kw {
+                            for i in 0..xs.c {
+                                let v = match (
+                                    at(oy, g.sh, g.pt, ky, xs.h),
+                                    at(ox, g.sw, g.pl, kx, xs.w),
+                                ) {
+                                    (Some(iy), Some(ix)) => x[(iy * xs.w + ix) * xs.c + i],
+                                    _ => 0.0,
+                                };
+                                s += v * w[((o * g.kh + ky) * g.kw + kx) * xs.c + i];
+                            }
+                        }
+                    }
+                    out[(oy * ys.w + ox) * ys.c + o] = act.apply(s);
+                }
+            }
+        }
+        out
+    }
+
+    /// Depthwise, weights `[kh][kw][c]`: bias, then the in-bounds taps in (ky, kx) order.
+    pub(crate) fn naive_depthwise(
+        x: &[f32],
+        xs: Shape,
+        w: &[f32],
+        bias: &[f32],
+        g: &Geometry,
+        act: Activation,
+        ys: Shape,
+    ) -> Vec<f32> {
+        let mut out = vec![0.0; ys.len()];
+        for oy in 0..ys.h {
+            for ox in 0..ys.w {
+                for c in 0..xs.c {
+                    let mut s = bias[c];
+                    for ky in 0..g.kh {
+                        for kx in 0..g.kw {
+                            if let (Some(iy), Some(ix)) =
+                                (at(oy, g.sh, g.pt, ky, xs.h), at(ox, g.sw, g.pl, kx, xs.w))
+                            {
+                                s +=
+                                    x[(iy * xs.w + ix) * xs.c + c] * w[(ky * g.kw + kx) * xs.c + c];
+                            }
+                        }
+                    }
+                    out[(oy * ys.w + ox) * ys.c + c] = act.apply(s);
+                }
+            }
+        }
+        out
+    }
+
+    pub(crate) fn naive_max_pool(
+        x: &[f32],
+        xs: Shape,
+        g: &Geometry,
+        act: Activation,
+        ys: Shape,
+    ) -> Vec<f32> {
+        let mut out = vec![0.0; ys.len()];
+        for oy in 0..ys.h {
+            for ox in 0..ys.w {
+                for c in 0..xs.c {
+                    let mut m: Option<f32> = None;
+                    for ky in 0..g.kh {
+                        for kx in 0..g.kw {
+                            if let (Some(iy), Some(ix)) =
+                                (at(oy, g.sh, g.pt, ky, xs.h), at(ox, g.sw, g.pl, kx, xs.w))
+                            {
+                                let v = x[(iy * xs.w + ix) * xs.c + c];
+                                // The kernel's rule: a later tap wins only if greater.
+                                m = Some(match m {
+                                    Some(m) if v > m => v,
+                                    Some(m) => m,
+                                    None => v,
+                                });
+                            }
+                        }
+                    }
+                    out[(oy * ys.w + ox) * ys.c + c] = act.apply(m.unwrap_or(0.0));
+                }
+            }
+        }
+        out
+    }
+
+    pub(crate) fn naive_fc(x: &[f32], w: &[f32], bias: &[f32], act: Activation) -> Vec<f32> {
+        bias.iter()
+            .enumerate()
+            .map(|(o, &b)| {
+                let mut s = b;
+                for (i, &v) in x.iter().enumerate() {
+                    s += v * w[o * x.len() + i];
+                }
+                act.apply(s)
+            })
+            .collect()
+    }
+
+    fn act_of(k: u8) -> Activation {
+        [Activation::None, Activation::Relu, Activation::Relu6][usize::from(k % 3)]
+    }
+
+    /// SAME padding as TFLite computes it: (output size, pad before, pad after).
+    pub(crate) fn same(n: usize, k: usize, s: usize) -> (usize, usize, usize) {
+        let out = n.div_ceil(s);
+        let total = ((out - 1) * s + k).saturating_sub(n);
+        (out, total / 2, total - total / 2)
+    }
+
+    fn geom(xs: Shape, k: usize, s: usize) -> (Geometry, usize, usize) {
+        let (oh, pt, pb) = same(xs.h, k, s);
+        let (ow, pl, pr) = same(xs.w, k, s);
+        let g = Geometry {
+            kh: k,
+            kw: k,
+            sh: s,
+            sw: s,
+            pt,
+            pb,
+            pl,
+            pr,
+        };
+        (g, oh, ow)
+    }
+
+    #[test]
+    fn relu6_clamps_and_sends_nan_to_zero() {
+        let a = Activation::Relu6;
+        assert_eq!(a.apply(7.5), 6.0);
+        assert_eq!(a.apply(6.0), 6.0);
+        assert_eq!(a.apply(2.5), 2.5);
+        assert_eq!(a.apply(-3.0).to_bits(), 0.0f32.to_bits());
+        assert_eq!(a.apply(-0.0).to_bits(), 0.0f32.to_bits());
+        assert_eq!(a.apply(f32::NAN), 0.0);
+        assert_eq!(Activation::Relu.apply(1e30), 1e30);
+        assert_eq!(Activation::Relu.apply(-1e30), 0.0);
+        let mut blk = [7.0, -1.0, 3.0, f32::NAN];
+        a.apply_block(&mut blk);
+        assert_eq!(blk, [6.0, 0.0, 3.0, 0.0]);
+    }
+
+    #[test]
+    fn taps_stay_inside_the_input() {
+        // 224 wide, 3×3 stride 2, SAME: pad 0 before, 1 after; the last output drops tap 2.
+        assert_eq!(taps(0, 2, 0, 3, 224), 0..3);
+        assert_eq!(taps(111, 2, 0, 3, 224), 0..2);
+        // 5×5 stride 1 pad 2: the first output skips taps 0 and 1.
+        assert_eq!(taps(0, 1, 2, 5, 7), 2..5);
+        assert_eq!(taps(6, 1, 2, 5, 7), 0..3);
+    }
+
+    proptest! {
+        #[test]
+        fn pointwise_matches_naive(
+            pixels in 1usize..23, ic in 1usize..40, oc in 1usize..40, a in 0u8..3, seed in any::<u64>()
+        ) {
+            let xs = Shape { h: 1, w: pixels, c: ic };
+            let ys = Shape { h: 1, w: pixels, c: oc };
+            let x = values(seed, xs.len());
+            let w = values(seed ^ 1, oc * ic);
+            let b = values(seed ^ 2, oc);
+            let g = Geometry { kh: 1, kw: 1, sh: 1, sw: 1, pt: 0, pb: 0, pl: 0, pr: 0 };
+            let mut out = vec![f32::NAN; ys.len()];
+            let mut scratch = vec![0.0; PX * ic];
+            pointwise(&x, ic, &pack_weights(&w, oc, ic), &b, act_of(a), &mut out, &mut scratch);
+            prop_assert_eq!(bits(&out), bits(&naive_conv(&x, xs, &w, &b, &g, act_of(a), ys)));
+        }
+
+        #[test]
+        fn conv2d_matches_naive(
+            h in 1usize..9, wd in 1usize..9, ic in 1usize..6, oc in 1usize..20,
+            k in prop::sample::select(vec![1usize, 2, 3, 5]), s in 1usize..3,
+            a in 0u8..3, seed in any::<u64>()
+        ) {
+            let xs = Shape { h, w: wd, c: ic };
+            let (g, oh, ow) = geom(xs, k, s);
+            let ys = Shape { h: oh, w: ow, c: oc };
+            let x = values(seed, xs.len());
+            let w = values(seed ^ 1, oc * k * k * ic);
+            let b = values(seed ^ 2, oc);
+            let mut out = vec![f32::NAN; ys.len()];
+            let mut scratch = vec![0.0; PX * k * k * ic];
+            let packed = pack_weights(&w, oc, k * k * ic);
+            conv2d(&x, xs, &packed, &b, &g, act_of(a), &mut out, ys, &mut scratch);
+            prop_assert_eq!(bits(&out), bits(&naive_conv(&x, xs, &w, &b, &g, act_of(a), ys)));
+        }
+
+        #[test]
+        fn depthwise_matches_naive(
+            h in 1usize..10, wd in 1usize..10, c in 1usize..45,
+            k in prop::sample::select(vec![1usize, 3, 5, 8]), s in 1usize..3,
+            a in 0u8..3, seed in any::<u64>()
+        ) {
+            let xs = Shape { h, w: wd, c };
+            let (g, oh, ow) = geom(xs, k, s);
+            let ys = Shape { h: oh, w: ow, c };
+            let x = values(seed, xs.len());
+            let w = values(seed ^ 1, k * k * c);
+            let b = values(seed ^ 2, c);
+            let mut out = vec![f32::NAN; ys.len()];
+            // k = 8 has 64 taps: the plain path.
+            depthwise(&x, xs, &w, &b, &g, act_of(a), &mut out, ys);
+            prop_assert_eq!(bits(&out), bits(&naive_depthwise(&x, xs, &w, &b, &g, act_of(a), ys)));
+        }
+
+        #[test]
+        fn max_pool_matches_naive(
+            h in 1usize..10, wd in 1usize..10, c in 1usize..20,
+            k in 1usize..4, s in 1usize..3, same_pad in any::<bool>(), a in 0u8..3, seed in any::<u64>()
+        ) {
+            let xs = Shape { h, w: wd, c };
+            let (g, oh, ow) = if same_pad {
+                geom(xs, k, s)
+            } else {
+                let k = k.min(h).min(wd);
+                let g = Geometry { kh: k, kw: k, sh: s, sw: s, pt: 0, pb: 0, pl: 0, pr: 0 };
+                (g, out_size(h, k, s, 0, 0), out_size(wd, k, s, 0, 0))
+            };
+            let ys = Shape { h: oh, w: ow, c };
+            let x = values(seed, xs.len());
+            let mut out = vec![f32::NAN; ys.len()];
+            max_pool(&x, xs, &g, act_of(a), &mut out, ys);
+            prop_assert_eq!(bits(&out), bits(&naive_max_pool(&x, xs, &g, act_of(a), ys)));
+        }
+
+        #[test]
+        fn elementwise_and_reductions_match_naive(
+            h in 1usize..8, wd in 1usize..8, c in 1usize..30, n_out in 1usize..12,
+            a in 0u8..3, seed in any::<u64>()
+        ) {
+            let xs = Shape { h, w: wd, c };
+            let x = values(seed, xs.len());
+            let y = values(seed ^ 3, xs.len());
+            let mut out = vec![0.0; xs.len()];
+            add(&x, &y, act_of(a), &mut out);
+            let want: Vec<f32> = x.iter().zip(&y).map(|(p, q)| act_of(a).apply(p + q)).collect();
+            prop_assert_eq!(bits(&out), bits(&want));
+
+            let mut m = vec![f32::NAN; c];
+            mean(&x, xs, &mut m);
+            for (ch, &v) in m.iter().enumerate() {
+                let mut s = 0.0f32;
+                for p in 0..h * wd {
+                    s += x[p * c + ch];
+                }
+                prop_assert_eq!(v.to_bits(), (s / (h * wd) as f32).to_bits());
+            }
+
+            let w = values(seed ^ 4, n_out * xs.len());
+            let b = values(seed ^ 5, n_out);
+            let mut fc = vec![f32::NAN; n_out];
+            fully_connected(&x, &w, &b, act_of(a), &mut fc);
+            prop_assert_eq!(bits(&fc), bits(&naive_fc(&x, &w, &b, act_of(a))));
+
+            let mut lg = vec![f32::NAN; xs.len()];
+            logistic(&x, &mut lg);
+            for (&v, &a) in lg.iter().zip(&x) {
+                prop_assert!(v > 0.0 && v < 1.0);
+                prop_assert!((f64::from(v) - 1.0 / (1.0 + (-f64::from(a)).exp())).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn logistic_saturates_without_nan() {
+        let x = [-1000.0, -88.0, 0.0, 88.0, 1000.0];
+        let mut out = [f32::NAN; 5];
+        logistic(&x, &mut out);
+        assert_eq!(out[0], 0.0);
+        assert_eq!(out[2], 0.5);
+        assert_eq!(out[4], 1.0);
+        assert!(out.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn conv_sums_are_not_reassociated() {
+        // 1e8 + 1 - 1e8 in order is 0 in f32 (1 is lost); any regrouping would give 1.
+        let x = [1e8f32, 1.0, -1e8];
+        let w = [1.0f32, 1.0, 1.0];
+        let mut out = [f32::NAN; 4];
+        let mut scratch = [0.0; PX * 3];
+        let xs4: Vec<f32> = x.iter().cycle().take(12).copied().collect();
+        pointwise(
+            &xs4,
+            3,
+            &pack_weights(&w, 1, 3),
+            &[0.0],
+            Activation::None,
+            &mut out,
+            &mut scratch,
+        );
+        assert_eq!(out, [0.0; 4]);
     }
 }
