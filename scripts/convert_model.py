@@ -292,6 +292,12 @@ def main():
     cases = [("gradient", formula_input("gradient"), {"formula": "gradient"}),
              ("xor", formula_input("xor"), {"formula": "xor"})]
     if args.crop:
+        try:
+            import PIL  # noqa: F401  (only the photo case needs Pillow)
+        except ImportError:
+            print("convert_model: NOTICE Pillow missing; skipping the photo case")
+            args.crop = None
+    if args.crop:
         px = crop_input(args.crop)
         cases.append(("hand", px, {"rgb8_hex": px.tobytes().hex(),
                                    "source": args.crop.split("/data/")[-1]

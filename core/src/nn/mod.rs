@@ -72,8 +72,8 @@ struct Layer {
 }
 
 /// A loaded net: tensor shapes, layers in execution order with f32 weights, named outputs, and
-/// the buffer plan its [`Workspace`] follows.
-#[derive(Debug, Clone, PartialEq)]
+/// the buffer plan its [`Workspace`] follows. Its `Debug` output is a summary (no weights).
+#[derive(Clone, PartialEq)]
 pub struct Model {
     shapes: Vec<Shape>,
     input: usize,
@@ -238,14 +238,38 @@ impl Model {
     }
 }
 
+impl core::fmt::Debug for Model {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Model")
+            .field("input_shape", &self.input_shape())
+            .field("layers", &self.layers.len())
+            .field("tensors", &self.shapes.len())
+            .field("outputs", &self.outputs)
+            .field("macs", &self.macs)
+            .field("workspace_len", &self.workspace_len())
+            .finish()
+    }
+}
+
 /// All activation buffers of one [`Model`], allocated once by [`Workspace::new`] and reused by
-/// every [`Model::run`]. Tensors whose lifetimes do not overlap share a buffer.
-#[derive(Debug, Clone, PartialEq)]
+/// every [`Model::run`]. Tensors whose lifetimes do not overlap share a buffer. Its `Debug`
+/// output gives the buffer sizes, not their contents.
+#[derive(Clone, PartialEq)]
 pub struct Workspace {
     slots: Vec<Vec<f32>>,
     scratch: Vec<f32>,
     /// Per output: (buffer, length).
     outputs: Vec<(usize, usize)>,
+}
+
+impl core::fmt::Debug for Workspace {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let sizes: Vec<usize> = self.slots.iter().map(Vec::len).collect();
+        f.debug_struct("Workspace")
+            .field("buffers", &sizes)
+            .field("scratch", &self.scratch.len())
+            .finish()
+    }
 }
 
 impl Workspace {

@@ -697,3 +697,13 @@ fn run_rejects_wrong_input_and_foreign_workspace() {
     assert_eq!(a.run(&input, &mut ws_b), Err(NnError::WorkspaceMismatch));
     assert!(Workspace::new(&a).output(2).is_empty());
 }
+
+#[test]
+fn debug_output_is_a_summary() {
+    let model = Model::from_bytes(&mini_net(false, 1).bytes()).unwrap();
+    let s = std::format!("{model:?}");
+    assert!(s.contains("layers: 12") && s.contains("landmarks"), "{s}");
+    assert!(s.len() < 400, "no weights in Debug: {s}");
+    let w = std::format!("{:?}", Workspace::new(&model));
+    assert!(w.starts_with("Workspace") && w.len() < 400, "{w}");
+}
