@@ -32,4 +32,5 @@ if ! python3 -c 'import ai_edge_litert, tflite' 2>/dev/null; then
     echo "setup: installing ai-edge-litert and tflite (Python)"
     python3 -m pip install -q ai-edge-litert tflite 2>&1 | grep -v -i 'warning' || true
 fi
-bash scripts/fetch-model.sh
+# Offline machines still build and test: the nn tests then skip with a notice.
+bash scripts/fetch-model.sh || echo "setup: NOTICE: fetch-model.sh failed; the nn tests will skip"
