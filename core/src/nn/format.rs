@@ -34,8 +34,14 @@
 //! weights and biases must be finite.
 //!
 //! Each output shape must follow from its inputs: convolutions and pooling give
-//! `[(h + pt + pb − kh) / sh + 1, (w + pl + pr − kw) / sw + 1, c]` (conv: `c` = weights / (kh·kw·ic));
-//! add needs two equal shapes; mean gives `[1, 1, c]`; fully connected flattens its input.
+//! `[(h + pt + pb − kh) / sh + 1, (w + pl + pr − kw) / sw + 1, c]`, where `c` is the input's
+//! for depthwise and pooling, and for conv the output tensor's own (its weights must then hold
+//! `c·kh·kw·ic` values); add needs two equal shapes; mean gives `[1, 1, c]`; fully connected
+//! flattens its input (`out·in` weights).
+//!
+//! Semantics: a conv sums over all `kh·kw·ic` taps with padded cells read as 0; depthwise and
+//! max pool use only the taps inside the input (padding never wins a max). Each sum starts
+//! from the bias and adds the taps in weight order, so results are reproducible bit for bit.
 //! The sum of all tensor sizes is capped at [`MAX_TENSOR_ELEMENTS`], which bounds the
 //! workspace; weights are bounded by the file length.
 
