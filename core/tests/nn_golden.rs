@@ -11,12 +11,16 @@ fn models_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models")
 }
 
-/// The model and golden file, or `None` (with a notice) when they are not generated.
+/// The lite model and its golden file.
 fn load() -> Option<(Model, Value)> {
+    load_variant("lite")
+}
+
+fn load_variant(v: &str) -> Option<(Model, Value)> {
     let dir = models_dir();
     let (Ok(bytes), Ok(golden)) = (
-        std::fs::read(dir.join("hand_landmark_lite.hrcnn")),
-        std::fs::read_to_string(dir.join("hand_landmark_lite.golden.json")),
+        std::fs::read(dir.join(format!("hand_landmark_{v}.hrcnn"))),
+        std::fs::read_to_string(dir.join(format!("hand_landmark_{v}.golden.json"))),
     ) else {
         println!(
             "NOTICE: skipped: {} has no model; run scripts/fetch-model.sh",
@@ -61,7 +65,16 @@ fn case_input(spec: &Value) -> Vec<f32> {
 
 #[test]
 fn nn_matches_reference_runtime() {
-    let Some((model, golden)) = load() else {
+    matches_reference_runtime("lite");
+}
+
+#[test]
+fn nn_full_model_matches_reference_runtime() {
+    matches_reference_runtime("full");
+}
+
+fn matches_reference_runtime(variant: &str) {
+    let Some((model, golden)) = load_variant(variant) else {
         return;
     };
     assert_eq!(model.input_shape(), [224, 224, 3]);

@@ -30,6 +30,8 @@ pub struct Args {
     /// Write each image with the recogniser's overlay as PNG into this directory.
     #[arg(long)]
     overlay: Option<PathBuf>,
+    #[command(flatten)]
+    model: crate::model::ModelArgs,
     /// Images (PNG/JPEG) or directories of them.
     #[arg(required = true)]
     paths: Vec<PathBuf>,
@@ -224,6 +226,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     };
     let files = expand(&args.paths)?;
     let mut rec = Recognizer::new(config);
+    rec.set_landmark_net(args.model.load()?);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let progress = std::io::stderr().is_terminal() && files.len() > 20;
@@ -276,6 +279,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let view = ImageView::packed(&data, w, h, PixelFormat::Rgb8)
             .with_context(|| format!("{}: bad dimensions", file.display()))?;
         let t0 = Instant::now();
+        // The images are unrelated: no tracking from one to the next.
+        rec.reset_tracking();
         rec.process(&view);
         let obs = rec.observation();
         let ms = t0.elapsed().as_secs_f64() * 1e3;

@@ -14,6 +14,7 @@ pub mod classify;
 pub mod config;
 pub mod driver;
 pub mod inspection_log;
+pub mod model;
 pub mod overlay;
 pub mod samples;
 pub mod serial;

@@ -1,5 +1,7 @@
 //! Accuracy floors on the real photos of ../shared/data, scored through the
-//! `classify --json` contract. Skips with a notice when the data is absent (a user's clone).
+//! `classify --json` contract, for the classical stage alone and with the learned second
+//! stage (the landmark model of `scripts/fetch-model.sh`). Skips with a notice when the data
+//! or the model is absent (a user's clone).
 //! The floors sit a little below the figures measured when they were set, so that a change
 //! that loses accuracy fails here; raise them as the recogniser improves.
 
@@ -21,9 +23,38 @@ fn data_dir() -> Option<PathBuf> {
     }
 }
 
-fn classify(dir: &Path) -> Vec<serde_json::Value> {
-    let out = Command::new(env!("CARGO_BIN_EXE_hrc-station"))
-        .args(["classify", "--json"])
+/// Which recogniser a floor is for.
+#[derive(Clone, Copy)]
+enum Stage {
+    Classical,
+    Learned,
+}
+
+fn model_path() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/hand_landmark_full.hrcnn");
+    if p.is_file() {
+        Some(p)
+    } else {
+        eprintln!(
+            "skipped: {} not found (run scripts/fetch-model.sh for the learned floors)",
+            p.display()
+        );
+        None
+    }
+}
+
+fn classify(dir: &Path, stage: Stage) -> Vec<serde_json::Value> {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_hrc-station"));
+    cmd.args(["classify", "--json"]);
+    match stage {
+        Stage::Classical => {
+            cmd.arg("--no-model");
+        }
+        Stage::Learned => {
+            cmd.arg("--model").arg(model_path().expect("checked by the caller"));
+        }
+    }
+    let out = cmd
         .arg(dir.join("images"))
         .output()
         .expect("run hrc-station");
@@ -81,10 +112,14 @@ fn by_file(lines: &[serde_json::Value]) -> HashMap<String, &serde_json::Value> {
 /// which returns two pass/fail marks; returns the image count and the two pass fractions.
 fn score(
     set: &str,
+    stage: Stage,
     judge: impl Fn(&HashMap<String, String>, &serde_json::Value) -> [bool; 2],
 ) -> Option<(usize, [f64; 2])> {
     let d = data_dir()?.join(set);
-    let out = classify(&d);
+    if matches!(stage, Stage::Learned) {
+        model_path()?;
+    }
+    let out = classify(&d, stage);
     let got = by_file(&out);
     let mut pass = [0usize; 2];
     let rows = labels(&d);
@@ -103,18 +138,32 @@ fn score(
     Some((n, pass.map(|p| p as f64 / n as f64)))
 }
 
+fn asl_judge(l: &HashMap<String, String>, v: &serde_json::Value) -> [bool; 2] {
+    [
+        v["fingers"].as_u64() == l["extended_fingers"].parse::<u64>().ok(),
+        v["thumb"].as_bool() == Some(l["thumb_extended"] == "1"),
+    ]
+}
+
+fn webcam_judge(l: &HashMap<String, String>, v: &serde_json::Value) -> [bool; 2] {
+    let truth = ["xmin", "ymin", "xmax", "ymax"].map(|k| l[k].parse::<u32>().unwrap());
+    let located = v["hand_box"].as_array().is_some_and(|b| {
+        let b = [0, 1, 2, 3].map(|i| b[i].as_u64().unwrap() as u32);
+        iou(b, truth) >= 0.3
+    });
+    [
+        located,
+        v["fingers"].as_u64() == l["open_fingers"].parse::<u64>().ok(),
+    ]
+}
+
 #[test]
-fn asl_digits_floors() {
-    let Some((n, [f, t])) = score("asl-digits", |l, v| {
-        [
-            v["fingers"].as_u64() == l["extended_fingers"].parse::<u64>().ok(),
-            v["thumb"].as_bool() == Some(l["thumb_extended"] == "1"),
-        ]
-    }) else {
+fn asl_digits_floors_classical() {
+    let Some((n, [f, t])) = score("asl-digits", Stage::Classical, asl_judge) else {
         return;
     };
     eprintln!(
-        "asl-digits: {n} images, finger count {:.1} %, thumb {:.1} %",
+        "asl-digits, classical: {n} images, finger count {:.1} %, thumb {:.1} %",
         f * 100.0,
         t * 100.0
     );
@@ -123,25 +172,45 @@ fn asl_digits_floors() {
 }
 
 #[test]
-fn webcam_scenes_floors() {
-    let Some((n, [loc, f])) = score("webcam-scenes", |l, v| {
-        let truth = ["xmin", "ymin", "xmax", "ymax"].map(|k| l[k].parse::<u32>().unwrap());
-        let located = v["hand_box"].as_array().is_some_and(|b| {
-            let b = [0, 1, 2, 3].map(|i| b[i].as_u64().unwrap() as u32);
-            iou(b, truth) >= 0.3
-        });
-        [
-            located,
-            v["fingers"].as_u64() == l["open_fingers"].parse::<u64>().ok(),
-        ]
-    }) else {
+fn webcam_scenes_floors_classical() {
+    let Some((n, [loc, f])) = score("webcam-scenes", Stage::Classical, webcam_judge) else {
         return;
     };
     eprintln!(
-        "webcam-scenes: {n} images, located {:.1} %, finger count {:.1} %",
+        "webcam-scenes, classical: {n} images, located {:.1} %, finger count {:.1} %",
         loc * 100.0,
         f * 100.0
     );
     assert!(loc >= 0.60, "located {loc}");
     assert!(f >= 0.37, "finger count {f}");
+}
+
+/// With the landmark model (measured when set: finger 98.6 %, thumb 99.5 %).
+#[test]
+fn asl_digits_floors_learned() {
+    let Some((n, [f, t])) = score("asl-digits", Stage::Learned, asl_judge) else {
+        return;
+    };
+    eprintln!(
+        "asl-digits, learned: {n} images, finger count {:.1} %, thumb {:.1} %",
+        f * 100.0,
+        t * 100.0
+    );
+    assert!(f >= 0.96, "finger count {f}");
+    assert!(t >= 0.97, "thumb flag {t}");
+}
+
+/// With the landmark model (measured when set: located 89.7 %, finger 87.4 %).
+#[test]
+fn webcam_scenes_floors_learned() {
+    let Some((n, [loc, f])) = score("webcam-scenes", Stage::Learned, webcam_judge) else {
+        return;
+    };
+    eprintln!(
+        "webcam-scenes, learned: {n} images, located {:.1} %, finger count {:.1} %",
+        loc * 100.0,
+        f * 100.0
+    );
+    assert!(loc >= 0.87, "located {loc}");
+    assert!(f >= 0.85, "finger count {f}");
 }

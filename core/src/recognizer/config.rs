@@ -140,6 +140,8 @@ pub struct RecognizerConfig {
     pub single_thumb_min_angle_deg: f32,
     /// The decision table's θmax thresholds.
     pub decision: DecisionThresholds,
+    /// The learned second stage (used when a landmark model is loaded).
+    pub landmarks: super::verifier::VerifierConfig,
 }
 
 impl Default for RecognizerConfig {
@@ -178,6 +180,7 @@ impl Default for RecognizerConfig {
             single_thumb_max_length_ratio: 1.2,
             single_thumb_min_angle_deg: 18.0,
             decision: DecisionThresholds::default(),
+            landmarks: super::verifier::VerifierConfig::default(),
         }
     }
 }

@@ -21,15 +21,22 @@
 
 mod config;
 mod hand;
+pub mod landmarks;
 mod observation;
+pub mod verifier;
 
 pub use config::{RecognizerConfig, ShapeRanges};
-pub use observation::{Candidate, Hand, MaskStats, NoPose, Observation, Segment, Verdict};
+pub use observation::{
+    Candidate, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,
+};
+pub use verifier::{LandmarkNet, LandmarkNetError, VerifierConfig};
 
 use crate::image::components::{Components, Connectivity};
 use crate::image::skin::{white_balance_gains, ycbcr, ChromaGaussian, ChromaMoments, SkinTable};
 use crate::image::{ImageView, PixelFormat, Plane};
 use hand::HandScratch;
+use landmarks::{extended_fingers, extended_tips, palm_centre, palm_length, theta_max_deg, Roi};
+use verifier::NetRun;
 
 /// The recogniser with its scratch buffers. Create one per camera and reuse it.
 #[derive(Debug, Clone)]
@@ -51,6 +58,14 @@ pub struct Recognizer {
     spare: Hand,
     /// A hand taken out of the observation, kept so its buffers are reused.
     parked: Hand,
+    /// The learned second stage, when a model is loaded.
+    net: Option<LandmarkNet>,
+    /// This frame's net runs.
+    runs: alloc::vec::Vec<NetRun>,
+    /// (score, candidate index) scratch for ordering candidates.
+    ranked: alloc::vec::Vec<(f32, usize)>,
+    /// Where the last frame's hand was, for tracking.
+    track: Option<Roi>,
 }
 
 impl Default for Recognizer {
@@ -79,7 +94,29 @@ impl Recognizer {
             obs: Observation::default(),
             spare: Hand::default(),
             parked: Hand::default(),
+            net: None,
+            runs: alloc::vec::Vec::new(),
+            ranked: alloc::vec::Vec::new(),
+            track: None,
         }
+    }
+
+    /// Installs (or with `None` removes) the learned second stage.
+    pub fn set_landmark_net(&mut self, net: Option<LandmarkNet>) {
+        self.net = net;
+        self.track = None;
+    }
+
+    /// Whether a landmark net is installed and enabled.
+    #[must_use]
+    pub fn uses_landmarks(&self) -> bool {
+        self.net.is_some() && self.config.landmarks.enabled
+    }
+
+    /// Forgets the tracked hand: the next frame is searched from scratch. Call it between
+    /// unrelated images.
+    pub fn reset_tracking(&mut self) {
+        self.track = None;
     }
 
     /// The configuration in use.
@@ -375,8 +412,195 @@ impl Recognizer {
         if chosen.is_none() {
             self.park_hand();
         }
-        self.obs.decide(chosen.is_some(), skin, &self.config);
+        if self.uses_landmarks() {
+            self.verify(frame, skin, chosen);
+        } else {
+            self.obs.decide(chosen.is_some(), skin, &self.config);
+        }
         &self.obs
+    }
+
+    /// The learned second stage: find the candidate the net calls a hand and read it.
+    fn verify(&mut self, frame: &ImageView<'_>, skin: u32, classical: Option<usize>) {
+        let cfg = self.config.landmarks;
+        let Some(net) = self.net.as_mut() else {
+            return;
+        };
+        self.runs.clear();
+        let mut tracked = false;
+        if let (true, Some(roi)) = (cfg.track, self.track.take()) {
+            if let Some(run) = net.run(frame, roi, None) {
+                tracked = run.presence >= cfg.min_presence;
+                self.runs.push(run);
+            }
+        }
+        if !tracked {
+            // The best-scored candidates first; ties by index so every target agrees.
+            self.ranked.clear();
+            for (i, c) in self.obs.candidates.iter().enumerate() {
+                if c.verdict != Verdict::TooSmall {
+                    self.ranked.push((c.score, i));
+                }
+            }
+            self.ranked
+                .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            for &(_, i) in self.ranked.iter().take(cfg.max_candidates) {
+                let Some(c) = self.obs.candidates.get_mut(i) else {
+                    continue;
+                };
+                let roi = Roi::around_box(c.bbox, cfg.box_margin);
+                if let Some(run) = net.run(frame, roi, Some(i)) {
+                    c.presence = Some(run.presence);
+                    self.runs.push(run);
+                }
+                if cfg.extra_margin > 0.0 {
+                    let roi = Roi::around_box(c.bbox, cfg.extra_margin);
+                    if let Some(run) = net.run(frame, roi, Some(i)) {
+                        c.presence = c.presence.map(|p| p.max(run.presence));
+                        self.runs.push(run);
+                    }
+                }
+            }
+            let first = self.runs.len();
+            self.ranked.clear();
+            for (k, r) in self.runs.iter().enumerate() {
+                self.ranked.push((r.presence, k));
+            }
+            self.ranked
+                .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            for j in 0..cfg.refine.min(first) {
+                let Some(&(_, k)) = self.ranked.get(j) else {
+                    break;
+                };
+                let Some(&prev) = self.runs.get(k) else {
+                    break;
+                };
+                let roi = refined_roi(&prev.points, &cfg);
+                if let Some(run) = net.run(frame, roi, prev.candidate) {
+                    self.runs.push(run);
+                }
+            }
+            let found = self.runs.iter().any(|r| r.presence >= cfg.min_presence);
+            if !found && cfg.whole_frame_fallback {
+                let (w, h) = (frame.width() as f32, frame.height() as f32);
+                let roi = Roi {
+                    centre: [w * 0.5, h * 0.5],
+                    size: w.max(h),
+                    rotation: 0.0,
+                };
+                if let Some(run) = net.run(frame, roi, None) {
+                    self.runs.push(run);
+                }
+            }
+        }
+        // The most present crop wins; the first of equals, so the order above decides ties.
+        let mut best: Option<NetRun> = None;
+        for r in &self.runs {
+            if best.is_none_or(|b| r.presence > b.presence) {
+                best = Some(*r);
+            }
+        }
+        if let (false, Some(mut b)) = (tracked, best) {
+            for _ in 0..cfg.polish {
+                if b.presence < cfg.min_presence {
+                    break;
+                }
+                let roi = refined_roi(&b.points, &cfg);
+                match net.run(frame, roi, b.candidate) {
+                    Some(run) if run.presence >= cfg.min_presence => {
+                        self.runs.push(run);
+                        b = run;
+                    }
+                    Some(run) => {
+                        self.runs.push(run);
+                        break;
+                    }
+                    None => break,
+                }
+            }
+            best = Some(b);
+        }
+        let runs = self.runs.len() as u32;
+        for c in self.obs.candidates.iter_mut() {
+            if c.verdict == Verdict::Chosen {
+                c.verdict = Verdict::Dropped;
+            }
+        }
+        let Some(best) = best.filter(|b| b.presence >= cfg.min_presence) else {
+            self.track = None;
+            self.park_hand();
+            self.obs.decide(false, skin, &self.config);
+            return;
+        };
+        let fingers = extended_fingers(&best.points, &cfg.rules);
+        self.track = cfg.track.then(|| refined_roi(&best.points, &cfg));
+        let centre = palm_centre(&best.points);
+        // The region the hand is in: where the crop came from, else the one around the
+        // palm centre.
+        let candidate = best.candidate.or_else(|| {
+            self.obs.candidates.iter().position(|c| {
+                c.verdict != Verdict::TooSmall
+                    && centre[0] >= c.bbox[0] as f32
+                    && centre[0] <= c.bbox[2] as f32
+                    && centre[1] >= c.bbox[1] as f32
+                    && centre[1] <= c.bbox[3] as f32
+            })
+        });
+        self.contour_for(candidate, classical);
+        if let Some(c) = candidate.and_then(|i| self.obs.candidates.get_mut(i)) {
+            c.verdict = Verdict::Chosen;
+        }
+        let (w, h) = (frame.width(), frame.height());
+        if let Some(hand) = self.obs.hand.as_mut() {
+            fill_from_landmarks(hand, &best.points, fingers, (w, h), &self.config);
+        }
+        self.obs.landmarks = Some(Landmarks {
+            points: best.points,
+            presence: best.presence,
+            handedness: best.handedness,
+            roi: best.roi,
+            fingers,
+            candidate: candidate.map(|i| i as u32),
+            tracked,
+            runs,
+        });
+        self.obs
+            .decide_landmarks(fingers, best.presence, &self.config);
+    }
+
+    /// Puts a hand into the observation whose contour is candidate `cand`'s: the classical
+    /// analysis already there when `cand` is the classical choice, else `cand` analysed
+    /// again; no contour without a candidate.
+    fn contour_for(&mut self, cand: Option<usize>, classical: Option<usize>) {
+        let Some(c) = cand.and_then(|i| self.obs.candidates.get(i)).copied() else {
+            let mut hand = match self.obs.hand.take() {
+                Some(h) => h,
+                None => core::mem::take(&mut self.parked),
+            };
+            hand.contour.clear();
+            self.obs.hand = Some(hand);
+            return;
+        };
+        if cand == classical && self.obs.hand.is_some() {
+            return;
+        }
+        let mut scratch = c;
+        let frame_size = (self.mask.width as u32, self.mask.height as u32);
+        hand::analyse(
+            &self.components,
+            c.component,
+            frame_size,
+            &self.config,
+            &mut self.hand,
+            &mut self.spare,
+            &mut scratch,
+        );
+        self.spare.scale_to_frame(self.scale);
+        let old = match self.obs.hand.take() {
+            Some(h) => h,
+            None => core::mem::take(&mut self.parked),
+        };
+        self.obs.hand = Some(core::mem::replace(&mut self.spare, old));
     }
 
     /// The chroma model of the chosen candidate's own pixels, blended toward the base.
@@ -502,3 +726,83 @@ fn majority_filter(
 
 #[cfg(test)]
 mod tests;
+
+/// The crop to look at again for a hand with these landmarks.
+fn refined_roi(points: &[[f32; 3]; landmarks::LANDMARKS], cfg: &VerifierConfig) -> Roi {
+    if cfg.refine_upright {
+        Roi::around_points(points, cfg.refine_scale)
+    } else {
+        Roi::from_landmarks(points, cfg.refine_scale)
+    }
+}
+
+/// Rewrites `hand`'s geometry from the landmarks: box, palm, axis, wrist line, one segment
+/// per extended finger (tip and knuckle), thumb flag and θmax. The contour stays.
+fn fill_from_landmarks(
+    hand: &mut Hand,
+    points: &[[f32; 3]; landmarks::LANDMARKS],
+    fingers: crate::pose::FingerSet,
+    (w, h): (u32, u32),
+    config: &RecognizerConfig,
+) {
+    let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+    for p in points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let clamp = |v: f32, max: u32| -> u32 { v.max(0.0).min(max.saturating_sub(1) as f32) as u32 };
+    hand.bbox = [
+        clamp(lo[0], w),
+        clamp(lo[1], h),
+        clamp(hi[0], w),
+        clamp(hi[1], h),
+    ];
+    let centre = palm_centre(points);
+    let palm = palm_length(points);
+    let wrist = points[landmarks::WRIST];
+    let knuckle = points[landmarks::FINGER_MCP[1]];
+    let axis = [knuckle[0] - wrist[0], knuckle[1] - wrist[1]];
+    hand.palm_centre = centre;
+    hand.palm_radius = 0.45 * palm;
+    hand.circle_radius = hand.palm_radius * config.palm_circle_ratio;
+    // Degrees clockwise from image up.
+    hand.axis_deg = libm::atan2f(axis[0], -axis[1]) * (180.0 / core::f32::consts::PI);
+    hand.forearm = false;
+    let across = [-axis[1] / palm, axis[0] / palm];
+    let half = hand.palm_radius;
+    hand.wrist = [
+        [wrist[0] - across[0] * half, wrist[1] - across[1] * half],
+        [wrist[0] + across[0] * half, wrist[1] + across[1] * half],
+    ];
+    hand.segments.clear();
+    for (bit, tip) in extended_tips(points, fingers) {
+        let base_index = match bit {
+            crate::pose::finger::THUMB => 2,
+            crate::pose::finger::INDEX => 5,
+            crate::pose::finger::MIDDLE => 9,
+            crate::pose::finger::RING => 13,
+            _ => 17,
+        };
+        let base = [points[base_index][0], points[base_index][1]];
+        let v = [tip[0] - centre[0], tip[1] - centre[1]];
+        // Signed angle from the axis to the tip, clockwise positive on screen.
+        let cross = axis[0] * v[1] - axis[1] * v[0];
+        let dot = axis[0] * v[0] + axis[1] * v[1];
+        let (dx, dy) = (tip[0] - base[0], tip[1] - base[1]);
+        hand.segments.push(Segment {
+            tip,
+            base,
+            angle_deg: libm::atan2f(cross, dot) * (180.0 / core::f32::consts::PI),
+            length: libm::sqrtf(dx * dx + dy * dy),
+            width: 0.0,
+            thumb: bit == crate::pose::finger::THUMB,
+            group: 1,
+        });
+    }
+    hand.segments
+        .sort_unstable_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
+    hand.thumb = fingers.has(crate::pose::finger::THUMB);
+    hand.theta_max_deg = theta_max_deg(points, fingers);
+}

@@ -1,10 +1,11 @@
 //! What the recogniser saw: every intermediate result a page needs to draw and explain it.
 //! All coordinates are frame pixels (x right, y down); angles are degrees.
 
+use super::landmarks::{pose_with_fingers, Roi, LANDMARKS};
 use super::RecognizerConfig;
 use crate::image::components::ComponentStats;
 use crate::image::skin::ChromaGaussian;
-use crate::pose::Pose;
+use crate::pose::{FingerSet, Pose};
 use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
@@ -74,6 +75,9 @@ pub struct Candidate {
     pub score: f32,
     /// The outcome.
     pub verdict: Verdict,
+    /// The landmark net's hand-presence score for this region's crop, when it looked.
+    #[serde(default)]
+    pub presence: Option<f32>,
     /// Index of the region in the recogniser's labelling (internal).
     #[serde(skip)]
     pub(crate) component: u32,
@@ -97,6 +101,7 @@ impl Candidate {
             forearm: false,
             score: 0.0,
             verdict: Verdict::Dropped,
+            presence: None,
             component: 0,
         }
     }
@@ -220,6 +225,30 @@ pub struct Observation {
     pub no_pose: Option<NoPose>,
     /// 0…1: how sure the recogniser is that the chosen region is a hand.
     pub confidence: f32,
+    /// What the learned second stage saw, when it ran and found a hand.
+    #[serde(default)]
+    pub landmarks: Option<Landmarks>,
+}
+
+/// The landmark net's reading of the operator's hand (see [`super::verifier`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Landmarks {
+    /// The 21 landmarks, frame pixels (x, y) and relative depth z (same scale).
+    pub points: [[f32; 3]; LANDMARKS],
+    /// Hand-presence score, 0…1.
+    pub presence: f32,
+    /// The net's handedness score (1 = right hand as seen by the camera).
+    pub handedness: f32,
+    /// The crop the net looked at.
+    pub roi: Roi,
+    /// The extended fingers by the landmark rules.
+    pub fingers: FingerSet,
+    /// Index in `candidates` of the region the hand was found in, if any.
+    pub candidate: Option<u32>,
+    /// Whether the crop came from the last frame's hand (tracking) rather than a search.
+    pub tracked: bool,
+    /// Net runs this frame.
+    pub runs: u32,
 }
 
 impl Observation {
@@ -233,6 +262,7 @@ impl Observation {
         self.threshold_deg = None;
         self.no_pose = None;
         self.confidence = 0.0;
+        self.landmarks = None;
     }
 
     pub(crate) fn decide(&mut self, found: bool, skin_pixels: u32, config: &RecognizerConfig) {
@@ -259,6 +289,32 @@ impl Observation {
         self.pose = d.pose;
         self.threshold_deg = d.threshold_deg;
         if d.pose.is_none() {
+            self.no_pose = Some(NoPose::TooManySegments);
+        }
+    }
+
+    /// The decision from the landmark reading: the pose whose definition is exactly the
+    /// extended fingers, else the decision table on their count, thumb and θmax.
+    pub(crate) fn decide_landmarks(
+        &mut self,
+        fingers: FingerSet,
+        presence: f32,
+        config: &RecognizerConfig,
+    ) {
+        self.confidence = presence.clamp(0.0, 1.0);
+        let Some(hand) = self.hand.as_ref() else {
+            self.no_pose = Some(NoPose::NoHand);
+            return;
+        };
+        let n = usize::from(fingers.count());
+        if n == 0 {
+            self.no_pose = Some(NoPose::Fist);
+            return;
+        }
+        let d = config.decision.decide(n, hand.thumb, hand.theta_max_deg);
+        self.pose = pose_with_fingers(fingers).or(d.pose);
+        self.threshold_deg = d.threshold_deg;
+        if self.pose.is_none() {
             self.no_pose = Some(NoPose::TooManySegments);
         }
     }
