@@ -32,3 +32,4 @@ pub mod recognizer;
 pub mod servo;
 pub mod synth;
 pub mod time;
+pub mod training;

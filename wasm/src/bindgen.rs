@@ -2,19 +2,35 @@
 //! speak JSON strings, errors as `JsError`. The same [`crate::session`] code runs behind
 //! the C ABI, so what the page sees is what the parity tests checked.
 
+use crate::overlay::{self, canvas, OverlayOptions};
 use crate::session::{
-    process_frame, protocol_step, CallError, ProtocolInput, FORMAT_RGB8, FORMAT_RGBA8,
+    decision_table, export_calibration, load_calibration, pose_of, process_frame, protocol_step,
+    reading_of, score_rows, CallError, ProtocolInput, FORMAT_RGB8, FORMAT_RGBA8,
 };
 use hrc_core::image::ImageView;
 use hrc_core::image::PixelFormat;
 use hrc_core::pose::POSES;
-use hrc_core::protocol::{ProtocolConfig, TwoPose};
+use hrc_core::protocol::{ProtocolConfig, Reading, TwoPose};
 use hrc_core::recognizer::{Recognizer, RecognizerConfig};
 use hrc_core::time::Millis;
+use hrc_core::training::TrainingSession;
 use wasm_bindgen::prelude::*;
+use web_sys::CanvasRenderingContext2d;
 
 fn js(e: impl core::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
+}
+
+/// A JavaScript exception from a canvas call, as a `JsError` with its message.
+fn js_value(e: JsValue) -> JsError {
+    let msg = e
+        .as_string()
+        .or_else(|| {
+            e.dyn_ref::<js_sys::Error>()
+                .map(|e| String::from(e.message()))
+        })
+        .unwrap_or_else(|| String::from("canvas call failed"));
+    JsError::new(&msg)
 }
 
 /// The recogniser for the page's camera frames.
@@ -22,6 +38,7 @@ fn js(e: impl core::fmt::Display) -> JsError {
 pub struct WasmRecognizer {
     inner: Recognizer,
     processed: bool,
+    scratch: canvas::Scratch,
 }
 
 #[wasm_bindgen]
@@ -38,6 +55,7 @@ impl WasmRecognizer {
         Ok(WasmRecognizer {
             inner: Recognizer::new(config),
             processed: false,
+            scratch: canvas::Scratch::default(),
         })
     }
 
@@ -91,6 +109,52 @@ impl WasmRecognizer {
     /// Forgets the calibration.
     pub fn clear_calibration(&mut self) {
         self.inner.clear_calibration();
+    }
+
+    /// The calibration as `{"version": 1, "model": {...}}` JSON for the page to store, or
+    /// `undefined` when not calibrated.
+    pub fn export_calibration(&self) -> Option<String> {
+        export_calibration(&self.inner)
+    }
+
+    /// Restores a calibration from [`WasmRecognizer::export_calibration`]. Throws (and keeps
+    /// the current calibration) when the data is not JSON, of another version, or holds an
+    /// unusable model.
+    pub fn load_calibration(&mut self, json: &str) -> Result<(), JsError> {
+        load_calibration(&mut self.inner, json.as_bytes()).map_err(js)
+    }
+
+    /// The decision table of this recogniser's configuration, as JSON: `{"thresholds":
+    /// {...}, "rows": [{"segments", "thumb", "threshold_deg", "above", "at_or_below"}]}`.
+    pub fn decision_json(&self) -> String {
+        serde_json::to_string(&decision_table(&self.inner.config().decision))
+            .unwrap_or_else(|_| String::from("{}"))
+    }
+
+    /// Draws the last frame's overlay on `ctx` (frame pixel coordinates). `options_json`
+    /// is an `OverlayOptions` (`{"mask": false, ...}`, missing layers drawn); `frame_ms`
+    /// and `fps` are shown when `frame_ms` > 0. Draws nothing before the first frame.
+    pub fn draw_overlay(
+        &mut self,
+        ctx: &CanvasRenderingContext2d,
+        options_json: &str,
+        frame_ms: f64,
+        fps: f64,
+    ) -> Result<(), JsError> {
+        let opts: OverlayOptions = serde_json::from_str(options_json).map_err(js)?;
+        if !self.processed {
+            return Ok(());
+        }
+        canvas::draw(
+            ctx,
+            self.inner.observation(),
+            self.inner.mask(),
+            &opts,
+            frame_ms,
+            fps,
+            &mut self.scratch,
+        )
+        .map_err(js_value)
     }
 
     /// The last frame's final skin mask at working resolution, one byte per pixel (1 = skin).
@@ -162,4 +226,127 @@ impl WasmProtocol {
 #[wasm_bindgen]
 pub fn poses_json() -> String {
     serde_json::to_string(&POSES).unwrap_or_else(|_| String::from("[]"))
+}
+
+/// The calibration box `[x0, y0, x1, y1]` (inclusive) for a `width × height` frame.
+#[wasm_bindgen]
+pub fn calibration_box(width: u32, height: u32) -> Vec<u32> {
+    overlay::calibration_box(width, height).to_vec()
+}
+
+/// Draws the dashed calibration box `[x0, y0, x1, y1]` with `text` under it.
+#[wasm_bindgen]
+pub fn draw_calibration_box(
+    ctx: &CanvasRenderingContext2d,
+    bbox: &[u32],
+    text: &str,
+) -> Result<(), JsError> {
+    let b: [u32; 4] = bbox
+        .try_into()
+        .map_err(|_| JsError::new(&format!("a box has 4 numbers, got {}", bbox.len())))?;
+    canvas::draw_box(ctx, b, text).map_err(js_value)
+}
+
+/// Practice sessions: the next target, hold-to-confirm with the station's hold rules, and
+/// per-pose scores the page saves (see `hrc_core::training`). Times are the page's
+/// `performance.now()` milliseconds.
+#[wasm_bindgen]
+pub struct WasmTraining {
+    inner: TrainingSession,
+    config: ProtocolConfig,
+}
+
+fn millis(ms: f64) -> Millis {
+    // `as` saturates and maps NaN to 0: a broken clock cannot panic here.
+    Millis(ms as u64)
+}
+
+fn protocol_config(config_json: Option<String>) -> Result<ProtocolConfig, JsError> {
+    match config_json {
+        Some(s) => serde_json::from_str::<ProtocolConfig>(&s).map_err(js),
+        None => Ok(ProtocolConfig::default()),
+    }
+}
+
+#[wasm_bindgen]
+impl WasmTraining {
+    /// An empty session with the default protocol timings, or `config_json` (a
+    /// `ProtocolConfig`: `hold_ms`, `max_gap_ms`, `min_confidence` apply).
+    #[wasm_bindgen(constructor)]
+    pub fn new(config_json: Option<String>) -> Result<WasmTraining, JsError> {
+        console_error_panic_hook::set_once();
+        let config = protocol_config(config_json)?;
+        Ok(WasmTraining {
+            inner: TrainingSession::new(&config),
+            config,
+        })
+    }
+
+    /// A session with the scores saved by [`WasmTraining::save`]. Throws a message naming
+    /// the problem for data that is not JSON, of another version, or inconsistent.
+    pub fn load(state_json: &str, config_json: Option<String>) -> Result<WasmTraining, JsError> {
+        console_error_panic_hook::set_once();
+        let config = protocol_config(config_json)?;
+        let inner = TrainingSession::load_json(&config, state_json.as_bytes())
+            .map_err(|e| js(CallError::Training(e)))?;
+        Ok(WasmTraining { inner, config })
+    }
+
+    /// The scores as versioned JSON, for localStorage.
+    pub fn save(&self) -> String {
+        self.inner.save_json()
+    }
+
+    /// Clears all scores.
+    pub fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The hold time, ms (for the page's words).
+    pub fn hold_ms(&self) -> f64 {
+        self.config.hold_ms as f64
+    }
+
+    /// The label of the pose to practise next, weakest first; `counter` picks among equals.
+    pub fn next_target(&self, counter: u32) -> String {
+        String::from(self.inner.next_target(u64::from(counter)).label())
+    }
+
+    /// Starts an attempt at the pose `label` at `now_ms` (an open attempt is dropped
+    /// unscored).
+    pub fn begin(&mut self, label: &str, now_ms: f64) -> Result<(), JsError> {
+        let pose = pose_of(label).map_err(js)?;
+        self.inner.begin(pose, millis(now_ms));
+        Ok(())
+    }
+
+    /// Scores the open attempt as a miss; the label it was for, or `undefined`.
+    pub fn skip(&mut self) -> Option<String> {
+        self.inner.skip().map(|p| String::from(p.label()))
+    }
+
+    /// The open attempt's target label, or `undefined`.
+    pub fn target(&self) -> Option<String> {
+        self.inner.target().map(|p| String::from(p.label()))
+    }
+
+    /// Feeds the reading of `recognizer`'s last frame at `now_ms`: the `Progress` as JSON
+    /// (`"Idle"`, `{"Waiting": {...}}`, `{"Holding": {..., "progress"}}`, `{"Confirmed":
+    /// {..., "time_to_correct_ms"}}`).
+    pub fn observe(&mut self, recognizer: &WasmRecognizer, now_ms: f64) -> String {
+        let (reading, confidence) = if recognizer.processed {
+            let o = recognizer.inner.observation();
+            (reading_of(o), o.confidence)
+        } else {
+            (Reading::NoHand, 0.0)
+        };
+        let p = self.inner.observe(millis(now_ms), reading, confidence);
+        serde_json::to_string(&p).unwrap_or_else(|_| String::from("\"Idle\""))
+    }
+
+    /// All 14 poses' scores as JSON: `[{"pose", "attempts", "correct", "best_ms",
+    /// "mean_ms"}]` in table order.
+    pub fn scores_json(&self) -> String {
+        serde_json::to_string(&score_rows(&self.inner)).unwrap_or_else(|_| String::from("[]"))
+    }
 }

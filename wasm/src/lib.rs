@@ -5,8 +5,10 @@
 //!   `hrc_output_ptr`) that exchanges JSON through the module's memory and never calls into
 //!   JavaScript, so wasmtime can run the very `.wasm` file the browser loads in the parity
 //!   tests (its wasm-bindgen imports defined as traps);
-//! * on wasm32, a wasm-bindgen API (`WasmRecognizer`, `WasmProtocol`, `poses_json`) for the
-//!   training page, with `console_error_panic_hook` installed so any bug is visible.
+//! * on wasm32, a wasm-bindgen API (`WasmRecognizer` with its calibration, decision table
+//!   and canvas overlay, `WasmProtocol`, `WasmTraining`, `poses_json`, `calibration_box`,
+//!   `draw_calibration_box`) for the training page, drawing through web-sys
+//!   ([`overlay`]), with `console_error_panic_hook` installed so any bug is visible.
 //!
 //! Built natively, the crate is an rlib whose [`session`] types the parity tests use to
 //! build the same JSON with the native core.
@@ -14,11 +16,16 @@
 pub mod abi;
 #[cfg(target_arch = "wasm32")]
 mod bindgen;
+pub mod overlay;
 pub mod session;
 
 #[cfg(target_arch = "wasm32")]
-pub use bindgen::{poses_json, WasmProtocol, WasmRecognizer};
+pub use bindgen::{
+    calibration_box, draw_calibration_box, poses_json, WasmProtocol, WasmRecognizer, WasmTraining,
+};
 pub use session::{
-    format_from_code, protocol_step, reading_of, CallError, ErrorBody, ErrorReport, ProtocolInput,
-    ProtocolOutput, Session, FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
+    decision_table, export_calibration, format_from_code, load_calibration, protocol_step,
+    reading_of, score_rows, CallError, DecisionRow, DecisionTable, ErrorBody, ErrorReport,
+    ProtocolInput, ProtocolOutput, SavedCalibration, ScoreRow, Session, CALIBRATION_VERSION,
+    FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
 };

@@ -3,10 +3,13 @@
 //! for bad input. Everything here is plain Rust, so the parity tests can build the same
 //! values natively.
 
+use hrc_core::image::skin::{ChromaGaussian, SkinModelError};
 use hrc_core::image::{ImageView, PixelFormat, ViewError};
+use hrc_core::pose::{DecisionThresholds, Pose};
 use hrc_core::protocol::{prompt_text, Event, Phase, ProtocolConfig, Reading, TwoPose};
 use hrc_core::recognizer::{Observation, Recognizer};
 use hrc_core::time::Millis;
+use hrc_core::training::{PoseScore, TrainingError, TrainingSession};
 use serde::{Deserialize, Serialize};
 
 /// Format code of [`PixelFormat::Rgb8`] in the C ABI.
@@ -50,6 +53,19 @@ pub enum CallError {
     },
     /// The host re-entered the module while a call was running.
     Busy,
+    /// A saved calibration is of another format version.
+    CalibrationVersion {
+        /// The version in the data.
+        found: u32,
+        /// [`CALIBRATION_VERSION`].
+        expected: u32,
+    },
+    /// A saved calibration holds a model that cannot be used.
+    BadCalibration(SkinModelError),
+    /// Saved training scores could not be loaded.
+    Training(TrainingError),
+    /// Not one of the 14 pose labels.
+    UnknownPose(String),
 }
 
 impl CallError {
@@ -62,6 +78,10 @@ impl CallError {
             CallError::BadJson(_) => "bad_json",
             CallError::NullInput { .. } => "null_input",
             CallError::Busy => "busy",
+            CallError::CalibrationVersion { .. } => "calibration_version",
+            CallError::BadCalibration(_) => "bad_calibration",
+            CallError::Training(_) => "bad_training_state",
+            CallError::UnknownPose(_) => "unknown_pose",
         }
     }
 
@@ -79,6 +99,14 @@ impl CallError {
                 format!("input pointer is null but its length is {len}")
             }
             CallError::Busy => String::from("the module is already running a call"),
+            CallError::CalibrationVersion { found, expected } => format!(
+                "the saved calibration has version {found}; this build reads version {expected}"
+            ),
+            CallError::BadCalibration(e) => format!("the saved calibration is unusable: {e}"),
+            CallError::Training(e) => e.to_string(),
+            CallError::UnknownPose(l) => {
+                format!("{l:?} is not a pose label; expected RA … RE or 1 … 9")
+            }
         }
     }
 
@@ -129,6 +157,140 @@ pub fn process_frame<'r>(
     let format = format_from_code(format).ok_or(CallError::UnknownFormat { code: format })?;
     let view = ImageView::packed(data, width, height, format).map_err(CallError::View)?;
     Ok(recognizer.process(&view))
+}
+
+/// The [`SavedCalibration::version`] this build writes and reads.
+pub const CALIBRATION_VERSION: u32 = 1;
+
+/// A skin calibration as the page stores it: `{"version": 1, "model": {...}}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedCalibration {
+    /// Format version, [`CALIBRATION_VERSION`].
+    pub version: u32,
+    /// The operator's chroma model.
+    pub model: ChromaGaussian,
+}
+
+/// Only the version, read first so another version is reported as such.
+#[derive(Deserialize)]
+struct VersionProbe {
+    version: u32,
+}
+
+/// The recogniser's calibration as [`SavedCalibration`] JSON, `None` when not calibrated.
+#[must_use]
+pub fn export_calibration(recognizer: &Recognizer) -> Option<String> {
+    let saved = SavedCalibration {
+        version: CALIBRATION_VERSION,
+        model: recognizer.calibration()?,
+    };
+    serde_json::to_string(&saved).ok()
+}
+
+/// Loads a calibration written by [`export_calibration`]; bad data leaves the recogniser's
+/// calibration unchanged and says why.
+pub fn load_calibration(recognizer: &mut Recognizer, json: &[u8]) -> Result<(), CallError> {
+    let probe: VersionProbe =
+        serde_json::from_slice(json).map_err(|e| CallError::BadJson(e.to_string()))?;
+    if probe.version != CALIBRATION_VERSION {
+        return Err(CallError::CalibrationVersion {
+            found: probe.version,
+            expected: CALIBRATION_VERSION,
+        });
+    }
+    let saved: SavedCalibration =
+        serde_json::from_slice(json).map_err(|e| CallError::BadJson(e.to_string()))?;
+    recognizer
+        .load_calibration(saved.model)
+        .map_err(CallError::BadCalibration)
+}
+
+/// One row of the decision table: a segment count and thumb flag, and the pose each side
+/// of its θmax threshold (the same pose both sides when the row has no threshold).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DecisionRow {
+    /// Finger segments.
+    pub segments: usize,
+    /// Whether one of them is the thumb.
+    pub thumb: bool,
+    /// The θmax threshold, degrees, when the row has one.
+    pub threshold_deg: Option<f32>,
+    /// The pose for θmax above the threshold.
+    pub above: Pose,
+    /// The pose for θmax at or below it.
+    pub at_or_below: Pose,
+}
+
+/// The decision table the page explains readings with: the thresholds and, derived from
+/// [`DecisionThresholds::decide`] itself, every row that gives a pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DecisionTable {
+    /// The recogniser's thresholds.
+    pub thresholds: DecisionThresholds,
+    /// Rows for 1 … 5 segments, without and with the thumb.
+    pub rows: Vec<DecisionRow>,
+}
+
+/// [`DecisionTable`] of `thresholds`: each row probed at θmax −∞ and +∞, so the table
+/// cannot drift from the decision the recogniser makes.
+#[must_use]
+pub fn decision_table(thresholds: &DecisionThresholds) -> DecisionTable {
+    let mut rows = Vec::new();
+    for segments in 1..=5 {
+        for thumb in [false, true] {
+            let low = thresholds.decide(segments, thumb, f32::NEG_INFINITY);
+            let high = thresholds.decide(segments, thumb, f32::INFINITY);
+            if let (Some(at_or_below), Some(above)) = (low.pose, high.pose) {
+                rows.push(DecisionRow {
+                    segments,
+                    thumb,
+                    threshold_deg: low.threshold_deg,
+                    above,
+                    at_or_below,
+                });
+            }
+        }
+    }
+    DecisionTable {
+        thresholds: *thresholds,
+        rows,
+    }
+}
+
+/// One pose's practice score as the page shows it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScoreRow {
+    /// The pose.
+    pub pose: Pose,
+    /// Finished attempts.
+    pub attempts: u32,
+    /// Confirmed attempts.
+    pub correct: u32,
+    /// Best time-to-correct, ms.
+    pub best_ms: Option<u64>,
+    /// Mean time-to-correct, ms.
+    pub mean_ms: Option<u64>,
+}
+
+/// The scores of all 14 poses, in table order.
+#[must_use]
+pub fn score_rows(training: &TrainingSession) -> Vec<ScoreRow> {
+    Pose::ALL
+        .iter()
+        .zip(training.scores().iter())
+        .map(|(&pose, s): (&Pose, &PoseScore)| ScoreRow {
+            pose,
+            attempts: s.attempts,
+            correct: s.correct,
+            best_ms: s.best_ms,
+            mean_ms: s.mean_ms(),
+        })
+        .collect()
+}
+
+/// The pose with `label`.
+pub fn pose_of(label: &str) -> Result<Pose, CallError> {
+    Pose::from_label(label).ok_or_else(|| CallError::UnknownPose(String::from(label)))
 }
 
 /// One input to the two-pose protocol, as JSON: `{"op": "start", "now": 0}`,
@@ -379,6 +541,102 @@ mod tests {
         s.protocol_step(b"{\"op\":\"fly\"}");
         let v: ErrorReport = serde_json::from_slice(s.output()).unwrap();
         assert_eq!(v.error.kind, "bad_json");
+    }
+
+    #[test]
+    fn calibration_exports_and_loads_back() {
+        use hrc_core::synth::{render, Difficulty, SceneSpec};
+        let mut r = Recognizer::default();
+        assert_eq!(export_calibration(&r), None);
+        let spec = SceneSpec::sample(3, Some(Pose::M5), 320, 240, Difficulty::Clean);
+        let mut rgb = Vec::new();
+        render(&spec, &mut rgb);
+        let (w, h) = spec.effective_size();
+        let view = ImageView::packed(&rgb, w, h, PixelFormat::Rgb8).unwrap();
+        let hand = r
+            .process(&view)
+            .hand
+            .clone()
+            .expect("a clean open palm is found");
+        let [cx, cy] = hand.palm_centre.map(|v| v as u32);
+        let rad = (hand.palm_radius * 0.6) as u32;
+        let model = r
+            .calibrate(&view, [cx - rad, cy - rad, cx + rad, cy + rad])
+            .expect("the palm holds enough skin pixels");
+        let json = export_calibration(&r).unwrap();
+        assert!(json.starts_with("{\"version\":1,\"model\":{"), "{json}");
+
+        let mut fresh = Recognizer::default();
+        load_calibration(&mut fresh, json.as_bytes()).unwrap();
+        assert_eq!(fresh.calibration(), Some(model));
+        // The restored recogniser reads the frame exactly as the calibrated one.
+        assert_eq!(fresh.process(&view), r.process(&view));
+
+        let bad = |j: &str| {
+            let mut x = Recognizer::default();
+            let e = load_calibration(&mut x, j.as_bytes()).unwrap_err();
+            assert_eq!(x.calibration(), None, "{j}");
+            e
+        };
+        assert_eq!(bad("{nope").kind(), "bad_json");
+        assert_eq!(bad("{\"model\":{}}").kind(), "bad_json");
+        assert_eq!(
+            bad("{\"version\":2,\"model\":7}"),
+            CallError::CalibrationVersion {
+                found: 2,
+                expected: 1
+            }
+        );
+        let degenerate = json.replace("\"var_cb\":", "\"var_cb\":-");
+        assert_eq!(bad(&degenerate).kind(), "bad_calibration");
+        assert!(bad(&degenerate).message().contains("var_cb"));
+    }
+
+    #[test]
+    fn decision_table_matches_decide() {
+        let th = DecisionThresholds::default();
+        let t = decision_table(&th);
+        assert_eq!(t.rows.len(), 10);
+        for r in &t.rows {
+            match r.threshold_deg {
+                Some(d) => {
+                    assert_eq!(th.decide(r.segments, r.thumb, d).pose, Some(r.at_or_below));
+                    assert_eq!(th.decide(r.segments, r.thumb, d + 0.5).pose, Some(r.above));
+                    assert_ne!(r.above, r.at_or_below);
+                }
+                None => assert_eq!(r.above, r.at_or_below),
+            }
+        }
+        // Every pose has a row; an angle-separated one exactly one (5 fingers is 5 with
+        // or without the thumb flag).
+        for p in Pose::ALL {
+            let rows: Vec<_> = t
+                .rows
+                .iter()
+                .filter(|r| r.above == p || r.at_or_below == p)
+                .collect();
+            assert!(!rows.is_empty(), "{p:?}");
+            if rows.iter().any(|r| r.threshold_deg.is_some()) {
+                assert_eq!(rows.len(), 1, "{p:?}");
+            }
+        }
+        let rb = t.rows.iter().find(|r| r.above == Pose::RB).unwrap();
+        assert_eq!(
+            (rb.segments, rb.thumb, rb.threshold_deg),
+            (3, true, Some(100.0))
+        );
+    }
+
+    #[test]
+    fn score_rows_cover_every_pose() {
+        let mut t = TrainingSession::new(&ProtocolConfig::default());
+        t.begin(Pose::M9, Millis(0));
+        t.skip();
+        let rows = score_rows(&t);
+        assert_eq!(rows.len(), 14);
+        assert_eq!(rows[13].attempts, 1);
+        assert_eq!(pose_of("9"), Ok(Pose::M9));
+        assert_eq!(pose_of("R9").unwrap_err().kind(), "unknown_pose");
     }
 
     #[test]

@@ -21,6 +21,9 @@ pub fn ycbcr(rgb: [u8; 3]) -> [u8; 3] {
     ]
 }
 
+/// Covariance determinants at or below this make a model degenerate.
+const DEGENERATE_DET: f32 = 1e-3;
+
 /// A 2-D Gaussian over (Cb, Cr).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ChromaGaussian {
@@ -53,7 +56,7 @@ impl ChromaGaussian {
     #[must_use]
     pub fn mahalanobis2(&self, cb: f32, cr: f32) -> f32 {
         let det = self.var_cb * self.var_cr - self.cov * self.cov;
-        if det <= 1e-3 {
+        if det <= DEGENERATE_DET {
             return f32::MAX;
         }
         let (dx, dy) = (cb - self.mean_cb, cr - self.mean_cr);
@@ -86,6 +89,99 @@ impl ChromaGaussian {
         let lim = 0.9 * libm::sqrtf(self.var_cb * self.var_cr);
         self.cov = self.cov.clamp(-lim, lim);
         self
+    }
+}
+
+/// Why a chroma model (e.g. a saved calibration) cannot be used.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SkinModelError {
+    /// A field is NaN or infinite.
+    #[error("skin model field {field} is {value}, expected a finite number")]
+    NotFinite {
+        /// The field's name.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// A mean lies outside the chroma range.
+    #[error("skin model {field} is {value}, expected {min} … {max}")]
+    MeanOutOfRange {
+        /// The field's name.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+        /// Smallest allowed.
+        min: f32,
+        /// Largest allowed.
+        max: f32,
+    },
+    /// A variance is not positive or larger than the chroma range allows.
+    #[error("skin model {field} is {value}, expected more than {min} and at most {max}")]
+    VarianceOutOfRange {
+        /// The field's name.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+        /// The bound it must exceed.
+        min: f32,
+        /// Largest allowed.
+        max: f32,
+    },
+    /// The covariance makes the model degenerate (every pixel would be far from it).
+    #[error("skin model covariance determinant is {det}, expected more than {min}")]
+    Degenerate {
+        /// var_cb · var_cr − cov².
+        det: f32,
+        /// The smallest determinant [`ChromaGaussian::mahalanobis2`] accepts.
+        min: f32,
+    },
+}
+
+impl ChromaGaussian {
+    /// Checks that the model can score pixels: finite fields, means within 0 … 255,
+    /// variances in (0, 255²] and a covariance that leaves the model non-degenerate. For
+    /// models that come from outside (a calibration saved by the training page).
+    pub fn validate(&self) -> Result<(), SkinModelError> {
+        let fields = [
+            ("mean_cb", self.mean_cb),
+            ("mean_cr", self.mean_cr),
+            ("var_cb", self.var_cb),
+            ("var_cr", self.var_cr),
+            ("cov", self.cov),
+        ];
+        if let Some(&(field, value)) = fields.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(SkinModelError::NotFinite { field, value });
+        }
+        for (field, value) in [("mean_cb", self.mean_cb), ("mean_cr", self.mean_cr)] {
+            if !(0.0..=255.0).contains(&value) {
+                return Err(SkinModelError::MeanOutOfRange {
+                    field,
+                    value,
+                    min: 0.0,
+                    max: 255.0,
+                });
+            }
+        }
+        let max = 255.0 * 255.0;
+        for (field, value) in [("var_cb", self.var_cb), ("var_cr", self.var_cr)] {
+            if !(value > 0.0 && value <= max) {
+                return Err(SkinModelError::VarianceOutOfRange {
+                    field,
+                    value,
+                    min: 0.0,
+                    max,
+                });
+            }
+        }
+        let det = self.var_cb * self.var_cr - self.cov * self.cov;
+        if det <= DEGENERATE_DET {
+            return Err(SkinModelError::Degenerate {
+                det,
+                min: DEGENERATE_DET,
+            });
+        }
+        Ok(())
     }
 }
 
@@ -304,6 +400,53 @@ mod tests {
             (105.0, 145.0, 25.0, 25.0, 0.0)
         );
         assert!(ChromaGaussian::from_moments(&m, 5).is_none());
+    }
+
+    #[test]
+    fn validation_accepts_real_models_and_names_the_bad_field() {
+        assert_eq!(ChromaGaussian::PRIOR.validate(), Ok(()));
+        let bad = |f: fn(&mut ChromaGaussian)| {
+            let mut g = ChromaGaussian::PRIOR;
+            f(&mut g);
+            g.validate()
+        };
+        assert!(matches!(
+            bad(|g| g.var_cr = f32::NAN),
+            Err(SkinModelError::NotFinite {
+                field: "var_cr",
+                ..
+            })
+        ));
+        assert!(matches!(
+            bad(|g| g.mean_cb = -1.0),
+            Err(SkinModelError::MeanOutOfRange {
+                field: "mean_cb",
+                ..
+            })
+        ));
+        assert!(matches!(
+            bad(|g| g.var_cb = 0.0),
+            Err(SkinModelError::VarianceOutOfRange {
+                field: "var_cb",
+                ..
+            })
+        ));
+        assert!(matches!(
+            bad(|g| g.cov = 70.0),
+            Err(SkinModelError::Degenerate { .. })
+        ));
+        // What validates is usable: its own mean scores as skin.
+        let mut t = SkinTable::default();
+        let g = ChromaGaussian {
+            mean_cb: 100.0,
+            mean_cr: 160.0,
+            var_cb: 9.0,
+            var_cr: 9.0,
+            cov: 8.0,
+        };
+        assert_eq!(g.validate(), Ok(()));
+        t.build(&g, 9.0);
+        assert_eq!(t.score(100, 160), 255);
     }
 
     #[test]

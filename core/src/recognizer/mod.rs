@@ -27,7 +27,9 @@ pub use config::{RecognizerConfig, ShapeRanges};
 pub use observation::{Candidate, Hand, MaskStats, NoPose, Observation, Segment, Verdict};
 
 use crate::image::components::{Components, Connectivity};
-use crate::image::skin::{white_balance_gains, ycbcr, ChromaGaussian, ChromaMoments, SkinTable};
+use crate::image::skin::{
+    white_balance_gains, ycbcr, ChromaGaussian, ChromaMoments, SkinModelError, SkinTable,
+};
 use crate::image::{ImageView, PixelFormat, Plane};
 use hand::HandScratch;
 
@@ -136,6 +138,21 @@ impl Recognizer {
     #[must_use]
     pub fn mask(&self) -> (&Plane<u8>, u32) {
         (&self.mask, self.scale)
+    }
+
+    /// The operator's calibrated skin model, if one was taken or loaded; for saving it.
+    #[must_use]
+    pub fn calibration(&self) -> Option<ChromaGaussian> {
+        self.calibration
+    }
+
+    /// Uses `model` (e.g. one saved from [`Recognizer::calibration`]) as the calibration,
+    /// after checking it ([`ChromaGaussian::validate`]); a bad model leaves the calibration
+    /// unchanged.
+    pub fn load_calibration(&mut self, model: ChromaGaussian) -> Result<(), SkinModelError> {
+        model.validate()?;
+        self.calibration = Some(model);
+        Ok(())
     }
 
     /// Forgets the calibration (back to the population prior).

@@ -1,0 +1,407 @@
+//! The recogniser's overlay for the page's live view: skin mask, chosen hand contour, palm
+//! and separation circles, wrist line, finger segments with the thumb highlighted, and the
+//! numbers (pose, confidence, segments, θmax against its threshold, frame time, fps).
+//!
+//! What to draw is computed here on every target (so `cargo test -p hrc-wasm` checks it);
+//! the drawing itself ([`canvas`], wasm32 only) puts it on a `CanvasRenderingContext2d`
+//! through web-sys, so native builds and the C ABI never touch a page.
+
+use hrc_core::image::Plane;
+use hrc_core::recognizer::Observation;
+use serde::{Deserialize, Serialize};
+
+/// Which layers to draw; JSON with every field optional (missing = drawn).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct OverlayOptions {
+    /// The final skin mask, tinted.
+    pub mask: bool,
+    /// The chosen hand's contour.
+    pub contour: bool,
+    /// The palm circle and the finger separation circle.
+    pub palm: bool,
+    /// The wrist line.
+    pub wrist: bool,
+    /// Finger segments, the thumb highlighted.
+    pub fingers: bool,
+    /// The numbers box.
+    pub stats: bool,
+}
+
+impl Default for OverlayOptions {
+    fn default() -> Self {
+        OverlayOptions {
+            mask: true,
+            contour: true,
+            palm: true,
+            wrist: true,
+            fingers: true,
+            stats: true,
+        }
+    }
+}
+
+/// The overlay's colours (CSS).
+pub mod colors {
+    /// Skin mask tint, RGBA bytes (alpha 110 of 255).
+    pub const MASK: [u8; 4] = [255, 0, 200, 110];
+    /// Hand contour.
+    pub const CONTOUR: &str = "#ffd400";
+    /// Palm circle and centre.
+    pub const PALM: &str = "#00e5ff";
+    /// Finger separation circle.
+    pub const CIRCLE: &str = "rgba(0,229,255,0.55)";
+    /// Wrist line.
+    pub const WRIST: &str = "#ff6d00";
+    /// Finger segments.
+    pub const FINGER: &str = "#76ff03";
+    /// The thumb's segment.
+    pub const THUMB: &str = "#ff1744";
+}
+
+/// Writes `mask` (1 = skin) as RGBA pixels, tinted where set and transparent elsewhere.
+pub fn mask_rgba(mask: &Plane<u8>, out: &mut Vec<u8>) {
+    out.clear();
+    out.reserve(mask.data.len() * 4);
+    for &m in &mask.data {
+        out.extend_from_slice(&if m != 0 { colors::MASK } else { [0; 4] });
+    }
+}
+
+/// The numbers box: pose and confidence; segments, thumb, θmax and its threshold (or why
+/// there is no hand); frame time and rate when the host measured them (`frame_ms` > 0).
+#[must_use]
+pub fn stats_lines(obs: &Observation, frame_ms: f64, fps: f64) -> Vec<String> {
+    let mut lines = Vec::with_capacity(3);
+    let pose = obs.pose.map_or("–", |p| p.label());
+    lines.push(format!("pose {pose}  conf {:.2}", obs.confidence));
+    if let Some(h) = &obs.hand {
+        let th = obs
+            .threshold_deg
+            .map_or_else(String::new, |t| format!(" vs {}°", t.round()));
+        lines.push(format!(
+            "{} seg{}  θmax {}°{th}",
+            h.segments.len(),
+            if h.thumb { " +thumb" } else { "" },
+            h.theta_max_deg.round()
+        ));
+    } else if let Some(n) = obs.no_pose {
+        lines.push(format!("{n:?}"));
+    }
+    if frame_ms > 0.0 {
+        lines.push(format!("{frame_ms:.1} ms/frame  {fps:.1} fps"));
+    }
+    lines
+}
+
+/// The calibration box `[x0, y0, x1, y1]` (inclusive) for a `width × height` frame: the
+/// middle 22 % × 30 %, where the operator holds the open palm.
+#[must_use]
+pub fn calibration_box(width: u32, height: u32) -> [u32; 4] {
+    let (w, h) = (f64::from(width), f64::from(height));
+    // Rounded like the page's pixels; all values lie within the frame.
+    let (bw, bh) = ((w * 0.22).round().max(1.0), (h * 0.3).round().max(1.0));
+    let (x0, y0) = (((w - bw) / 2.0).round(), ((h - bh) / 2.0).round());
+    [x0, y0, x0 + bw - 1.0, y0 + bh - 1.0].map(|v| v.max(0.0) as u32)
+}
+
+/// Line width for a frame `width` pixels wide (thin lines vanish on big frames).
+#[must_use]
+pub fn line_width(width: u32) -> f64 {
+    (f64::from(width) / 320.0).max(2.0)
+}
+
+/// Drawing on a canvas through web-sys (the page only).
+#[cfg(target_arch = "wasm32")]
+pub mod canvas {
+    use super::{colors, line_width, mask_rgba, stats_lines, OverlayOptions};
+    use core::f64::consts::TAU;
+    use hrc_core::image::Plane;
+    use hrc_core::recognizer::Observation;
+    use wasm_bindgen::{Clamped, JsCast, JsValue};
+    use web_sys::{CanvasRenderingContext2d, HtmlCanvasElement, ImageData};
+
+    /// Buffers reused from frame to frame: the mask's pixels and a canvas to scale it from.
+    #[derive(Default)]
+    pub struct Scratch {
+        rgba: Vec<u8>,
+        canvas: Option<(HtmlCanvasElement, CanvasRenderingContext2d)>,
+    }
+
+    fn dash(ctx: &CanvasRenderingContext2d, pattern: &[f64]) -> Result<(), JsValue> {
+        let a = js_sys::Array::new();
+        for &v in pattern {
+            a.push(&JsValue::from_f64(v));
+        }
+        ctx.set_line_dash(&a)
+    }
+
+    fn dot(ctx: &CanvasRenderingContext2d, x: f64, y: f64, r: f64) -> Result<(), JsValue> {
+        ctx.begin_path();
+        ctx.arc(x, y, r, 0.0, TAU)?;
+        ctx.fill();
+        Ok(())
+    }
+
+    impl Scratch {
+        /// A 2-D context on a canvas of `w × h` owned by this scratch space.
+        fn mask_canvas(
+            &mut self,
+            w: u32,
+            h: u32,
+        ) -> Result<&(HtmlCanvasElement, CanvasRenderingContext2d), JsValue> {
+            if self.canvas.is_none() {
+                let doc = web_sys::window()
+                    .and_then(|w| w.document())
+                    .ok_or_else(|| JsValue::from_str("no document to draw the mask in"))?;
+                let c: HtmlCanvasElement = doc.create_element("canvas")?.dyn_into()?;
+                let ctx: CanvasRenderingContext2d = c
+                    .get_context("2d")?
+                    .ok_or_else(|| JsValue::from_str("no 2d context for the mask"))?
+                    .dyn_into()?;
+                self.canvas = Some((c, ctx));
+            }
+            let pair = self
+                .canvas
+                .as_ref()
+                .ok_or_else(|| JsValue::from_str("mask canvas missing"))?;
+            if pair.0.width() != w || pair.0.height() != h {
+                pair.0.set_width(w);
+                pair.0.set_height(h);
+            }
+            Ok(pair)
+        }
+    }
+
+    fn draw_mask(
+        ctx: &CanvasRenderingContext2d,
+        mask: &Plane<u8>,
+        scale: u32,
+        scratch: &mut Scratch,
+    ) -> Result<(), JsValue> {
+        let (Ok(w), Ok(h)) = (u32::try_from(mask.width), u32::try_from(mask.height)) else {
+            return Ok(());
+        };
+        if w == 0 || h == 0 {
+            return Ok(());
+        }
+        mask_rgba(mask, &mut scratch.rgba);
+        let img = ImageData::new_with_u8_clamped_array_and_sh(Clamped(&scratch.rgba), w, h)?;
+        let (c, mctx) = scratch.mask_canvas(w, h)?;
+        mctx.put_image_data(&img, 0.0, 0.0)?;
+        ctx.save();
+        ctx.set_image_smoothing_enabled(false);
+        let s = f64::from(scale.max(1));
+        let r = ctx.draw_image_with_html_canvas_element_and_dw_and_dh(
+            c,
+            0.0,
+            0.0,
+            f64::from(w) * s,
+            f64::from(h) * s,
+        );
+        ctx.restore();
+        r
+    }
+
+    /// Draws the overlay of `obs` (frame pixel coordinates) on `ctx`; `mask` and `scale`
+    /// are the recogniser's final mask and its factor to frame pixels.
+    #[allow(clippy::too_many_arguments)]
+    pub fn draw(
+        ctx: &CanvasRenderingContext2d,
+        obs: &Observation,
+        mask: (&Plane<u8>, u32),
+        opts: &OverlayOptions,
+        frame_ms: f64,
+        fps: f64,
+        scratch: &mut Scratch,
+    ) -> Result<(), JsValue> {
+        if opts.mask {
+            draw_mask(ctx, mask.0, mask.1, scratch)?;
+        }
+        let lw = line_width(obs.width);
+        ctx.set_line_width(lw);
+        if let Some(h) = &obs.hand {
+            if opts.contour && h.contour.len() > 2 {
+                ctx.set_stroke_style_str(colors::CONTOUR);
+                ctx.begin_path();
+                for (i, p) in h.contour.iter().enumerate() {
+                    let (x, y) = (f64::from(p[0]), f64::from(p[1]));
+                    if i == 0 {
+                        ctx.move_to(x, y);
+                    } else {
+                        ctx.line_to(x, y);
+                    }
+                }
+                ctx.close_path();
+                ctx.stroke();
+            }
+            let [cx, cy] = h.palm_centre.map(f64::from);
+            if opts.palm {
+                ctx.set_stroke_style_str(colors::PALM);
+                ctx.begin_path();
+                ctx.arc(cx, cy, f64::from(h.palm_radius).max(0.0), 0.0, TAU)?;
+                ctx.stroke();
+                dash(ctx, &[6.0, 4.0])?;
+                ctx.set_stroke_style_str(colors::CIRCLE);
+                ctx.begin_path();
+                ctx.arc(cx, cy, f64::from(h.circle_radius).max(0.0), 0.0, TAU)?;
+                ctx.stroke();
+                dash(ctx, &[])?;
+                ctx.set_fill_style_str(colors::PALM);
+                dot(ctx, cx, cy, lw * 1.5)?;
+            }
+            if opts.wrist {
+                let [[x0, y0], [x1, y1]] = h.wrist;
+                ctx.set_stroke_style_str(colors::WRIST);
+                ctx.set_line_width(lw * 1.5);
+                ctx.begin_path();
+                ctx.move_to(f64::from(x0), f64::from(y0));
+                ctx.line_to(f64::from(x1), f64::from(y1));
+                ctx.stroke();
+                ctx.set_line_width(lw);
+            }
+            if opts.fingers {
+                ctx.set_font(&format!(
+                    "bold {}px system-ui, sans-serif",
+                    (12.0 * lw / 2.0 + 6.0).round()
+                ));
+                for s in &h.segments {
+                    let color = if s.thumb {
+                        colors::THUMB
+                    } else {
+                        colors::FINGER
+                    };
+                    let [bx, by] = s.base.map(f64::from);
+                    let [tx, ty] = s.tip.map(f64::from);
+                    ctx.set_stroke_style_str(color);
+                    ctx.set_fill_style_str(color);
+                    ctx.set_line_width(if s.thumb { lw * 2.5 } else { lw * 1.5 });
+                    ctx.begin_path();
+                    ctx.move_to(bx, by);
+                    ctx.line_to(tx, ty);
+                    ctx.stroke();
+                    dot(ctx, tx, ty, lw * 2.0)?;
+                    if s.thumb {
+                        ctx.fill_text("T", tx + 6.0, ty - 6.0)?;
+                    }
+                }
+                ctx.set_line_width(lw);
+            }
+        }
+        if opts.stats {
+            let lines = stats_lines(obs, frame_ms, fps);
+            let fs = (f64::from(obs.width) / 40.0).round().max(12.0);
+            ctx.set_font(&format!("{fs}px ui-monospace, monospace"));
+            let mut w: f64 = 0.0;
+            for l in &lines {
+                w = w.max(ctx.measure_text(l)?.width());
+            }
+            ctx.set_fill_style_str("rgba(0,0,0,0.6)");
+            ctx.fill_rect(4.0, 4.0, w + 12.0, lines.len() as f64 * (fs + 4.0) + 8.0);
+            ctx.set_fill_style_str("#fff");
+            for (i, l) in lines.iter().enumerate() {
+                ctx.fill_text(l, 10.0, 4.0 + (i as f64 + 1.0) * (fs + 4.0))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The dashed calibration box with a caption under it.
+    pub fn draw_box(
+        ctx: &CanvasRenderingContext2d,
+        b: [u32; 4],
+        text: &str,
+    ) -> Result<(), JsValue> {
+        let [x0, y0, x1, y1] = b.map(f64::from);
+        ctx.save();
+        ctx.set_stroke_style_str("#fff");
+        ctx.set_line_width(3.0);
+        dash(ctx, &[8.0, 6.0])?;
+        ctx.stroke_rect(x0, y0, x1 - x0 + 1.0, y1 - y0 + 1.0);
+        dash(ctx, &[])?;
+        ctx.set_font("16px system-ui, sans-serif");
+        let tw = ctx.measure_text(text)?.width();
+        ctx.set_fill_style_str("rgba(0,0,0,0.6)");
+        ctx.fill_rect(x0, y1 + 6.0, tw + 12.0, 24.0);
+        ctx.set_fill_style_str("#fff");
+        ctx.fill_text(text, x0 + 6.0, y1 + 24.0)?;
+        ctx.restore();
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hrc_core::image::{ImageView, PixelFormat};
+    use hrc_core::pose::Pose;
+    use hrc_core::recognizer::Recognizer;
+    use hrc_core::synth::{render, Difficulty, SceneSpec};
+
+    #[test]
+    fn options_default_to_everything_and_parse_partially() {
+        let o: OverlayOptions = serde_json::from_str(r#"{"mask":false}"#).unwrap();
+        assert_eq!(
+            o,
+            OverlayOptions {
+                mask: false,
+                ..OverlayOptions::default()
+            }
+        );
+        assert!(OverlayOptions::default().stats);
+    }
+
+    #[test]
+    fn mask_pixels_are_tinted_where_set() {
+        let m = Plane {
+            width: 2,
+            height: 1,
+            data: vec![0, 1],
+        };
+        let mut out = vec![9; 3];
+        mask_rgba(&m, &mut out);
+        assert_eq!(out, [0, 0, 0, 0, 255, 0, 200, 110]);
+    }
+
+    #[test]
+    fn stats_name_the_reading_and_its_threshold() {
+        let spec = SceneSpec::sample(1, Some(Pose::RB), 320, 240, Difficulty::Clean);
+        let mut rgb = Vec::new();
+        render(&spec, &mut rgb);
+        let (w, h) = spec.effective_size();
+        let mut r = Recognizer::default();
+        let obs = r
+            .process(&ImageView::packed(&rgb, w, h, PixelFormat::Rgb8).unwrap())
+            .clone();
+        let lines = stats_lines(&obs, 12.34, 29.0);
+        assert_eq!(lines.len(), 3, "{lines:?}");
+        let pose = obs.pose.map_or("–", Pose::label);
+        assert!(
+            lines[0].starts_with(&format!("pose {pose}  conf ")),
+            "{lines:?}"
+        );
+        let hand = obs.hand.as_ref().expect("a clean hand is found");
+        assert!(
+            lines[1].starts_with(&format!("{} seg", hand.segments.len())),
+            "{lines:?}"
+        );
+        if let Some(t) = obs.threshold_deg {
+            assert!(
+                lines[1].ends_with(&format!("vs {}°", t.round())),
+                "{lines:?}"
+            );
+        }
+        assert_eq!(lines[2], "12.3 ms/frame  29.0 fps");
+        let empty = Observation::default();
+        assert_eq!(stats_lines(&empty, 0.0, 0.0), ["pose –  conf 0.00"]);
+    }
+
+    #[test]
+    fn calibration_box_is_centred_inside_the_frame() {
+        assert_eq!(calibration_box(640, 480), [250, 168, 390, 311]);
+        for (w, h) in [(1, 1), (2, 3), (641, 479), (8192, 8192)] {
+            let [x0, y0, x1, y1] = calibration_box(w, h);
+            assert!(x0 <= x1 && x1 < w && y0 <= y1 && y1 < h, "{w}×{h}");
+        }
+    }
+}
