@@ -1,10 +1,14 @@
 // Browser test of the training page (run by scripts/browser-test.sh):
 //  1. Chromium with a fake camera playing a y4m of a rank then a material pose: start the
 //     camera, start the station drill, and require the drill result to be the expected one.
-//     Then practice, score persistence and reset, and skin calibration on the same camera.
+//     The recogniser's overlay must be on the canvas (and gone when switched off). Then
+//     practice on the core's training session: scores with time-to-correct, kept over a
+//     reload, the weakest pose chosen next, reset; and skin calibration kept over a reload.
 //  2. Chromium with no camera at all: the page must fall back to the synthetic frames, read
 //     poses from them, and show no error.
 //  3. Camera permission refused: the page says so and falls back to the synthetic frames.
+//  4. Camera busy (getUserMedia rejects with NotReadableError): the page says the camera is
+//     busy and falls back to the synthetic frames.
 // Usage: node drill.mjs --url URL --y4m FILE --expect RB-3 --out DIR
 import { chromium } from 'playwright-core';
 import { mkdtempSync, rmSync, mkdirSync } from 'node:fs';
@@ -86,6 +90,7 @@ async function drillRun() {
     if (!result) fail(`the drill gave no result within ${drillTimeout / 1000} s (expected ${expect})`);
     else if (result !== expect) fail(`the drill result is ${result}, expected ${expect}`);
     else console.log(`drill: result ${result} as expected (${((Date.now() - t0) / 1000).toFixed(1)} s)`);
+    await overlayRun(b.page);
     await practiceRun(b.page);
     await calibrationRun(b.page);
     b.errors.forEach((e) => fail(`camera run: ${e}`));
@@ -94,56 +99,129 @@ async function drillRun() {
   }
 }
 
+// Pixels of the #view canvas in the overlay's own colours (contour, fingers, thumb, palm).
+const overlayPixels = (page) => page.evaluate(() => {
+  const c = document.getElementById('view');
+  const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  const colours = { contour: [255, 212, 0], finger: [118, 255, 3], thumb: [255, 23, 68], palm: [0, 229, 255] };
+  const n = Object.fromEntries(Object.keys(colours).map((k) => [k, 0]));
+  for (let i = 0; i < d.length; i += 4) {
+    for (const [k, [r, g, b]] of Object.entries(colours)) {
+      if (d[i] === r && d[i + 1] === g && d[i + 2] === b) n[k] += 1;
+    }
+  }
+  return n;
+});
+const sum = (n) => Object.values(n).reduce((a, b) => a + b, 0);
+
+// The overlay is drawn by the module on the canvas: while a pose is read, the canvas holds
+// the contour, finger and palm colours; with the overlay switched off, it does not.
+async function overlayRun(page) {
+  let on = null;
+  const t0 = Date.now();
+  while (Date.now() - t0 < 15000) {
+    if (await text(page, '[data-testid=pose]')) {
+      const n = await overlayPixels(page);
+      if (sum(n) > sum(on || {})) on = n;
+      if (on.contour > 50 && on.finger + on.thumb > 50 && on.palm > 20) break;
+    }
+    await page.waitForTimeout(150);
+  }
+  if (!on || !(on.contour > 50 && on.finger + on.thumb > 50 && on.palm > 20)) {
+    return fail(`the overlay is not on the canvas while poses are read: ${JSON.stringify(on)}`);
+  }
+  await page.uncheck('#ov-all');
+  await page.waitForTimeout(400);
+  const off = await overlayPixels(page);
+  await page.check('#ov-all');
+  if (sum(off) * 10 > sum(on)) fail(`overlay switched off, yet its colours remain: on ${JSON.stringify(on)}, off ${JSON.stringify(off)}`);
+  else console.log(`overlay: drawn by the module (overlay pixels ${JSON.stringify(on)}; switched off: ${sum(off)})`);
+}
+
 // Practice on the material of the looping video: the hold ring confirms it, the score is
 // stored, survives a reload and is cleared by the reset button. While the other pose or no
 // hand is on show, the page explains the difference in words.
 async function practiceRun(page) {
   const target = expect.split('-')[1];
-  await page.uncheck('#practice-random');
+  await page.uncheck('#practice-weakest');
   await page.selectOption('#target', target);
   await page.click('#practice-start');
   const whys = new Set();
   const t0 = Date.now();
-  let confirmed = false;
+  let confirmed = '';
   while (Date.now() - t0 < 30000) {
     const w = await text(page, '[data-testid=why]');
     if (w.startsWith('I see')) whys.add(w);
     // Confirmed after an explanation: the pose was shown again after something else.
-    if (w === `${target} confirmed.` && whys.size) { confirmed = true; break; }
+    if (w.startsWith(`${target} confirmed`) && whys.size) { confirmed = w; break; }
     await page.waitForTimeout(100);
   }
   if (!confirmed) return fail(`practice never confirmed ${target} within 30 s`);
-  console.log(`practice: ${target} confirmed; explanations seen: ${JSON.stringify([...whys])}`);
+  console.log(`practice: "${confirmed}"; explanations seen: ${JSON.stringify([...whys])}`);
   if (![...whys].some((w) => w.includes(`for ${target}`))) fail(`practice showed no explanation naming ${target}`);
-  const row = () => page.evaluate((t) => {
+  const row = (t) => page.evaluate((t) => {
     const tr = [...document.querySelectorAll('#score-rows tr')].find((r) => r.querySelector('th').textContent === t);
     return tr ? [...tr.querySelectorAll('td')].map((td) => td.textContent) : [];
-  }, target);
-  const before = await row();
+  }, t);
+  const before = await row(target);
+  // [confirmed, tries, rate, best, mean]
   if (!(Number(before[0]) >= 1 && before[0] === before[1])) fail(`score row for ${target} is ${JSON.stringify(before)} after confirmations only`);
+  if (!/^\d+\.\d s$/.test(before[3] || '') || !/^\d+\.\d s$/.test(before[4] || '')) fail(`no time-to-correct in the score row of ${target}: ${JSON.stringify(before)}`);
+  // The stored scores are the core's versioned TrainingState.
+  const saved = await page.evaluate(() => JSON.parse(localStorage.getItem('hrc-inspect.training')));
+  const rec = saved && saved.scores && saved.scores.find((r) => r.pose === target);
+  if (!saved || saved.version !== 1 || !rec || String(rec.correct) !== before[0]) fail(`localStorage does not hold the session's scores: ${JSON.stringify(saved)}`);
   await page.reload();
   await page.waitForSelector('body[data-ready="1"]', { timeout: 30000 });
-  const after = await row();
-  if (after[0] !== before[0]) fail(`the score of ${target} did not survive a reload: ${JSON.stringify(after)}`);
+  const after = await row(target);
+  if (JSON.stringify(after) !== JSON.stringify(before)) fail(`the score of ${target} did not survive a reload: ${JSON.stringify(before)} → ${JSON.stringify(after)}`);
+  const restored = await text(page, '[data-testid=scores-status]');
+  if (!/restored/.test(restored)) fail(`after a reload the scores status says "${restored}"`);
+  // Skip scores a miss, and with "weakest pose next" the session picks a pose not practised yet.
+  await page.selectOption('#target', target);
+  await page.click('#practice-start');
+  await page.check('#practice-weakest');
+  await page.click('#practice-next');
+  const skipped = await row(target);
+  if (skipped[0] !== before[0] || Number(skipped[1]) !== Number(before[1]) + 1) fail(`a skip did not count as a miss: ${JSON.stringify(before)} → ${JSON.stringify(skipped)}`);
+  const next = await page.inputValue('#target');
+  const nextRow = await row(next);
+  if (next === target || nextRow[1] !== '0') fail(`the next target ${next} is not an unpractised pose (${JSON.stringify(nextRow)})`);
   page.once('dialog', (d) => d.accept());
   await page.click('#scores-reset');
-  const reset = await row();
+  const reset = await row(target);
   if (reset[0] !== '0' || reset[1] !== '0') fail(`reset left ${JSON.stringify(reset)}`);
-  else console.log(`practice: score ${before[0]}/${before[1]} stored, kept over a reload, reset`);
+  else console.log(`practice: score ${before[0]}/${before[1]} (best ${before[3]}, mean ${before[4]}) stored, kept over a reload; skip counted; next target ${next}; reset`);
 }
 
-// Skin calibration: after the 3 s countdown the status reports either a calibrated model
-// or too few skin pixels in the box (the looping video may show no hand at that moment).
+// Skin calibration: after the 3 s countdown the status reports a calibrated model or too
+// few skin pixels in the box (the looping video may show no hand at that moment: retried).
+// The model is kept over a reload, and clearing it forgets it over a reload too.
 async function calibrationRun(page) {
   await page.click('#start-camera');
   await page.waitForFunction(() => document.querySelector('[data-testid=source]').textContent.startsWith('Camera'), null, { timeout: 15000 });
-  await page.click('#calibrate');
-  const ok = await page.waitForFunction(() => /calibrated|Too few skin-like/.test(document.getElementById('calib-status').textContent), null, { timeout: 10000 })
-    .then(() => true).catch(() => false);
-  const status = await text(page, '#calib-status');
-  if (!ok) fail(`calibration did not finish: "${status}"`);
-  else console.log(`calibration: "${status}"`);
+  let status = '';
+  for (let i = 0; i < 5 && !status.includes('calibrated'); i++) {
+    await page.click('#calibrate');
+    const ok = await page.waitForFunction(() => /calibrated|Too few skin-like/.test(document.getElementById('calib-status').textContent), null, { timeout: 10000 })
+      .then(() => true).catch(() => false);
+    status = await text(page, '[data-testid=calib-status]');
+    if (!ok) return fail(`calibration did not finish: "${status}"`);
+    console.log(`calibration: "${status}"`);
+  }
+  if (!status.includes('calibrated')) return fail(`calibration found too few skin pixels 5 times: "${status}"`);
+  const model = (status.match(/Cb [\d.]+, Cr [\d.]+/) || [''])[0];
+  if (!model) fail(`the calibration status names no model: "${status}"`);
+  await page.reload();
+  await page.waitForSelector('body[data-ready="1"]', { timeout: 30000 });
+  const restored = await text(page, '[data-testid=calib-status]');
+  if (!restored.includes('restored') || !restored.includes(model)) fail(`calibration not restored after a reload: "${restored}" (calibrated ${model})`);
+  else console.log(`calibration: after a reload "${restored}"`);
   await page.click('#clear-calib');
+  await page.reload();
+  await page.waitForSelector('body[data-ready="1"]', { timeout: 30000 });
+  const cleared = await text(page, '[data-testid=calib-status]');
+  if (cleared !== 'Skin model: built-in.') fail(`a cleared calibration came back after a reload: "${cleared}"`);
 }
 
 async function noCameraRun() {
@@ -185,10 +263,33 @@ async function deniedRun() {
   }
 }
 
+// A camera another program holds: getUserMedia rejects with NotReadableError (what Chromium
+// reports for a busy device); the page says so and falls back to synthetic frames.
+async function busyRun() {
+  const b = await launch(['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${y4m}`]);
+  try {
+    await b.page.addInitScript(() => {
+      navigator.mediaDevices.getUserMedia = () => Promise.reject(new DOMException('Could not start video source', 'NotReadableError'));
+    });
+    await ready(b.page);
+    await b.page.click('#start-camera');
+    const ok = await b.page.waitForFunction(() => /busy.*synthetic frames/.test(document.querySelector('[data-testid=source]').textContent), null, { timeout: 15000 })
+      .then(() => true).catch(() => false);
+    const status = await text(b.page, '[data-testid=source]');
+    if (!ok) fail(`busy camera: status "${status}"`);
+    else console.log(`busy camera: status "${status}"`);
+    if (await b.page.locator('#error').first().isVisible()) fail(`busy camera: page shows an error: ${await text(b.page, '#error')}`);
+    b.errors.forEach((e) => fail(`busy-camera run: ${e}`));
+  } finally {
+    await b.close();
+  }
+}
+
 try {
   await drillRun();
   await noCameraRun();
   await deniedRun();
+  await busyRun();
 } catch (e) {
   fail(e.stack || String(e));
 }
@@ -196,4 +297,4 @@ if (failures.length) {
   console.error(`browser test: ${failures.length} failure(s)`);
   process.exit(1);
 }
-console.log('browser test: drill, practice, scores, calibration, no-camera and denied-camera fallbacks passed');
+console.log('browser test: drill, overlay, practice, scores, calibration, no-camera, denied- and busy-camera fallbacks passed');

@@ -1,22 +1,31 @@
 // The operator training page: camera (or synthetic frames) → wasm recogniser → overlay,
 // practice, the station drill (the station's own two-pose protocol) and scores.
+// The module does the deciding and the drawing: the recogniser draws its own overlay on the
+// canvas, the practice session (hold-to-confirm, next target, scores) is the core's
+// TrainingSession, and explanations use the recogniser's own decision table.
 import { parseY4m, i420ToRgba } from './y4m.js';
-import { drawOverlay, calibrationBox, drawBox } from './overlay.js';
-import { describe, why, fingerNames, listWords } from './explain.js';
+import { describe, why, fingerNames, listWords, useDecisionTable } from './explain.js';
 
 const $ = (id) => document.getElementById(id);
-const HOLD_MS = 800;      // practice hold, as the station's default ProtocolConfig::hold_ms
-const GAP_MS = 150;       // a gap this short does not break a practice hold (max_gap_ms)
 const MAX_WIDTH = 640;    // frames are scaled down to this width before recognition
-const SCORE_KEY = 'hrc-inspect.scores.v1';
+// localStorage keys; the values are the module's own versioned JSON.
+const TRAINING_KEY = 'hrc-inspect.training';
+const CALIB_KEY = 'hrc-inspect.calibration';
 
 const st = {
-  wasm: null, rec: null, poses: [], byLabel: {},
+  wasm: null, rec: null, training: null, picks: 0, poses: [], byLabel: {},
   source: null, stream: null, synth: null, running: false, timer: 0,
   obs: null, stats: { ms: 0, fps: 0, last: 0 },
   practice: null, drill: null, calib: null,
   work: document.createElement('canvas'),
 };
+
+function store(key, value) {
+  try {
+    if (value == null) localStorage.removeItem(key); else localStorage.setItem(key, value);
+  } catch { /* private mode: nothing is kept */ }
+}
+function stored(key) { try { return localStorage.getItem(key); } catch { return null; } }
 
 function showError(msg) {
   const e = $('error');
@@ -34,6 +43,7 @@ async function loadWasm() {
     await m.default();
     st.wasm = m;
     st.rec = new m.WasmRecognizer();
+    useDecisionTable(JSON.parse(st.rec.decision_json()));
     st.poses = JSON.parse(m.poses_json());
     for (const p of st.poses) st.byLabel[p.label] = p;
     return true;
@@ -81,24 +91,33 @@ function buildCards() {
 
 // ---------------------------------------------------------------- scores
 
-function loadScores() {
-  try { return JSON.parse(localStorage.getItem(SCORE_KEY)) || {}; } catch { return {}; }
+// The practice scores are the core's TrainingSession; its saved JSON carries a version,
+// and data it cannot read is reported and replaced by empty scores.
+function loadTraining() {
+  const saved = stored(TRAINING_KEY);
+  if (saved) {
+    try {
+      st.training = st.wasm.WasmTraining.load(saved);
+      $('scores-status').textContent = 'Scores restored from this browser.';
+      return;
+    } catch (e) {
+      $('scores-status').textContent = `The saved scores could not be read (${e.message || e}); starting with empty scores.`;
+    }
+  }
+  st.training = new st.wasm.WasmTraining();
 }
-function saveScores(s) { try { localStorage.setItem(SCORE_KEY, JSON.stringify(s)); } catch { /* private mode */ } }
-function score(label, hit) {
-  const s = loadScores();
-  const e = s[label] || { hits: 0, tries: 0 };
-  e.tries += 1; if (hit) e.hits += 1;
-  s[label] = e; saveScores(s); renderScores();
-}
+function saveTraining() { store(TRAINING_KEY, st.training.save()); }
+const secs = (ms) => (ms == null ? '–' : `${(ms / 1000).toFixed(1)} s`);
 function renderScores() {
-  const s = loadScores();
-  const rows = st.poses.map((p) => {
-    const e = s[p.label] || { hits: 0, tries: 0 };
-    const rate = e.tries ? `${Math.round(100 * e.hits / e.tries)} %` : '–';
-    const cell = document.querySelector(`[data-score="${p.label}"]`);
-    if (cell) cell.textContent = e.tries ? `Practice: ${e.hits}/${e.tries} confirmed` : 'Not practised yet';
-    return `<tr><th scope="row">${p.label}</th><td>${e.hits}</td><td>${e.tries}</td><td>${rate}</td></tr>`;
+  const rows = JSON.parse(st.training.scores_json()).map((e) => {
+    const rate = e.attempts ? `${Math.round(100 * e.correct / e.attempts)} %` : '–';
+    const cell = document.querySelector(`[data-score="${e.pose}"]`);
+    if (cell) {
+      cell.textContent = e.attempts
+        ? `Practice: ${e.correct}/${e.attempts} confirmed${e.best_ms != null ? `, best ${secs(e.best_ms)}` : ''}`
+        : 'Not practised yet';
+    }
+    return `<tr><th scope="row">${e.pose}</th><td>${e.correct}</td><td>${e.attempts}</td><td>${rate}</td><td>${secs(e.best_ms)}</td><td>${secs(e.mean_ms)}</td></tr>`;
   });
   $('score-rows').innerHTML = rows.join('');
 }
@@ -221,8 +240,8 @@ function grabFrame() {
 
 function overlayOpts() {
   const o = {};
-  for (const k of ['all', 'mask', 'contour', 'palm', 'wrist', 'fingers', 'stats']) o[k] = $('ov-' + k).checked;
-  return o;
+  for (const k of ['mask', 'contour', 'palm', 'wrist', 'fingers', 'stats']) o[k] = $('ov-' + k).checked;
+  return JSON.stringify(o);
 }
 
 function tick() {
@@ -257,14 +276,10 @@ function processFrame(frame, t0) {
   if (view.width !== w || view.height !== h) { view.width = w; view.height = h; }
   const ctx = view.getContext('2d');
   ctx.putImageData(frame, 0, 0);
-  const opts = overlayOpts();
-  const maskInfo = opts.all && opts.mask ? {
-    mask: st.rec.mask(), width: st.rec.mask_width(), height: st.rec.mask_height(), scale: st.rec.mask_scale(),
-  } : null;
-  drawOverlay(ctx, obs, opts, maskInfo, s);
+  if ($('ov-all').checked) st.rec.draw_overlay(ctx, overlayOpts(), s.ms, s.fps);
   if (st.calib) {
     const left = Math.max(0, Math.ceil((st.calib.until - t0) / 1000));
-    drawBox(ctx, st.calib.box, `Hold your palm in the box… ${left}`);
+    st.wasm.draw_calibration_box(ctx, st.calib.box, `Hold your palm in the box… ${left}`);
   }
 
   $('pose').value = obs.pose ?? '';
@@ -276,10 +291,12 @@ function processFrame(frame, t0) {
 
 // ---------------------------------------------------------------- calibration
 
+const modelWords = (m) => `Cb ${m.mean_cb.toFixed(1)}, Cr ${m.mean_cr.toFixed(1)}`;
+
 function startCalibration() {
   if (!st.running) { $('calib-status').textContent = 'Start the camera first.'; return; }
   const c = st.work;
-  st.calib = { until: performance.now() + 3000, box: calibrationBox(c.width, c.height) };
+  st.calib = { until: performance.now() + 3000, box: st.wasm.calibration_box(c.width, c.height) };
   $('calib-status').textContent = 'Hold your open palm inside the box for 3 seconds…';
 }
 
@@ -288,12 +305,34 @@ function finishCalibration(data, w, h) {
   st.calib = null;
   try {
     const model = JSON.parse(st.rec.calibrate_rgba(data, w, h, x0, y0, x1, y1));
-    $('calib-status').textContent = model
-      ? 'Skin model calibrated to your palm (until you reload or clear it).'
-      : 'Too few skin-like pixels in the box: hold the palm so it fills the box, and try again. The model is unchanged.';
+    if (model) {
+      store(CALIB_KEY, st.rec.export_calibration());
+      $('calib-status').textContent = `Skin model calibrated to your palm (${modelWords(model)}), kept in this browser.`;
+    } else {
+      $('calib-status').textContent = 'Too few skin-like pixels in the box: hold the palm so it fills the box, and try again. The model is unchanged.';
+    }
   } catch (e) {
     $('calib-status').textContent = `Calibration failed: ${e.message || e}`;
   }
+}
+
+// A calibration saved by an earlier visit; one the module rejects is dropped and said so.
+function restoreCalibration() {
+  const saved = stored(CALIB_KEY);
+  if (!saved) return;
+  try {
+    st.rec.load_calibration(saved);
+    $('calib-status').textContent = `Skin model: your calibration (${modelWords(JSON.parse(saved).model)}), restored from this browser.`;
+  } catch (e) {
+    store(CALIB_KEY, null);
+    $('calib-status').textContent = `The saved calibration could not be used (${e.message || e}); using the built-in skin model.`;
+  }
+}
+
+function clearCalibration() {
+  st.rec.clear_calibration();
+  store(CALIB_KEY, null);
+  $('calib-status').textContent = 'Skin model: built-in.';
 }
 
 // ---------------------------------------------------------------- practice
@@ -311,21 +350,20 @@ function setRing(progress, label, ok) {
 function startPractice() {
   const info = st.byLabel[$('target').value];
   if (!info) return;
-  st.practice = { target: info, since: null, lastSeen: 0, doneAt: 0 };
+  st.training.begin(info.label, performance.now());
+  st.practice = { target: info, doneAt: 0 };
   $('practice-next').disabled = false;
   $('practice-target').textContent = `Show ${info.label}: ${info.how}.`;
   $('practice-why').textContent = st.running ? '' : 'Start the camera (or the synthetic frames) to practise.';
   setRing(0, info.label);
 }
 
+// Skip scores the open attempt as a miss. The next target is the session's weakest pose
+// (never practised, then lowest rate), or the same pose again.
 function nextPractice(recordMiss) {
-  const p = st.practice;
-  if (!p) return startPractice();
-  if (recordMiss && !p.doneAt) score(p.target.label, false);
-  if ($('practice-random').checked) {
-    const others = st.poses.filter((q) => q.label !== p.target.label);
-    $('target').value = others[Math.floor(Math.random() * others.length)].label;
-  }
+  if (!st.practice) return startPractice();
+  if (recordMiss && st.training.skip() != null) { saveTraining(); renderScores(); }
+  if ($('practice-weakest').checked) $('target').value = st.training.next_target(st.picks++);
   startPractice();
 }
 
@@ -336,24 +374,21 @@ function practiceStep(obs, now) {
     return;
   }
   const T = p.target.label;
-  if (obs.pose === T) {
-    if (p.since === null || now - p.lastSeen > GAP_MS) p.since = now;
-    p.lastSeen = now;
-    const prog = (now - p.since) / HOLD_MS;
-    setRing(prog, T);
+  const prog = JSON.parse(st.training.observe(st.rec, now));
+  const kind = typeof prog === 'string' ? prog : Object.keys(prog)[0];
+  if (kind === 'Confirmed') {
+    p.doneAt = now;
+    saveTraining();
+    renderScores();
+    setRing(1, '✓', true);
+    $('practice-why').textContent = `${T} confirmed in ${secs(prog.Confirmed.time_to_correct_ms)}.`;
+  } else if (kind === 'Holding') {
+    setRing(prog.Holding.progress, T);
     $('practice-why').textContent = `That is ${T}. Hold it…`;
-    if (prog >= 1) {
-      p.doneAt = now;
-      score(T, true);
-      setRing(1, '✓', true);
-      $('practice-why').textContent = `${T} confirmed.`;
-    }
-    return;
+  } else if (kind === 'Waiting') {
+    setRing(0, T);
+    $('practice-why').textContent = why(obs, p.target, st.byLabel);
   }
-  if (p.since !== null && now - p.lastSeen <= GAP_MS) return; // a brief dropout
-  p.since = null;
-  setRing(0, T);
-  $('practice-why').textContent = why(obs, p.target, st.byLabel);
 }
 
 // ---------------------------------------------------------------- the station drill
@@ -427,14 +462,20 @@ function wire() {
   $('stop-source').addEventListener('click', () => { stopSource(); setStatus('Stopped.'); });
   $('device').addEventListener('change', () => { if (st.source === 'camera') startCamera(); });
   $('calibrate').addEventListener('click', startCalibration);
-  $('clear-calib').addEventListener('click', () => { st.rec.clear_calibration(); $('calib-status').textContent = 'Skin model: built-in.'; });
+  $('clear-calib').addEventListener('click', clearCalibration);
   $('practice-start').addEventListener('click', startPractice);
   $('practice-next').addEventListener('click', () => nextPractice(true));
   $('target').addEventListener('change', () => { if (st.practice) startPractice(); });
   $('drill-start').addEventListener('click', startDrill);
   $('drill-stop').addEventListener('click', () => { stopDrill(); $('drill-prompt').textContent = 'Drill stopped.'; });
   $('scores-reset').addEventListener('click', () => {
-    if (confirm('Reset all practice scores?')) { saveScores({}); renderScores(); }
+    if (confirm('Reset all practice scores?')) {
+      st.training.reset();
+      saveTraining();
+      renderScores();
+      if (st.practice) startPractice();
+      $('scores-status').textContent = 'Scores reset.';
+    }
   });
   $('ov-all').addEventListener('change', () => {
     document.querySelectorAll('.overlay-opts input:not(#ov-all)').forEach((i) => { i.disabled = !$('ov-all').checked; });
@@ -452,7 +493,9 @@ async function main() {
   wire();
   if (!(await loadWasm())) return;
   buildCards();
+  loadTraining();
   renderScores();
+  restoreCalibration();
   setRing(0, '–');
   let cams = [];
   try { cams = await listCameras(); } catch { cams = []; }

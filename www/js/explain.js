@@ -1,5 +1,5 @@
 // Plain-word explanations of a reading, built from the Observation (core/src/recognizer/
-// observation.rs) and the pose table (poses_json()).
+// observation.rs), the pose table (poses_json()) and the decision table (decision_json()).
 
 const FINGER_NAMES = ['thumb', 'index', 'middle', 'ring', 'little'];
 
@@ -19,22 +19,15 @@ export function expected(info) {
   return { n, thumb: (info.fingers & 1) !== 0 };
 }
 
-// The side of its θmax threshold each angle-separated pose is on (poses.md decision table):
-// the wide ones are above it, their twins at or below it. The threshold values themselves
-// come from the observation whenever the reading is in the same row.
-const WIDE = new Set(['RB', 'RC', 'RD', 'RE', '6']);
-const DEFAULT_TH = { '2T': 90, '2': 50, '3T': 100, '3': 60, '4T': 120 };
-const rowKey = (n, thumb) => `${n}${thumb ? 'T' : ''}`;
+// The recogniser's decision table (WasmRecognizer.decision_json(): its thresholds and, for
+// each segment count and thumb flag, the pose above and at or below the θmax threshold).
+let TABLE = { rows: [] };
+export function useDecisionTable(table) { TABLE = table; }
 
 /** The pose's angle rule, if its row has one: {threshold, above}. */
-export function angleRule(info, obs) {
-  const e = expected(info);
-  const key = rowKey(e.n, e.thumb);
-  if (!(key in DEFAULT_TH)) return null;
-  const hand = obs && obs.hand;
-  let th = DEFAULT_TH[key];
-  if (hand && obs.threshold_deg != null && rowKey(hand.segments.length, hand.thumb) === key) th = obs.threshold_deg;
-  return { threshold: th, above: WIDE.has(info.label) };
+export function angleRule(info) {
+  const row = TABLE.rows.find((r) => r.threshold_deg != null && (r.above === info.label || r.at_or_below === info.label));
+  return row ? { threshold: row.threshold_deg, above: row.above === info.label } : null;
 }
 
 const deg = (v) => `${Math.round(v)}°`;
@@ -84,7 +77,7 @@ export function why(obs, target, posesByLabel) {
     advice.push(want.thumb ? 'stick the thumb out to the side' : 'fold the thumb across the palm');
   }
   if (n === want.n && h.thumb === want.thumb) {
-    const rule = angleRule(target, obs);
+    const rule = angleRule(target);
     if (rule) {
       const th = deg(rule.threshold);
       const ends = fingerNames(target.fingers);
