@@ -131,6 +131,7 @@ pub struct WasmSession {
     free: TypedFunc<(u32, u32), ()>,
     process: TypedFunc<(u32, u32, u32, u32, u32), u32>,
     step: TypedFunc<(u32, u32), u32>,
+    train: TypedFunc<(u32, u32), u32>,
     output_ptr: TypedFunc<(), u32>,
 }
 
@@ -158,6 +159,7 @@ impl WasmSession {
             free: instance.get_typed_func(&mut store, "hrc_free")?,
             process: instance.get_typed_func(&mut store, "hrc_process")?,
             step: instance.get_typed_func(&mut store, "hrc_protocol_step")?,
+            train: instance.get_typed_func(&mut store, "hrc_training_step")?,
             output_ptr: instance.get_typed_func(&mut store, "hrc_output_ptr")?,
             memory,
             store,
@@ -215,6 +217,13 @@ impl WasmSession {
             .process
             .call(&mut self.store, (ptr, len, width, height, format))?;
         self.output(n)
+    }
+
+    /// `hrc_training_step` on one JSON input: the JSON it returned.
+    pub fn training_step(&mut self, input: &[u8]) -> Result<Vec<u8>> {
+        self.with_input(input, |s, ptr, len| {
+            Ok(s.train.call(&mut s.store, (ptr, len))?)
+        })
     }
 
     /// `hrc_protocol_step` on one JSON input: the JSON it returned.

@@ -10,8 +10,8 @@ use hrc_core::synth::{render, Difficulty, SceneSpec};
 use hrc_core::time::Millis;
 use hrc_tests::{locate_or_build_module, WasmSession};
 use hrc_wasm::{
-    format_from_code, protocol_step, CallError, ProtocolInput, FORMAT_BGRA8, FORMAT_RGB8,
-    FORMAT_RGBA8, FORMAT_YUYV,
+    format_from_code, protocol_step, training_step, CallError, Practice, ProtocolInput,
+    TrainingInput, FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
 };
 use std::path::{Path, PathBuf};
 
@@ -191,6 +191,7 @@ fn bad_frames() -> Vec<Frame> {
 struct Native {
     recognizer: Recognizer,
     protocol: TwoPose,
+    practice: Practice,
     processed: bool,
 }
 
@@ -199,7 +200,21 @@ impl Native {
         Native {
             recognizer: Recognizer::default(),
             protocol: TwoPose::new(ProtocolConfig::default()),
+            practice: Practice::default(),
             processed: false,
+        }
+    }
+
+    fn train(&mut self, input: &[u8]) -> Vec<u8> {
+        let result = serde_json::from_slice::<TrainingInput>(input)
+            .map_err(|e| CallError::BadJson(e.to_string()))
+            .and_then(|i| {
+                let last = self.processed.then(|| self.recognizer.observation());
+                training_step(&mut self.practice, i, last)
+            });
+        match result {
+            Ok(out) => serde_json::to_vec(&out).unwrap(),
+            Err(e) => serde_json::to_vec(&e.report()).unwrap(),
         }
     }
 
@@ -324,8 +339,99 @@ fn protocol_trace(frames: &[Frame]) -> Vec<TraceItem<'_>> {
     t
 }
 
+/// A practice trace: holds confirmed through dropouts, broken by other poses and low
+/// confidence, skips, next-target choices, `observed` readings of real frames, saved states
+/// loaded (good, of another version, malformed), reset, bad JSON.
+fn training_trace(frames: &[Frame]) -> Vec<TraceItem<'_>> {
+    let mut t = Vec::new();
+    let js = |i: &TrainingInput| TraceItem::Train(serde_json::to_vec(i).unwrap());
+    t.push(js(&TrainingInput::Configure {
+        config: ProtocolConfig {
+            hold_ms: 400,
+            ..ProtocolConfig::default()
+        },
+    }));
+    t.push(js(&TrainingInput::Next { counter: 0 }));
+    let mut now = 0;
+    let hold = |t: &mut Vec<TraceItem>, now: &mut u64, reading: Reading, ms: u64, conf: f32| {
+        let end = *now + ms;
+        while *now < end {
+            *now += 33;
+            t.push(js(&TrainingInput::Frame {
+                now: Millis(*now),
+                reading,
+                confidence: conf,
+            }));
+        }
+    };
+    t.push(js(&TrainingInput::Begin {
+        pose: Pose::RB,
+        now: Millis(now),
+    }));
+    hold(&mut t, &mut now, Reading::Pose(Pose::RB), 200, 0.9);
+    hold(&mut t, &mut now, Reading::NoHand, 60, 0.0); // a dropout within the gap
+    hold(&mut t, &mut now, Reading::Pose(Pose::RB), 300, 0.9); // confirmed
+    t.push(js(&TrainingInput::Begin {
+        pose: Pose::M8,
+        now: Millis(now),
+    }));
+    hold(&mut t, &mut now, Reading::Pose(Pose::M8), 200, 0.9);
+    hold(&mut t, &mut now, Reading::Pose(Pose::RB), 200, 0.9); // its twin breaks the hold
+    hold(&mut t, &mut now, Reading::Pose(Pose::M8), 300, 0.2); // too unsure to count
+    hold(&mut t, &mut now, Reading::Fist, 300, 0.9); // a long gap
+    hold(&mut t, &mut now, Reading::Pose(Pose::M8), 500, 0.8); // confirmed
+    for (pose, counter) in [(Pose::M2, 1), (Pose::RE, 2)] {
+        t.push(js(&TrainingInput::Begin {
+            pose,
+            now: Millis(now),
+        }));
+        t.push(js(&TrainingInput::Skip));
+        t.push(js(&TrainingInput::Next { counter }));
+    }
+    t.push(js(&TrainingInput::Skip));
+    // Real frames, read through `observed`, at whatever pose they show.
+    for f in frames.iter().step_by(5).take(40) {
+        now += 33;
+        t.push(TraceItem::Process(f));
+        t.push(js(&TrainingInput::Begin {
+            pose: Pose::M5,
+            now: Millis(now),
+        }));
+        t.push(js(&TrainingInput::Observed { now: Millis(now) }));
+    }
+    t.push(js(&TrainingInput::Load {
+        state: String::from(r#"{"version":2,"scores":[]}"#),
+    }));
+    t.push(js(&TrainingInput::Load {
+        state: String::from(r#"{"RB":{"hits":1,"tries":2}}"#),
+    }));
+    t.push(js(&TrainingInput::Load {
+        state: String::from(
+            r#"{"version":1,"scores":[{"pose":"RB","attempts":3,"correct":4,"best_ms":9,"total_ms":90}]}"#,
+        ),
+    }));
+    t.push(js(&TrainingInput::Load {
+        state: String::from(
+            r#"{"version":1,"scores":[{"pose":"RB","attempts":3,"correct":2,"best_ms":900,"total_ms":2000}]}"#,
+        ),
+    }));
+    t.push(js(&TrainingInput::Next { counter: 7 }));
+    t.push(js(&TrainingInput::Reset));
+    t.push(TraceItem::Train(
+        b"{\"op\":\"begin\",\"pose\":\"R9\",\"now\":0}".to_vec(),
+    ));
+    t.push(TraceItem::Train(b"not json".to_vec()));
+    t.push(js(&TrainingInput::Frame {
+        now: Millis(now + 10),
+        reading: Reading::Pose(Pose::RA),
+        confidence: 1.0,
+    }));
+    t
+}
+
 enum TraceItem<'a> {
     Step(Vec<u8>),
+    Train(Vec<u8>),
     Process(&'a Frame),
 }
 
@@ -352,8 +458,9 @@ fn wasm_matches_native_byte_for_byte() {
     let n = serde_json::to_vec(&CallError::NullInput { len: 12 }.report()).unwrap();
     tally.compare("null input", &n, &w);
 
-    let trace = protocol_trace(&synth);
-    let mut steps = 0;
+    let mut trace = protocol_trace(&synth);
+    trace.extend(training_trace(&synth));
+    let (mut steps, mut train_steps) = (0, 0);
     for (i, item) in trace.iter().enumerate() {
         match item {
             TraceItem::Process(f) => {
@@ -369,18 +476,28 @@ fn wasm_matches_native_byte_for_byte() {
                     &w,
                 );
             }
+            TraceItem::Train(input) => {
+                train_steps += 1;
+                let w = wasm.training_step(input).unwrap();
+                tally.compare(
+                    &format!("trace {i}: {}", String::from_utf8_lossy(input)),
+                    &native.train(input),
+                    &w,
+                );
+            }
         }
     }
     println!(
         "parity: {} of {} outputs byte-identical ({} synthetic + {} data-set + {} bad frames, \
-         1 null input, {} protocol steps and {} trace frames)",
+         1 null input, {} protocol steps, {} training steps and {} trace frames)",
         tally.identical,
         tally.identical + tally.different.len(),
         synth.len(),
         real.len(),
         bad.len(),
         steps,
-        trace.len() - steps
+        train_steps,
+        trace.len() - steps - train_steps
     );
     assert!(
         frames_checked >= 300,
@@ -407,6 +524,7 @@ fn protocol_trace_covers_its_outcomes() {
                 native.process(f);
             }
             TraceItem::Step(input) => all.push_str(&String::from_utf8_lossy(&native.step(&input))),
+            TraceItem::Train(_) => unreachable!("a protocol trace holds no training steps"),
         }
     }
     for needle in [
@@ -420,6 +538,59 @@ fn protocol_trace_covers_its_outcomes() {
     ] {
         assert!(all.contains(needle), "trace never produced {needle}");
     }
+}
+
+/// The practice trace must reach what it is meant to exercise.
+#[test]
+fn training_trace_covers_its_outcomes() {
+    let frames = synthetic_frames();
+    let mut native = Native::new();
+    let mut all = String::new();
+    for item in training_trace(&frames) {
+        match item {
+            TraceItem::Process(f) => {
+                native.process(f);
+            }
+            TraceItem::Train(input) => {
+                all.push_str(&String::from_utf8_lossy(&native.train(&input)));
+                all.push('\n');
+            }
+            TraceItem::Step(_) => unreachable!("a training trace holds no protocol steps"),
+        }
+    }
+    for needle in [
+        "{\"Confirmed\":{\"target\":\"RB\"",
+        "{\"Confirmed\":{\"target\":\"8\"",
+        "{\"Holding\":",
+        "{\"Waiting\":",
+        "\"Idle\"",
+        "\"skipped\":\"2\"",
+        "\"next\":\"RA\"",
+        "\"bad_training_state\"",
+        "unknown variant `R9`",
+        "\"bad_json\"",
+        "\\\"total_ms\\\":2000",
+    ] {
+        assert!(
+            all.contains(needle),
+            "trace never produced {needle}:\n{all}"
+        );
+    }
+    // Some real frame was read as an open palm and others not: `observed` saw both.
+    let observed: Vec<&str> = all
+        .lines()
+        .filter(|l| l.contains("\"target\":\"5\""))
+        .collect();
+    assert!(
+        observed
+            .iter()
+            .any(|l| l.contains("Holding") || l.contains("Confirmed")),
+        "{observed:?}"
+    );
+    assert!(
+        observed.iter().any(|l| l.contains("Waiting")),
+        "{observed:?}"
+    );
 }
 
 /// Wasm/native time ratio on the same frames (run with `--ignored --nocapture`).

@@ -1,9 +1,9 @@
 //! The plain C ABI over one module-wide [`Session`]: what wasmtime calls in the parity tests,
 //! on the very `.wasm` file the browser loads. It never calls into JavaScript.
 //!
-//! Protocol: `hrc_alloc` a buffer, write the input into it, call `hrc_process` or
-//! `hrc_protocol_step` (both return the output's length), read that many bytes at
-//! `hrc_output_ptr()`, `hrc_free` the input. The output stays valid until the next call.
+//! Protocol: `hrc_alloc` a buffer, write the input into it, call `hrc_process`,
+//! `hrc_protocol_step` or `hrc_training_step` (each returns the output's length), read that
+//! many bytes at `hrc_output_ptr()`, `hrc_free` the input. The output stays valid until the next call.
 //! Bad input gives a JSON `{"error": {"kind", "message"}}` object, never a trap.
 
 use crate::session::{CallError, Session};
@@ -104,6 +104,21 @@ pub unsafe extern "C" fn hrc_protocol_step(ptr: *const u8, len: u32) -> u32 {
     let data = unsafe { input(ptr, len) };
     with_session(|s| match data {
         Ok(d) => s.protocol_step(d),
+        Err(e) => s.fail(&e),
+    })
+}
+
+/// Applies one JSON practice input (see [`crate::session::TrainingInput`]) held at `ptr`;
+/// the output is the [`crate::session::TrainingOutput`] JSON. Returns the output's length.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_training_step(ptr: *const u8, len: u32) -> u32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    with_session(|s| match data {
+        Ok(d) => s.training_step(d),
         Err(e) => s.fail(&e),
     })
 }

@@ -2,7 +2,7 @@
 //!
 //! One module, two faces over the same [`session`] code:
 //! * a plain C ABI ([`abi`]: `hrc_alloc`, `hrc_free`, `hrc_process`, `hrc_protocol_step`,
-//!   `hrc_output_ptr`) that exchanges JSON through the module's memory and never calls into
+//!   `hrc_training_step`, `hrc_output_ptr`) that exchanges JSON through the module's memory and never calls into
 //!   JavaScript, so wasmtime can run the very `.wasm` file the browser loads in the parity
 //!   tests (its wasm-bindgen imports defined as traps);
 //! * on wasm32, a wasm-bindgen API (`WasmRecognizer` with its calibration, decision table
@@ -25,7 +25,8 @@ pub use bindgen::{
 };
 pub use session::{
     decision_table, export_calibration, format_from_code, load_calibration, protocol_step,
-    reading_of, score_rows, CallError, DecisionRow, DecisionTable, ErrorBody, ErrorReport,
-    ProtocolInput, ProtocolOutput, SavedCalibration, ScoreRow, Session, CALIBRATION_VERSION,
-    FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
+    reading_of, score_rows, training_step, CallError, DecisionRow, DecisionTable, ErrorBody,
+    ErrorReport, Practice, ProtocolInput, ProtocolOutput, SavedCalibration, ScoreRow, Session,
+    TrainingInput, TrainingOutput, CALIBRATION_VERSION, FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8,
+    FORMAT_YUYV,
 };

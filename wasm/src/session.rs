@@ -9,7 +9,7 @@ use hrc_core::pose::{DecisionThresholds, Pose};
 use hrc_core::protocol::{prompt_text, Event, Phase, ProtocolConfig, Reading, TwoPose};
 use hrc_core::recognizer::{Observation, Recognizer};
 use hrc_core::time::Millis;
-use hrc_core::training::{PoseScore, TrainingError, TrainingSession};
+use hrc_core::training::{PoseScore, Progress, TrainingError, TrainingSession};
 use serde::{Deserialize, Serialize};
 
 /// Format code of [`PixelFormat::Rgb8`] in the C ABI.
@@ -395,12 +395,143 @@ pub fn protocol_step(
     }
 }
 
-/// The state behind the C ABI: one recogniser, one protocol and the output buffer.
+/// One input to a practice session, as JSON: `{"op": "begin", "pose": "RB", "now": 0}`,
+/// `{"op": "frame", "now": 40, "reading": {"Pose": "RB"}, "confidence": 0.9}`,
+/// `{"op": "observed", "now": 80}`, `{"op": "skip"}`, `{"op": "next", "counter": 3}`,
+/// `{"op": "reset"}`, `{"op": "load", "state": "<saved JSON>"}`,
+/// `{"op": "configure", "config": {...}}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "op", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum TrainingInput {
+    /// Replace the session with an empty one using the hold rules of `config`.
+    Configure {
+        /// The protocol configuration whose hold time, gap and confidence floor apply.
+        config: ProtocolConfig,
+    },
+    /// Start an attempt at `pose`.
+    Begin {
+        /// The target.
+        pose: Pose,
+        /// Host time.
+        now: Millis,
+    },
+    /// One camera frame's reading.
+    Frame {
+        /// Host time.
+        now: Millis,
+        /// What the recogniser saw.
+        reading: Reading,
+        /// The recogniser's confidence, 0 … 1.
+        confidence: f32,
+    },
+    /// One camera frame: the reading and confidence of the last processed frame.
+    Observed {
+        /// Host time.
+        now: Millis,
+    },
+    /// Score the open attempt as a miss.
+    Skip,
+    /// Ask for the next target.
+    Next {
+        /// Picks among equally weak poses.
+        counter: u64,
+    },
+    /// Clear the scores.
+    Reset,
+    /// Replace the scores with a saved state (the `state` of an earlier output).
+    Load {
+        /// The saved JSON.
+        state: String,
+    },
+}
+
+/// What one practice step produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingOutput {
+    /// Where the attempt stands, for `frame` and `observed` inputs.
+    pub progress: Option<Progress>,
+    /// The target a `skip` scored as a miss.
+    pub skipped: Option<Pose>,
+    /// The pose a `next` input chose.
+    pub next: Option<Pose>,
+    /// The open attempt's target after the step.
+    pub target: Option<Pose>,
+    /// The saved state after the step (what the page stores).
+    pub state: String,
+}
+
+/// The practice session with the configuration its hold rules came from.
+#[derive(Debug, Clone)]
+pub struct Practice {
+    /// Whose `hold_ms`, `max_gap_ms` and `min_confidence` the session uses.
+    pub config: ProtocolConfig,
+    /// The session.
+    pub session: TrainingSession,
+}
+
+impl Default for Practice {
+    fn default() -> Self {
+        let config = ProtocolConfig::default();
+        Practice {
+            session: TrainingSession::new(&config),
+            config,
+        }
+    }
+}
+
+/// Applies one input to `practice`. `last` is the observation an `observed` input reads
+/// (none processed yet counts as no hand). A `load` of bad data leaves the scores as they
+/// were and says why.
+pub fn training_step(
+    practice: &mut Practice,
+    input: TrainingInput,
+    last: Option<&Observation>,
+) -> Result<TrainingOutput, CallError> {
+    let (mut progress, mut skipped, mut next) = (None, None, None);
+    let s = &mut practice.session;
+    match input {
+        TrainingInput::Configure { config } => {
+            *s = TrainingSession::new(&config);
+            practice.config = config;
+        }
+        TrainingInput::Begin { pose, now } => s.begin(pose, now),
+        TrainingInput::Frame {
+            now,
+            reading,
+            confidence,
+        } => progress = Some(s.observe(now, reading, confidence)),
+        TrainingInput::Observed { now } => {
+            let (reading, confidence) =
+                last.map_or((Reading::NoHand, 0.0), |o| (reading_of(o), o.confidence));
+            progress = Some(s.observe(now, reading, confidence));
+        }
+        TrainingInput::Skip => skipped = s.skip(),
+        TrainingInput::Next { counter } => next = Some(s.next_target(counter)),
+        TrainingInput::Reset => s.reset(),
+        TrainingInput::Load { state } => {
+            *s = TrainingSession::load_json(&practice.config, state.as_bytes())
+                .map_err(CallError::Training)?;
+        }
+    }
+    let s = &practice.session;
+    Ok(TrainingOutput {
+        progress,
+        skipped,
+        next,
+        target: s.target(),
+        state: s.save_json(),
+    })
+}
+
+/// The state behind the C ABI: one recogniser, one protocol, one practice session and the
+/// output buffer.
 #[derive(Debug)]
 pub struct Session {
     recognizer: Recognizer,
     processed: bool,
     protocol: TwoPose,
+    practice: Practice,
     out: Vec<u8>,
 }
 
@@ -410,6 +541,7 @@ impl Default for Session {
             recognizer: Recognizer::default(),
             processed: false,
             protocol: TwoPose::new(ProtocolConfig::default()),
+            practice: Practice::default(),
             out: Vec::new(),
         }
     }
@@ -456,6 +588,23 @@ impl Session {
             Err(e) => {
                 serde_json::to_writer(&mut self.out, &CallError::BadJson(e.to_string()).report())
             }
+        };
+        self.finish(written)
+    }
+
+    /// Applies one JSON [`TrainingInput`]; the output becomes the [`TrainingOutput`]'s JSON
+    /// or an [`ErrorReport`]. Returns the output's length.
+    pub fn training_step(&mut self, input: &[u8]) -> usize {
+        self.out.clear();
+        let result = serde_json::from_slice::<TrainingInput>(input)
+            .map_err(|e| CallError::BadJson(e.to_string()))
+            .and_then(|input| {
+                let last = self.processed.then(|| self.recognizer.observation());
+                training_step(&mut self.practice, input, last)
+            });
+        let written = match result {
+            Ok(out) => serde_json::to_writer(&mut self.out, &out),
+            Err(e) => serde_json::to_writer(&mut self.out, &e.report()),
         };
         self.finish(written)
     }
@@ -637,6 +786,36 @@ mod tests {
         assert_eq!(rows[13].attempts, 1);
         assert_eq!(pose_of("9"), Ok(Pose::M9));
         assert_eq!(pose_of("R9").unwrap_err().kind(), "unknown_pose");
+    }
+
+    #[test]
+    fn training_inputs_drive_the_practice_session() {
+        let mut s = Session::default();
+        let step = |s: &mut Session, j: &str| -> serde_json::Value {
+            let n = s.training_step(j.as_bytes());
+            serde_json::from_slice(&s.output()[..n]).unwrap()
+        };
+        step(&mut s, r#"{"op":"configure","config":{"hold_ms":100}}"#);
+        assert_eq!(step(&mut s, r#"{"op":"next","counter":1}"#)["next"], "RB");
+        step(&mut s, r#"{"op":"begin","pose":"7","now":0}"#);
+        let mut last = serde_json::Value::Null;
+        for t in (0..=100).step_by(20) {
+            let j =
+                format!(r#"{{"op":"frame","now":{t},"reading":{{"Pose":"7"}},"confidence":1}}"#);
+            last = step(&mut s, &j);
+        }
+        assert_eq!(last["progress"]["Confirmed"]["time_to_correct_ms"], 100);
+        let state = last["state"].as_str().unwrap().to_string();
+        assert!(state.contains("\"correct\":1"), "{state}");
+        step(&mut s, r#"{"op":"reset"}"#);
+        let load = serde_json::json!({"op": "load", "state": state});
+        let out = step(&mut s, &load.to_string());
+        assert_eq!(out["state"], state.as_str());
+        let bad = step(&mut s, r#"{"op":"load","state":"{\"version\":3}"}"#);
+        assert_eq!(bad["error"]["kind"], "bad_training_state");
+        // The failed load left the scores alone.
+        assert_eq!(step(&mut s, r#"{"op":"skip"}"#)["state"], state.as_str());
+        assert_eq!(step(&mut s, "{}")["error"]["kind"], "bad_json");
     }
 
     #[test]
