@@ -3,7 +3,7 @@
 //! numbers (pose, confidence, segments, θmax against its threshold, frame time, fps).
 //!
 //! What to draw is computed here on every target (so `cargo test -p hrc-wasm` checks it);
-//! the drawing itself ([`canvas`], wasm32 only) puts it on a `CanvasRenderingContext2d`
+//! the drawing itself (`canvas`, wasm32 only) puts it on a `CanvasRenderingContext2d`
 //! through web-sys, so native builds and the C ABI never touch a page.
 
 use hrc_core::image::Plane;
