@@ -27,9 +27,7 @@ pub use config::{RecognizerConfig, ShapeRanges};
 pub use observation::{Candidate, Hand, MaskStats, NoPose, Observation, Segment, Verdict};
 
 use crate::image::components::{Components, Connectivity};
-use crate::image::skin::{
-    white_balance_gains, ycbcr, ChromaGaussian, ChromaMoments, SkinModelError, SkinTable,
-};
+use crate::image::skin::{white_balance_gains, ycbcr, ChromaGaussian, ChromaMoments, SkinTable};
 use crate::image::{ImageView, PixelFormat, Plane};
 use hand::HandScratch;
 
@@ -149,7 +147,10 @@ impl Recognizer {
     /// Uses `model` (e.g. one saved from [`Recognizer::calibration`]) as the calibration,
     /// after checking it ([`ChromaGaussian::validate`]); a bad model leaves the calibration
     /// unchanged.
-    pub fn load_calibration(&mut self, model: ChromaGaussian) -> Result<(), SkinModelError> {
+    pub fn load_calibration(
+        &mut self,
+        model: ChromaGaussian,
+    ) -> Result<(), crate::image::skin::SkinModelError> {
         model.validate()?;
         self.calibration = Some(model);
         Ok(())
