@@ -175,6 +175,24 @@ impl Recognizer {
         (&self.mask, self.scale)
     }
 
+    /// The operator's calibrated skin model, if one was taken or loaded; for saving it.
+    #[must_use]
+    pub fn calibration(&self) -> Option<ChromaGaussian> {
+        self.calibration
+    }
+
+    /// Uses `model` (e.g. one saved from [`Recognizer::calibration`]) as the calibration,
+    /// after checking it ([`ChromaGaussian::validate`]); a bad model leaves the calibration
+    /// unchanged.
+    pub fn load_calibration(
+        &mut self,
+        model: ChromaGaussian,
+    ) -> Result<(), crate::image::skin::SkinModelError> {
+        model.validate()?;
+        self.calibration = Some(model);
+        Ok(())
+    }
+
     /// Forgets the calibration (back to the population prior).
     pub fn clear_calibration(&mut self) {
         self.calibration = None;
