@@ -74,5 +74,50 @@ fn stages(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, pipeline, stages);
+/// The learned second stage on top of the classical pipeline, per model variant found in
+/// models/: a full search (unrelated stills, tracking off) and tracking (video: the same
+/// scene frame after frame). Skipped with a notice when models/ has not been generated.
+fn learned(c: &mut Criterion) {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let (w, h) = (640u32, 480u32);
+    let frames: Vec<Vec<u8>> = (0..4).map(|s| frame(w, h, s)).collect();
+    for variant in ["lite", "full"] {
+        let Ok(bytes) = std::fs::read(dir.join(format!("hand_landmark_{variant}.hrcnn"))) else {
+            println!("NOTICE: no models/hand_landmark_{variant}.hrcnn; run scripts/fetch-model.sh");
+            continue;
+        };
+        for track in [false, true] {
+            let mut cfg = hrc_core::recognizer::RecognizerConfig::default();
+            cfg.landmarks.track = track;
+            let mut rec = Recognizer::new(cfg);
+            rec.set_landmark_net(Some(
+                hrc_core::recognizer::LandmarkNet::from_bytes(&bytes).unwrap(),
+            ));
+            let mode = if track { "tracking" } else { "search" };
+            let mut i = 0;
+            let mut runs = 0u64;
+            let mut n = 0u64;
+            c.bench_function(&format!("learned/{variant} {mode} {w}x{h}"), |b| {
+                b.iter(|| {
+                    // Tracking sees one scene throughout; search sees the four in turn.
+                    let f = &frames[if track { 0 } else { i % frames.len() }];
+                    i += 1;
+                    let v = ImageView::packed(f, w, h, PixelFormat::Rgb8).unwrap();
+                    let obs = rec.process(&v);
+                    if let Some(l) = obs.landmarks {
+                        runs += u64::from(l.runs);
+                        n += 1;
+                    }
+                    black_box(obs.pose)
+                })
+            });
+            println!(
+                "learned/{variant} {mode}: {n} frames with a hand found, {:.2} net runs each",
+                runs as f64 / n.max(1) as f64
+            );
+        }
+    }
+}
+
+criterion_group!(benches, pipeline, stages, learned);
 criterion_main!(benches);

@@ -1087,6 +1087,8 @@ pub struct RunOptions {
     pub cycles: Option<u32>,
     /// Print every event.
     pub verbose: bool,
+    /// The recogniser's learned second stage (`None`: classical only).
+    pub landmark_net: Option<hrc_core::recognizer::LandmarkNet>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -1165,9 +1167,20 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
     {
         let _ = writeln!(out, "warning: Ctrl-C handler not installed ({e}); Ctrl-C will kill the station without stopping the arm");
     }
+    let mut recognizer = Recognizer::new(cfg.recognizer);
+    recognizer.set_landmark_net(opts.landmark_net.clone());
+    let _ = writeln!(
+        out,
+        "recogniser: {}",
+        if recognizer.uses_landmarks() {
+            "classical candidates checked by the hand landmark model"
+        } else {
+            "classical stage only (no landmark model)"
+        }
+    );
     let setup = LoopSetup {
         planner,
-        recognizer: Recognizer::new(cfg.recognizer),
+        recognizer,
         log,
         cycles: opts.cycles,
         status_period_ms: cfg.timings.servo_poll_ms,
@@ -1207,6 +1220,8 @@ pub struct RunArgs {
     /// Print every planner event and every change of reading.
     #[arg(long, short)]
     verbose: bool,
+    #[command(flatten)]
+    model: crate::model::ModelArgs,
 }
 
 /// Runs `hrc-station run` and prints each cycle and the summary.
@@ -1222,6 +1237,7 @@ pub fn cli_run(args: RunArgs) -> anyhow::Result<std::process::ExitCode> {
         log: args.log,
         cycles: args.cycles,
         verbose: args.verbose,
+        landmark_net: args.model.load()?,
     };
     let mut stdout = std::io::stdout();
     let summary = run_station(&opts, &mut stdout)?;
