@@ -51,7 +51,8 @@ fn classify(dir: &Path, stage: Stage) -> Vec<serde_json::Value> {
             cmd.arg("--no-model");
         }
         Stage::Learned => {
-            cmd.arg("--model").arg(model_path().expect("checked by the caller"));
+            cmd.arg("--model")
+                .arg(model_path().expect("checked by the caller"));
         }
     }
     let out = cmd
@@ -200,7 +201,7 @@ fn asl_digits_floors_learned() {
     assert!(t >= 0.97, "thumb flag {t}");
 }
 
-/// With the landmark model (measured when set: located 89.7 %, finger 87.4 %).
+/// With the landmark model (measured when set: located 90.9 %, finger 89.7 %).
 #[test]
 fn webcam_scenes_floors_learned() {
     let Some((n, [loc, f])) = score("webcam-scenes", Stage::Learned, webcam_judge) else {
@@ -211,6 +212,6 @@ fn webcam_scenes_floors_learned() {
         loc * 100.0,
         f * 100.0
     );
-    assert!(loc >= 0.87, "located {loc}");
-    assert!(f >= 0.85, "finger count {f}");
+    assert!(loc >= 0.88, "located {loc}");
+    assert!(f >= 0.87, "finger count {f}");
 }

@@ -207,10 +207,18 @@ impl Recognizer {
     /// Downscales into `ycc` with white balance; returns the gains.
     fn prepare(&mut self, frame: &ImageView<'_>) -> [f32; 3] {
         let (w, h) = (frame.width(), frame.height());
+        // With the learned check the classical stage only proposes where to look: a coarser
+        // mask is enough (and merges less with the background), and 4× cheaper.
+        let (work_w, work_h) = if self.uses_landmarks() {
+            let l = &self.config.landmarks;
+            (l.max_work_width, l.max_work_height)
+        } else {
+            (self.config.max_work_width, self.config.max_work_height)
+        };
         let c = &self.config;
         let s = w
-            .div_ceil(c.max_work_width.max(16))
-            .max(h.div_ceil(c.max_work_height.max(16)))
+            .div_ceil(work_w.max(16))
+            .max(h.div_ceil(work_h.max(16)))
             .max(1);
         self.scale = s;
         let (ww, wh) = ((w / s).max(1) as usize, (h / s).max(1) as usize);
