@@ -35,6 +35,25 @@ fn pipeline(c: &mut Criterion) {
     }
 }
 
+/// The classical stage at the working size it uses under the learned check (160×120).
+fn proposal(c: &mut Criterion) {
+    let (w, h) = (640u32, 480u32);
+    let frames: Vec<Vec<u8>> = (0..4).map(|s| frame(w, h, s)).collect();
+    let mut cfg = hrc_core::recognizer::RecognizerConfig::default();
+    cfg.max_work_width = cfg.landmarks.max_work_width;
+    cfg.max_work_height = cfg.landmarks.max_work_height;
+    let mut rec = Recognizer::new(cfg);
+    let mut i = 0;
+    c.bench_function(&format!("recognizer/process {w}x{h} at 160x120"), |b| {
+        b.iter(|| {
+            let f = &frames[i % frames.len()];
+            i += 1;
+            let v = ImageView::packed(f, w, h, PixelFormat::Rgb8).unwrap();
+            black_box(rec.process(&v).pose)
+        })
+    });
+}
+
 fn stages(c: &mut Criterion) {
     let mut table = SkinTable::default();
     let models = [
@@ -119,5 +138,5 @@ fn learned(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, pipeline, stages, learned);
+criterion_group!(benches, pipeline, proposal, stages, learned);
 criterion_main!(benches);
