@@ -201,7 +201,7 @@ fn asl_digits_floors_learned() {
     assert!(t >= 0.97, "thumb flag {t}");
 }
 
-/// With the landmark model (measured when set: located 90.9 %, finger 89.7 %).
+/// With the landmark model (measured when set: located 97.9 %, finger 94.4 %).
 #[test]
 fn webcam_scenes_floors_learned() {
     let Some((n, [loc, f])) = score("webcam-scenes", Stage::Learned, webcam_judge) else {
@@ -212,6 +212,6 @@ fn webcam_scenes_floors_learned() {
         loc * 100.0,
         f * 100.0
     );
-    assert!(loc >= 0.88, "located {loc}");
-    assert!(f >= 0.87, "finger count {f}");
+    assert!(loc >= 0.95, "located {loc}");
+    assert!(f >= 0.91, "finger count {f}");
 }

@@ -518,6 +518,47 @@ impl Recognizer {
                     self.runs.push(run);
                 }
             }
+            let found = self.runs.iter().any(|r| r.presence >= cfg.min_presence);
+            if !found && cfg.fallback_grid > 0 {
+                // The proposals missed (a hand merged with a skin-coloured background
+                // makes one huge region): look through a coarse grid of windows, then once
+                // more at the most hand-like window, framed on its landmarks.
+                let (w, h) = (frame.width() as f32, frame.height() as f32);
+                let side = w.min(h) * cfg.fallback_window;
+                let cols = cfg.fallback_grid;
+                let rows = ((cols as f32 * h / w.max(1.0)) + 0.5).max(1.0) as usize;
+                let first = self.runs.len();
+                for r in 0..rows {
+                    for c in 0..cols {
+                        let at = |i: usize, n: usize, len: f32| {
+                            if n > 1 {
+                                side * 0.5 + i as f32 * (len - side) / (n - 1) as f32
+                            } else {
+                                len * 0.5
+                            }
+                        };
+                        let roi = Roi {
+                            centre: [at(c, cols, w), at(r, rows, h)],
+                            size: side,
+                            rotation: 0.0,
+                        };
+                        if let Some(run) = net.run(frame, roi, None) {
+                            self.runs.push(run);
+                        }
+                    }
+                }
+                let mut top: Option<NetRun> = None;
+                for r in self.runs.iter().skip(first) {
+                    if top.is_none_or(|t| r.presence > t.presence) {
+                        top = Some(*r);
+                    }
+                }
+                if let Some(t) = top {
+                    if let Some(run) = net.run(frame, refined_roi(&t.points, &cfg), None) {
+                        self.runs.push(run);
+                    }
+                }
+            }
         }
         // The most present crop wins; the first of equals, so the order above decides ties.
         let mut best: Option<NetRun> = None;

@@ -59,6 +59,11 @@ pub struct VerifierConfig {
     /// Look at the whole frame too when no candidate is a hand (close-ups whose skin the
     /// classical stage missed).
     pub whole_frame_fallback: bool,
+    /// When the candidates and the whole frame hold no hand, look through this many
+    /// columns of windows (rows to match the frame's shape; 0 = off)…
+    pub fallback_grid: usize,
+    /// …each this fraction of the frame's shorter side.
+    pub fallback_window: f32,
     /// Start each frame from the last frame's hand (one net run instead of a search).
     /// Right for video; wrong for unrelated stills, where `classify` turns it off.
     pub track: bool,
@@ -81,6 +86,8 @@ impl Default for VerifierConfig {
             extra_margin: 0.0,
             min_presence: 0.5,
             whole_frame_fallback: true,
+            fallback_grid: 3,
+            fallback_window: 0.6,
             track: true,
             rules: LandmarkRules::default(),
         }
