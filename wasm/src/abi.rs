@@ -5,6 +5,10 @@
 //! `hrc_protocol_step` or `hrc_training_step` (each returns the output's length), read that
 //! many bytes at `hrc_output_ptr()`, `hrc_free` the input. The output stays valid until the next call.
 //! Bad input gives a JSON `{"error": {"kind", "message"}}` object, never a trap.
+//!
+//! `hrc_load_model` installs the learned second stage (a `hand_landmark_*.hrcnn` file's
+//! bytes) for every later `hrc_process`; without it the recogniser is the classical
+//! pipeline alone, as before. `hrc_reset_tracking` makes the next frame a fresh search.
 
 use crate::session::{CallError, Session};
 use std::alloc::Layout;
@@ -93,6 +97,38 @@ pub unsafe extern "C" fn hrc_process(
     })
 }
 
+/// Installs the landmark model held at `ptr` (the bytes of a `hand_landmark_*.hrcnn`
+/// file) as the recogniser's learned second stage. Returns 0 when it was installed;
+/// otherwise the length of an error report (kind `bad_model` or `null_input`) at
+/// [`hrc_output_ptr`], and the recogniser keeps whatever model it had.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_load_model(ptr: *const u8, len: u32) -> i32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    let n = with_session(|s| {
+        let r = match data {
+            Ok(d) => s.load_model(d),
+            Err(e) => Err(s.fail(&e)),
+        };
+        // An error report is never empty, so 0 can only mean success.
+        r.err().unwrap_or(0)
+    });
+    i32::try_from(n).unwrap_or(i32::MAX)
+}
+
+/// Forgets the tracked hand: the next `hrc_process` searches the frame from scratch (call
+/// it between unrelated images). A no-op without a model.
+#[no_mangle]
+pub extern "C" fn hrc_reset_tracking() {
+    with_session(|s| {
+        s.reset_tracking();
+        0
+    });
+}
+
 /// Applies one JSON protocol input (see [`crate::ProtocolInput`]) held at `ptr`; the
 /// output is the [`crate::ProtocolOutput`] JSON. Returns the output's length.
 ///
@@ -160,6 +196,26 @@ mod tests {
         assert!(output(n).contains("\"bad_frame\""));
         // SAFETY: allocated above with this length.
         unsafe { hrc_free(p, len) };
+    }
+
+    #[test]
+    fn bad_model_bytes_are_an_error_report() {
+        let bytes = b"not a model";
+        let len = bytes.len() as u32;
+        let p = hrc_alloc(len);
+        // SAFETY: `p` holds `len` bytes.
+        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), p, bytes.len()) };
+        // SAFETY: as above.
+        let n = unsafe { hrc_load_model(p, len) };
+        assert!(n > 0);
+        let s = output(n as u32);
+        assert!(s.contains("\"bad_model\""), "{s}");
+        // SAFETY: a null pointer is allowed by the contract.
+        let n = unsafe { hrc_load_model(std::ptr::null(), 4) };
+        assert!(output(n as u32).contains("\"null_input\""));
+        // SAFETY: allocated above with this length.
+        unsafe { hrc_free(p, len) };
+        hrc_reset_tracking();
     }
 
     #[test]

@@ -11,7 +11,7 @@ use hrc_core::image::ImageView;
 use hrc_core::image::PixelFormat;
 use hrc_core::pose::POSES;
 use hrc_core::protocol::{ProtocolConfig, Reading, TwoPose};
-use hrc_core::recognizer::{Recognizer, RecognizerConfig};
+use hrc_core::recognizer::{LandmarkNet, Recognizer, RecognizerConfig};
 use hrc_core::time::Millis;
 use hrc_core::training::TrainingSession;
 use wasm_bindgen::prelude::*;
@@ -39,6 +39,10 @@ pub struct WasmRecognizer {
     inner: Recognizer,
     processed: bool,
     scratch: canvas::Scratch,
+    /// A copy of the loaded landmark net, so the learned stage can be switched back on
+    /// after [`WasmRecognizer::set_learned_stage`] took it out of the recogniser.
+    net: Option<LandmarkNet>,
+    learned: bool,
 }
 
 #[wasm_bindgen]
@@ -53,10 +57,57 @@ impl WasmRecognizer {
             None => RecognizerConfig::default(),
         };
         Ok(WasmRecognizer {
+            learned: config.landmarks.enabled,
             inner: Recognizer::new(config),
             processed: false,
             scratch: canvas::Scratch::default(),
+            net: None,
         })
+    }
+
+    /// Installs the learned second stage from the bytes of a `hand_landmark_*.hrcnn` file
+    /// (e.g. fetched from `pkg/`). Throws a message naming the problem for bytes that are
+    /// not such a model, and keeps the model it had. Tracking starts afresh.
+    pub fn load_landmark_model(&mut self, bytes: &[u8]) -> Result<(), JsError> {
+        let net = LandmarkNet::from_bytes(bytes).map_err(|e| js(CallError::Model(e)))?;
+        if self.learned {
+            self.inner.set_landmark_net(Some(net.clone()));
+        }
+        self.net = Some(net);
+        Ok(())
+    }
+
+    /// Removes the landmark model: the recogniser is the classical pipeline alone.
+    pub fn unload_landmark_model(&mut self) {
+        self.net = None;
+        self.inner.set_landmark_net(None);
+    }
+
+    /// Whether a landmark model is loaded (used or not).
+    pub fn has_landmark_model(&self) -> bool {
+        self.net.is_some()
+    }
+
+    /// Switches the learned second stage on or off (it needs a loaded model to run). Off,
+    /// frames go through the classical pipeline alone — right for the synthetic frames,
+    /// on which the net is poor. Tracking starts afresh.
+    pub fn set_learned_stage(&mut self, on: bool) {
+        self.learned = on;
+        // The core's config has no setter; installing or removing the net is the same switch
+        // (`uses_landmarks` = net installed and `config.landmarks.enabled`).
+        self.inner
+            .set_landmark_net(if on { self.net.clone() } else { None });
+    }
+
+    /// Whether frames go through the learned second stage (a model is loaded and it is on).
+    pub fn uses_landmarks(&self) -> bool {
+        self.inner.uses_landmarks()
+    }
+
+    /// Forgets the tracked hand: the next frame is searched from scratch. Call it when the
+    /// camera or source changes.
+    pub fn reset_tracking(&mut self) {
+        self.inner.reset_tracking();
     }
 
     /// Recognises an RGBA frame (a canvas `ImageData`): the `Observation` as JSON.

@@ -1,13 +1,17 @@
 //! The recogniser's overlay for the page's live view: skin mask, chosen hand contour, palm
-//! and separation circles, wrist line, finger segments with the thumb highlighted, and the
-//! numbers (pose, confidence, segments, θmax against its threshold, frame time, fps).
+//! and separation circles, wrist line, finger segments with the thumb highlighted, the
+//! learned stage's 21-landmark skeleton with the extended fingertips marked, and the
+//! numbers (pose, confidence, segments, θmax against its threshold, landmark presence and
+//! fingers, frame time, fps).
 //!
 //! What to draw is computed here on every target (so `cargo test -p hrc-wasm` checks it);
 //! the drawing itself (`canvas`, wasm32 only) puts it on a `CanvasRenderingContext2d`
 //! through web-sys, so native builds and the C ABI never touch a page.
 
 use hrc_core::image::Plane;
-use hrc_core::recognizer::Observation;
+use hrc_core::pose::finger;
+use hrc_core::recognizer::landmarks::extended_tips;
+use hrc_core::recognizer::{Landmarks, Observation};
 use serde::{Deserialize, Serialize};
 
 /// Which layers to draw; JSON with every field optional (missing = drawn).
@@ -24,6 +28,8 @@ pub struct OverlayOptions {
     pub wrist: bool,
     /// Finger segments, the thumb highlighted.
     pub fingers: bool,
+    /// The learned stage's landmark skeleton and extended fingertips (when it ran).
+    pub landmarks: bool,
     /// The numbers box.
     pub stats: bool,
 }
@@ -36,6 +42,7 @@ impl Default for OverlayOptions {
             palm: true,
             wrist: true,
             fingers: true,
+            landmarks: true,
             stats: true,
         }
     }
@@ -57,6 +64,71 @@ pub mod colors {
     pub const FINGER: &str = "#76ff03";
     /// The thumb's segment.
     pub const THUMB: &str = "#ff1744";
+    /// The landmark skeleton's bones and joints.
+    pub const SKELETON: &str = "rgba(255,255,255,0.85)";
+    /// An extended fingertip found by the landmark rules.
+    pub const TIP: &str = "#e040fb";
+}
+
+/// The bones of MediaPipe's 21-landmark hand: wrist 0; thumb 1–4; index, middle, ring and
+/// little finger 5–8, 9–12, 13–16, 17–20 (knuckle to tip); the palm's edges.
+pub const HAND_BONES: [(usize, usize); 21] = [
+    (0, 1),
+    (1, 2),
+    (2, 3),
+    (3, 4),
+    (0, 5),
+    (5, 6),
+    (6, 7),
+    (7, 8),
+    (5, 9),
+    (9, 10),
+    (10, 11),
+    (11, 12),
+    (9, 13),
+    (13, 14),
+    (14, 15),
+    (15, 16),
+    (13, 17),
+    (17, 18),
+    (18, 19),
+    (19, 20),
+    (0, 17),
+];
+
+/// One-letter names of the fingers, thumb first (as in the page's chips).
+const FINGER_LETTERS: [(u8, &str); 5] = [
+    (finger::THUMB, "T"),
+    (finger::INDEX, "I"),
+    (finger::MIDDLE, "M"),
+    (finger::RING, "R"),
+    (finger::LITTLE, "L"),
+];
+
+/// A bone: a line segment between two landmarks, frame pixels.
+pub type Bone = [[f32; 2]; 2];
+/// An extended fingertip: its finger's letter and where it is, frame pixels.
+pub type Tip = (&'static str, [f32; 2]);
+
+/// The skeleton to draw: the bones as frame-pixel line segments and the extended
+/// fingertips with their finger's letter.
+#[must_use]
+pub fn skeleton(lm: &Landmarks) -> (Vec<Bone>, Vec<Tip>) {
+    let xy = |i: usize| lm.points.get(i).map(|p| [p[0], p[1]]);
+    let bones = HAND_BONES
+        .iter()
+        .filter_map(|&(a, b)| Some([xy(a)?, xy(b)?]))
+        .collect();
+    let tips = extended_tips(&lm.points, lm.fingers)
+        .map(|(bit, p)| {
+            let letter = FINGER_LETTERS
+                .iter()
+                .find(|(b, _)| *b == bit)
+                .map_or("?", |(_, l)| *l);
+            (letter, p)
+        })
+        .collect();
+    (bones, tips)
 }
 
 /// Writes `mask` (1 = skin) as RGBA pixels, tinted where set and transparent elsewhere.
@@ -88,6 +160,19 @@ pub fn stats_lines(obs: &Observation, frame_ms: f64, fps: f64) -> Vec<String> {
     } else if let Some(n) = obs.no_pose {
         lines.push(format!("{n:?}"));
     }
+    if let Some(lm) = &obs.landmarks {
+        let fingers: String = FINGER_LETTERS
+            .iter()
+            .filter(|(bit, _)| lm.fingers.has(*bit))
+            .map(|(_, l)| *l)
+            .collect();
+        lines.push(format!(
+            "landmarks p {:.2}  {}{}",
+            lm.presence,
+            if fingers.is_empty() { "fist" } else { &fingers },
+            if lm.tracked { "  tracked" } else { "" }
+        ));
+    }
     if frame_ms > 0.0 {
         lines.push(format!("{frame_ms:.1} ms/frame  {fps:.1} fps"));
     }
@@ -114,7 +199,7 @@ pub fn line_width(width: u32) -> f64 {
 /// Drawing on a canvas through web-sys (the page only).
 #[cfg(target_arch = "wasm32")]
 pub mod canvas {
-    use super::{colors, line_width, mask_rgba, stats_lines, OverlayOptions};
+    use super::{colors, line_width, mask_rgba, skeleton, stats_lines, OverlayOptions};
     use core::f64::consts::TAU;
     use hrc_core::image::Plane;
     use hrc_core::recognizer::Observation;
@@ -288,6 +373,31 @@ pub mod canvas {
                 ctx.set_line_width(lw);
             }
         }
+        if let (true, Some(lm)) = (opts.landmarks, &obs.landmarks) {
+            let (bones, tips) = skeleton(lm);
+            ctx.set_stroke_style_str(colors::SKELETON);
+            ctx.set_fill_style_str(colors::SKELETON);
+            ctx.set_line_width(lw);
+            ctx.begin_path();
+            for [a, b] in &bones {
+                ctx.move_to(f64::from(a[0]), f64::from(a[1]));
+                ctx.line_to(f64::from(b[0]), f64::from(b[1]));
+            }
+            ctx.stroke();
+            for p in &lm.points {
+                dot(ctx, f64::from(p[0]), f64::from(p[1]), lw)?;
+            }
+            ctx.set_font(&format!(
+                "bold {}px system-ui, sans-serif",
+                (12.0 * lw / 2.0 + 6.0).round()
+            ));
+            ctx.set_fill_style_str(colors::TIP);
+            for (letter, p) in &tips {
+                let (x, y) = (f64::from(p[0]), f64::from(p[1]));
+                dot(ctx, x, y, lw * 2.5)?;
+                ctx.fill_text(letter, x + 7.0, y - 7.0)?;
+            }
+        }
         if opts.stats {
             let lines = stats_lines(obs, frame_ms, fps);
             let fs = (f64::from(obs.width) / 40.0).round().max(12.0);
@@ -394,6 +504,44 @@ mod tests {
         assert_eq!(lines[2], "12.3 ms/frame  29.0 fps");
         let empty = Observation::default();
         assert_eq!(stats_lines(&empty, 0.0, 0.0), ["pose –  conf 0.00"]);
+    }
+
+    #[test]
+    fn skeleton_joins_the_21_landmarks_and_names_the_extended_tips() {
+        use hrc_core::pose::FingerSet;
+        use hrc_core::recognizer::landmarks::Roi;
+        let mut points = [[0.0f32; 3]; 21];
+        for (i, p) in points.iter_mut().enumerate() {
+            *p = [i as f32, 100.0 + i as f32, 0.0];
+        }
+        let lm = Landmarks {
+            points,
+            presence: 0.93,
+            handedness: 0.8,
+            roi: Roi {
+                centre: [10.0, 110.0],
+                size: 50.0,
+                rotation: 0.0,
+            },
+            fingers: FingerSet(finger::THUMB | finger::LITTLE),
+            candidate: Some(0),
+            tracked: true,
+            runs: 1,
+        };
+        let (bones, tips) = skeleton(&lm);
+        assert_eq!(bones.len(), 21);
+        // Every landmark is on some bone.
+        for i in 0..21 {
+            assert!(HAND_BONES.iter().any(|&(a, b)| a == i || b == i), "{i}");
+        }
+        assert_eq!(bones[3], [[3.0, 103.0], [4.0, 104.0]]);
+        assert_eq!(tips, [("T", [4.0, 104.0]), ("L", [20.0, 120.0])]);
+        let obs = Observation {
+            landmarks: Some(lm),
+            ..Observation::default()
+        };
+        let lines = stats_lines(&obs, 0.0, 0.0);
+        assert_eq!(lines.last().unwrap(), "landmarks p 0.93  TL  tracked");
     }
 
     #[test]

@@ -7,7 +7,7 @@ use hrc_core::image::skin::{ChromaGaussian, SkinModelError};
 use hrc_core::image::{ImageView, PixelFormat, ViewError};
 use hrc_core::pose::{DecisionThresholds, Pose};
 use hrc_core::protocol::{prompt_text, Event, Phase, ProtocolConfig, Reading, TwoPose};
-use hrc_core::recognizer::{Observation, Recognizer};
+use hrc_core::recognizer::{LandmarkNet, LandmarkNetError, Observation, Recognizer};
 use hrc_core::time::Millis;
 use hrc_core::training::{PoseScore, Progress, TrainingError, TrainingSession};
 use serde::{Deserialize, Serialize};
@@ -66,6 +66,8 @@ pub enum CallError {
     Training(TrainingError),
     /// Not one of the 14 pose labels.
     UnknownPose(String),
+    /// The bytes are not a hand landmark model (`hand_landmark_*.hrcnn`).
+    Model(LandmarkNetError),
 }
 
 impl CallError {
@@ -82,6 +84,7 @@ impl CallError {
             CallError::BadCalibration(_) => "bad_calibration",
             CallError::Training(_) => "bad_training_state",
             CallError::UnknownPose(_) => "unknown_pose",
+            CallError::Model(_) => "bad_model",
         }
     }
 
@@ -107,6 +110,7 @@ impl CallError {
             CallError::UnknownPose(l) => {
                 format!("{l:?} is not a pose label; expected RA … RE or 1 … 9")
             }
+            CallError::Model(e) => e.to_string(),
         }
     }
 
@@ -157,6 +161,14 @@ pub fn process_frame<'r>(
     let format = format_from_code(format).ok_or(CallError::UnknownFormat { code: format })?;
     let view = ImageView::packed(data, width, height, format).map_err(CallError::View)?;
     Ok(recognizer.process(&view))
+}
+
+/// Installs the landmark model `bytes` (a `hand_landmark_*.hrcnn` file) as `recognizer`'s
+/// learned second stage; bad bytes leave the recogniser as it was and say why.
+pub fn load_landmark_model(recognizer: &mut Recognizer, bytes: &[u8]) -> Result<(), CallError> {
+    let net = LandmarkNet::from_bytes(bytes).map_err(CallError::Model)?;
+    recognizer.set_landmark_net(Some(net));
+    Ok(())
 }
 
 /// The [`SavedCalibration::version`] this build writes and reads.
@@ -560,6 +572,17 @@ impl Session {
         &self.recognizer
     }
 
+    /// Installs a landmark model (see [`load_landmark_model`]). `Ok` leaves the output as it
+    /// was; an error sets it to the [`ErrorReport`] and gives its length.
+    pub fn load_model(&mut self, bytes: &[u8]) -> Result<(), usize> {
+        load_landmark_model(&mut self.recognizer, bytes).map_err(|e| self.fail(&e))
+    }
+
+    /// Forgets the tracked hand (see [`Recognizer::reset_tracking`]).
+    pub fn reset_tracking(&mut self) {
+        self.recognizer.reset_tracking();
+    }
+
     /// Processes a packed frame; the output becomes the observation's JSON or an
     /// [`ErrorReport`]. Returns the output's length.
     pub fn process(&mut self, data: &[u8], width: u32, height: u32, format: u32) -> usize {
@@ -633,6 +656,55 @@ impl Session {
 mod tests {
     use super::*;
     use hrc_core::pose::Pose;
+
+    /// The converted lite model, when `scripts/fetch-model.sh` has made it.
+    fn lite_model() -> Option<Vec<u8>> {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../models/hand_landmark_lite.hrcnn");
+        let b = std::fs::read(&p).ok();
+        if b.is_none() {
+            println!(
+                "NOTICE: {} absent (scripts/fetch-model.sh); skipped",
+                p.display()
+            );
+        }
+        b
+    }
+
+    #[test]
+    fn a_landmark_model_loads_and_bad_bytes_are_refused() {
+        let mut s = Session::default();
+        let n = s.load_model(b"HRCNN but not really").unwrap_err();
+        let report: ErrorReport = serde_json::from_slice(&s.output()[..n]).unwrap();
+        assert_eq!(report.error.kind, "bad_model");
+        assert!(!s.recognizer().uses_landmarks());
+        let Some(bytes) = lite_model() else {
+            return;
+        };
+        s.load_model(&bytes).unwrap();
+        assert!(s.recognizer().uses_landmarks());
+        // A truncated model is refused and the installed one kept.
+        assert!(s.load_model(&bytes[..bytes.len() / 2]).is_err());
+        assert!(s.recognizer().uses_landmarks());
+        let spec = hrc_core::synth::SceneSpec::sample(
+            3,
+            Some(Pose::M5),
+            320,
+            240,
+            hrc_core::synth::Difficulty::Clean,
+        );
+        let mut rgb = Vec::new();
+        hrc_core::synth::render(&spec, &mut rgb);
+        let (w, h) = spec.effective_size();
+        let n = s.process(&rgb, w, h, FORMAT_RGB8);
+        let obs: Observation = serde_json::from_slice(&s.output()[..n]).unwrap();
+        // The net looked at the frame's candidates: each carries its presence score.
+        assert!(!obs.candidates.is_empty());
+        assert!(
+            obs.candidates.iter().any(|c| c.presence.is_some()),
+            "{obs:?}"
+        );
+    }
 
     #[test]
     fn bad_sizes_give_error_objects() {
