@@ -25,7 +25,7 @@ if [ ! -f tests/browser/node_modules/playwright-core/package.json ]; then
     (cd tests/browser && npm ci --no-audit --no-fund)
 fi
 
-if [ ! -f www/pkg/hrc_wasm_bg.wasm ] || [ ! -f www/pkg/hrc_wasm.js ]; then
+if [ ! -f www/pkg/hrc_wasm_bg.wasm ] || [ ! -f www/pkg/hrc_wasm.js ] || [ ! -f www/pkg/models.json ]; then
     if [ ! -x scripts/build-wasm.sh ]; then
         echo "browser-test: www/pkg is missing and scripts/build-wasm.sh is not here to build it" >&2
         exit 1
@@ -46,6 +46,53 @@ if ! "$bin" video --out "$out/drill.y4m" --poses "$RANK,$MATERIAL" --difficulty 
     exit 1
 fi
 
+# The learned check is expected exactly when build-wasm.sh put a model into www/pkg.
+model=no
+[ -f www/pkg/hand_landmark_full.hrcnn ] && model=yes
+
+# A real photo of 5 (the first ASL digit-5 image by name) as a y4m still for the fake
+# camera; optional: skipped with a notice when the data set, or PIL, is not here.
+photo_args=()
+photo=$(ls ../shared/data/asl-digits/images/5_* 2>/dev/null | sort | head -n 1 || true)
+if [ "$model" = no ]; then
+    echo "browser-test: NOTICE: no landmark model in www/pkg (scripts/fetch-model.sh, then" \
+        "scripts/build-wasm.sh); the learned check is expected to be unavailable"
+elif [ -z "$photo" ]; then
+    echo "browser-test: NOTICE: no ../shared/data/asl-digits/images/5_*; real-photo part skipped"
+elif python3 - "$photo" "$out/photo.y4m" <<'PY'
+import sys
+from PIL import Image
+# y4m 4:2:0 with BT.601 limited range (as hrc-station video writes), 15 fps, 2 s of one still.
+img = Image.open(sys.argv[1]).convert("RGB")
+w, h = img.size[0] & ~1, img.size[1] & ~1
+img = img.crop((0, 0, w, h))
+px = img.load()
+Y = bytearray(w * h)
+U = bytearray((w // 2) * (h // 2))
+V = bytearray((w // 2) * (h // 2))
+clamp = lambda v: max(0, min(255, v))
+for y in range(h):
+    for x in range(w):
+        r, g, b = px[x, y]
+        Y[y * w + x] = clamp(((66 * r + 129 * g + 25 * b + 128) >> 8) + 16)
+for y in range(0, h, 2):
+    for x in range(0, w, 2):
+        q = [px[x + i, y + j] for j in (0, 1) for i in (0, 1)]
+        r, g, b = (sum(c[k] for c in q) / 4 for k in range(3))
+        U[(y // 2) * (w // 2) + x // 2] = clamp(int(((-38 * r - 74 * g + 112 * b + 128) / 256) + 128))
+        V[(y // 2) * (w // 2) + x // 2] = clamp(int(((112 * r - 94 * g - 18 * b + 128) / 256) + 128))
+with open(sys.argv[2], "wb") as f:
+    f.write(b"YUV4MPEG2 W%d H%d F15:1 Ip A1:1 C420jpeg\n" % (w, h))
+    for _ in range(30):
+        f.write(b"FRAME\n" + Y + U + V)
+PY
+then
+    echo "browser-test: real photo $photo as $out/photo.y4m, expecting 5 with the learned check"
+    photo_args=(--photo-y4m "$PWD/$out/photo.y4m" --photo-expect 5)
+else
+    echo "browser-test: NOTICE: could not convert $photo to y4m (python3 with PIL); real-photo part skipped"
+fi
+
 "$bin" serve --port 0 --root www > "$out/serve.log" 2>&1 &
 serve_pid=$!
 trap 'kill "$serve_pid" 2>/dev/null || true' EXIT
@@ -62,8 +109,8 @@ if [ -z "$url" ]; then
 fi
 echo "browser-test: page at $url, expecting drill result $RANK-$MATERIAL"
 
-if ! timeout 170 node tests/browser/drill.mjs --url "$url" --y4m "$PWD/$out/drill.y4m" \
-        --expect "$RANK-$MATERIAL" --out "$out"; then
+if ! timeout 230 node tests/browser/drill.mjs --url "$url" --y4m "$PWD/$out/drill.y4m" \
+        --expect "$RANK-$MATERIAL" --model "$model" "${photo_args[@]}" --out "$out"; then
     echo "browser-test: FAILED (screenshots in $out/)" >&2
     exit 1
 fi

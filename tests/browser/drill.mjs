@@ -1,15 +1,21 @@
 // Browser test of the training page (run by scripts/browser-test.sh):
 //  1. Chromium with a fake camera playing a y4m of a rank then a material pose: start the
-//     camera, start the station drill, and require the drill result to be the expected one.
+//     camera; the learned check (landmark model) must have loaded and be on for the camera,
+//     process frames without error and show a frame time; then it is switched off (the
+//     frames are synthetic, which the net reads poorly) and the station drill must give the
+//     expected result.
 //     The recogniser's overlay must be on the canvas (and gone when switched off). Then
 //     practice on the core's training session: scores with time-to-correct, kept over a
 //     reload, the weakest pose chosen next, reset; and skin calibration kept over a reload.
-//  2. Chromium with no camera at all: the page must fall back to the synthetic frames, read
-//     poses from them, and show no error.
+//  2. Chromium with no camera at all: the page must fall back to the synthetic frames, turn
+//     the learned check off for them, read poses from them, and show no error.
 //  3. Camera permission refused: the page says so and falls back to the synthetic frames.
 //  4. Camera busy (getUserMedia rejects with NotReadableError): the page says the camera is
 //     busy and falls back to the synthetic frames.
-// Usage: node drill.mjs --url URL --y4m FILE --expect RB-3 --out DIR
+//  5. (with --photo-y4m) a real hand photo as the fake camera: with the learned check on,
+//     the page must read --photo-expect.
+// Usage: node drill.mjs --url URL --y4m FILE --expect RB-3 --model yes|no
+//        [--photo-y4m FILE --photo-expect 5] --out DIR
 import { chromium } from 'playwright-core';
 import { mkdtempSync, rmSync, mkdirSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -24,6 +30,9 @@ const y4m = arg('y4m');
 const expect = arg('expect');
 const out = arg('out', 'target/browser');
 const drillTimeout = Number(arg('drill-timeout-ms', '60000'));
+const model = arg('model', 'yes') === 'yes';
+const photoY4m = arg('photo-y4m');
+const photoExpect = arg('photo-expect', '5');
 if (!url || !y4m || !expect) {
   console.error('usage: node drill.mjs --url URL --y4m FILE --expect RB-3 [--out DIR]');
   process.exit(2);
@@ -72,6 +81,7 @@ async function drillRun() {
     await ready(b.page);
     await b.page.click('#start-camera');
     await b.page.waitForFunction(() => document.querySelector('[data-testid=source]').textContent.startsWith('Camera'), null, { timeout: 15000 });
+    await learnedOnThenOff(b.page);
     await b.page.click('#drill-start');
     const seen = new Map();
     const t0 = Date.now();
@@ -94,6 +104,78 @@ async function drillRun() {
     await practiceRun(b.page);
     await calibrationRun(b.page);
     b.errors.forEach((e) => fail(`camera run: ${e}`));
+  } finally {
+    await b.close();
+  }
+}
+
+const frames = (page) => page.evaluate(() => Number(document.body.dataset.frames || 0));
+
+// The learned check on the fake camera: loaded and on by default, a few frames processed
+// with it (no page error, a frame time shown); then switched off with its toggle, since
+// the drill video is synthetic.
+async function learnedOnThenOff(page) {
+  const status = () => text(page, '[data-testid=learned-status]');
+  if (!model) {
+    const s = await status();
+    if (!/not available/.test(s)) fail(`no model in www/pkg, yet the learned check says "${s}"`);
+    else console.log(`learned check: "${s}" (no model built)`);
+    return;
+  }
+  const on = await page.waitForFunction(() => /^learned check: on/.test(document.querySelector('[data-testid=learned-status]').textContent), null, { timeout: 20000 })
+    .then(() => true).catch(() => false);
+  if (!on) return fail(`the learned check is not on for the camera: "${await status()}"`);
+  if (!(await page.isChecked('#learned'))) fail('the learned check says on but its toggle is not checked');
+  const n0 = await frames(page);
+  const t0 = Date.now();
+  const ran = await page.waitForFunction((n) => Number(document.body.dataset.frames || 0) >= n + 5, n0, { timeout: 30000 })
+    .then(() => true).catch(() => false);
+  const n1 = await frames(page);
+  const ms = await text(page, '[data-testid=frame-ms]');
+  if (!ran) fail(`with the learned check on only ${n1 - n0} frames were processed in 30 s`);
+  if (!/^\d+\.\d ms \(learned check: /.test(ms)) fail(`with the learned check on the frame time reads "${ms}"`);
+  else console.log(`learned check: "${await status()}", ${n1 - n0} frames in ${((Date.now() - t0) / 1000).toFixed(1)} s, frame time "${ms}"`);
+  if (await page.locator('#error').first().isVisible()) fail(`learned check on: the page shows an error: ${await text(page, '#error')}`);
+  // Keyboard: focus the toggle and press space, as an operator without a mouse would.
+  await page.focus('#learned');
+  await page.keyboard.press('Space');
+  const off = await status();
+  if (!/^learned check: off/.test(off) || (await page.isChecked('#learned'))) fail(`the toggle did not switch the learned check off: "${off}"`);
+  else console.log(`learned check: switched off with the keyboard for the synthetic drill video: "${off}"`);
+}
+
+// A real photo of a hand (ASL digit 5) as the fake camera, the learned check on: the page
+// must read the photo's pose most of the time.
+async function photoRun() {
+  const b = await launch(['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${photoY4m}`]);
+  try {
+    await ready(b.page);
+    await b.page.click('#start-camera');
+    await b.page.waitForFunction(() => document.querySelector('[data-testid=source]').textContent.startsWith('Camera'), null, { timeout: 15000 });
+    const s = await text(b.page, '[data-testid=learned-status]');
+    if (!/^learned check: on/.test(s)) return fail(`real photo: the learned check is not on: "${s}"`);
+    const seen = new Map();
+    const whys = new Set();
+    const t0 = Date.now();
+    let n0 = await frames(b.page);
+    while (Date.now() - t0 < 20000) {
+      const n = await frames(b.page);
+      if (n > n0) {
+        n0 = n;
+        const pose = (await text(b.page, '[data-testid=pose]')) || '(none)';
+        seen.set(pose, (seen.get(pose) || 0) + 1);
+        whys.add(await text(b.page, '#reading-text'));
+        if ((seen.get(photoExpect) || 0) >= 8) break;
+      }
+      await b.page.waitForTimeout(100);
+    }
+    await b.page.screenshot({ path: join(out, 'photo.png'), fullPage: false });
+    const total = [...seen.values()].reduce((a, c) => a + c, 0);
+    const hits = seen.get(photoExpect) || 0;
+    console.log(`real photo: readings ${JSON.stringify(Object.fromEntries(seen))}; explanations ${JSON.stringify([...whys].slice(0, 3))}; frame time "${await text(b.page, '[data-testid=frame-ms]')}"`);
+    if (hits < 3 || hits * 2 <= total) fail(`real photo: read ${photoExpect} in ${hits} of ${total} sampled frames`);
+    if (![...whys].some((w) => /^landmarks \(presence \d\.\d\d/.test(w))) fail(`real photo: the explanation never says the reading came from the landmarks: ${JSON.stringify([...whys])}`);
+    b.errors.forEach((e) => fail(`real-photo run: ${e}`));
   } finally {
     await b.close();
   }
@@ -232,6 +314,12 @@ async function noCameraRun() {
     const status = await text(b.page, '[data-testid=source]');
     console.log(`no camera: status "${status}"`);
     if (!/No camera/.test(status)) fail(`no-camera status does not say so: "${status}"`);
+    if (model) {
+      const ls = await text(b.page, '[data-testid=learned-status]');
+      const note = await text(b.page, '[data-testid=learned-note]');
+      if (!/^learned check: off/.test(ls) || !/synthetic/.test(note)) fail(`synthetic frames: the learned check is "${ls}" (note "${note}"), expected off with a note why`);
+      else console.log(`no camera: "${ls}"; note "${note}"`);
+    }
     // The fallback frames go through the recogniser: some pose must be read from them.
     const got = await b.page.waitForFunction(() => document.querySelector('[data-testid=pose]').textContent.trim(), null, { timeout: 20000 })
       .then((h) => h.jsonValue()).catch(() => '');
@@ -290,6 +378,8 @@ try {
   await noCameraRun();
   await deniedRun();
   await busyRun();
+  if (photoY4m) await photoRun();
+  else console.log('NOTICE: no --photo-y4m; the real-photo part is skipped');
 } catch (e) {
   fail(e.stack || String(e));
 }
@@ -297,4 +387,4 @@ if (failures.length) {
   console.error(`browser test: ${failures.length} failure(s)`);
   process.exit(1);
 }
-console.log('browser test: drill, overlay, practice, scores, calibration, no-camera, denied- and busy-camera fallbacks passed');
+console.log(`browser test: ${model ? 'learned check on then off, ' : ''}drill, overlay, practice, scores, calibration, no-camera, denied- and busy-camera fallbacks${photoY4m ? `, real photo read ${photoExpect}` : ''} passed`);

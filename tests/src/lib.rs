@@ -43,6 +43,12 @@ pub fn cargo_module_path() -> PathBuf {
     target_dir().join("wasm32-unknown-unknown/release/hrc_wasm.wasm")
 }
 
+/// The `--config` that `scripts/build-wasm.sh` builds the module with: wasm SIMD for the
+/// wasm32 target only (native builds keep their flags and cache). Both must build with the
+/// same flags, or each would rebuild the other's output.
+pub const WASM_SIMD_CONFIG: &str =
+    r#"target.wasm32-unknown-unknown.rustflags=["-C", "target-feature=+simd128"]"#;
+
 /// Whether the Rust standard library for wasm32-unknown-unknown is installed.
 #[must_use]
 pub fn wasm32_target_installed() -> bool {
@@ -87,6 +93,8 @@ pub fn locate_or_build_module() -> Result<Option<ModuleChoice>> {
             "--release",
             "--target",
             "wasm32-unknown-unknown",
+            "--config",
+            WASM_SIMD_CONFIG,
         ])
         .status()
         .context("running cargo to build hrc-wasm for wasm32")?;
@@ -132,6 +140,8 @@ pub struct WasmSession {
     process: TypedFunc<(u32, u32, u32, u32, u32), u32>,
     step: TypedFunc<(u32, u32), u32>,
     train: TypedFunc<(u32, u32), u32>,
+    load_model: TypedFunc<(u32, u32), i32>,
+    reset_tracking: TypedFunc<(), ()>,
     output_ptr: TypedFunc<(), u32>,
 }
 
@@ -160,6 +170,8 @@ impl WasmSession {
             process: instance.get_typed_func(&mut store, "hrc_process")?,
             step: instance.get_typed_func(&mut store, "hrc_protocol_step")?,
             train: instance.get_typed_func(&mut store, "hrc_training_step")?,
+            load_model: instance.get_typed_func(&mut store, "hrc_load_model")?,
+            reset_tracking: instance.get_typed_func(&mut store, "hrc_reset_tracking")?,
             output_ptr: instance.get_typed_func(&mut store, "hrc_output_ptr")?,
             memory,
             store,
@@ -231,5 +243,28 @@ impl WasmSession {
         self.with_input(input, |s, ptr, len| {
             Ok(s.step.call(&mut s.store, (ptr, len))?)
         })
+    }
+
+    /// `hrc_load_model` on a model file's bytes: `Ok(None)` when installed, else the error
+    /// report's JSON.
+    pub fn load_model(&mut self, bytes: &[u8]) -> Result<Option<Vec<u8>>> {
+        let len = u32::try_from(bytes.len()).context("model larger than 4 GiB")?;
+        let ptr = self.alloc.call(&mut self.store, len)?;
+        if ptr == 0 && len > 0 {
+            bail!("hrc_alloc({len}) returned null");
+        }
+        self.memory.write(&mut self.store, ptr as usize, bytes)?;
+        let n = self.load_model.call(&mut self.store, (ptr, len))?;
+        self.free.call(&mut self.store, (ptr, len))?;
+        match u32::try_from(n) {
+            Ok(0) => Ok(None),
+            Ok(n) => Ok(Some(self.output(n)?)),
+            Err(_) => bail!("hrc_load_model returned {n}"),
+        }
+    }
+
+    /// `hrc_reset_tracking`.
+    pub fn reset_tracking(&mut self) -> Result<()> {
+        Ok(self.reset_tracking.call(&mut self.store, ())?)
     }
 }

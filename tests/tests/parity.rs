@@ -1,11 +1,13 @@
 //! Native vs wasm parity: the browser's module, run under wasmtime through its C ABI, must
 //! return byte-identical JSON to the native core's `serde_json` output for the same frames
-//! and the same protocol trace.
+//! and the same protocol trace. With the learned second stage installed (the lite landmark
+//! model, loaded into both through `hrc_load_model`), the observations — landmarks and
+//! presence scores included — must be byte-identical too.
 
 use hrc_core::image::ImageView;
 use hrc_core::pose::Pose;
 use hrc_core::protocol::{ProtocolConfig, Reading, TwoPose};
-use hrc_core::recognizer::Recognizer;
+use hrc_core::recognizer::{LandmarkNet, Recognizer};
 use hrc_core::synth::{render, Difficulty, SceneSpec};
 use hrc_core::time::Millis;
 use hrc_tests::{locate_or_build_module, WasmSession};
@@ -116,17 +118,27 @@ fn data_dir() -> PathBuf {
 
 /// Every image under `../shared/data/*/images`, as RGB (even ones) or RGBA (odd ones).
 fn data_frames() -> Vec<Frame> {
+    data_frames_every(1)
+}
+
+/// Every `step`-th image (in name order) of each set under `../shared/data/*/images`.
+fn data_frames_every(step: usize) -> Vec<Frame> {
     let dir = data_dir();
     let mut paths: Vec<PathBuf> = Vec::new();
     for set in ["asl-digits", "webcam-scenes"] {
         let Ok(rd) = std::fs::read_dir(dir.join(set).join("images")) else {
             continue;
         };
-        paths.extend(rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("png"))
-        }));
+        let mut set_paths: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.extension()
+                    .and_then(|e| e.to_str())
+                    .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("png"))
+            })
+            .collect();
+        set_paths.sort();
+        paths.extend(set_paths.into_iter().step_by(step.max(1)));
     }
     paths.sort();
     if paths.is_empty() {
@@ -241,6 +253,53 @@ impl Native {
             Err(e) => serde_json::to_vec(&CallError::BadJson(e.to_string()).report()).unwrap(),
         }
     }
+}
+
+/// The converted lite landmark model (`scripts/fetch-model.sh`), or a printed notice.
+fn lite_model() -> Option<Vec<u8>> {
+    let p = hrc_tests::workspace_root().join("models/hand_landmark_lite.hrcnn");
+    match std::fs::read(&p) {
+        Ok(b) => Some(b),
+        Err(e) => {
+            println!(
+                "SKIP: {} unreadable ({e}); run scripts/fetch-model.sh. \
+                 The learned stage's parity is not checked",
+                p.display()
+            );
+            None
+        }
+    }
+}
+
+/// A video-like run: one clean synthetic open palm drifting right and turning a little,
+/// frame by frame, so the learned stage tracks the hand from frame to frame.
+fn drifting_sequence(frames: usize) -> Vec<Frame> {
+    let mut rgb = Vec::new();
+    (0..frames)
+        .map(|i| {
+            let mut spec = SceneSpec::sample(41, Some(Pose::M5), 320, 240, Difficulty::Clean);
+            spec.centre.0 += 3.0 * i as f32;
+            spec.tilt_deg += 1.5 * i as f32;
+            render(&spec, &mut rgb);
+            let (w, h) = spec.effective_size();
+            Frame {
+                name: format!("drifting palm frame {i}"),
+                data: rgb.clone(),
+                width: w,
+                height: h,
+                format: FORMAT_RGB8,
+            }
+        })
+        .collect()
+}
+
+/// Still synthetic frames for the learned stage: a spread of poses and difficulties.
+fn synthetic_stills(n: usize) -> Vec<Frame> {
+    synthetic_frames()
+        .into_iter()
+        .step_by(300 / n.max(1))
+        .take(n)
+        .collect()
 }
 
 #[derive(Default)]
@@ -511,6 +570,100 @@ fn wasm_matches_native_byte_for_byte() {
     );
 }
 
+/// The learned second stage (lite model) gives byte-identical observations — landmarks and
+/// presence included — natively and in the wasm module: stills searched afresh each
+/// (tracking reset), then a video-like run tracked from frame to frame.
+#[test]
+fn learned_stage_wasm_matches_native_byte_for_byte() {
+    let t0 = std::time::Instant::now();
+    let Some(model) = lite_model() else {
+        return;
+    };
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    let mut native = Native::new();
+    let mut tally = Tally::default();
+
+    // Bad model bytes: the same report, and the classical stage stays alone.
+    let bad = &model[..model.len() / 3];
+    let w = wasm
+        .load_model(bad)
+        .unwrap()
+        .expect("a truncated model is refused");
+    let e = LandmarkNet::from_bytes(bad).expect_err("a truncated model is refused");
+    let n = serde_json::to_vec(&CallError::Model(e).report()).unwrap();
+    tally.compare("truncated model", &n, &w);
+
+    assert_eq!(wasm.load_model(&model).unwrap(), None, "hrc_load_model");
+    native
+        .recognizer
+        .set_landmark_net(Some(LandmarkNet::from_bytes(&model).unwrap()));
+    assert!(native.recognizer.uses_landmarks());
+
+    let real = data_frames_every(20);
+    if real.is_empty() {
+        println!(
+            "NOTICE: no data-set photos; the learned stage is checked on synthetic frames only"
+        );
+    }
+    let stills = synthetic_stills(12);
+    let (mut with_landmarks, mut with_presence) = (0, 0);
+    let mut count = |json: &[u8]| {
+        let s = String::from_utf8_lossy(json);
+        with_landmarks += usize::from(s.contains("\"landmarks\":{"));
+        with_presence += usize::from(
+            s.match_indices("\"presence\":")
+                .any(|(i, m)| !s[i + m.len()..].starts_with("null")),
+        );
+    };
+    for f in real.iter().chain(&stills) {
+        wasm.reset_tracking().unwrap();
+        native.recognizer.reset_tracking();
+        let w = wasm
+            .process(&f.data, f.width, f.height, f.format)
+            .unwrap_or_else(|e| panic!("{}: wasm call failed: {e:#}", f.name));
+        let n = native.process(f);
+        count(&n);
+        tally.compare(&f.name, &n, &w);
+    }
+    wasm.reset_tracking().unwrap();
+    native.recognizer.reset_tracking();
+    let sequence = drifting_sequence(10);
+    let mut tracked = 0;
+    for f in &sequence {
+        let w = wasm.process(&f.data, f.width, f.height, f.format).unwrap();
+        let n = native.process(f);
+        count(&n);
+        tracked += usize::from(String::from_utf8_lossy(&n).contains("\"tracked\":true"));
+        tally.compare(&f.name, &n, &w);
+    }
+    let frames = real.len() + stills.len() + sequence.len();
+    println!(
+        "learned-stage parity: {} of {} outputs byte-identical ({} data-set photos, {} synthetic \
+         stills, {} tracked-sequence frames of which {tracked} tracked, 1 bad model); \
+         {with_landmarks} frames with landmarks, {with_presence} with presence scores; {:.1} s",
+        tally.identical,
+        tally.identical + tally.different.len(),
+        real.len(),
+        stills.len(),
+        sequence.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    assert!(frames >= 40, "only {frames} frames checked");
+    // Parity of a stage that never produced anything would say little.
+    assert!(
+        with_landmarks > 0 && with_presence > 0,
+        "the learned stage never ran"
+    );
+    assert!(
+        tally.different.is_empty(),
+        "{} outputs differ:\n{}",
+        tally.different.len(),
+        tally.different.join("\n")
+    );
+}
+
 /// The trace must actually reach the outcomes it is meant to exercise, or its parity says
 /// little.
 #[test]
@@ -630,4 +783,60 @@ fn wasm_native_time_ratio() {
         tw.as_secs_f64() * 1e3 / n,
         tw.as_secs_f64() / tn.as_secs_f64()
     );
+
+    // The learned stage (lite model): stills searched afresh, then a tracked video-like run.
+    let Some(model) = lite_model() else {
+        return;
+    };
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    assert_eq!(wasm.load_model(&model).unwrap(), None);
+    let mut native = Native::new();
+    native
+        .recognizer
+        .set_landmark_net(Some(LandmarkNet::from_bytes(&model).unwrap()));
+    let mut stills = data_frames_every(20);
+    stills.extend(synthetic_stills(12));
+    let sequence = drifting_sequence(30);
+    for (what, frames, reset) in [
+        ("stills, searched", &stills, true),
+        ("video, tracked", &sequence, false),
+    ] {
+        let time = |f: &mut dyn FnMut(&Frame)| {
+            // One warm-up pass, then the timed one.
+            for round in 0..2 {
+                let t = Instant::now();
+                for fr in frames.iter() {
+                    f(fr);
+                }
+                if round == 1 {
+                    return t.elapsed();
+                }
+            }
+            unreachable!()
+        };
+        let tn = time(&mut |fr: &Frame| {
+            if reset {
+                native.recognizer.reset_tracking();
+            }
+            std::hint::black_box(native.process(fr));
+        });
+        let tw = time(&mut |fr: &Frame| {
+            if reset {
+                wasm.reset_tracking().unwrap();
+            }
+            std::hint::black_box(
+                wasm.process(&fr.data, fr.width, fr.height, fr.format)
+                    .unwrap(),
+            );
+        });
+        let n = frames.len() as f64;
+        println!(
+            "learned stage ({what}) over {n} frames: native {:.1} ms, wasm {:.1} ms, ratio wasm/native {:.2}",
+            tn.as_secs_f64() * 1e3 / n,
+            tw.as_secs_f64() * 1e3 / n,
+            tw.as_secs_f64() / tn.as_secs_f64()
+        );
+    }
 }

@@ -11,11 +11,17 @@ const MAX_WIDTH = 640;    // frames are scaled down to this width before recogni
 // localStorage keys; the values are the module's own versioned JSON.
 const TRAINING_KEY = 'hrc-inspect.training';
 const CALIB_KEY = 'hrc-inspect.calibration';
+const LEARNED_KEY = 'hrc-inspect.learned';   // the operator's choice for a camera: 'on' / 'off'
+// The learned check's model, copied into pkg/ by scripts/build-wasm.sh (same origin) when
+// models/ has it; pkg/models.json names it (or null).
+const MODELS_URL = 'pkg/models.json';
+const SYNTH_NOTE = 'The learned check is off for the built-in synthetic frames: the landmark net reads rendered hands poorly, and these frames are there to exercise the classical stage.';
 
 const st = {
   wasm: null, rec: null, training: null, picks: 0, poses: [], byLabel: {},
   source: null, stream: null, synth: null, running: false, timer: 0,
-  obs: null, stats: { ms: 0, fps: 0, last: 0 },
+  obs: null, stats: { ms: 0, fps: 0, last: 0 }, frames: 0,
+  model: null,   // null while loading, then { ok: true } or { ok: false, why }
   practice: null, drill: null, calib: null,
   work: document.createElement('canvas'),
 };
@@ -51,6 +57,51 @@ async function loadWasm() {
     showError(`The recogniser module could not be loaded (${e.message || e}). Build it with scripts/build-wasm.sh, then reload.`);
     return false;
   }
+}
+
+// ---------------------------------------------------------------- the learned check
+
+// The landmark model is optional: without it (or when it fails to load) the page runs the
+// classical stage alone and says how to get the model.
+async function loadModel() {
+  try {
+    const list = await fetch(MODELS_URL);
+    if (!list.ok) throw new Error(`${MODELS_URL}: HTTP ${list.status}`);
+    const name = (await list.json()).landmark;
+    if (!name) throw new Error('no model in pkg/');
+    const r = await fetch(`pkg/${name}`);
+    if (!r.ok) throw new Error(`pkg/${name}: HTTP ${r.status}`);
+    st.rec.load_landmark_model(new Uint8Array(await r.arrayBuffer()));
+    st.model = { ok: true, name };
+  } catch (e) {
+    st.model = { ok: false, why: e.message || String(e) };
+  }
+  $('learned').disabled = !st.model.ok;
+  setLearned(false);
+}
+
+// Switches the learned check (the checkbox follows); `reason` is a note shown under it.
+function setLearned(on, reason = '') {
+  const ok = !!(st.model && st.model.ok);
+  const box = $('learned');
+  box.checked = ok && on;
+  st.rec.set_learned_stage(ok && on);
+  st.rec.reset_tracking();
+  let text;
+  if (!st.model) text = 'learned check: loading…';
+  else if (!ok) text = `learned check: not available — run scripts/fetch-model.sh, then scripts/build-wasm.sh (${st.model.why})`;
+  else text = `learned check: ${st.rec.uses_landmarks() ? 'on' : 'off'} (${st.model.name})`;
+  $('learned-status').textContent = text;
+  const note = $('learned-note');
+  note.textContent = reason;
+  note.hidden = !reason;
+}
+
+// Per source: on for a real camera (unless the operator turned it off there), off for the
+// synthetic frames.
+function learnedForSource() {
+  if (st.source === 'synthetic') setLearned(false, SYNTH_NOTE);
+  else setLearned(stored(LEARNED_KEY) !== 'off');
 }
 
 function fingerChips(mask) {
@@ -180,6 +231,7 @@ async function startCamera() {
   await v.play().catch(() => {});
   const track = st.stream.getVideoTracks()[0];
   st.source = 'camera';
+  learnedForSource();
   setStatus(`Camera: ${track ? track.label || 'on' : 'on'}.`);
   track && track.addEventListener('ended', () => setStatus('The camera stopped (unplugged or taken by another program).'));
   listCameras().catch(() => {});
@@ -198,6 +250,7 @@ async function startSynthetic(fallback) {
     return;
   }
   st.source = 'synthetic';
+  learnedForSource();
   const prefix = fallback ? $('source-status').textContent.replace(/ Playing built-in synthetic frames.*$/, '') + ' ' : '';
   setStatus(`${prefix}Playing built-in synthetic frames (all 14 poses, rendered by the station's scene renderer).`.trim());
   run();
@@ -240,7 +293,7 @@ function grabFrame() {
 
 function overlayOpts() {
   const o = {};
-  for (const k of ['mask', 'contour', 'palm', 'wrist', 'fingers', 'stats']) o[k] = $('ov-' + k).checked;
+  for (const k of ['mask', 'contour', 'palm', 'wrist', 'fingers', 'landmarks', 'stats']) o[k] = $('ov-' + k).checked;
   return JSON.stringify(o);
 }
 
@@ -271,6 +324,12 @@ function processFrame(frame, t0) {
   s.last = t0;
   s.ms = s.ms ? s.ms * 0.9 + ms * 0.1 : ms;
   if (dt > 0) s.fps = s.fps ? s.fps * 0.9 + (1000 / dt) * 0.1 : 1000 / dt;
+  st.frames += 1;
+  document.body.dataset.frames = String(st.frames);
+  const lm = obs.landmarks;
+  $('frame-ms').textContent = `${ms.toFixed(1)} ms` + (st.rec.uses_landmarks()
+    ? ` (learned check: ${lm ? `${lm.runs} net run${lm.runs === 1 ? '' : 's'}${lm.tracked ? ', tracked' : ''}` : 'no hand'})`
+    : '');
 
   const view = $('view');
   if (view.width !== w || view.height !== h) { view.width = w; view.height = h; }
@@ -477,12 +536,18 @@ function wire() {
       $('scores-status').textContent = 'Scores reset.';
     }
   });
+  $('learned').addEventListener('change', () => {
+    const on = $('learned').checked;
+    if (st.source === 'camera') store(LEARNED_KEY, on ? 'on' : 'off');
+    setLearned(on, st.source === 'synthetic' && on ? 'Switched on for the synthetic frames: expect worse readings than the classical stage alone.' : '');
+  });
   $('ov-all').addEventListener('change', () => {
     document.querySelectorAll('.overlay-opts input:not(#ov-all)').forEach((i) => { i.disabled = !$('ov-all').checked; });
   });
   document.addEventListener('keydown', (e) => {
     if (e.target.closest('input, select, textarea') || e.ctrlKey || e.metaKey || e.altKey) return;
     if (e.key === 'o' || e.key === 'O') { $('ov-all').click(); }
+    if ((e.key === 'l' || e.key === 'L') && !$('learned').disabled) { $('learned').click(); }
   });
   if (navigator.mediaDevices && navigator.mediaDevices.addEventListener) {
     navigator.mediaDevices.addEventListener('devicechange', () => listCameras().catch(() => {}));
@@ -492,6 +557,7 @@ function wire() {
 async function main() {
   wire();
   if (!(await loadWasm())) return;
+  await loadModel();
   buildCards();
   loadTraining();
   renderScores();

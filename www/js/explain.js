@@ -32,9 +32,40 @@ export function angleRule(info) {
 
 const deg = (v) => `${Math.round(v)}°`;
 
+const presence = (v) => `presence ${v.toFixed(2)}`;
+
+/** The best hand-presence score the learned check gave any skin region, or null. */
+export function bestPresence(obs) {
+  const ps = (obs.candidates || []).map((c) => c.presence).filter((p) => p != null);
+  return ps.length ? Math.max(...ps) : null;
+}
+
+/** What the learned check (the hand landmark net) read: fingers, presence and pose. */
+function describeLandmarks(obs) {
+  const lm = obs.landmarks;
+  const names = fingerNames(lm.fingers);
+  const head = `landmarks (${presence(lm.presence)}${lm.tracked ? ', tracked' : ''})`;
+  if (!names.length) return `${head}: I see a closed fist (no finger out): "no answer yet".`;
+  let s = `${head}: I see ${listWords(names)}`;
+  const h = obs.hand;
+  if (h && names.length >= 2) {
+    s += `, widest angle ${deg(h.theta_max_deg)}`;
+    if (obs.threshold_deg != null) s += ` (threshold ${deg(obs.threshold_deg)})`;
+  }
+  s += obs.pose ? ` → ${obs.pose}` : ': no pose has these fingers';
+  return s;
+}
+
 /** One sentence: what the recogniser sees. */
 export function describe(obs) {
   if (!obs) return 'No frame yet.';
+  if (obs.landmarks) return describeLandmarks(obs);
+  const best = bestPresence(obs);
+  // The learned check ran and found no hand among the skin regions.
+  if (best != null && obs.no_pose === 'NoHand') {
+    const n = obs.candidates.length;
+    return `I see skin (${n} region${n === 1 ? '' : 's'}) but the learned check finds no hand in ${n === 1 ? 'it' : 'them'} (best ${presence(best)}): hold the hand up, inside the frame.`;
+  }
   switch (obs.no_pose) {
     case 'NoSkin': return 'I see no skin-coloured pixels: check the light, or calibrate the skin colour.';
     case 'NoHand': {
@@ -66,6 +97,7 @@ export function why(obs, target, posesByLabel) {
   const h = obs && obs.hand;
   const T = target.label;
   if (!h || obs.no_pose === 'NoHand' || obs.no_pose === 'NoSkin') return `${see} For ${T} show ${names}.`;
+  // With the learned check, the segments are the landmark fingers: the same advice holds.
   const n = h.segments.length;
   const advice = [];
   if (n !== want.n) {
