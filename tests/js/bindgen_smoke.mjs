@@ -83,4 +83,40 @@ assert.throws(() => m.WasmTraining.load('{"version":0,"scores":[]}'), /version 0
 assert.throws(() => m.WasmTraining.load('{"RB":{"hits":1}}'), /not valid/);
 tr.reset();
 assert.equal(JSON.parse(tr.scores_json())[1].attempts, 0);
+// The learned second stage: bad bytes refused; the lite model (copied into pkg/ by
+// build-wasm.sh when models/ has it) loads, switches on and off, and puts landmarks and
+// presence scores into the observation of a hand.
+const lrec = new m.WasmRecognizer();
+assert.equal(lrec.has_landmark_model(), false);
+assert.throws(() => lrec.load_landmark_model(new Uint8Array([1, 2, 3])), /landmark model/);
+assert.equal(lrec.uses_landmarks(), false);
+let lite = null;
+try { lite = readFileSync(pkg + "/hand_landmark_lite.hrcnn"); } catch { lite = null; }
+if (lite) {
+  lrec.load_landmark_model(lite);
+  assert.equal(lrec.uses_landmarks(), true);
+  lrec.set_learned_stage(false);
+  assert.equal(lrec.uses_landmarks(), false);
+  assert.equal(lrec.has_landmark_model(), true);
+  lrec.set_learned_stage(true);
+  assert.equal(lrec.uses_landmarks(), true);
+  lrec.reset_tracking();
+  // A skin-coloured blob: the classical stage proposes it, the net scores it.
+  const bw = 160, bh = 120;
+  const img = new Uint8Array(bw * bh * 4);
+  for (let y = 0; y < bh; y++) for (let x = 0; x < bw; x++) {
+    const i = (y * bw + x) * 4;
+    const skin = (x - 80) ** 2 / 900 + (y - 60) ** 2 / 1600 < 1;
+    img.set(skin ? [200, 150, 120, 255] : [40, 60, 90, 255], i);
+  }
+  const lo = JSON.parse(lrec.process_rgba(img, bw, bh));
+  assert.ok(lo.candidates.length > 0, "no candidate in the skin blob");
+  assert.ok(lo.candidates.some((c) => typeof c.presence === "number"), JSON.stringify(lo.candidates));
+  lrec.unload_landmark_model();
+  assert.equal(lrec.uses_landmarks(), false);
+  assert.equal(JSON.parse(lrec.process_rgba(img, bw, bh)).candidates.every((c) => c.presence == null), true);
+  console.log("bindgen smoke: learned stage loaded, scored the candidates, unloaded");
+} else {
+  console.log("NOTICE: no pkg/hand_landmark_lite.hrcnn (scripts/fetch-model.sh, then scripts/build-wasm.sh)");
+}
 console.log("bindgen smoke: ok");
