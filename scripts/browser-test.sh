@@ -93,6 +93,8 @@ else
     echo "browser-test: NOTICE: could not convert $photo to y4m (python3 with PIL); real-photo part skipped"
 fi
 
+# Created first: the background job opens it only when it gets to run.
+: > "$out/serve.log"
 "$bin" serve --port 0 --root www > "$out/serve.log" 2>&1 &
 serve_pid=$!
 trap 'kill "$serve_pid" 2>/dev/null || true' EXIT
