@@ -746,7 +746,10 @@ fn training_trace_covers_its_outcomes() {
     );
 }
 
-/// Wasm/native time ratio on the same frames (run with `--ignored --nocapture`).
+/// Wasm/native time ratio on the same frames, for the classical pipeline and then the
+/// learned stage (run with `cargo test --release -p hrc-tests --test parity
+/// wasm_native_time_ratio -- --ignored --nocapture`: in the dev profile the native side keeps
+/// overflow checks and the learned stage's native figure is about 3x too slow).
 #[test]
 #[ignore = "a measurement, not a check"]
 fn wasm_native_time_ratio() {
