@@ -3,31 +3,11 @@
 //! been generated (scripts/fetch-model.sh).
 
 use hrc_core::nn::{Model, Workspace};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwards the caller's layout unchanged to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: `p` came from `System.alloc` with this layout.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: as above; `p` was allocated by `System` with layout `l`.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+mod counting_alloc;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting_alloc::Counting = counting_alloc::Counting;
 
 #[test]
 fn nn_run_allocates_nothing() {
@@ -51,13 +31,13 @@ fn nn_run_allocates_nothing() {
         })
         .collect();
     let landmarks = model.output_index("Identity").expect("landmark output");
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = counting_alloc::allocations();
     let mut sum = 0.0f32;
     for input in &inputs {
         model.run(input, &mut ws).expect("run");
         sum += ws.output(landmarks).iter().sum::<f32>();
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = counting_alloc::allocations();
     assert!(sum.is_finite() && sum != 0.0, "the runs produced landmarks");
     assert_eq!(after - before, 0, "allocations during two runs");
 }

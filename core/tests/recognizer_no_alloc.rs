@@ -2,31 +2,11 @@
 
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::recognizer::Recognizer;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: forwards the caller's layout unchanged to the system allocator.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: `p` came from `System.alloc` with this layout.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: as above; `p` was allocated by `System` with layout `l`.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+mod counting_alloc;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting_alloc::Counting = counting_alloc::Counting;
 
 /// A frame with a skin-coloured hand-like blob whose fingers move with `k`.
 fn frame(w: usize, h: usize, k: usize) -> Vec<u8> {
@@ -60,7 +40,7 @@ fn process_allocates_nothing_once_warm() {
             rec.process(&v);
         }
     }
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = counting_alloc::allocations();
     let mut fingers = 0;
     for _ in 0..3 {
         for f in &frames {
@@ -72,7 +52,7 @@ fn process_allocates_nothing_once_warm() {
                 .map_or(0, |h| h.finger_count());
         }
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = counting_alloc::allocations();
     assert!(fingers > 0, "the frames must exercise the finger stage");
     assert_eq!(after - before, 0, "allocations per warm frame");
 }
