@@ -40,8 +40,8 @@ fn proposal(c: &mut Criterion) {
     let (w, h) = (640u32, 480u32);
     let frames: Vec<Vec<u8>> = (0..4).map(|s| frame(w, h, s)).collect();
     let mut cfg = hrc_core::recognizer::RecognizerConfig::default();
-    cfg.max_work_width = cfg.landmarks.max_work_width;
-    cfg.max_work_height = cfg.landmarks.max_work_height;
+    cfg.work_width = cfg.landmarks.work_width;
+    cfg.work_height = cfg.landmarks.work_height;
     let mut rec = Recognizer::new(cfg);
     let mut i = 0;
     c.bench_function(&format!("recognizer/process {w}x{h} at 160x120"), |b| {

@@ -509,10 +509,10 @@ mod tests {
     fn core_tables_are_embedded() {
         let text = "[protocol]\nhold_ms = 600\n[recognizer]\nmax_work_width = 200\n[planner]\nlog_timeout_ms = 3000\n";
         let cfg = parse(text).unwrap();
-        assert_eq!(cfg.recognizer.max_work_width, 200);
+        assert_eq!(cfg.recognizer.work_width, 200);
         assert_eq!(
-            cfg.recognizer.max_work_height,
-            RecognizerConfig::default().max_work_height
+            cfg.recognizer.work_height,
+            RecognizerConfig::default().work_height
         );
         let planner = cfg.planner_config();
         assert_eq!(planner.protocol.hold_ms, 600);

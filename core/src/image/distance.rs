@@ -14,6 +14,8 @@ pub struct DistanceScratch {
     out: Vec<f32>,
     v: Vec<usize>,
     z: Vec<f32>,
+    /// Per row: (upper bound of its squared distances, row index), for [`deepest_point`].
+    rows: Vec<(u32, u32)>,
 }
 
 /// Lower envelope of the parabolas `(q − p)² + g[p]²` over `g` (Felzenszwalb–Huttenlocher),
@@ -71,20 +73,10 @@ fn envelope(g: &[u32], out: &mut [f32], v: &mut Vec<usize>, z: &mut Vec<f32>) {
     }
 }
 
-/// Writes into `dst` the *squared* distance from each non-zero pixel of `mask` to the
-/// nearest zero pixel or the outside of the plane; 0 on background.
-///
-/// Meijster's split: per column, the distance to the nearest background pixel in that column
-/// comes from two row-major sweeps (cache-friendly, no division); each row then takes the
-/// lower envelope of parabolas over those column distances.
-pub fn distance_transform_into(mask: &Plane<u8>, dst: &mut Plane<f32>, s: &mut DistanceScratch) {
+/// Per pixel of a non-empty `mask`, the distance to the nearest background pixel in its
+/// own column, counting the outside of the plane as background. Two row-major sweeps.
+fn column_distances(mask: &Plane<u8>, g: &mut Vec<u32>) {
     let (w, h) = (mask.width, mask.height);
-    dst.reset(w, h, 0.0);
-    if w == 0 || h == 0 {
-        return;
-    }
-    // Column distances, counting the outside of the plane as background.
-    let g = &mut s.g;
     g.clear();
     g.resize(w * h, 0);
     for y in 0..h {
@@ -111,6 +103,97 @@ pub fn distance_transform_into(mask: &Plane<u8>, dst: &mut Plane<f32>, s: &mut D
             }
         }
     }
+}
+
+/// The deepest pixel of `mask`: `(index, squared distance)` of the non-zero pixel farthest
+/// from the background (the outside counts as background), the first in raster order on
+/// ties; `(0, 0.0)` for an empty mask. The same answer as the maximum of
+/// [`distance_transform_into`], without the whole field.
+///
+/// A pixel's squared distance is at most `min(column distance, row distance)²`, since the
+/// nearest background pixels in its column and in its row are candidates. Rows are visited
+/// by that bound, highest first, and the search stops once no unvisited row can beat the
+/// best found: on a hand, the palm rows are visited and most finger and forearm rows not.
+pub fn deepest_point(mask: &Plane<u8>, s: &mut DistanceScratch) -> (usize, f32) {
+    let (w, h) = (mask.width, mask.height);
+    if w == 0 || h == 0 || mask.data.len() < w * h {
+        return (0, 0.0);
+    }
+    column_distances(mask, &mut s.g);
+    s.rows.clear();
+    for y in 0..h {
+        let (row, g) = (&mask.data[y * w..(y + 1) * w], &s.g[y * w..(y + 1) * w]);
+        // Distance to the row's nearest background: run lengths from the left and the right.
+        let mut bound = 0u32;
+        let mut run_start = 0usize;
+        let mut x = 0usize;
+        while x < w {
+            if row[x] == 0 {
+                x += 1;
+                run_start = x;
+                continue;
+            }
+            let mut end = x;
+            while end < w && row[end] != 0 {
+                end += 1;
+            }
+            for (k, &col) in g.iter().enumerate().take(end).skip(run_start) {
+                let across = (k - run_start + 1).min(end - k) as u32;
+                bound = bound.max(col.min(across));
+            }
+            x = end;
+        }
+        if bound > 0 {
+            s.rows.push((bound * bound, y as u32));
+        }
+    }
+    // Highest bound first; ties in row order, so the visiting order is the same everywhere.
+    s.rows
+        .sort_unstable_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    s.row.clear();
+    s.row.resize(w + 2, 0);
+    s.out.clear();
+    s.out.resize(w + 2, 0.0);
+    let mut best = (0usize, 0.0f32);
+    for k in 0..s.rows.len() {
+        let (bound, y) = s.rows[k];
+        // Squared distances are integers below 2^24 here, exact in f32.
+        if (bound as f32) < best.1 {
+            break;
+        }
+        let y = y as usize;
+        s.row[0] = 0;
+        s.row[1..=w].copy_from_slice(&s.g[y * w..(y + 1) * w]);
+        s.row[w + 1] = 0;
+        envelope(&s.row, &mut s.out, &mut s.v, &mut s.z);
+        for x in 0..w {
+            let i = y * w + x;
+            if mask.data[i] == 0 {
+                continue;
+            }
+            let d = s.out[x + 1];
+            if d > best.1 || (d == best.1 && d > 0.0 && i < best.0) {
+                best = (i, d);
+            }
+        }
+    }
+    best
+}
+
+/// Writes into `dst` the *squared* distance from each non-zero pixel of `mask` to the
+/// nearest zero pixel or the outside of the plane; 0 on background.
+///
+/// Meijster's split: per column, the distance to the nearest background pixel in that column
+/// comes from two row-major sweeps (cache-friendly, no division); each row then takes the
+/// lower envelope of parabolas over those column distances.
+pub fn distance_transform_into(mask: &Plane<u8>, dst: &mut Plane<f32>, s: &mut DistanceScratch) {
+    let (w, h) = (mask.width, mask.height);
+    dst.reset(w, h, 0.0);
+    if w == 0 || h == 0 {
+        return;
+    }
+    column_distances(mask, &mut s.g);
+    let g = &s.g;
     // Rows, with a virtual background column at each end (distance 0).
     s.row.clear();
     s.row.resize(w + 2, 0);
@@ -141,6 +224,20 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
+        #[test]
+        fn deepest_point_is_the_first_maximum_of_the_field(w in 1usize..24, h in 1usize..24, bits in proptest::collection::vec(0u8..4, 576)) {
+            // Three of four pixels set: blobs with holes, thin parts and ties.
+            let m = Plane { width: w, height: h, data: bits[..w * h].iter().map(|&b| u8::from(b != 0)).collect() };
+            let mut d = Plane::default();
+            let mut s = DistanceScratch::default();
+            distance_transform_into(&m, &mut d, &mut s);
+            let mut want = (0usize, 0.0f32);
+            for (i, &v) in d.data.iter().enumerate() {
+                if v > want.1 { want = (i, v); }
+            }
+            prop_assert_eq!(deepest_point(&m, &mut s), want);
+        }
+
         #[test]
         fn matches_brute_force_and_is_zero_off_the_blob(w in 1usize..9, h in 1usize..9, bits in proptest::collection::vec(0u8..2, 81)) {
             let m = Plane { width: w, height: h, data: bits[..w * h].to_vec() };

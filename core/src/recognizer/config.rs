@@ -69,10 +69,14 @@ impl Default for ShapeRanges {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct RecognizerConfig {
-    /// Frames are reduced by an integer factor until they fit this width.
-    pub max_work_width: u32,
-    /// … and this height.
-    pub max_work_height: u32,
+    /// The working width: frames are reduced by the integer factor that brings them
+    /// nearest to this size (see [`work_scale`]). 240 × 180 reduces 640 × 480 by 3, which
+    /// measured as accurate as by 2 on real rooms and synthetic scenes, at half the cost.
+    #[serde(alias = "max_work_width")]
+    pub work_width: u32,
+    /// … and height.
+    #[serde(alias = "max_work_height")]
+    pub work_height: u32,
     /// Normalise the illumination colour from the frame's bright pixels.
     pub white_balance: bool,
     /// Fraction of brightest pixels taken as the white reference (0.5 measured best on
@@ -147,8 +151,8 @@ pub struct RecognizerConfig {
 impl Default for RecognizerConfig {
     fn default() -> Self {
         RecognizerConfig {
-            max_work_width: 320,
-            max_work_height: 240,
+            work_width: 240,
+            work_height: 180,
             white_balance: true,
             wb_top_fraction: 0.5,
             wb_max_gain: 1.5,
@@ -182,5 +186,41 @@ impl Default for RecognizerConfig {
             decision: DecisionThresholds::default(),
             landmarks: super::verifier::VerifierConfig::default(),
         }
+    }
+}
+
+/// The integer reduction factor that brings a `width × height` frame nearest to a
+/// `work_width × work_height` working size: per axis the nearest integer ratio, the larger
+/// of the two, at least 1. Nearest, not "fits within": 320 × 240 stays whole for a
+/// 240 × 180 target, where rounding up would halve it.
+#[must_use]
+pub fn work_scale(width: u32, height: u32, work_width: u32, work_height: u32) -> u32 {
+    let nearest = |n: u32, target: u32| {
+        let t = target.max(16);
+        (n.saturating_add(t / 2) / t).max(1)
+    };
+    nearest(width, work_width).max(nearest(height, work_height))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn work_scale_is_the_nearest_integer_reduction() {
+        let c = RecognizerConfig::default();
+        let at = |w, h| work_scale(w, h, c.work_width, c.work_height);
+        assert_eq!(at(640, 480), 3);
+        assert_eq!(at(320, 240), 1);
+        assert_eq!(at(1920, 1080), 8);
+        assert_eq!(at(1280, 720), 5);
+        assert_eq!(at(100, 100), 1);
+        assert_eq!(at(1, 1), 1);
+        // Degenerate targets are clamped, never a division by zero.
+        assert_eq!(work_scale(640, 480, 0, 0), 40);
+        assert_eq!(work_scale(u32::MAX, u32::MAX, 240, 180), u32::MAX / 180);
+        // The learned check's 160 × 120.
+        assert_eq!(work_scale(640, 480, 160, 120), 4);
+        assert_eq!(work_scale(1920, 1080, 160, 120), 12);
     }
 }

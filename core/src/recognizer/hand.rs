@@ -4,7 +4,7 @@
 use super::{Candidate, Hand, RecognizerConfig, Segment, Verdict};
 use crate::image::components::{Components, Connectivity};
 use crate::image::contour::{closed_length, trace_outer_into};
-use crate::image::distance::{distance_transform_into, DistanceScratch};
+use crate::image::distance::{deepest_point, DistanceScratch};
 use crate::image::hull::{convex_hull_into, polygon_area};
 use crate::image::Plane;
 use alloc::vec::Vec;
@@ -16,7 +16,6 @@ const RAD2DEG: f32 = 180.0 / core::f32::consts::PI;
 pub(crate) struct HandScratch {
     filled: Plane<u8>,
     stack: Vec<u32>,
-    dist: Plane<f32>,
     dt: DistanceScratch,
     contour: Vec<(i32, i32)>,
     hull_scratch: Vec<(i32, i32)>,
@@ -143,13 +142,8 @@ pub(crate) fn analyse(
         / 3.0;
 
     // Palm: the deepest point of the filled region. Ties go to the first in raster order.
-    distance_transform_into(&s.filled, &mut s.dist, &mut s.dt);
-    let mut best = (0.0f32, 0usize);
-    for (i, &d) in s.dist.data.iter().enumerate() {
-        if d > best.0 {
-            best = (d, i);
-        }
-    }
+    let (deepest, depth2) = deepest_point(&s.filled, &mut s.dt);
+    let best = (depth2, deepest);
     let r = libm::sqrtf(best.0);
     if r < 2.0 {
         cand.verdict = Verdict::NoPalm;

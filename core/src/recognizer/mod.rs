@@ -25,7 +25,7 @@ pub mod landmarks;
 mod observation;
 pub mod verifier;
 
-pub use config::{RecognizerConfig, ShapeRanges};
+pub use config::{work_scale, RecognizerConfig, ShapeRanges};
 pub use observation::{
     Candidate, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,
 };
@@ -211,15 +211,12 @@ impl Recognizer {
         // mask is enough (and merges less with the background), and 4× cheaper.
         let (work_w, work_h) = if self.uses_landmarks() {
             let l = &self.config.landmarks;
-            (l.max_work_width, l.max_work_height)
+            (l.work_width, l.work_height)
         } else {
-            (self.config.max_work_width, self.config.max_work_height)
+            (self.config.work_width, self.config.work_height)
         };
         let c = &self.config;
-        let s = w
-            .div_ceil(work_w.max(16))
-            .max(h.div_ceil(work_h.max(16)))
-            .max(1);
+        let s = config::work_scale(w, h, work_w, work_h);
         self.scale = s;
         let (ww, wh) = ((w / s).max(1) as usize, (h / s).max(1) as usize);
         // Each working pixel averages the 2×2 block at the centre of its s×s cell: cheap
@@ -241,15 +238,9 @@ impl Recognizer {
         };
         let hist = &mut [hr, hg, hb];
         match frame.format() {
-            PixelFormat::Rgb8 => reduce(frame, geometry, &mut self.ycc, hist, |r, x| {
-                px3(r, x * 3, [0, 1, 2])
-            }),
-            PixelFormat::Rgba8 => reduce(frame, geometry, &mut self.ycc, hist, |r, x| {
-                px3(r, x * 4, [0, 1, 2])
-            }),
-            PixelFormat::Bgra8 => reduce(frame, geometry, &mut self.ycc, hist, |r, x| {
-                px3(r, x * 4, [2, 1, 0])
-            }),
+            PixelFormat::Rgb8 => reduce::<3>(frame, geometry, &mut self.ycc, hist, [0, 1, 2]),
+            PixelFormat::Rgba8 => reduce::<4>(frame, geometry, &mut self.ycc, hist, [0, 1, 2]),
+            PixelFormat::Bgra8 => reduce::<4>(frame, geometry, &mut self.ycc, hist, [2, 1, 0]),
             _ => {}
         }
         // YUYV (and any later format) goes through the checked per-pixel path.
@@ -699,42 +690,48 @@ struct Reduce {
     wh: usize,
 }
 
-/// The pixel at byte `i` of a row, channels picked by `order`; black past the row's end.
-#[inline(always)]
-fn px3(row: &[u8], i: usize, order: [usize; 3]) -> [u8; 3] {
-    match row.get(i..i + 3) {
-        Some(p) => [p[order[0]], p[order[1]], p[order[2]]],
-        None => [0; 3],
-    }
-}
-
 /// Averages the `taps × taps` block at offset `off` of every `s × s` cell into `out`,
-/// counting channel histograms. `pixel(row, x)` reads pixel `x` of a frame row.
+/// counting channel histograms. Frame pixels are `BPP` bytes with R, G, B at `order`.
+/// One tap reads the same pixel four times, so both cases share one branch-free loop.
 #[inline(always)]
-fn reduce(
+fn reduce<const BPP: usize>(
     frame: &ImageView<'_>,
     g: Reduce,
     out: &mut Plane<[u8; 3]>,
     hist: &mut [[u32; 256]; 3],
-    pixel: impl Fn(&[u8], usize) -> [u8; 3],
+    order: [usize; 3],
 ) {
-    let n = g.taps * g.taps;
+    let two = g.taps >= 2;
+    let last = g.w.saturating_sub(1) as usize;
     for y in 0..g.wh {
         let fy = y as u32 * g.s + g.off;
-        let rows = [frame.row(fy.min(g.h - 1)), frame.row((fy + 1).min(g.h - 1))];
+        let r0 = frame.row(fy.min(g.h - 1));
+        let r1 = if two {
+            frame.row((fy + 1).min(g.h - 1))
+        } else {
+            r0
+        };
         let dst = &mut out.data[y * g.ww..(y + 1) * g.ww];
         for (x, d) in dst.iter_mut().enumerate() {
-            let fx = x as u32 * g.s + g.off;
-            let mut acc = [0u32; 3];
-            for row in rows.iter().take(g.taps as usize) {
-                for dx in 0..g.taps {
-                    let p = pixel(row, (fx + dx).min(g.w - 1) as usize);
-                    acc[0] += u32::from(p[0]);
-                    acc[1] += u32::from(p[1]);
-                    acc[2] += u32::from(p[2]);
+            let fx = (x as u32 * g.s + g.off) as usize;
+            let (a, b) = (fx * BPP, if two { (fx + 1).min(last) } else { fx } * BPP);
+            let rgb = match (
+                r0.get(a..a + 3),
+                r0.get(b..b + 3),
+                r1.get(a..a + 3),
+                r1.get(b..b + 3),
+            ) {
+                (Some(p), Some(q), Some(u), Some(v)) => {
+                    // Written out: `[_; 3]::map` does not inline here and costs 3×.
+                    let avg = |o: usize| {
+                        let sum =
+                            u32::from(p[o]) + u32::from(q[o]) + u32::from(u[o]) + u32::from(v[o]);
+                        (sum >> 2) as u8
+                    };
+                    [avg(order[0]), avg(order[1]), avg(order[2])]
                 }
-            }
-            let rgb = [(acc[0] / n) as u8, (acc[1] / n) as u8, (acc[2] / n) as u8];
+                _ => [0; 3],
+            };
             hist[0][usize::from(rgb[0])] += 1;
             hist[1][usize::from(rgb[1])] += 1;
             hist[2][usize::from(rgb[2])] += 1;

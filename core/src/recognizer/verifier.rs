@@ -31,11 +31,13 @@ pub struct VerifierConfig {
     /// Use the landmark stage when a model is loaded.
     pub enabled: bool,
     /// The classical stage's working size while the landmark stage is on (it replaces
-    /// `max_work_width`/`max_work_height`): the candidates need less detail than a
-    /// classical finger count.
-    pub max_work_width: u32,
+    /// `work_width`/`work_height`): the candidates need less detail than a classical
+    /// finger count.
+    #[serde(alias = "max_work_width")]
+    pub work_width: u32,
     /// … and height.
-    pub max_work_height: u32,
+    #[serde(alias = "max_work_height")]
+    pub work_height: u32,
     /// How many classical candidates (best score first) the net looks at.
     pub max_candidates: usize,
     /// Crop side = this × the candidate box's longer side.
@@ -75,8 +77,8 @@ impl Default for VerifierConfig {
     fn default() -> Self {
         VerifierConfig {
             enabled: true,
-            max_work_width: 160,
-            max_work_height: 120,
+            work_width: 160,
+            work_height: 120,
             max_candidates: 6,
             box_margin: 1.5,
             refine: 2,
