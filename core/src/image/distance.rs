@@ -79,28 +79,28 @@ fn column_distances(mask: &Plane<u8>, g: &mut Vec<u32>) {
     let (w, h) = (mask.width, mask.height);
     g.clear();
     g.resize(w * h, 0);
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            g[i] = if mask.data[i] == 0 {
-                0
-            } else if y == 0 {
-                1
-            } else {
-                g[i - w] + 1
-            };
+    if w == 0 || h == 0 || mask.data.len() < w * h {
+        return;
+    }
+    // Row by row over zipped slices: no index arithmetic, and the loops vectorise.
+    for (d, &m) in g[..w].iter_mut().zip(&mask.data[..w]) {
+        *d = u32::from(m != 0);
+    }
+    for y in 1..h {
+        let (done, rest) = g.split_at_mut(y * w);
+        let above = &done[(y - 1) * w..];
+        let row = &mask.data[y * w..(y + 1) * w];
+        for ((d, &up), &m) in rest[..w].iter_mut().zip(above).zip(row) {
+            *d = if m == 0 { 0 } else { up + 1 };
         }
     }
     for v in g[(h - 1) * w..].iter_mut() {
         *v = (*v).min(1);
     }
     for y in (0..h.saturating_sub(1)).rev() {
-        for x in 0..w {
-            let i = y * w + x;
-            let below = g[i + w] + 1;
-            if below < g[i] {
-                g[i] = below;
-            }
+        let (head, below) = g.split_at_mut((y + 1) * w);
+        for (d, &down) in head[y * w..].iter_mut().zip(&below[..w]) {
+            *d = (*d).min(down + 1);
         }
     }
 }

@@ -15,7 +15,6 @@ const RAD2DEG: f32 = 180.0 / core::f32::consts::PI;
 #[derive(Debug, Clone, Default)]
 pub(crate) struct HandScratch {
     filled: Plane<u8>,
-    stack: Vec<u32>,
     dt: DistanceScratch,
     contour: Vec<(i32, i32)>,
     hull_scratch: Vec<(i32, i32)>,
@@ -80,45 +79,21 @@ pub(crate) fn analyse(
     }
 
     // Holes: background not reachable from the ring. Fill them (a highlight on the palm must
-    // not move the palm centre) and count them (faces have eyes).
-    s.stack.clear();
-    s.stack.push(0);
-    if let Some(v) = s.filled.data.get_mut(0) {
-        *v = 2;
+    // not move the palm centre) and count them (faces have eyes). The background is
+    // labelled 4-connected (the dual of the region's 8-connectivity); the ring is one
+    // background component, the first run's, and every other one is a hole.
+    s.protrusion.reset(pw, ph, 0);
+    for (b, &v) in s.protrusion.data.iter_mut().zip(&s.filled.data) {
+        *b = u8::from(v == 0);
     }
-    while let Some(i) = s.stack.pop() {
-        let (x, y) = ((i as usize) % pw, (i as usize) / pw);
-        let mut visit = |nx: usize, ny: usize, st: &mut Vec<u32>| {
-            let j = ny * pw + nx;
-            if let Some(v) = s.filled.data.get_mut(j) {
-                if *v == 0 {
-                    *v = 2;
-                    st.push(j as u32);
-                }
-            }
-        };
-        if x > 0 {
-            visit(x - 1, y, &mut s.stack);
-        }
-        if x + 1 < pw {
-            visit(x + 1, y, &mut s.stack);
-        }
-        if y > 0 {
-            visit(x, y - 1, &mut s.stack);
-        }
-        if y + 1 < ph {
-            visit(x, y + 1, &mut s.stack);
-        }
-    }
+    s.pcomp.label(&s.protrusion, Connectivity::Four);
+    let outside = s.pcomp.runs.first().map_or(0, |r| r.component);
     let mut holes = 0u32;
-    for v in s.filled.data.iter_mut() {
-        match *v {
-            0 => {
-                *v = 1;
-                holes += 1;
-            }
-            2 => *v = 0,
-            _ => {}
+    for r in s.pcomp.runs.iter().filter(|r| r.component != outside) {
+        let (y, x0, x1) = (r.y as usize, r.x0 as usize, r.x1 as usize);
+        if let Some(row) = s.filled.data.get_mut(y * pw + x0..y * pw + x1) {
+            row.fill(1);
+            holes += r.x1 - r.x0;
         }
     }
     let area = stats.area as f32;

@@ -238,9 +238,9 @@ impl Recognizer {
         };
         let hist = &mut [hr, hg, hb];
         match frame.format() {
-            PixelFormat::Rgb8 => reduce::<3>(frame, geometry, &mut self.ycc, hist, [0, 1, 2]),
-            PixelFormat::Rgba8 => reduce::<4>(frame, geometry, &mut self.ycc, hist, [0, 1, 2]),
-            PixelFormat::Bgra8 => reduce::<4>(frame, geometry, &mut self.ycc, hist, [2, 1, 0]),
+            PixelFormat::Rgb8 => reduce::<3, 0, 2>(frame, geometry, &mut self.ycc, hist),
+            PixelFormat::Rgba8 => reduce::<4, 0, 2>(frame, geometry, &mut self.ycc, hist),
+            PixelFormat::Bgra8 => reduce::<4, 2, 0>(frame, geometry, &mut self.ycc, hist),
             _ => {}
         }
         // YUYV (and any later format) goes through the checked per-pixel path.
@@ -691,15 +691,15 @@ struct Reduce {
 }
 
 /// Averages the `taps × taps` block at offset `off` of every `s × s` cell into `out`,
-/// counting channel histograms. Frame pixels are `BPP` bytes with R, G, B at `order`.
-/// One tap reads the same pixel four times, so both cases share one branch-free loop.
+/// counting channel histograms. Frame pixels are `BPP` bytes with R at byte `R`, G at 1
+/// and B at `B` (constants, so the channel reads need no bounds checks). One tap reads the
+/// same pixel four times, so both cases share one loop.
 #[inline(always)]
-fn reduce<const BPP: usize>(
+fn reduce<const BPP: usize, const R: usize, const B: usize>(
     frame: &ImageView<'_>,
     g: Reduce,
     out: &mut Plane<[u8; 3]>,
     hist: &mut [[u32; 256]; 3],
-    order: [usize; 3],
 ) {
     let two = g.taps >= 2;
     let last = g.w.saturating_sub(1) as usize;
@@ -714,23 +714,44 @@ fn reduce<const BPP: usize>(
         let dst = &mut out.data[y * g.ww..(y + 1) * g.ww];
         for (x, d) in dst.iter_mut().enumerate() {
             let fx = (x as u32 * g.s + g.off) as usize;
-            let (a, b) = (fx * BPP, if two { (fx + 1).min(last) } else { fx } * BPP);
-            let rgb = match (
-                r0.get(a..a + 3),
-                r0.get(b..b + 3),
-                r1.get(a..a + 3),
-                r1.get(b..b + 3),
-            ) {
-                (Some(p), Some(q), Some(u), Some(v)) => {
-                    // Written out: `[_; 3]::map` does not inline here and costs 3×.
-                    let avg = |o: usize| {
-                        let sum =
-                            u32::from(p[o]) + u32::from(q[o]) + u32::from(u[o]) + u32::from(v[o]);
-                        (sum >> 2) as u8
-                    };
-                    [avg(order[0]), avg(order[1]), avg(order[2])]
+            let a = fx * BPP;
+            // The usual case first: two neighbouring pixels in each row, one slice per row
+            // with constant offsets (no per-channel bounds checks).
+            let pairs = if two && fx < last {
+                r0.get(a..a + BPP + 3).zip(r1.get(a..a + BPP + 3))
+            } else {
+                None
+            };
+            let rgb = if let Some((p, q)) = pairs {
+                let avg = |o: usize| {
+                    let sum = u32::from(p[o])
+                        + u32::from(p[BPP + o])
+                        + u32::from(q[o])
+                        + u32::from(q[BPP + o]);
+                    (sum >> 2) as u8
+                };
+                [avg(R), avg(1), avg(B)]
+            } else {
+                // One tap, or the last column: the same pixel stands in for its neighbour.
+                let b = if two { fx.min(last) * BPP } else { a };
+                match (
+                    r0.get(a..a + 3),
+                    r0.get(b..b + 3),
+                    r1.get(a..a + 3),
+                    r1.get(b..b + 3),
+                ) {
+                    (Some(p), Some(q), Some(u), Some(v)) => {
+                        let avg = |o: usize| {
+                            let sum = u32::from(p[o])
+                                + u32::from(q[o])
+                                + u32::from(u[o])
+                                + u32::from(v[o]);
+                            (sum >> 2) as u8
+                        };
+                        [avg(R), avg(1), avg(B)]
+                    }
+                    _ => [0; 3],
                 }
-                _ => [0; 3],
             };
             hist[0][usize::from(rgb[0])] += 1;
             hist[1][usize::from(rgb[1])] += 1;
