@@ -114,13 +114,7 @@ impl Roi {
     /// that frames the hand the way the net reads best.
     #[must_use]
     pub fn around_points(points: &[[f32; 3]; LANDMARKS], scale: f32) -> Roi {
-        let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
-        for p in points {
-            for k in 0..2 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
+        let (lo, hi) = bounds(points);
         Roi {
             centre: [(lo[0] + hi[0]) * 0.5, (lo[1] + hi[1]) * 0.5],
             size: (hi[0] - lo[0]).max(hi[1] - lo[1]) * scale,
@@ -296,6 +290,19 @@ pub fn theta_max_deg(points: &[[f32; 3]; LANDMARKS], fingers: FingerSet) -> f32 
 #[must_use]
 pub fn pose_with_fingers(fingers: FingerSet) -> Option<Pose> {
     POSES.iter().find(|p| p.fingers == fingers).map(|p| p.pose)
+}
+
+/// The smallest box around the landmarks' image positions: `(min [x, y], max [x, y])`.
+#[must_use]
+pub fn bounds(points: &[[f32; 3]; LANDMARKS]) -> ([f32; 2], [f32; 2]) {
+    let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+    for p in points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
 }
 
 #[cfg(test)]

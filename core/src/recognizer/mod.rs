@@ -459,8 +459,7 @@ impl Recognizer {
                     self.ranked.push((c.score, i));
                 }
             }
-            self.ranked
-                .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            rank_best_first(&mut self.ranked);
             for &(_, i) in self.ranked.iter().take(cfg.max_candidates) {
                 let Some(c) = self.obs.candidates.get_mut(i) else {
                     continue;
@@ -483,8 +482,7 @@ impl Recognizer {
             for (k, r) in self.runs.iter().enumerate() {
                 self.ranked.push((r.presence, k));
             }
-            self.ranked
-                .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            rank_best_first(&mut self.ranked);
             for j in 0..cfg.refine.min(first) {
                 let Some(&(_, k)) = self.ranked.get(j) else {
                     break;
@@ -497,8 +495,8 @@ impl Recognizer {
                     self.runs.push(run);
                 }
             }
-            let found = self.runs.iter().any(|r| r.presence >= cfg.min_presence);
-            if !found && cfg.whole_frame_fallback {
+            let found = |runs: &[NetRun]| runs.iter().any(|r| r.presence >= cfg.min_presence);
+            if !found(&self.runs) && cfg.whole_frame_fallback {
                 let (w, h) = (frame.width() as f32, frame.height() as f32);
                 let roi = Roi {
                     centre: [w * 0.5, h * 0.5],
@@ -509,8 +507,7 @@ impl Recognizer {
                     self.runs.push(run);
                 }
             }
-            let found = self.runs.iter().any(|r| r.presence >= cfg.min_presence);
-            if !found && cfg.fallback_grid > 0 {
+            if !found(&self.runs) && cfg.fallback_grid > 0 {
                 // The proposals missed (a hand merged with a skin-coloured background
                 // makes one huge region): look through a coarse grid of windows, then once
                 // more at the most hand-like window, framed on its landmarks.
@@ -538,13 +535,7 @@ impl Recognizer {
                         }
                     }
                 }
-                let mut top: Option<NetRun> = None;
-                for r in self.runs.iter().skip(first) {
-                    if top.is_none_or(|t| r.presence > t.presence) {
-                        top = Some(*r);
-                    }
-                }
-                if let Some(t) = top {
+                if let Some(t) = most_present(self.runs.get(first..).unwrap_or(&[])) {
                     if let Some(run) = net.run(frame, refined_roi(&t.points, &cfg), None) {
                         self.runs.push(run);
                     }
@@ -552,12 +543,7 @@ impl Recognizer {
             }
         }
         // The most present crop wins; the first of equals, so the order above decides ties.
-        let mut best: Option<NetRun> = None;
-        for r in &self.runs {
-            if best.is_none_or(|b| r.presence > b.presence) {
-                best = Some(*r);
-            }
-        }
+        let mut best = most_present(&self.runs);
         if let (false, Some(mut b)) = (tracked, best) {
             for _ in 0..cfg.polish {
                 if b.presence < cfg.min_presence {
@@ -812,6 +798,22 @@ fn majority_filter(
 #[cfg(test)]
 mod tests;
 
+/// Sorts `(score, index)` pairs best score first, ties by index, so every target agrees.
+fn rank_best_first(ranked: &mut [(f32, usize)]) {
+    ranked.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+}
+
+/// The run with the highest presence; the first of equals.
+fn most_present(runs: &[NetRun]) -> Option<NetRun> {
+    let mut best: Option<NetRun> = None;
+    for r in runs {
+        if best.is_none_or(|b| r.presence > b.presence) {
+            best = Some(*r);
+        }
+    }
+    best
+}
+
 /// The crop to look at again for a hand with these landmarks.
 fn refined_roi(points: &[[f32; 3]; landmarks::LANDMARKS], cfg: &VerifierConfig) -> Roi {
     if cfg.refine_upright {
@@ -830,13 +832,7 @@ fn fill_from_landmarks(
     (w, h): (u32, u32),
     config: &RecognizerConfig,
 ) {
-    let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
-    for p in points {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let (lo, hi) = landmarks::bounds(points);
     let clamp = |v: f32, max: u32| -> u32 { v.max(0.0).min(max.saturating_sub(1) as f32) as u32 };
     hand.bbox = [
         clamp(lo[0], w),
