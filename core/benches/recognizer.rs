@@ -3,7 +3,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hrc_core::image::components::{Components, Connectivity};
-use hrc_core::image::distance::{distance_transform_into, DistanceScratch};
+use hrc_core::image::distance::{deepest_point, distance_transform_into, DistanceScratch};
 use hrc_core::image::skin::{ChromaGaussian, SkinTable};
 use hrc_core::image::{ImageView, PixelFormat, Plane};
 use hrc_core::pose::Pose;
@@ -90,6 +90,10 @@ fn stages(c: &mut Criterion) {
     let mut s = DistanceScratch::default();
     c.bench_function("stage/distance transform 320x240", |b| {
         b.iter(|| distance_transform_into(black_box(&mask), &mut dist, &mut s))
+    });
+    // What the palm search uses: the deepest pixel alone, by the pruned exact search.
+    c.bench_function("stage/deepest point 320x240", |b| {
+        b.iter(|| deepest_point(black_box(&mask), &mut s))
     });
 }
 

@@ -16,6 +16,8 @@ pub struct DistanceScratch {
     z: Vec<f32>,
     /// Per row: (upper bound of its squared distances, row index), for [`deepest_point`].
     rows: Vec<(u32, u32)>,
+    /// Per pixel: an upper bound of its distance, for [`deepest_point`].
+    bound: Vec<u32>,
 }
 
 /// Lower envelope of the parabolas `(q − p)² + g[p]²` over `g` (Felzenszwalb–Huttenlocher),
@@ -120,31 +122,36 @@ pub fn deepest_point(mask: &Plane<u8>, s: &mut DistanceScratch) -> (usize, f32) 
         return (0, 0.0);
     }
     column_distances(mask, &mut s.g);
+    // Per pixel the bound min(column distance, row distance); per row its maximum.
+    s.bound.clear();
+    s.bound.resize(w * h, 0);
     s.rows.clear();
     for y in 0..h {
-        let (row, g) = (&mask.data[y * w..(y + 1) * w], &s.g[y * w..(y + 1) * w]);
-        // Distance to the row's nearest background: run lengths from the left and the right.
-        let mut bound = 0u32;
-        let mut run_start = 0usize;
+        let row = &mask.data[y * w..(y + 1) * w];
+        let g = &s.g[y * w..(y + 1) * w];
+        let ub = &mut s.bound[y * w..(y + 1) * w];
+        let mut row_bound = 0u32;
         let mut x = 0usize;
         while x < w {
             if row[x] == 0 {
                 x += 1;
-                run_start = x;
                 continue;
             }
+            let start = x;
             let mut end = x;
             while end < w && row[end] != 0 {
                 end += 1;
             }
-            for (k, &col) in g.iter().enumerate().take(end).skip(run_start) {
-                let across = (k - run_start + 1).min(end - k) as u32;
-                bound = bound.max(col.min(across));
+            for k in start..end {
+                let across = (k - start + 1).min(end - k) as u32;
+                let b = g[k].min(across);
+                ub[k] = b;
+                row_bound = row_bound.max(b);
             }
             x = end;
         }
-        if bound > 0 {
-            s.rows.push((bound * bound, y as u32));
+        if row_bound > 0 {
+            s.rows.push((row_bound * row_bound, y as u32));
         }
     }
     // Highest bound first; ties in row order, so the visiting order is the same everywhere.
@@ -154,30 +161,61 @@ pub fn deepest_point(mask: &Plane<u8>, s: &mut DistanceScratch) -> (usize, f32) 
     s.row.resize(w + 2, 0);
     s.out.clear();
     s.out.resize(w + 2, 0.0);
-    let mut best = (0usize, 0.0f32);
+    // Squared distances are integers below 2^24 here, so exact in f32 and u32 alike.
+    let mut best = (0usize, 0u32);
     for k in 0..s.rows.len() {
-        let (bound, y) = s.rows[k];
-        // Squared distances are integers below 2^24 here, exact in f32.
-        if (bound as f32) < best.1 {
+        let (row_bound, y) = s.rows[k];
+        if row_bound < best.1 {
             break;
         }
         let y = y as usize;
-        s.row[0] = 0;
-        s.row[1..=w].copy_from_slice(&s.g[y * w..(y + 1) * w]);
-        s.row[w + 1] = 0;
-        envelope(&s.row, &mut s.out, &mut s.v, &mut s.z);
-        for x in 0..w {
+        let g = &s.g[y * w..(y + 1) * w];
+        let ub = &s.bound[y * w..(y + 1) * w];
+        // Only pixels whose bound reaches the best can win. Each costs about 2·bound column
+        // reads searched directly; when that beats the O(w) envelope, search directly.
+        let direct_cost: usize = ub
+            .iter()
+            .filter(|&&b| b * b >= best.1 && b > 0)
+            .map(|&b| 2 * b as usize)
+            .sum();
+        let consider = |x: usize, d: u32, best: &mut (usize, u32)| {
             let i = y * w + x;
-            if mask.data[i] == 0 {
-                continue;
+            if d > best.1 || (d == best.1 && d > 0 && i < best.0) {
+                *best = (i, d);
             }
-            let d = s.out[x + 1];
-            if d > best.1 || (d == best.1 && d > 0.0 && i < best.0) {
-                best = (i, d);
+        };
+        if direct_cost <= 4 * w {
+            for (x, &b) in ub.iter().enumerate() {
+                if b == 0 || b * b < best.1 {
+                    continue;
+                }
+                // The nearest background is within `b`: search the columns outwards.
+                let mut d = b * b;
+                let mut dx = 1usize;
+                while (dx * dx) < d as usize {
+                    let step = (dx * dx) as u32;
+                    for p in [x.wrapping_sub(dx), x + dx] {
+                        if let Some(&gp) = g.get(p) {
+                            d = d.min(step + gp * gp);
+                        }
+                    }
+                    dx += 1;
+                }
+                consider(x, d, &mut best);
+            }
+        } else {
+            s.row[0] = 0;
+            s.row[1..=w].copy_from_slice(g);
+            s.row[w + 1] = 0;
+            envelope(&s.row, &mut s.out, &mut s.v, &mut s.z);
+            for x in 0..w {
+                if mask.data[y * w + x] != 0 {
+                    consider(x, s.out[x + 1] as u32, &mut best);
+                }
             }
         }
     }
-    best
+    (best.0, best.1 as f32)
 }
 
 /// Writes into `dst` the *squared* distance from each non-zero pixel of `mask` to the
@@ -223,19 +261,39 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// The reference: the first maximum of the whole field.
+    fn first_maximum(m: &Plane<u8>) -> (usize, f32) {
+        let mut d = Plane::default();
+        distance_transform_into(m, &mut d, &mut DistanceScratch::default());
+        let mut want = (0usize, 0.0f32);
+        for (i, &v) in d.data.iter().enumerate() {
+            if v > want.1 {
+                want = (i, v);
+            }
+        }
+        want
+    }
+
     proptest! {
         #[test]
         fn deepest_point_is_the_first_maximum_of_the_field(w in 1usize..24, h in 1usize..24, bits in proptest::collection::vec(0u8..4, 576)) {
             // Three of four pixels set: blobs with holes, thin parts and ties.
             let m = Plane { width: w, height: h, data: bits[..w * h].iter().map(|&b| u8::from(b != 0)).collect() };
-            let mut d = Plane::default();
-            let mut s = DistanceScratch::default();
-            distance_transform_into(&m, &mut d, &mut s);
-            let mut want = (0usize, 0.0f32);
-            for (i, &v) in d.data.iter().enumerate() {
-                if v > want.1 { want = (i, v); }
+            prop_assert_eq!(deepest_point(&m, &mut DistanceScratch::default()), first_maximum(&m));
+        }
+
+        #[test]
+        fn deepest_point_of_blobs_is_the_first_maximum(w in 8usize..80, h in 8usize..80, discs in proptest::collection::vec((0usize..80, 0usize..80, 1usize..30), 1..5)) {
+            // Unions of discs: deep regions, so both the direct search and the envelope run.
+            let mut m = Plane::default();
+            m.reset(w, h, 0u8);
+            for &(cx, cy, r) in &discs {
+                for y in 0..h { for x in 0..w {
+                    let (dx, dy) = (x as i64 - cx as i64, y as i64 - cy as i64);
+                    if dx * dx + dy * dy <= (r * r) as i64 { m.data[y * w + x] = 1; }
+                }}
             }
-            prop_assert_eq!(deepest_point(&m, &mut s), want);
+            prop_assert_eq!(deepest_point(&m, &mut DistanceScratch::default()), first_maximum(&m));
         }
 
         #[test]

@@ -32,7 +32,7 @@ pub use observation::{
 pub use verifier::{LandmarkNet, LandmarkNetError, VerifierConfig};
 
 use crate::image::components::{Components, Connectivity};
-use crate::image::skin::{white_balance_gains, ycbcr, ChromaGaussian, ChromaMoments, SkinTable};
+use crate::image::skin::{white_balance_gains, ChromaGaussian, ChromaMoments, SkinTable};
 use crate::image::{ImageView, PixelFormat, Plane};
 use hand::HandScratch;
 use landmarks::{extended_fingers, extended_tips, palm_centre, palm_length, theta_max_deg, Roi};
@@ -276,20 +276,9 @@ impl Recognizer {
         } else {
             [1.0; 3]
         };
-        // Gains as 8.8 fixed point, applied through one lookup table per channel.
-        let g = gains.map(|v| (v * 256.0) as u32);
-        let mut lut = [[0u8; 256]; 3];
-        for (c, table) in lut.iter_mut().enumerate() {
-            for (v, out) in table.iter_mut().enumerate() {
-                *out = ((v as u32 * g[c]) >> 8).min(255) as u8;
-            }
-        }
+        let convert = GainedYcc::new(gains);
         for p in self.ycc.data.iter_mut() {
-            *p = ycbcr([
-                lut[0][usize::from(p[0])],
-                lut[1][usize::from(p[1])],
-                lut[2][usize::from(p[2])],
-            ]);
+            *p = convert.apply(*p);
         }
         gains
     }
@@ -674,6 +663,47 @@ struct Reduce {
     h: u32,
     ww: usize,
     wh: usize,
+}
+
+/// White-balance gains and RGB → YCbCr in one step: each channel's table holds its gained
+/// value (8.8 fixed point) already multiplied into Y, Cb and Cr by the coefficients of
+/// [`crate::image::skin::ycbcr`], so a pixel costs three lookups and adds, with the same
+/// integers as `ycbcr` of the gained pixel.
+struct GainedYcc {
+    lut: [[[i32; 3]; 256]; 3],
+}
+
+impl GainedYcc {
+    fn new(gains: [f32; 3]) -> GainedYcc {
+        let g = gains.map(|v| (v * 256.0) as u32);
+        let coef: [[i32; 3]; 3] = [[77, -43, 128], [150, -85, -107], [29, 128, -21]];
+        let mut lut = [[[0i32; 3]; 256]; 3];
+        for (c, table) in lut.iter_mut().enumerate() {
+            for (v, out) in table.iter_mut().enumerate() {
+                let gained = ((v as u32 * g[c]) >> 8).min(255) as i32;
+                *out = coef[c].map(|k| k * gained);
+            }
+        }
+        GainedYcc { lut }
+    }
+
+    #[inline(always)]
+    fn apply(&self, p: [u8; 3]) -> [u8; 3] {
+        let [lr, lg, lb] = &self.lut;
+        let (r, g, b) = (
+            lr[usize::from(p[0])],
+            lg[usize::from(p[1])],
+            lb[usize::from(p[2])],
+        );
+        let y = (r[0] + g[0] + b[0] + 128) >> 8;
+        let cb = 128 + ((r[1] + g[1] + b[1] + 128) >> 8);
+        let cr = 128 + ((r[2] + g[2] + b[2] + 128) >> 8);
+        [
+            y.clamp(0, 255) as u8,
+            cb.clamp(0, 255) as u8,
+            cr.clamp(0, 255) as u8,
+        ]
+    }
 }
 
 /// Averages the `taps × taps` block at offset `off` of every `s × s` cell into `out`,

@@ -151,3 +151,21 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn gained_ycc_tables_equal_ycbcr_of_the_gained_pixel() {
+    use crate::image::skin::ycbcr;
+    for gains in [[1.0, 1.0, 1.0], [1.37, 0.92, 2.5], [0.5, 3.0, 1.01]] {
+        let convert = super::GainedYcc::new(gains);
+        let g = gains.map(|v| (v * 256.0) as u32);
+        let gain = |v: u8, c: usize| ((u32::from(v) * g[c]) >> 8).min(255) as u8;
+        for r in (0..=255u8).step_by(5) {
+            for gr in (0..=255u8).step_by(7) {
+                for b in (0..=255u8).step_by(3) {
+                    let want = ycbcr([gain(r, 0), gain(gr, 1), gain(b, 2)]);
+                    assert_eq!(convert.apply([r, gr, b]), want, "{gains:?} {r} {gr} {b}");
+                }
+            }
+        }
+    }
+}
