@@ -809,18 +809,24 @@ fn majority_filter(
             }
         }
         let row = &mut dst.data[y * w..(y + 1) * w];
-        for x in 0..w {
-            if cur[x] == 0 {
-                continue;
-            }
-            let s = vsum[x]
-                + if x > 0 { vsum[x - 1] } else { 0 }
-                + if x + 1 < w { vsum[x + 1] } else { 0 };
-            if s >= need {
-                row[x] = 1;
-                n += 1;
+        // Branch-free over zipped windows (it vectorises); the two edge pixels apart.
+        let keep = |c: u8, s: u8| u8::from(c != 0) & u8::from(s >= need);
+        if w >= 3 {
+            for ((o, &c), win) in row[1..w - 1]
+                .iter_mut()
+                .zip(&cur[1..w - 1])
+                .zip(vsum.windows(3))
+            {
+                *o = keep(c, win[0] + win[1] + win[2]);
             }
         }
+        if w >= 2 {
+            row[0] = keep(cur[0], vsum[0] + vsum[1]);
+            row[w - 1] = keep(cur[w - 1], vsum[w - 2] + vsum[w - 1]);
+        } else if w == 1 {
+            row[0] = keep(cur[0], vsum[0]);
+        }
+        n += row.iter().map(|&v| u32::from(v)).sum::<u32>();
     }
     n
 }

@@ -169,3 +169,25 @@ fn gained_ycc_tables_equal_ycbcr_of_the_gained_pixel() {
         }
     }
 }
+
+proptest! {
+    #[test]
+    fn majority_filter_counts_the_three_by_three_neighbourhood(w in 1usize..20, h in 1usize..12, bits in proptest::collection::vec(0u8..2, 240), need in 0u8..10) {
+        let src = Plane { width: w, height: h, data: bits[..w * h].to_vec() };
+        let (mut dst, mut vsum) = (Plane::default(), Vec::new());
+        let n = super::majority_filter(&src, &mut dst, &mut vsum, need);
+        let at = |x: i64, y: i64| -> u8 {
+            if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 { 0 } else { src.data[y as usize * w + x as usize] }
+        };
+        let mut count = 0;
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                let around: u8 = (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (dx, dy))).map(|(dx, dy)| at(x + dx, y + dy)).sum();
+                let want = if need <= 1 { at(x, y) } else { u8::from(at(x, y) != 0 && around >= need) };
+                prop_assert_eq!(dst.data[y as usize * w + x as usize], want, "at ({}, {})", x, y);
+                count += u32::from(want);
+            }
+        }
+        prop_assert_eq!(n, count);
+    }
+}
