@@ -114,6 +114,9 @@ pub struct RecognizerConfig {
     pub shape_weight: f32,
     /// Weight of the region's size relative to the largest region.
     pub size_weight: f32,
+    /// A region at least this solid (area / hull area) has no valleys between fingers:
+    /// its protrusions count as fingers only as much as a fist's would.
+    pub convex_solidity: f32,
     /// A chosen region needs at least this score to count as a hand.
     pub min_hand_score: f32,
     /// Radius of the circle that separates fingers from the palm, × the palm radius.
@@ -123,7 +126,8 @@ pub struct RecognizerConfig {
     /// A finger's tip lies above this line, × the palm radius along the axis below the palm
     /// centre (a spread thumb may point a little downward; the wrist is at about −1).
     pub finger_min_tip_ratio: f32,
-    /// Width of one finger, × the palm radius (merged fingers are split by it).
+    /// Width of one finger, × the palm radius: fingers crossing a counting circle are
+    /// runs at least 0.3 of it wide, and a run 2.6 of it wide is touching fingers, split by it.
     pub finger_width_ratio: f32,
     /// A protrusion at least this wide (× palm radius) and not a finger group is a forearm.
     pub forearm_min_width_ratio: f32,
@@ -168,6 +172,7 @@ impl Default for RecognizerConfig {
             shape: ShapeRanges::default(),
             shape_weight: 0.5,
             size_weight: 0.4,
+            convex_solidity: 0.9,
             min_hand_score: 0.5,
             palm_circle_ratio: 1.35,
             finger_min_length_ratio: 0.45,

@@ -24,6 +24,11 @@ pub(crate) struct HandScratch {
     protrusion: Plane<u8>,
     pcomp: Components,
     prot: Vec<Protrusion>,
+    /// Protrusion index + 1 per pixel (0 = none; 255 = index 254 or more).
+    plabel: Plane<u8>,
+    /// Angles (from the protrusion's direction, degrees) where one finger ends and the
+    /// next begins, on the circle that crosses the most fingers.
+    cuts: Vec<f32>,
 }
 
 /// Summary of one part of the region outside the palm circle.
@@ -171,6 +176,18 @@ pub(crate) fn analyse(
         }
     }
     s.pcomp.label(&s.protrusion, Connectivity::Eight);
+    s.plabel.reset(pw, ph, 0);
+    for run in &s.pcomp.runs {
+        let v = (run.component + 1).min(255) as u8;
+        let y = run.y as usize;
+        if let Some(row) = s
+            .plabel
+            .data
+            .get_mut(y * pw + run.x0 as usize..y * pw + run.x1 as usize)
+        {
+            row.fill(v);
+        }
+    }
     s.prot.clear();
     s.prot.resize(s.pcomp.stats.len(), Protrusion::default());
     let band2 = (rho + 1.5) * (rho + 1.5);
@@ -248,9 +265,20 @@ pub(crate) fn analyse(
             continue;
         }
         let width = p.area as f32 / len.max(1.0);
-        let group = libm::roundf(width / (cfg.finger_width_ratio * r)).clamp(1.0, 4.0) as u8;
         let b = p.base();
-        if group <= 1 {
+        let tip_d = libm::sqrtf(p.tip_d2);
+        let dir = (tx / tip_d.max(1e-3), ty / tip_d.max(1e-3));
+        let label = (i + 1).min(255) as u8;
+        let (count, at) = finger_crossings(
+            &s.plabel,
+            label,
+            (cx, cy),
+            dir,
+            (rho, tip_d),
+            cfg.finger_width_ratio * r,
+            &mut s.cuts,
+        );
+        if count <= 1 {
             hand.segments.push(Segment {
                 tip: [p.tip.0, p.tip.1],
                 base: [b.0, b.1],
@@ -262,33 +290,21 @@ pub(crate) fn analyse(
             });
             continue;
         }
-        // Touching fingers: split the outer part of the protrusion into `group` equal
-        // angular sectors, each sector's farthest pixel is a fingertip.
-        let inner = rho + 0.4 * len;
-        let inner2 = inner * inner;
-        let (mut amin, mut amax) = (f32::MAX, f32::MIN);
-        for run in s.pcomp.runs.iter().filter(|q| q.component as usize == i) {
-            for x in run.x0..run.x1 {
-                let (dx, dy) = (x as f32 - cx, run.y as f32 - cy);
-                if dx * dx + dy * dy >= inner2 {
-                    let a = angle_from(axis, (dx, dy));
-                    amin = amin.min(a);
-                    amax = amax.max(a);
-                }
-            }
-        }
-        let span = (amax - amin).max(1e-3);
+        // Several fingers in one protrusion (joined below the circle, or touching): the
+        // cuts split it into angular sectors; each sector's farthest pixel beyond the
+        // counting circle is a fingertip.
+        let group = count;
+        let inner2 = at * at;
         let first = hand.segments.len();
-        for k in 0..group {
+        for _ in 0..group {
             hand.segments.push(Segment {
                 base: [b.0, b.1],
                 width: width / f32::from(group),
                 group,
                 ..Segment::default()
             });
-            let _ = k;
         }
-        let mut far = [0.0f32; 4];
+        let mut far = [0.0f32; 5];
         for run in s.pcomp.runs.iter().filter(|q| q.component as usize == i) {
             for x in run.x0..run.x1 {
                 let (dx, dy) = (x as f32 - cx, run.y as f32 - cy);
@@ -296,14 +312,13 @@ pub(crate) fn analyse(
                 if d2 < inner2 {
                     continue;
                 }
-                let a = angle_from(axis, (dx, dy));
-                let k =
-                    (((a - amin) / span * f32::from(group)) as usize).min(usize::from(group) - 1);
-                if d2 > far[k] {
-                    far[k] = d2;
-                    if let Some(seg) = hand.segments.get_mut(first + k) {
+                let a = angle_from(dir, (dx, dy));
+                let k = s.cuts.iter().filter(|&&c| a > c).count();
+                if let (Some(f), Some(seg)) = (far.get_mut(k), hand.segments.get_mut(first + k)) {
+                    if d2 > *f {
+                        *f = d2;
                         seg.tip = [x as f32, run.y as f32];
-                        seg.angle_deg = a;
+                        seg.angle_deg = angle_from(axis, (dx, dy));
                         seg.length = libm::sqrtf(d2) - rho;
                     }
                 }
@@ -420,9 +435,13 @@ pub(crate) fn analyse(
     // Evidence of being the operator's hand.
     cand.fingers = n as u8;
     cand.forearm = forearm.is_some();
+    let fist_evidence = 0.35;
     let finger_evidence = match n {
+        // Extended fingers leave deep valleys between them and the palm: on a nearly convex
+        // region (a box, a wall patch, a face) the "fingers" are corners.
+        1..=5 if cand.solidity >= cfg.convex_solidity => fist_evidence,
         1..=5 => 1.0,
-        0 => 0.35,
+        0 => fist_evidence,
         _ => 0.0,
     };
     let hole_penalty = 3.0 * (cand.hole_fraction - 0.01).max(0.0);
@@ -434,5 +453,192 @@ pub(crate) fn analyse(
         cand.score -= 1.0;
     } else {
         cand.verdict = Verdict::Dropped;
+    }
+}
+
+/// Counts the fingers of one protrusion (pixels of `plabel` equal to `label`) on circles
+/// around the palm centre `c` between the palm circle and the protrusion's tip (`radii` =
+/// (palm circle radius, tip distance)): fingers joined below the palm circle separate
+/// farther out, so the circle that crosses the most runs counts them; a run wider than
+/// 1.7 finger widths (`finger_w`) is fingers touching side by side and counts
+/// round(width / `finger_w`). Returns the count (1..=5) and that circle's radius, and
+/// leaves in `cuts` the angles (degrees from `dir`, ascending) that separate the fingers.
+fn finger_crossings(
+    plabel: &Plane<u8>,
+    label: u8,
+    c: (f32, f32),
+    dir: (f32, f32),
+    (rho, tip_d): (f32, f32),
+    finger_w: f32,
+    cuts: &mut Vec<f32>,
+) -> (u8, f32) {
+    cuts.clear();
+    let len = tip_d - rho;
+    if len < 2.0 || finger_w <= 0.0 {
+        return (1, rho);
+    }
+    // Runs shorter than this are contour noise, not fingers.
+    let min_run = (0.3 * finger_w).max(1.5);
+    let steps = 10usize;
+    let mut best = (0u32, rho, 0usize);
+    // (start angle, end angle) of each run on the best circle, degrees from `dir`.
+    let mut runs_best = [(0.0f32, 0.0f32, 1u8); 8];
+    let mut prev_count = 0u32;
+    for k in 1..steps {
+        let radius = rho + len * (0.1 + 0.75 * k as f32 / steps as f32);
+        let n = (2.0 * core::f32::consts::PI * radius).ceil().max(8.0) as usize;
+        let step = 2.0 * core::f32::consts::PI / n as f32;
+        let (cs, sn) = (libm::cosf(step), libm::sinf(step));
+        // Start opposite the protrusion so no finger straddles the start.
+        let (mut ux, mut uy) = (-dir.0, -dir.1);
+        let mut runs = [(0.0f32, 0.0f32, 1u8); 8];
+        let (mut nruns, mut count) = (0usize, 0u32);
+        let mut open: Option<usize> = None;
+        for j in 0..=n {
+            let x = libm::roundf(c.0 + radius * ux);
+            let y = libm::roundf(c.1 + radius * uy);
+            let on =
+                x >= 0.0 && y >= 0.0 && plabel.get(x as isize, y as isize) == Some(label) && j < n;
+            // Degrees from `dir`: the walk starts at −180.
+            let a = -180.0 + j as f32 * step * RAD2DEG;
+            match (on, open) {
+                (true, None) => open = Some(j),
+                (false, Some(j0)) => {
+                    open = None;
+                    let arc = (j - j0) as f32 * step * radius;
+                    if arc >= min_run {
+                        let fingers = if arc >= 2.6 * finger_w {
+                            libm::roundf(arc / finger_w).clamp(2.0, 4.0) as u8
+                        } else {
+                            1
+                        };
+                        if let Some(r) = runs.get_mut(nruns) {
+                            *r = (-180.0 + j0 as f32 * step * RAD2DEG, a, fingers);
+                            nruns += 1;
+                            count += u32::from(fingers);
+                        }
+                    }
+                }
+                _ => {}
+            }
+            let nx = ux * cs - uy * sn;
+            uy = ux * sn + uy * cs;
+            ux = nx;
+        }
+        // A count must hold on two neighbouring circles: one circle can graze a notch.
+        let held = count.min(prev_count);
+        prev_count = count;
+        if held > best.0 {
+            best = (held, radius, nruns);
+            runs_best = runs;
+        }
+    }
+    let (count, radius, nruns) = best;
+    if count <= 1 {
+        return (1, rho);
+    }
+    let count = count.min(5);
+    // Cuts: between consecutive runs, the middle of the gap; inside a run of touching
+    // fingers, equal parts.
+    let mut prev_end: Option<f32> = None;
+    for &(a0, a1, f) in runs_best.iter().take(nruns) {
+        if let Some(e) = prev_end {
+            cuts.push(0.5 * (e + a0));
+        }
+        for q in 1..f {
+            cuts.push(a0 + (a1 - a0) * f32::from(q) / f32::from(f));
+        }
+        prev_end = Some(a1);
+    }
+    cuts.truncate(count as usize - 1);
+    (count as u8, radius)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A label plane with `fingers` bars of `label` fanned upward from (50, 60), joined in a
+    /// solid base out to radius 20, each `width` wide.
+    fn fan(fingers: &[f32], width: f32) -> Plane<u8> {
+        let mut p = Plane::default();
+        p.reset(100, 100, 0);
+        for y in 0..100 {
+            for x in 0..100 {
+                let (dx, dy) = (x as f32 - 50.0, y as f32 - 60.0);
+                let d = libm::sqrtf(dx * dx + dy * dy);
+                let up = -dy;
+                let mut on = (14.0..20.0).contains(&d) && up > 0.0 && dx.abs() < 14.0;
+                for &deg in fingers {
+                    let a = deg * core::f32::consts::PI / 180.0;
+                    let (ux, uy) = (libm::sinf(a), -libm::cosf(a));
+                    let along = dx * ux + dy * uy;
+                    let across = (dx * uy - dy * ux).abs();
+                    on |= (14.0..45.0).contains(&along) && across < width * 0.5;
+                }
+                if on {
+                    p.set(x, y, 3);
+                }
+            }
+        }
+        p
+    }
+
+    #[test]
+    fn counts_fingers_joined_below_the_palm_circle() {
+        let mut cuts = Vec::new();
+        for fingers in [
+            &[-30.0, 0.0, 30.0][..],
+            &[-20.0, 20.0],
+            &[0.0],
+            &[-36.0, -12.0, 12.0, 36.0],
+        ] {
+            let p = fan(fingers, 6.0);
+            let (n, at) = finger_crossings(
+                &p,
+                3,
+                (50.0, 60.0),
+                (0.0, -1.0),
+                (14.0, 45.0),
+                6.0,
+                &mut cuts,
+            );
+            assert_eq!(usize::from(n), fingers.len(), "{fingers:?}");
+            assert!((14.0..45.0).contains(&at));
+            assert_eq!(cuts.len(), fingers.len().saturating_sub(1));
+            // Each cut lies between two neighbouring fingers.
+            for (c, pair) in cuts.iter().zip(fingers.windows(2)) {
+                assert!(*c > pair[0] && *c < pair[1], "cut {c} not in {pair:?}");
+            }
+        }
+        // Another label is not counted.
+        let p = fan(&[-30.0, 0.0, 30.0], 6.0);
+        let (n, _) = finger_crossings(
+            &p,
+            4,
+            (50.0, 60.0),
+            (0.0, -1.0),
+            (14.0, 45.0),
+            6.0,
+            &mut cuts,
+        );
+        assert_eq!(n, 1);
+    }
+
+    #[test]
+    fn splits_touching_fingers_by_width() {
+        let mut cuts = Vec::new();
+        // One bar three fingers wide: no gap anywhere, counted by its width.
+        let p = fan(&[0.0], 18.0);
+        let (n, _) = finger_crossings(
+            &p,
+            3,
+            (50.0, 60.0),
+            (0.0, -1.0),
+            (14.0, 45.0),
+            6.0,
+            &mut cuts,
+        );
+        assert_eq!(n, 3);
     }
 }
