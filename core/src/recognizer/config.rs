@@ -127,7 +127,7 @@ pub struct RecognizerConfig {
     /// centre (a spread thumb may point a little downward; the wrist is at about −1).
     pub finger_min_tip_ratio: f32,
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
-    /// runs at least 0.3 of it wide, and a run 2.6 of it wide is touching fingers, split by it.
+    /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
     /// A protrusion at least this wide (× palm radius) and not a finger group is a forearm.
     pub forearm_min_width_ratio: f32,

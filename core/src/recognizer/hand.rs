@@ -459,9 +459,8 @@ pub(crate) fn analyse(
 /// Counts the fingers of one protrusion (pixels of `plabel` equal to `label`) on circles
 /// around the palm centre `c` between the palm circle and the protrusion's tip (`radii` =
 /// (palm circle radius, tip distance)): fingers joined below the palm circle separate
-/// farther out, so the circle that crosses the most runs counts them; a run wider than
-/// 1.7 finger widths (`finger_w`) is fingers touching side by side and counts
-/// round(width / `finger_w`). Returns the count (1..=5) and that circle's radius, and
+/// farther out, so the circle that crosses the most runs (at least 0.3 `finger_w` wide) on
+/// two neighbouring radii counts them. Returns the count (1..=5) and that circle's radius, and
 /// leaves in `cuts` the angles (degrees from `dir`, ascending) that separate the fingers.
 fn finger_crossings(
     plabel: &Plane<u8>,
@@ -482,8 +481,8 @@ fn finger_crossings(
     let steps = 10usize;
     let mut best = (0u32, rho, 0usize);
     // (start angle, end angle) of each run on the best circle, degrees from `dir`.
-    let mut runs_best = [(0.0f32, 0.0f32, 1u8); 8];
-    let mut prev_count = 0u32;
+    let mut runs_best = [(0.0f32, 0.0f32); 8];
+    let mut prev = (0u32, rho, [(0.0f32, 0.0f32); 8]);
     for k in 1..steps {
         let radius = rho + len * (0.1 + 0.75 * k as f32 / steps as f32);
         let n = (2.0 * core::f32::consts::PI * radius).ceil().max(8.0) as usize;
@@ -491,8 +490,8 @@ fn finger_crossings(
         let (cs, sn) = (libm::cosf(step), libm::sinf(step));
         // Start opposite the protrusion so no finger straddles the start.
         let (mut ux, mut uy) = (-dir.0, -dir.1);
-        let mut runs = [(0.0f32, 0.0f32, 1u8); 8];
-        let (mut nruns, mut count) = (0usize, 0u32);
+        let mut runs = [(0.0f32, 0.0f32); 8];
+        let mut nruns = 0usize;
         let mut open: Option<usize> = None;
         for j in 0..=n {
             let x = libm::roundf(c.0 + radius * ux);
@@ -507,15 +506,9 @@ fn finger_crossings(
                     open = None;
                     let arc = (j - j0) as f32 * step * radius;
                     if arc >= min_run {
-                        let fingers = if arc >= 2.6 * finger_w {
-                            libm::roundf(arc / finger_w).clamp(2.0, 4.0) as u8
-                        } else {
-                            1
-                        };
                         if let Some(r) = runs.get_mut(nruns) {
-                            *r = (-180.0 + j0 as f32 * step * RAD2DEG, a, fingers);
+                            *r = (-180.0 + j0 as f32 * step * RAD2DEG, a);
                             nruns += 1;
-                            count += u32::from(fingers);
                         }
                     }
                 }
@@ -526,27 +519,29 @@ fn finger_crossings(
             ux = nx;
         }
         // A count must hold on two neighbouring circles: one circle can graze a notch.
-        let held = count.min(prev_count);
-        prev_count = count;
-        if held > best.0 {
-            best = (held, radius, nruns);
-            runs_best = runs;
+        // The circle of the two with fewer runs defines the fingers.
+        let count = nruns as u32;
+        if count.min(prev.0) > best.0 {
+            best = if count <= prev.0 {
+                runs_best = runs;
+                (count, radius, nruns)
+            } else {
+                runs_best = prev.2;
+                (prev.0, prev.1, prev.0 as usize)
+            };
         }
+        prev = (count, radius, runs);
     }
     let (count, radius, nruns) = best;
     if count <= 1 {
         return (1, rho);
     }
     let count = count.min(5);
-    // Cuts: between consecutive runs, the middle of the gap; inside a run of touching
-    // fingers, equal parts.
+    // Cuts: the middle of each gap between consecutive runs.
     let mut prev_end: Option<f32> = None;
-    for &(a0, a1, f) in runs_best.iter().take(nruns) {
+    for &(a0, a1) in runs_best.iter().take(nruns) {
         if let Some(e) = prev_end {
             cuts.push(0.5 * (e + a0));
-        }
-        for q in 1..f {
-            cuts.push(a0 + (a1 - a0) * f32::from(q) / f32::from(f));
         }
         prev_end = Some(a1);
     }
@@ -623,22 +618,5 @@ mod tests {
             &mut cuts,
         );
         assert_eq!(n, 1);
-    }
-
-    #[test]
-    fn splits_touching_fingers_by_width() {
-        let mut cuts = Vec::new();
-        // One bar three fingers wide: no gap anywhere, counted by its width.
-        let p = fan(&[0.0], 18.0);
-        let (n, _) = finger_crossings(
-            &p,
-            3,
-            (50.0, 60.0),
-            (0.0, -1.0),
-            (14.0, 45.0),
-            6.0,
-            &mut cuts,
-        );
-        assert_eq!(n, 3);
     }
 }
