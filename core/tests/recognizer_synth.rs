@@ -47,7 +47,7 @@ fn fourteen_poses_with_clutter() {
         eprintln!("  {m}");
     }
     assert!(n >= 1400);
-    // Regression floor just under the figure measured when it was set (52.9 %, with the
+    // Regression floor just under the figure measured when it was set (55.1 %, with the
     // fingers counted on the circle that crosses the most of them); the target is 99 %.
-    assert!(acc >= 0.51, "accuracy {acc}");
+    assert!(acc >= 0.54, "accuracy {acc}");
 }
