@@ -6,7 +6,14 @@ use hrc_core::pose::Pose;
 use hrc_core::recognizer::Recognizer;
 use hrc_core::synth::{render, Difficulty, SceneSpec};
 
-fn accuracy(difficulty: Difficulty, per_pose: u64, w: u32, h: u32) -> (usize, usize, Vec<String>) {
+/// Reads every frame; with `calibrate`, first takes the operator's skin colour from the
+/// inner part of their palm in that frame, as the training page's calibration box does.
+fn accuracy(
+    difficulty: Difficulty,
+    per_pose: u64,
+    (w, h): (u32, u32),
+    calibrate: bool,
+) -> (usize, usize, Vec<String>) {
     let mut rec = Recognizer::default();
     let mut buf = Vec::new();
     let (mut ok, mut n) = (0, 0);
@@ -17,6 +24,17 @@ fn accuracy(difficulty: Difficulty, per_pose: u64, w: u32, h: u32) -> (usize, us
             let spec = SceneSpec::sample(seed, Some(*pose), w, h, difficulty);
             let truth = render(&spec, &mut buf);
             let v = ImageView::packed(&buf, w, h, PixelFormat::Rgb8).unwrap();
+            if calibrate {
+                let ((cx, cy), r) = (truth.palm_centre, truth.palm_radius * 0.6);
+                let region = [
+                    (cx - r).max(0.0) as u32,
+                    (cy - r).max(0.0) as u32,
+                    ((cx + r).max(0.0) as u32).min(w - 1),
+                    ((cy + r).max(0.0) as u32).min(h - 1),
+                ];
+                rec.clear_calibration();
+                rec.calibrate(&v, region);
+            }
             let obs = rec.process(&v);
             n += 1;
             if obs.pose == Some(*pose) {
@@ -40,7 +58,7 @@ fn accuracy(difficulty: Difficulty, per_pose: u64, w: u32, h: u32) -> (usize, us
 
 #[test]
 fn fourteen_poses_with_clutter() {
-    let (ok, n, misses) = accuracy(Difficulty::Typical, 100, 320, 240);
+    let (ok, n, misses) = accuracy(Difficulty::Typical, 100, (320, 240), false);
     let acc = ok as f64 / n as f64;
     eprintln!("synthetic Typical: {ok}/{n} = {:.1} %", acc * 100.0);
     for m in misses.iter().take(40) {
@@ -50,4 +68,18 @@ fn fourteen_poses_with_clutter() {
     // Regression floor just under the figure measured when it was set (55.1 %, with the
     // fingers counted on the circle that crosses the most of them); the target is 99 %.
     assert!(acc >= 0.54, "accuracy {acc}");
+}
+
+#[test]
+fn fourteen_poses_with_clutter_after_calibration() {
+    let (ok, n, _) = accuracy(Difficulty::Typical, 100, (320, 240), true);
+    let acc = ok as f64 / n as f64;
+    eprintln!(
+        "synthetic Typical, skin calibrated on the palm: {ok}/{n} = {:.1} %",
+        acc * 100.0
+    );
+    assert!(n >= 1400);
+    // Floor just under the figure measured when it was set (69.1 %): a calibrated skin model
+    // keeps other people's skin tones and orange sleeves out of the mask.
+    assert!(acc >= 0.67, "accuracy {acc}");
 }
