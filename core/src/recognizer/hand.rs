@@ -56,6 +56,26 @@ fn angle_from(axis: (f32, f32), v: (f32, f32)) -> f32 {
 
 /// Analyses region `comp` of `comps`; fills `cand`'s measures and verdict and, when the
 /// region has a palm, `hand` (working-resolution coordinates).
+/// `libm::roundf` (halves away from zero), exactly, without its bit twiddling: the circle
+/// sampling calls it a few ten thousand times a frame. `v − trunc(v)` is exact in f32.
+#[inline]
+fn round_half_away(v: f32) -> f32 {
+    if !(v.abs() < 8_388_608.0) {
+        return v; // NaN, infinities and |v| ≥ 2²³ (already integers) pass through.
+    }
+    let t = v as i32 as f32;
+    let frac = v - t;
+    let r = if frac >= 0.5 {
+        t + 1.0
+    } else if frac <= -0.5 {
+        t - 1.0
+    } else {
+        t
+    };
+    // The sign of v, so −0.3 gives −0.0 as roundf does.
+    f32::from_bits((r.to_bits() & 0x7fff_ffff) | (v.to_bits() & 0x8000_0000))
+}
+
 pub(crate) fn analyse(
     comps: &Components,
     comp: u32,
@@ -463,8 +483,8 @@ fn finger_crossings(
         let mut nruns = 0usize;
         let mut open: Option<usize> = None;
         for j in 0..=n {
-            let x = libm::roundf(c.0 + radius * ux);
-            let y = libm::roundf(c.1 + radius * uy);
+            let x = round_half_away(c.0 + radius * ux);
+            let y = round_half_away(c.1 + radius * uy);
             let on =
                 x >= 0.0 && y >= 0.0 && plabel.get(x as isize, y as isize) == Some(label) && j < n;
             // Degrees from `dir`: the walk starts at −180.
@@ -521,6 +541,43 @@ fn finger_crossings(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_half_away_is_roundf_bit_for_bit() {
+        let mut values = alloc::vec![
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999997,
+            -0.49999997,
+            8_388_607.5,
+            8_388_608.0,
+            -8_388_609.0,
+            1e30,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::MIN_POSITIVE,
+            1e-40,
+        ];
+        // A dense sweep over the coordinates the circle sampling sees, and beyond.
+        let mut v = -3000.0f32;
+        while v < 3000.0 {
+            values.push(v);
+            v += 0.0371;
+        }
+        for v in values {
+            let (a, b) = (round_half_away(v), libm::roundf(v));
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{v}: {a} vs {b}"
+            );
+        }
+    }
 
     /// A label plane with `fingers` bars of `label` fanned upward from (50, 60), joined in a
     /// solid base out to radius 20, each `width` wide.
