@@ -60,7 +60,7 @@ fn angle_from(axis: (f32, f32), v: (f32, f32)) -> f32 {
 /// sampling calls it a few ten thousand times a frame. `v − trunc(v)` is exact in f32.
 #[inline]
 fn round_half_away(v: f32) -> f32 {
-    if !(v.abs() < 8_388_608.0) {
+    if v.is_nan() || v.abs() >= 8_388_608.0 {
         return v; // NaN, infinities and |v| ≥ 2²³ (already integers) pass through.
     }
     let t = v as i32 as f32;
