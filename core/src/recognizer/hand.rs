@@ -65,13 +65,11 @@ fn round_half_away(v: f32) -> f32 {
     }
     let t = v as i32 as f32;
     let frac = v - t;
-    let r = if frac >= 0.5 {
-        t + 1.0
-    } else if frac <= -0.5 {
-        t - 1.0
-    } else {
-        t
-    };
+    // Selects, not branches: the fractions are random, a branch would mispredict half
+    // the time.
+    let up = f32::from(u8::from(frac >= 0.5));
+    let down = f32::from(u8::from(frac <= -0.5));
+    let r = t + up - down;
     // The sign of v, so −0.3 gives −0.0 as roundf does.
     f32::from_bits((r.to_bits() & 0x7fff_ffff) | (v.to_bits() & 0x8000_0000))
 }
