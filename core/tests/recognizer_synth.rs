@@ -83,3 +83,16 @@ fn fourteen_poses_with_clutter_after_calibration() {
     // keeps other people's skin tones and orange sleeves out of the mask.
     assert!(acc >= 0.67, "accuracy {acc}");
 }
+
+#[test]
+fn fourteen_poses_on_plain_backgrounds() {
+    let (ok, n, misses) = accuracy(Difficulty::Clean, 100, (320, 240), false);
+    let acc = ok as f64 / n as f64;
+    eprintln!("synthetic Clean: {ok}/{n} = {:.1} %", acc * 100.0);
+    for m in misses.iter().take(20) {
+        eprintln!("  {m}");
+    }
+    assert!(n >= 1400);
+    // Floor just under the figure measured when it was set (97.7 %).
+    assert!(acc >= 0.97, "accuracy {acc}");
+}

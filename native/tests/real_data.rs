@@ -168,8 +168,9 @@ fn asl_digits_floors_classical() {
         f * 100.0,
         t * 100.0
     );
-    assert!(f >= 0.80, "finger count {f}");
-    assert!(t >= 0.91, "thumb flag {t}");
+    // Measured when set: finger 87.9 %, thumb 94.2 % (fingers counted on circles).
+    assert!(f >= 0.86, "finger count {f}");
+    assert!(t >= 0.92, "thumb flag {t}");
 }
 
 #[test]
@@ -182,8 +183,10 @@ fn webcam_scenes_floors_classical() {
         loc * 100.0,
         f * 100.0
     );
+    // Measured when set: located 62.9 %, finger 55.0 % (fingers counted on circles, 640×480
+    // worked at a third).
     assert!(loc >= 0.60, "located {loc}");
-    assert!(f >= 0.37, "finger count {f}");
+    assert!(f >= 0.52, "finger count {f}");
 }
 
 /// With the landmark model (measured when set: finger 98.6 %, thumb 99.5 %).
@@ -201,7 +204,8 @@ fn asl_digits_floors_learned() {
     assert!(t >= 0.97, "thumb flag {t}");
 }
 
-/// With the landmark model (measured when set: located 97.9 %, finger 94.4 %).
+/// With the landmark model (measured when set: located 97.9 %, finger 94.4 %; since the
+/// finger count on circles changed the classical proposals, 97.4 % and 93.8 %).
 #[test]
 fn webcam_scenes_floors_learned() {
     let Some((n, [loc, f])) = score("webcam-scenes", Stage::Learned, webcam_judge) else {
