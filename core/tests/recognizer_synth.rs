@@ -56,15 +56,21 @@ fn accuracy(
     (ok, n, misses)
 }
 
-#[test]
-fn fourteen_poses_with_clutter() {
-    let (ok, n, misses) = accuracy(Difficulty::Typical, 100, (320, 240), false);
+/// Prints the accuracy and the first misses, then returns the accuracy (of ≥ 1400 frames).
+fn measured(what: &str, difficulty: Difficulty, calibrate: bool) -> f64 {
+    let (ok, n, misses) = accuracy(difficulty, 100, (320, 240), calibrate);
     let acc = ok as f64 / n as f64;
-    eprintln!("synthetic Typical: {ok}/{n} = {:.1} %", acc * 100.0);
-    for m in misses.iter().take(40) {
+    eprintln!("synthetic {what}: {ok}/{n} = {:.1} %", acc * 100.0);
+    for m in misses.iter().take(30) {
         eprintln!("  {m}");
     }
     assert!(n >= 1400);
+    acc
+}
+
+#[test]
+fn fourteen_poses_with_clutter() {
+    let acc = measured("Typical", Difficulty::Typical, false);
     // Regression floor just under the figure measured when it was set (55.1 %, with the
     // fingers counted on the circle that crosses the most of them); the target is 99 %.
     assert!(acc >= 0.54, "accuracy {acc}");
@@ -72,13 +78,11 @@ fn fourteen_poses_with_clutter() {
 
 #[test]
 fn fourteen_poses_with_clutter_after_calibration() {
-    let (ok, n, _) = accuracy(Difficulty::Typical, 100, (320, 240), true);
-    let acc = ok as f64 / n as f64;
-    eprintln!(
-        "synthetic Typical, skin calibrated on the palm: {ok}/{n} = {:.1} %",
-        acc * 100.0
+    let acc = measured(
+        "Typical, skin calibrated on the palm",
+        Difficulty::Typical,
+        true,
     );
-    assert!(n >= 1400);
     // Floor just under the figure measured when it was set (69.1 %): a calibrated skin model
     // keeps other people's skin tones and orange sleeves out of the mask.
     assert!(acc >= 0.67, "accuracy {acc}");
@@ -86,13 +90,7 @@ fn fourteen_poses_with_clutter_after_calibration() {
 
 #[test]
 fn fourteen_poses_on_plain_backgrounds() {
-    let (ok, n, misses) = accuracy(Difficulty::Clean, 100, (320, 240), false);
-    let acc = ok as f64 / n as f64;
-    eprintln!("synthetic Clean: {ok}/{n} = {:.1} %", acc * 100.0);
-    for m in misses.iter().take(20) {
-        eprintln!("  {m}");
-    }
-    assert!(n >= 1400);
+    let acc = measured("Clean", Difficulty::Clean, false);
     // Floor just under the figure measured when it was set (97.7 %).
     assert!(acc >= 0.97, "accuracy {acc}");
 }
