@@ -472,7 +472,7 @@ fn finger_crossings(
     let mut prev = (0u32, rho, [(0.0f32, 0.0f32); 8]);
     for k in 1..steps {
         let radius = rho + len * (0.1 + 0.75 * k as f32 / steps as f32);
-        let n = (2.0 * core::f32::consts::PI * radius).ceil().max(8.0) as usize;
+        let n = libm::ceilf(2.0 * core::f32::consts::PI * radius).max(8.0) as usize;
         let step = 2.0 * core::f32::consts::PI / n as f32;
         let (cs, sn) = (libm::cosf(step), libm::sinf(step));
         // Start opposite the protrusion so no finger straddles the start.
