@@ -54,8 +54,6 @@ fn angle_from(axis: (f32, f32), v: (f32, f32)) -> f32 {
     libm::atan2f(cross, dot) * RAD2DEG
 }
 
-/// Analyses region `comp` of `comps`; fills `cand`'s measures and verdict and, when the
-/// region has a palm, `hand` (working-resolution coordinates).
 /// `libm::roundf` (halves away from zero), exactly, without its bit twiddling: the circle
 /// sampling calls it a few ten thousand times a frame. `v − trunc(v)` is exact in f32.
 #[inline]
@@ -74,6 +72,8 @@ fn round_half_away(v: f32) -> f32 {
     f32::from_bits((r.to_bits() & 0x7fff_ffff) | (v.to_bits() & 0x8000_0000))
 }
 
+/// Analyses region `comp` of `comps`; fills `cand`'s measures and verdict and, when the
+/// region has a palm, `hand` (working-resolution coordinates).
 pub(crate) fn analyse(
     comps: &Components,
     comp: u32,
@@ -141,13 +141,12 @@ pub(crate) fn analyse(
 
     // Palm: the deepest point of the filled region. Ties go to the first in raster order.
     let (deepest, depth2) = deepest_point(&s.filled, &mut s.dt);
-    let best = (depth2, deepest);
-    let r = libm::sqrtf(best.0);
+    let r = libm::sqrtf(depth2);
     if r < 2.0 {
         cand.verdict = Verdict::NoPalm;
         return;
     }
-    let (cx, cy) = ((best.1 % pw) as f32, (best.1 / pw) as f32);
+    let (cx, cy) = ((deepest % pw) as f32, (deepest / pw) as f32);
     let rho = cfg.palm_circle_ratio * r;
     let rho2 = rho * rho;
 
@@ -466,7 +465,8 @@ fn finger_crossings(
     // Runs shorter than this are contour noise, not fingers.
     let min_run = (0.3 * finger_w).max(1.5);
     let steps = 10usize;
-    let mut best = (0u32, rho, 0usize);
+    // (runs counted, radius) of the best circle so far.
+    let mut best = (0u32, rho);
     // (start angle, end angle) of each run on the best circle, degrees from `dir`.
     let mut runs_best = [(0.0f32, 0.0f32); 8];
     let mut prev = (0u32, rho, [(0.0f32, 0.0f32); 8]);
@@ -511,22 +511,22 @@ fn finger_crossings(
         if count.min(prev.0) > best.0 {
             best = if count <= prev.0 {
                 runs_best = runs;
-                (count, radius, nruns)
+                (count, radius)
             } else {
                 runs_best = prev.2;
-                (prev.0, prev.1, prev.0 as usize)
+                (prev.0, prev.1)
             };
         }
         prev = (count, radius, runs);
     }
-    let (count, radius, nruns) = best;
-    if count <= 1 {
+    let (runs, radius) = best;
+    if runs <= 1 {
         return (1, rho);
     }
-    let count = count.min(5);
+    let count = runs.min(5);
     // Cuts: the middle of each gap between consecutive runs.
     let mut prev_end: Option<f32> = None;
-    for &(a0, a1) in runs_best.iter().take(nruns) {
+    for &(a0, a1) in runs_best.iter().take(runs as usize) {
         if let Some(e) = prev_end {
             cuts.push(0.5 * (e + a0));
         }
@@ -603,6 +603,12 @@ mod tests {
         p
     }
 
+    /// `finger_crossings` of the fan's geometry: palm centre (50, 60), pointing up, palm
+    /// circle 14, tips at 45, fingers 6 wide.
+    fn count(p: &Plane<u8>, label: u8, cuts: &mut Vec<f32>) -> (u8, f32) {
+        finger_crossings(p, label, (50.0, 60.0), (0.0, -1.0), (14.0, 45.0), 6.0, cuts)
+    }
+
     #[test]
     fn counts_fingers_joined_below_the_palm_circle() {
         let mut cuts = Vec::new();
@@ -612,16 +618,7 @@ mod tests {
             &[0.0],
             &[-36.0, -12.0, 12.0, 36.0],
         ] {
-            let p = fan(fingers, 6.0);
-            let (n, at) = finger_crossings(
-                &p,
-                3,
-                (50.0, 60.0),
-                (0.0, -1.0),
-                (14.0, 45.0),
-                6.0,
-                &mut cuts,
-            );
+            let (n, at) = count(&fan(fingers, 6.0), 3, &mut cuts);
             assert_eq!(usize::from(n), fingers.len(), "{fingers:?}");
             assert!((14.0..45.0).contains(&at));
             assert_eq!(cuts.len(), fingers.len().saturating_sub(1));
@@ -631,16 +628,7 @@ mod tests {
             }
         }
         // Another label is not counted.
-        let p = fan(&[-30.0, 0.0, 30.0], 6.0);
-        let (n, _) = finger_crossings(
-            &p,
-            4,
-            (50.0, 60.0),
-            (0.0, -1.0),
-            (14.0, 45.0),
-            6.0,
-            &mut cuts,
-        );
+        let (n, _) = count(&fan(&[-30.0, 0.0, 30.0], 6.0), 4, &mut cuts);
         assert_eq!(n, 1);
     }
 }

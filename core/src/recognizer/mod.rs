@@ -504,16 +504,17 @@ impl Recognizer {
                 let side = w.min(h) * cfg.fallback_window;
                 let cols = cfg.fallback_grid;
                 let rows = ((cols as f32 * h / w.max(1.0)) + 0.5).max(1.0) as usize;
+                // Window `i` of `n` along a side of length `len`: evenly from edge to edge.
+                let at = |i: usize, n: usize, len: f32| {
+                    if n > 1 {
+                        side * 0.5 + i as f32 * (len - side) / (n - 1) as f32
+                    } else {
+                        len * 0.5
+                    }
+                };
                 let first = self.runs.len();
                 for r in 0..rows {
                     for c in 0..cols {
-                        let at = |i: usize, n: usize, len: f32| {
-                            if n > 1 {
-                                side * 0.5 + i as f32 * (len - side) / (n - 1) as f32
-                            } else {
-                                len * 0.5
-                            }
-                        };
                         let roi = Roi {
                             centre: [at(c, cols, w), at(r, rows, h)],
                             size: side,
