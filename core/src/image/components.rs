@@ -1,6 +1,7 @@
 //! Connected components of a binary mask, labelled run by run (far fewer unions than pixel
 //! labelling), with area, bounding box and centroid per component.
 
+use super::plane::{skip_set, skip_zeros};
 use super::Plane;
 use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
@@ -86,46 +87,6 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
         i = p;
     }
     root
-}
-
-const ONES: u64 = 0x0101_0101_0101_0101;
-const HIGHS: u64 = 0x8080_8080_8080_8080;
-
-/// The first index ≥ `x` where `row` is non-zero, or `row.len()`. Eight bytes at a time
-/// over empty stretches (most of a mask), then byte by byte.
-#[inline]
-pub(crate) fn skip_zeros(row: &[u8], mut x: usize) -> usize {
-    while let Some(chunk) = row.get(x..x + 8) {
-        let mut b = [0u8; 8];
-        b.copy_from_slice(chunk);
-        if u64::from_le_bytes(b) != 0 {
-            break;
-        }
-        x += 8;
-    }
-    while row.get(x).is_some_and(|&v| v == 0) {
-        x += 1;
-    }
-    x.min(row.len())
-}
-
-/// The first index ≥ `x` where `row` is zero, or `row.len()`: eight bytes at a time while
-/// none of them is zero (the classic "has a zero byte" test), then byte by byte.
-#[inline]
-pub(crate) fn skip_set(row: &[u8], mut x: usize) -> usize {
-    while let Some(chunk) = row.get(x..x + 8) {
-        let mut b = [0u8; 8];
-        b.copy_from_slice(chunk);
-        let v = u64::from_le_bytes(b);
-        if v.wrapping_sub(ONES) & !v & HIGHS != 0 {
-            break;
-        }
-        x += 8;
-    }
-    while row.get(x).is_some_and(|&v| v != 0) {
-        x += 1;
-    }
-    x.min(row.len())
 }
 
 impl Components {
@@ -237,15 +198,6 @@ impl Components {
 mod tests {
     use super::*;
 
-    proptest::proptest! {
-        #[test]
-        fn skips_match_a_byte_scan(row in proptest::collection::vec(proptest::prop_oneof![3 => proptest::strategy::Just(0u8), 1 => 1u8..=255], 0..70), x in 0usize..75) {
-            let zeros = (x..row.len()).find(|&i| row[i] != 0).unwrap_or(row.len()).max(x.min(row.len()));
-            let set = (x..row.len()).find(|&i| row[i] == 0).unwrap_or(row.len()).max(x.min(row.len()));
-            proptest::prop_assert_eq!(skip_zeros(&row, x), zeros);
-            proptest::prop_assert_eq!(skip_set(&row, x), set);
-        }
-    }
     use proptest::prelude::*;
 
     fn plane(w: usize, h: usize, bits: &[u8]) -> Plane<u8> {

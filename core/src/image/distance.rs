@@ -1,6 +1,7 @@
 //! Exact Euclidean distance transform (Felzenszwalb–Huttenlocher): for every foreground
 //! pixel the distance to the nearest background pixel (the border counts as background).
 
+use super::plane::{skip_set, skip_zeros};
 use super::Plane;
 use alloc::vec::Vec;
 
@@ -133,15 +134,8 @@ pub fn deepest_point(mask: &Plane<u8>, s: &mut DistanceScratch) -> (usize, f32) 
         let mut row_bound = 0u32;
         let mut x = 0usize;
         while x < w {
-            if row[x] == 0 {
-                x += 1;
-                continue;
-            }
-            let start = x;
-            let mut end = x;
-            while end < w && row[end] != 0 {
-                end += 1;
-            }
+            let start = skip_zeros(row, x);
+            let end = skip_set(row, start);
             for k in start..end {
                 let across = (k - start + 1).min(end - k) as u32;
                 let b = g[k].min(across);
