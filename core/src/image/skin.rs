@@ -7,18 +7,34 @@ use alloc::vec;
 use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
-/// BT.601 full-range luma and chroma of an RGB pixel, integer maths.
-#[must_use]
-pub fn ycbcr(rgb: [u8; 3]) -> [u8; 3] {
-    let (r, g, b) = (i32::from(rgb[0]), i32::from(rgb[1]), i32::from(rgb[2]));
-    let y = (77 * r + 150 * g + 29 * b + 128) >> 8;
-    let cb = 128 + ((-43 * r - 85 * g + 128 * b + 128) >> 8);
-    let cr = 128 + ((128 * r - 107 * g - 21 * b + 128) >> 8);
+/// BT.601 full-range weights in 8.8 fixed point: row `c` holds channel c's (R, G, B)
+/// weight in Y, Cb and Cr.
+pub(crate) const YCC_WEIGHTS: [[i32; 3]; 3] = [[77, -43, 128], [150, -85, -107], [29, 128, -21]];
+
+/// Y, Cb, Cr from their weighted sums (`Σ weight · channel` per output): rounding, the
+/// chroma offset and clamping to a byte.
+#[inline(always)]
+pub(crate) fn ycc_from_sums([y, cb, cr]: [i32; 3]) -> [u8; 3] {
+    let y = (y + 128) >> 8;
+    let cb = 128 + ((cb + 128) >> 8);
+    let cr = 128 + ((cr + 128) >> 8);
     [
         y.clamp(0, 255) as u8,
         cb.clamp(0, 255) as u8,
         cr.clamp(0, 255) as u8,
     ]
+}
+
+/// BT.601 full-range luma and chroma of an RGB pixel, integer maths.
+#[must_use]
+pub fn ycbcr(rgb: [u8; 3]) -> [u8; 3] {
+    let mut sums = [0i32; 3];
+    for (weights, &v) in YCC_WEIGHTS.iter().zip(&rgb) {
+        for (sum, w) in sums.iter_mut().zip(weights) {
+            *sum += w * i32::from(v);
+        }
+    }
+    ycc_from_sums(sums)
 }
 
 /// Covariance determinants at or below this make a model degenerate.
@@ -336,6 +352,27 @@ pub fn white_balance_gains(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ycbcr_is_the_bt601_integer_formula() {
+        // The formula written out, as it stood before the weights became a table.
+        let reference = |[r, g, b]: [u8; 3]| {
+            let (r, g, b) = (i32::from(r), i32::from(g), i32::from(b));
+            let y = (77 * r + 150 * g + 29 * b + 128) >> 8;
+            let cb = 128 + ((-43 * r - 85 * g + 128 * b + 128) >> 8);
+            let cr = 128 + ((128 * r - 107 * g - 21 * b + 128) >> 8);
+            [y, cb, cr].map(|v| v.clamp(0, 255) as u8)
+        };
+        for r in (0..=255u8).step_by(3) {
+            for g in (0..=255u8).step_by(5) {
+                for b in (0..=255u8).step_by(3) {
+                    assert_eq!(ycbcr([r, g, b]), reference([r, g, b]), "{r} {g} {b}");
+                }
+            }
+        }
+        assert_eq!(ycbcr([255, 255, 255]), [255, 128, 128]);
+        assert_eq!(ycbcr([0, 0, 255]), [29, 255, 107]);
+    }
 
     #[test]
     fn skin_tones_score_high_and_neutrals_low() {

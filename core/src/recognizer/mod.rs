@@ -32,7 +32,9 @@ pub use observation::{
 pub use verifier::{LandmarkNet, LandmarkNetError, VerifierConfig};
 
 use crate::image::components::{Components, Connectivity};
-use crate::image::skin::{white_balance_gains, ChromaGaussian, ChromaMoments, SkinTable};
+use crate::image::skin::{
+    white_balance_gains, ycc_from_sums, ChromaGaussian, ChromaMoments, SkinTable, YCC_WEIGHTS,
+};
 use crate::image::{ImageView, PixelFormat, Plane};
 use hand::HandScratch;
 use landmarks::{extended_fingers, extended_tips, palm_centre, palm_length, theta_max_deg, Roi};
@@ -667,8 +669,8 @@ struct Reduce {
 }
 
 /// White-balance gains and RGB → YCbCr in one step: each channel's table holds its gained
-/// value (8.8 fixed point) already multiplied into Y, Cb and Cr by the coefficients of
-/// [`crate::image::skin::ycbcr`], so a pixel costs three lookups and adds, with the same
+/// value (8.8 fixed point) already multiplied by its `YCC_WEIGHTS` (those of
+/// [`crate::image::skin::ycbcr`]), so a pixel costs three lookups and adds, with the same
 /// integers as `ycbcr` of the gained pixel.
 struct GainedYcc {
     lut: [[[i32; 3]; 256]; 3],
@@ -677,12 +679,11 @@ struct GainedYcc {
 impl GainedYcc {
     fn new(gains: [f32; 3]) -> GainedYcc {
         let g = gains.map(|v| (v * 256.0) as u32);
-        let coef: [[i32; 3]; 3] = [[77, -43, 128], [150, -85, -107], [29, 128, -21]];
         let mut lut = [[[0i32; 3]; 256]; 3];
         for (c, table) in lut.iter_mut().enumerate() {
             for (v, out) in table.iter_mut().enumerate() {
                 let gained = ((v as u32 * g[c]) >> 8).min(255) as i32;
-                *out = coef[c].map(|k| k * gained);
+                *out = YCC_WEIGHTS[c].map(|k| k * gained);
             }
         }
         GainedYcc { lut }
@@ -696,15 +697,19 @@ impl GainedYcc {
             lg[usize::from(p[1])],
             lb[usize::from(p[2])],
         );
-        let y = (r[0] + g[0] + b[0] + 128) >> 8;
-        let cb = 128 + ((r[1] + g[1] + b[1] + 128) >> 8);
-        let cr = 128 + ((r[2] + g[2] + b[2] + 128) >> 8);
-        [
-            y.clamp(0, 255) as u8,
-            cb.clamp(0, 255) as u8,
-            cr.clamp(0, 255) as u8,
-        ]
+        ycc_from_sums([r[0] + g[0] + b[0], r[1] + g[1] + b[1], r[2] + g[2] + b[2]])
     }
+}
+
+/// R, G, B of the mean of four pixels, each a slice starting at the pixel (R at byte `R`,
+/// G at 1, B at `B`), rounded down.
+#[inline(always)]
+fn mean_of_four<const R: usize, const B: usize>(px: [&[u8]; 4]) -> [u8; 3] {
+    let avg = |o: usize| {
+        let sum: u32 = px.iter().map(|p| u32::from(p[o])).sum();
+        (sum >> 2) as u8
+    };
+    [avg(R), avg(1), avg(B)]
 }
 
 /// Averages the `taps × taps` block at offset `off` of every `s × s` cell into `out`,
@@ -740,14 +745,7 @@ fn reduce<const BPP: usize, const R: usize, const B: usize>(
                 None
             };
             let rgb = if let Some((p, q)) = pairs {
-                let avg = |o: usize| {
-                    let sum = u32::from(p[o])
-                        + u32::from(p[BPP + o])
-                        + u32::from(q[o])
-                        + u32::from(q[BPP + o]);
-                    (sum >> 2) as u8
-                };
-                [avg(R), avg(1), avg(B)]
+                mean_of_four::<R, B>([p, &p[BPP..], q, &q[BPP..]])
             } else {
                 // One tap, or the last column: the same pixel stands in for its neighbour.
                 let b = if two { fx.min(last) * BPP } else { a };
@@ -757,16 +755,7 @@ fn reduce<const BPP: usize, const R: usize, const B: usize>(
                     r1.get(a..a + 3),
                     r1.get(b..b + 3),
                 ) {
-                    (Some(p), Some(q), Some(u), Some(v)) => {
-                        let avg = |o: usize| {
-                            let sum = u32::from(p[o])
-                                + u32::from(q[o])
-                                + u32::from(u[o])
-                                + u32::from(v[o]);
-                            (sum >> 2) as u8
-                        };
-                        [avg(R), avg(1), avg(B)]
-                    }
+                    (Some(p), Some(q), Some(u), Some(v)) => mean_of_four::<R, B>([p, q, u, v]),
                     _ => [0; 3],
                 }
             };
