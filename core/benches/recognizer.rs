@@ -19,32 +19,11 @@ fn frame(w: u32, h: u32, seed: u64) -> Vec<u8> {
     buf
 }
 
-fn pipeline(c: &mut Criterion) {
-    for (w, h) in [(640u32, 480u32), (1920, 1080)] {
-        let frames: Vec<Vec<u8>> = (0..4).map(|s| frame(w, h, s)).collect();
-        let mut rec = Recognizer::default();
-        let mut i = 0;
-        c.bench_function(&format!("recognizer/process {w}x{h}"), |b| {
-            b.iter(|| {
-                let f = &frames[i % frames.len()];
-                i += 1;
-                let v = ImageView::packed(f, w, h, PixelFormat::Rgb8).unwrap();
-                black_box(rec.process(&v).pose)
-            })
-        });
-    }
-}
-
-/// The classical stage at the working size it uses under the learned check (160×120).
-fn proposal(c: &mut Criterion) {
-    let (w, h) = (640u32, 480u32);
+/// Benchmarks `rec.process` over four Typical frames of `w × h`, in turn.
+fn bench_process(c: &mut Criterion, name: &str, mut rec: Recognizer, (w, h): (u32, u32)) {
     let frames: Vec<Vec<u8>> = (0..4).map(|s| frame(w, h, s)).collect();
-    let mut cfg = hrc_core::recognizer::RecognizerConfig::default();
-    cfg.work_width = cfg.landmarks.work_width;
-    cfg.work_height = cfg.landmarks.work_height;
-    let mut rec = Recognizer::new(cfg);
     let mut i = 0;
-    c.bench_function(&format!("recognizer/process {w}x{h} at 160x120"), |b| {
+    c.bench_function(name, |b| {
         b.iter(|| {
             let f = &frames[i % frames.len()];
             i += 1;
@@ -52,6 +31,22 @@ fn proposal(c: &mut Criterion) {
             black_box(rec.process(&v).pose)
         })
     });
+}
+
+fn pipeline(c: &mut Criterion) {
+    for (w, h) in [(640u32, 480u32), (1920, 1080)] {
+        let name = format!("recognizer/process {w}x{h}");
+        bench_process(c, &name, Recognizer::default(), (w, h));
+    }
+}
+
+/// The classical stage at the working size it uses under the learned check (160×120).
+fn proposal(c: &mut Criterion) {
+    let mut cfg = hrc_core::recognizer::RecognizerConfig::default();
+    cfg.work_width = cfg.landmarks.work_width;
+    cfg.work_height = cfg.landmarks.work_height;
+    let name = "recognizer/process 640x480 at 160x120";
+    bench_process(c, name, Recognizer::new(cfg), (640, 480));
 }
 
 fn stages(c: &mut Criterion) {

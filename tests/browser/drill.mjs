@@ -47,6 +47,17 @@ const BASE_ARGS = [
 const failures = [];
 const fail = (msg) => { failures.push(msg); console.error(`FAIL: ${msg}`); };
 
+// Chromium's flags for a fake camera that plays the y4m video `file`.
+function fakeCamera(file) {
+  return ['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${file}`];
+}
+
+// Starts the page's camera and waits until the page says it reads from it.
+async function startCamera(page) {
+  await page.click('#start-camera');
+  await page.waitForFunction(() => document.querySelector('[data-testid=source]').textContent.startsWith('Camera'), null, { timeout: 15000 });
+}
+
 async function launch(extraArgs, deny = false) {
   const dir = mkdtempSync(join(tmpdir(), 'hrc-browser-'));
   // Denying: without the fake UI, headless Chromium refuses the camera permission prompt.
@@ -76,11 +87,10 @@ async function ready(page) {
 }
 
 async function drillRun() {
-  const b = await launch(['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${y4m}`]);
+  const b = await launch(fakeCamera(y4m));
   try {
     await ready(b.page);
-    await b.page.click('#start-camera');
-    await b.page.waitForFunction(() => document.querySelector('[data-testid=source]').textContent.startsWith('Camera'), null, { timeout: 15000 });
+    await startCamera(b.page);
     await learnedOnThenOff(b.page);
     await b.page.click('#drill-start');
     const seen = new Map();
@@ -147,11 +157,10 @@ async function learnedOnThenOff(page) {
 // A real photo of a hand (ASL digit 5) as the fake camera, the learned check on: the page
 // must read the photo's pose most of the time.
 async function photoRun() {
-  const b = await launch(['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${photoY4m}`]);
+  const b = await launch(fakeCamera(photoY4m));
   try {
     await ready(b.page);
-    await b.page.click('#start-camera');
-    await b.page.waitForFunction(() => document.querySelector('[data-testid=source]').textContent.startsWith('Camera'), null, { timeout: 15000 });
+    await startCamera(b.page);
     const s = await text(b.page, '[data-testid=learned-status]');
     if (!/^learned check: on/.test(s)) return fail(`real photo: the learned check is not on: "${s}"`);
     const seen = new Map();
@@ -335,7 +344,7 @@ async function noCameraRun() {
 
 // A camera whose permission is refused: the page says so and falls back to synthetic frames.
 async function deniedRun() {
-  const b = await launch(['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${y4m}`], true);
+  const b = await launch(fakeCamera(y4m), true);
   try {
     await ready(b.page);
     await b.page.click('#start-camera');
@@ -354,7 +363,7 @@ async function deniedRun() {
 // A camera another program holds: getUserMedia rejects with NotReadableError (what Chromium
 // reports for a busy device); the page says so and falls back to synthetic frames.
 async function busyRun() {
-  const b = await launch(['--use-fake-device-for-media-stream', `--use-file-for-fake-video-capture=${y4m}`]);
+  const b = await launch(fakeCamera(y4m));
   try {
     await b.page.addInitScript(() => {
       navigator.mediaDevices.getUserMedia = () => Promise.reject(new DOMException('Could not start video source', 'NotReadableError'));

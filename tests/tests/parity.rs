@@ -309,6 +309,16 @@ struct Tally {
 }
 
 impl Tally {
+    /// Fails with every difference listed, if there is one.
+    fn assert_identical(&self) {
+        assert!(
+            self.different.is_empty(),
+            "{} outputs differ:\n{}",
+            self.different.len(),
+            self.different.join("\n")
+        );
+    }
+
     fn compare(&mut self, what: &str, native: &[u8], wasm: &[u8]) {
         if native == wasm {
             self.identical += 1;
@@ -562,12 +572,7 @@ fn wasm_matches_native_byte_for_byte() {
         frames_checked >= 300,
         "only {frames_checked} frames checked"
     );
-    assert!(
-        tally.different.is_empty(),
-        "{} outputs differ:\n{}",
-        tally.different.len(),
-        tally.different.join("\n")
-    );
+    tally.assert_identical();
 }
 
 /// The learned second stage (lite model) gives byte-identical observations — landmarks and
@@ -656,12 +661,7 @@ fn learned_stage_wasm_matches_native_byte_for_byte() {
         with_landmarks > 0 && with_presence > 0,
         "the learned stage never ran"
     );
-    assert!(
-        tally.different.is_empty(),
-        "{} outputs differ:\n{}",
-        tally.different.len(),
-        tally.different.join("\n")
-    );
+    tally.assert_identical();
 }
 
 /// The trace must actually reach the outcomes it is meant to exercise, or its parity says
