@@ -71,9 +71,10 @@ fn measured(what: &str, difficulty: Difficulty, calibrate: bool) -> f64 {
 #[test]
 fn fourteen_poses_with_clutter() {
     let acc = measured("Typical", Difficulty::Typical, false);
-    // Regression floor just under the figure measured when it was set (55.1 %, with the
-    // fingers counted on the circle that crosses the most of them); the target is 99 %.
-    assert!(acc >= 0.54, "accuracy {acc}");
+    // Regression floor just under the figure measured when it was set (55.6 %): about a
+    // third of these frames lose the hand to a skin-coloured door or wall it merges with.
+    // The target is 99 %.
+    assert!(acc >= 0.55, "accuracy {acc}");
 }
 
 #[test]
@@ -83,14 +84,15 @@ fn fourteen_poses_with_clutter_after_calibration() {
         Difficulty::Typical,
         true,
     );
-    // Floor just under the figure measured when it was set (69.1 %): a calibrated skin model
+    // Floor just under the figure measured when it was set (69.7 %): a calibrated skin model
     // keeps other people's skin tones and orange sleeves out of the mask.
-    assert!(acc >= 0.67, "accuracy {acc}");
+    assert!(acc >= 0.69, "accuracy {acc}");
 }
 
 #[test]
 fn fourteen_poses_on_plain_backgrounds() {
     let acc = measured("Clean", Difficulty::Clean, false);
-    // Floor just under the figure measured when it was set (97.7 %).
-    assert!(acc >= 0.97, "accuracy {acc}");
+    // The 14 poses' target, 99 %, on plain backgrounds (99.6 % when set): what is left to
+    // miss here is the pose logic itself (finger count, thumb, θmax), not segmentation.
+    assert!(acc >= 0.99, "accuracy {acc}");
 }

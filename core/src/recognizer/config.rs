@@ -128,7 +128,8 @@ pub struct RecognizerConfig {
     /// A finger reaches at least this far beyond the circle, × the palm radius.
     pub finger_min_length_ratio: f32,
     /// A finger's tip lies above this line, × the palm radius along the axis below the palm
-    /// centre (a spread thumb may point a little downward; the wrist is at about −1).
+    /// centre (a spread thumb may point downward, beside a folded index most of all; the
+    /// wrist is at about −1).
     pub finger_min_tip_ratio: f32,
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
@@ -142,7 +143,8 @@ pub struct RecognizerConfig {
     /// … and leaves the palm circle no higher than this along the axis, × the palm radius
     /// (fingers leave it near the top; the thumb beside the palm centre).
     pub thumb_max_base_ratio: f32,
-    /// A lone segment is a thumbs-up when it is at most this long (× palm radius) …
+    /// A lone segment is a thumbs-up when it is at most this long (× palm radius; a raised
+    /// index is 1.3 or more) …
     pub single_thumb_max_length_ratio: f32,
     /// … and leans at least this far from the axis (degrees).
     pub single_thumb_min_angle_deg: f32,
@@ -180,13 +182,13 @@ impl Default for RecognizerConfig {
             min_hand_score: 0.5,
             palm_circle_ratio: 1.35,
             finger_min_length_ratio: 0.45,
-            finger_min_tip_ratio: 0.7,
+            finger_min_tip_ratio: 0.9,
             finger_width_ratio: 0.45,
             forearm_min_width_ratio: 0.95,
             thumb_min_angle_deg: 40.0,
             thumb_min_gap_deg: 28.0,
             thumb_max_base_ratio: 0.75,
-            single_thumb_max_length_ratio: 1.2,
+            single_thumb_max_length_ratio: 1.27,
             single_thumb_min_angle_deg: 18.0,
             decision: DecisionThresholds::default(),
             landmarks: super::verifier::VerifierConfig::default(),
