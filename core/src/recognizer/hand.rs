@@ -2,7 +2,7 @@
 //! finger segments, thumb and θmax. Works in the region's own padded bounding box.
 
 use super::{Candidate, Hand, RecognizerConfig, Segment, Verdict};
-use crate::image::components::{Components, Connectivity};
+use crate::image::components::{ComponentStats, Components, Connectivity};
 use crate::image::contour::{closed_length, trace_outer_into};
 use crate::image::distance::{deepest_point, DistanceScratch};
 use crate::image::hull::{convex_hull_into, polygon_area};
@@ -255,11 +255,16 @@ pub(crate) fn analyse(
         let tip_d = libm::sqrtf(p.tip_d2);
         let dir = (tx / tip_d.max(1e-3), ty / tip_d.max(1e-3));
         let label = (i + 1).min(255) as u8;
+        let sweep = s
+            .pcomp
+            .stats
+            .get(i)
+            .map_or(FULL_SWEEP, |st| angular_extent(st, (cx, cy), dir));
         let (count, at) = finger_crossings(
             &s.plabel,
             label,
             (cx, cy),
-            dir,
+            Bearing { dir, sweep },
             (rho, tip_d),
             cfg.finger_width_ratio * r,
             &mut s.cuts,
@@ -442,17 +447,53 @@ pub(crate) fn analyse(
     }
 }
 
+/// Where a protrusion lies, seen from the palm centre.
+#[derive(Debug, Clone, Copy)]
+struct Bearing {
+    /// Unit vector toward its tip.
+    dir: (f32, f32),
+    /// The angles its pixels are seen under, degrees from `dir` (low, high).
+    sweep: (f32, f32),
+}
+
+/// The whole circle, in degrees from the protrusion's direction.
+const FULL_SWEEP: (f32, f32) = (-180.0, 180.0);
+
+/// The angles (degrees from `dir`) under which the pixels of a protrusion's bounding box are
+/// seen from `c`: the box's corners, half a pixel out (a circle sample rounds to a pixel
+/// within half a pixel of it), widen the interval. A box not containing `c` subtends less
+/// than 180°, and contains the tip `dir` points at, so its interval holds 0 and not ±180.
+fn angular_extent(b: &ComponentStats, c: (f32, f32), dir: (f32, f32)) -> (f32, f32) {
+    let (x0, y0) = (b.x_min as f32 - 0.5, b.y_min as f32 - 0.5);
+    let (x1, y1) = (b.x_max as f32 + 0.5, b.y_max as f32 + 0.5);
+    if (x0..=x1).contains(&c.0) && (y0..=y1).contains(&c.1) {
+        return FULL_SWEEP;
+    }
+    let (mut lo, mut hi) = (0.0f32, 0.0f32);
+    for (x, y) in [(x0, y0), (x1, y0), (x0, y1), (x1, y1)] {
+        let a = angle_from(dir, (x - c.0, y - c.1));
+        lo = lo.min(a);
+        hi = hi.max(a);
+    }
+    // A degree either side: the walk's angles drift a little from j·step.
+    (lo - 1.0, hi + 1.0)
+}
+
 /// Counts the fingers of one protrusion (pixels of `plabel` equal to `label`) on circles
 /// around the palm centre `c` between the palm circle and the protrusion's tip (`radii` =
 /// (palm circle radius, tip distance)): fingers joined below the palm circle separate
 /// farther out, so the circle that crosses the most runs (at least 0.3 `finger_w` wide) on
-/// two neighbouring radii counts them. Returns the count (1..=5) and that circle's radius, and
-/// leaves in `cuts` the angles (degrees from `dir`, ascending) that separate the fingers.
+/// two neighbouring radii counts them. Only the angles of the bearing's sweep are sampled.
+/// Returns the count (1..=5) and that circle's radius, and leaves in `cuts` the angles
+/// (degrees from `dir`, ascending) that separate the fingers.
 fn finger_crossings(
     plabel: &Plane<u8>,
     label: u8,
     c: (f32, f32),
-    dir: (f32, f32),
+    Bearing {
+        dir,
+        sweep: (sweep_lo, sweep_hi),
+    }: Bearing,
     (rho, tip_d): (f32, f32),
     finger_w: f32,
     cuts: &mut Vec<f32>,
@@ -481,12 +522,15 @@ fn finger_crossings(
         let mut nruns = 0usize;
         let mut open: Option<usize> = None;
         for j in 0..=n {
-            let x = round_half_away(c.0 + radius * ux);
-            let y = round_half_away(c.1 + radius * uy);
-            let on =
-                x >= 0.0 && y >= 0.0 && plabel.get(x as isize, y as isize) == Some(label) && j < n;
             // Degrees from `dir`: the walk starts at −180.
             let a = -180.0 + j as f32 * step * RAD2DEG;
+            // Outside the protrusion's sweep no sample can land on it: only the rotation,
+            // which every later sample builds on, is kept.
+            let on = j < n && a >= sweep_lo && a <= sweep_hi && {
+                let x = round_half_away(c.0 + radius * ux);
+                let y = round_half_away(c.1 + radius * uy);
+                x >= 0.0 && y >= 0.0 && plabel.get(x as isize, y as isize) == Some(label)
+            };
             match (on, open) {
                 (true, None) => open = Some(j),
                 (false, Some(j0)) => {
@@ -606,7 +650,70 @@ mod tests {
     /// `finger_crossings` of the fan's geometry: palm centre (50, 60), pointing up, palm
     /// circle 14, tips at 45, fingers 6 wide.
     fn count(p: &Plane<u8>, label: u8, cuts: &mut Vec<f32>) -> (u8, f32) {
-        finger_crossings(p, label, (50.0, 60.0), (0.0, -1.0), (14.0, 45.0), 6.0, cuts)
+        finger_crossings(
+            p,
+            label,
+            (50.0, 60.0),
+            Bearing {
+                dir: (0.0, -1.0),
+                sweep: FULL_SWEEP,
+            },
+            (14.0, 45.0),
+            6.0,
+            cuts,
+        )
+    }
+
+    proptest::proptest! {
+        /// Sampling only the protrusion's angular extent reads the same as walking the
+        /// whole circle, for any blobs and any palm centre, inside their box or not.
+        #[test]
+        fn the_protrusions_sweep_reads_as_the_whole_circle(
+            discs in proptest::collection::vec((0.0f32..100.0, 0.0f32..100.0, 1.0f32..12.0), 1..6),
+            c in (0.0f32..100.0, 0.0f32..100.0),
+            rho in 3.0f32..30.0,
+        ) {
+            let mut p = Plane::default();
+            p.reset(100, 100, 0);
+            let mut b = ComponentStats { x_min: u32::MAX, y_min: u32::MAX, ..ComponentStats::default() };
+            let (mut tip, mut tip_d2) = ((0.0f32, 0.0f32), 0.0f32);
+            for y in 0..100usize {
+                for x in 0..100usize {
+                    let (xf, yf) = (x as f32, y as f32);
+                    if discs.iter().any(|&(dx, dy, r)| (xf - dx) * (xf - dx) + (yf - dy) * (yf - dy) <= r * r) {
+                        p.set(x, y, 7);
+                        b.x_min = b.x_min.min(x as u32);
+                        b.y_min = b.y_min.min(y as u32);
+                        b.x_max = b.x_max.max(x as u32);
+                        b.y_max = b.y_max.max(y as u32);
+                        let d2 = (xf - c.0) * (xf - c.0) + (yf - c.1) * (yf - c.1);
+                        if d2 > tip_d2 {
+                            (tip, tip_d2) = ((xf, yf), d2);
+                        }
+                    }
+                }
+            }
+            let tip_d = libm::sqrtf(tip_d2).max(1e-3);
+            let dir = ((tip.0 - c.0) / tip_d, (tip.1 - c.1) / tip_d);
+            let (mut full_cuts, mut swept_cuts) = (Vec::new(), Vec::new());
+            let full = finger_crossings(&p, 7, c, Bearing { dir, sweep: FULL_SWEEP }, (rho, tip_d), 4.0, &mut full_cuts);
+            let sweep = angular_extent(&b, c, dir);
+            let swept = finger_crossings(&p, 7, c, Bearing { dir, sweep }, (rho, tip_d), 4.0, &mut swept_cuts);
+            proptest::prop_assert_eq!(full, swept);
+            proptest::prop_assert_eq!(full_cuts, swept_cuts);
+            // The invariant behind it: every point that rounds to a blob pixel is in the sweep.
+            for y in 0..100usize {
+                for x in 0..100usize {
+                    if p.get(x as isize, y as isize) != Some(7) {
+                        continue;
+                    }
+                    for (ex, ey) in [(-0.49, -0.49), (0.49, -0.49), (-0.49, 0.49), (0.49, 0.49)] {
+                        let a = angle_from(dir, (x as f32 + ex - c.0, y as f32 + ey - c.1));
+                        proptest::prop_assert!(a >= sweep.0 && a <= sweep.1, "{a} outside {sweep:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
