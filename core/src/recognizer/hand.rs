@@ -460,9 +460,9 @@ struct Bearing {
 const FULL_SWEEP: (f32, f32) = (-180.0, 180.0);
 
 /// The angles (degrees from `dir`) under which the pixels of a protrusion's bounding box are
-/// seen from `c`: the box's corners, half a pixel out (a circle sample rounds to a pixel
-/// within half a pixel of it), widen the interval. A box not containing `c` subtends less
-/// than 180°, and contains the tip `dir` points at, so its interval holds 0 and not ±180.
+/// seen from `c`, bounded by the box's corners taken half a pixel out (a circle sample rounds
+/// to a pixel within half a pixel of it). A box not containing `c` subtends less than 180°
+/// and contains the tip `dir` points at, so its interval holds 0 and not ±180.
 fn angular_extent(b: &ComponentStats, c: (f32, f32), dir: (f32, f32)) -> (f32, f32) {
     let (x0, y0) = (b.x_min as f32 - 0.5, b.y_min as f32 - 0.5);
     let (x1, y1) = (b.x_max as f32 + 0.5, b.y_max as f32 + 0.5);
