@@ -6,7 +6,8 @@
 //! The core's own config types are embedded as they are: `[recognizer]` is
 //! `RecognizerConfig`, `[protocol]` is `ProtocolConfig`, `[planner]` the rest of
 //! `PlannerConfig` and `[layout]` is `StationLayout`, validated by its own `validate`
-//! against the planner's joint limits. Missing keys take the core's defaults.
+//! against the planner's joint limits. Missing keys take the core's defaults. `[skin]` is
+//! the shell's own: where the operator's skin calibration (`hrc-station calibrate`) is.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -41,6 +42,9 @@ pub struct StationConfig {
     /// `[recognizer]`: the core's recogniser settings.
     #[serde(default)]
     pub recognizer: RecognizerConfig,
+    /// `[skin]`: the operator's skin calibration.
+    #[serde(default)]
+    pub skin: SkinConfig,
     /// `[protocol]`: the two-pose protocol (hold, gap, cancel and timeout times).
     #[serde(default)]
     pub protocol: ProtocolConfig,
@@ -152,6 +156,15 @@ impl Default for Timings {
             servo_poll_ms: 20,
         }
     }
+}
+
+/// `[skin]`.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SkinConfig {
+    /// The skin calibration file `hrc-station calibrate` wrote; relative paths are taken
+    /// from the config file's directory. `None`: the population skin prior.
+    pub calibration: Option<PathBuf>,
 }
 
 /// One invalid entry: which key, and what is wrong.
@@ -314,7 +327,8 @@ impl StationConfig {
         }
     }
 
-    /// Reads and validates a file.
+    /// Reads and validates a file. A relative `skin.calibration` is made relative to the
+    /// file's directory, so the station finds it from any working directory.
     ///
     /// # Errors
     /// [`ConfigError`].
@@ -323,7 +337,11 @@ impl StationConfig {
             path: path.to_path_buf(),
             reason,
         })?;
-        StationConfig::from_toml(path, &text)
+        let mut cfg = StationConfig::from_toml(path, &text)?;
+        if let (Some(dir), Some(file)) = (path.parent(), cfg.skin.calibration.as_mut()) {
+            *file = dir.join(&*file);
+        }
+        Ok(cfg)
     }
 
     /// Every invalid entry (empty when the configuration is usable).
@@ -390,6 +408,17 @@ impl StationConfig {
                 bad(name, format!("{v} ms is out of range 1..=60000"));
             }
         }
+        if self
+            .skin
+            .calibration
+            .as_ref()
+            .is_some_and(|p| p.as_os_str().is_empty())
+        {
+            bad(
+                "skin.calibration",
+                "empty path (remove the key to use the built-in skin model)".to_owned(),
+            );
+        }
         if let Err(e) = self.layout.validate(&self.planner.limits) {
             out.push(layout_invalid(&e));
         }
@@ -425,6 +454,11 @@ mod tests {
         StationConfig::from_toml(Path::new("station.toml"), text)
     }
 
+    /// The message of the error `text` gives.
+    fn parse_error(text: &str) -> String {
+        parse(text).unwrap_err().to_string()
+    }
+
     #[test]
     fn an_empty_file_is_the_core_defaults() {
         let cfg = parse("").unwrap();
@@ -453,13 +487,9 @@ mod tests {
 
     #[test]
     fn a_bad_gripper_and_approach_are_named() {
-        let msg = parse("[layout]\ngripper_open_mm = 200\n")
-            .unwrap_err()
-            .to_string();
+        let msg = parse_error("[layout]\ngripper_open_mm = 200\n");
         assert!(msg.contains("layout.gripper_open_mm"), "{msg}");
-        let msg = parse("[layout]\napproach_height_mm = -1\n")
-            .unwrap_err()
-            .to_string();
+        let msg = parse_error("[layout]\napproach_height_mm = -1\n");
         assert!(msg.contains("layout.approach_height_mm"), "{msg}");
     }
 
@@ -487,13 +517,9 @@ mod tests {
 
     #[test]
     fn typos_are_named_by_the_parser() {
-        let msg = parse("[camera]\ndevise = \"/dev/video0\"\n")
-            .unwrap_err()
-            .to_string();
+        let msg = parse_error("[camera]\ndevise = \"/dev/video0\"\n");
         assert!(msg.contains("devise"), "{msg}");
-        let msg = parse("[camera]\nformat = \"h264\"\n")
-            .unwrap_err()
-            .to_string();
+        let msg = parse_error("[camera]\nformat = \"h264\"\n");
         assert!(msg.contains("h264") || msg.contains("format"), "{msg}");
     }
 
@@ -503,6 +529,25 @@ mod tests {
             parse("[bus]\npath = \"/dev/ttyUSB1\"\n").unwrap().bus.path,
             BusPath::Path(PathBuf::from("/dev/ttyUSB1"))
         );
+    }
+
+    #[test]
+    fn the_skin_calibration_is_relative_to_the_config_file() {
+        assert_eq!(parse("").unwrap().skin.calibration, None);
+        let dir = std::env::temp_dir().join(format!("hrc-config-skin-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("station.toml");
+        std::fs::write(&file, "[skin]\ncalibration = \"palm.json\"\n").unwrap();
+        let cfg = StationConfig::load(&file).unwrap();
+        assert_eq!(cfg.skin.calibration, Some(dir.join("palm.json")));
+        std::fs::write(&file, "[skin]\ncalibration = \"/etc/palm.json\"\n").unwrap();
+        let cfg = StationConfig::load(&file).unwrap();
+        assert_eq!(cfg.skin.calibration, Some(PathBuf::from("/etc/palm.json")));
+        let msg = parse_error("[skin]\ncalibration = \"\"\n");
+        assert!(msg.contains("skin.calibration: empty path"), "{msg}");
+        let msg = parse_error("[skin]\ncalibrate = \"x\"\n");
+        assert!(msg.contains("unknown field `calibrate`"), "{msg}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! reports here and nowhere deeper.
 
 use clap::{Parser, Subcommand};
-use hrc_station::{bus_cmd, classify, samples, serve, sim, simbus, station, video};
+use hrc_station::{bus_cmd, calibrate, classify, samples, serve, sim, simbus, station, video};
 use std::process::ExitCode;
 
 /// The hrc-inspect station.
@@ -18,6 +18,9 @@ struct Cli {
 enum Command {
     /// The station: V4L2 camera, servos on the U2D2, durable inspection log.
     Run(station::RunArgs),
+    /// Fit the skin model to the operator's open palm on the V4L2 camera; writes a file
+    /// `run` and `sim` load.
+    Calibrate(calibrate::CalibrateArgs),
     /// The whole inspection cycle with no hardware: simulated servos, synthetic operator.
     Sim(sim::SimArgs),
     /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
@@ -37,6 +40,7 @@ enum Command {
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(args) => station::cli_run(args),
+        Command::Calibrate(args) => calibrate::cli(args),
         Command::Sim(args) => sim::cli(args),
         Command::Classify(args) => classify::run(args),
         Command::Samples(args) => samples::run(args),

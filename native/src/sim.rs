@@ -22,13 +22,16 @@ use hrc_core::synth::{self, Difficulty, SceneSpec};
 use hrc_core::time::Millis;
 use serde::{Deserialize, Serialize};
 
+use crate::calibrate::{
+    calibrate_on_palm, report, use_skin_calibration, PalmCalibration, PalmOptions, INSTRUCTION,
+};
 use crate::config::StationConfig;
 use crate::driver::Driver;
 use crate::inspection_log::InspectionLog;
 use crate::serial::{Port, PortError, SerialPort};
 use crate::station::{
-    run_loop, ArmIds, Clock, DriverArm, FrameRef, FrameSource, LoopSetup, SimClock, StationError,
-    Summary, WallClock,
+    make_recognizer, run_loop, ArmIds, Clock, DriverArm, FrameRef, FrameSource, LoopSetup,
+    SimClock, StationError, Summary, WallClock,
 };
 
 /// A small deterministic generator (SplitMix64): the simulation must be reproducible from
@@ -196,6 +199,9 @@ struct Segment {
 
 /// The operator's reaction time to what the station shows, ms.
 const REACTION_MS: u64 = 250;
+
+/// How long the operator holds up the palm for calibration before presenting it again, ms.
+const PALM_PRESENTATION_MS: u64 = 3000;
 
 /// The synthetic operator: call [`Operator::on_prompt`] when the station asks, feed it the
 /// station's display events, and call [`Operator::shown`] for each frame.
@@ -438,7 +444,26 @@ impl Operator {
     pub fn on_answer_over(&mut self, now: Millis) {
         self.asking = None;
         self.cancelling = false;
+        self.lower_hand(now);
+    }
+
+    /// The hand goes down, whatever it was showing.
+    pub fn lower_hand(&mut self, now: Millis) {
         self.timeline.retain(|s| s.until <= now);
+    }
+
+    /// The station asks for an open palm to calibrate on, until `until`: after a reaction
+    /// time the operator holds one up, and if it has not been taken after a while lowers
+    /// the hand and presents it again somewhere else.
+    pub fn show_open_palm(&mut self, now: Millis, until: Millis) {
+        self.timeline.clear();
+        let mut at = now;
+        self.push(&mut at, REACTION_MS, Shown::NoHand);
+        while at < until {
+            self.scene += 1;
+            self.push(&mut at, PALM_PRESENTATION_MS, Shown::Pose(Pose::M5));
+            self.push(&mut at, self.timing.max_gap_ms * 3, Shown::NoHand);
+        }
     }
 
     /// Time passes: an operator whose answer has not been taken after showing it for a while
@@ -846,6 +871,11 @@ pub struct SimOptions {
     /// Drive the servos on this serial port (the real arm, or `sim-bus --pty`) on the wall
     /// clock instead of the in-process bus on simulated time.
     pub bus: Option<PathBuf>,
+    /// Skin calibration file (overrides `[skin] calibration` of the config).
+    pub skin_calibration: Option<PathBuf>,
+    /// Before the first cycle, calibrate the skin model on the synthetic operator's open
+    /// palm, as `hrc-station calibrate` does on the camera (instead of loading a file).
+    pub calibrate: bool,
 }
 
 /// What a simulation run did, beyond the loop's summary.
@@ -859,6 +889,31 @@ pub struct SimReport {
     pub final_ticks: Vec<i32>,
     /// Whether every servo still had torque at the end (a held object is not dropped).
     pub torque_on: bool,
+    /// The calibration taken with [`SimOptions::calibrate`].
+    pub calibration: Option<PalmCalibration>,
+}
+
+/// `sim --calibrate`: the synthetic operator is asked for an open palm and the station's
+/// calibration routine reads it from the operator's frames, on the loop's clock.
+fn calibrate_in_sim<C: Clock>(
+    source: &mut SynthSource,
+    clock: &mut C,
+    recognizer: &mut Recognizer,
+    out: &mut dyn std::io::Write,
+) -> Result<PalmCalibration, StationError> {
+    let opts = PalmOptions::default();
+    let _ = writeln!(
+        out,
+        "skin calibration: the operator is asked to {INSTRUCTION}"
+    );
+    let now = clock.now();
+    source
+        .operator
+        .show_open_palm(now, now.plus(opts.timeout_ms));
+    let cal = calibrate_on_palm(source, clock, recognizer, &opts)?;
+    source.operator.lower_hand(clock.now());
+    report(out, &cal);
+    Ok(cal)
 }
 
 /// Runs the whole station with no hardware: the planner drives the simulated servo bus
@@ -886,7 +941,12 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
     let limits = planner_cfg.limits.clone();
     let profile = planner_cfg.drive_profile;
     let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
-    let source = SynthSource::new(
+    // A calibration file that cannot be used stops the run before anything starts.
+    let mut recognizer = make_recognizer(cfg, None, out);
+    if !opts.calibrate {
+        use_skin_calibration(&mut recognizer, opts.skin_calibration.as_deref(), cfg, out)?;
+    }
+    let mut source = SynthSource::new(
         operator,
         opts.camera,
         opts.seed,
@@ -898,7 +958,7 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         Sim(DriverArm<SimTimePort>, SimClock),
         Serial(DriverArm<SerialPort>, WallClock),
     }
-    let arm = match &opts.bus {
+    let mut arm = match &opts.bus {
         None => {
             let clock = SimClock::new(Millis(0));
             let bus = SimBus::new_at(SimConfig::with_ids(&ids.all()), Millis(0));
@@ -923,9 +983,17 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
     for w in existing.warnings(&opts.log) {
         let _ = writeln!(out, "warning: {w}");
     }
+    let calibration = if opts.calibrate {
+        Some(match &mut arm {
+            Arm::Sim(_, clock) => calibrate_in_sim(&mut source, clock, &mut recognizer, out),
+            Arm::Serial(_, clock) => calibrate_in_sim(&mut source, clock, &mut recognizer, out),
+        }?)
+    } else {
+        None
+    };
     let setup = LoopSetup {
         planner,
-        recognizer: Recognizer::new(cfg.recognizer),
+        recognizer,
         log,
         cycles: Some(opts.cycles),
         status_period_ms: cfg.timings.servo_poll_ms,
@@ -973,6 +1041,7 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         sim_ms,
         final_ticks,
         torque_on,
+        calibration,
     })
 }
 
@@ -1015,6 +1084,14 @@ pub struct SimArgs {
     /// than the e-stop need the in-process bus.
     #[arg(long)]
     bus: Option<PathBuf>,
+    /// Skin calibration from `hrc-station calibrate` (default: [skin] calibration of the
+    /// config, else the population skin prior).
+    #[arg(long, value_name = "FILE", conflicts_with = "calibrate")]
+    skin_calibration: Option<PathBuf>,
+    /// Before the first cycle, calibrate the skin model on the synthetic operator's open
+    /// palm with the routine of `hrc-station calibrate`.
+    #[arg(long)]
+    calibrate: bool,
 }
 
 fn parse_difficulty(s: &str) -> Result<Difficulty, String> {
@@ -1086,6 +1163,8 @@ pub fn cli(args: SimArgs) -> anyhow::Result<std::process::ExitCode> {
         fault: args.fault,
         verbose: args.verbose,
         bus: args.bus.clone(),
+        skin_calibration: args.skin_calibration.clone(),
+        calibrate: args.calibrate,
     };
     let started = std::time::Instant::now();
     let mut stdout = std::io::stdout();

@@ -10,7 +10,7 @@ use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::fmt;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -23,7 +23,7 @@ use hrc_core::planner::{
 };
 use hrc_core::pose::Pose;
 use hrc_core::protocol::{prompt_text, Event as ProtocolEvent, Phase, Reading};
-use hrc_core::recognizer::{Observation, Recognizer};
+use hrc_core::recognizer::{LandmarkNet, Observation, Recognizer};
 use hrc_core::servo::control_table::xm430;
 use hrc_core::time::Millis;
 use serde::Serialize;
@@ -172,6 +172,9 @@ pub enum StationError {
     /// A frame source other than the camera failed.
     #[error("frame source: {0}")]
     Source(String),
+    /// The skin calibration could not be taken or loaded.
+    #[error(transparent)]
+    Calibration(#[from] crate::calibrate::CalibrationError),
 }
 
 /// Servo IDs of the arm.
@@ -1088,7 +1091,9 @@ pub struct RunOptions {
     /// Print every event.
     pub verbose: bool,
     /// The recogniser's learned second stage (`None`: classical only).
-    pub landmark_net: Option<hrc_core::recognizer::LandmarkNet>,
+    pub landmark_net: Option<LandmarkNet>,
+    /// Skin calibration file (overrides `[skin] calibration` of the config).
+    pub skin_calibration: Option<PathBuf>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -1104,6 +1109,15 @@ extern "C" fn on_signal(_: libc::c_int) {
 /// Start-up failures, or a camera that fails mid-run (after the arm was stopped).
 pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, StationError> {
     let cfg = &opts.config;
+    // The recogniser first: a missing calibration file is a configuration error, reported
+    // before any hardware is touched.
+    let mut recognizer = make_recognizer(cfg, opts.landmark_net.clone(), out);
+    crate::calibrate::use_skin_calibration(
+        &mut recognizer,
+        opts.skin_calibration.as_deref(),
+        cfg,
+        out,
+    )?;
     let planner_cfg = cfg.planner_config();
     let bus_path = match (&opts.bus, &cfg.bus.path) {
         (Some(p), _) => Some(p.clone()),
@@ -1128,23 +1142,7 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
     for n in notes {
         let _ = writeln!(out, "{n}");
     }
-    let camera_path = opts
-        .camera
-        .clone()
-        .unwrap_or_else(|| cfg.camera.device.clone());
-    let camera = Camera::open(&camera_path, &cfg.camera_request())?;
-    let n = camera.negotiated();
-    let _ = writeln!(
-        out,
-        "camera {} ({}): {:?} {}x{} (asked {}x{})",
-        camera_path.display(),
-        camera.card(),
-        n.format,
-        n.width,
-        n.height,
-        n.requested.0,
-        n.requested.1
-    );
+    let camera = open_camera(cfg, opts.camera.as_deref(), out)?;
     let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
     let (log, existing) = InspectionLog::open(&opts.log)?;
     for w in existing.warnings(&opts.log) {
@@ -1167,17 +1165,6 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
     {
         let _ = writeln!(out, "warning: Ctrl-C handler not installed ({e}); Ctrl-C will kill the station without stopping the arm");
     }
-    let mut recognizer = Recognizer::new(cfg.recognizer);
-    recognizer.set_landmark_net(opts.landmark_net.clone());
-    let _ = writeln!(
-        out,
-        "recogniser: {}",
-        if recognizer.uses_landmarks() {
-            "classical candidates checked by the hand landmark model"
-        } else {
-            "classical stage only (no landmark model)"
-        }
-    );
     let setup = LoopSetup {
         planner,
         recognizer,
@@ -1197,6 +1184,54 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
         WallClock::new(),
         |_| {},
     )
+}
+
+/// Opens the V4L2 camera `camera` (default: the config's `camera.device`) as the config
+/// asks, and says what was negotiated on `out`.
+///
+/// # Errors
+/// The camera cannot be opened, with what to check.
+pub fn open_camera(
+    cfg: &StationConfig,
+    camera: Option<&Path>,
+    out: &mut dyn Write,
+) -> Result<Camera, StationError> {
+    let path = camera.unwrap_or(&cfg.camera.device);
+    let camera = Camera::open(path, &cfg.camera_request())?;
+    let n = camera.negotiated();
+    let _ = writeln!(
+        out,
+        "camera {} ({}): {:?} {}x{} (asked {}x{})",
+        path.display(),
+        camera.card(),
+        n.format,
+        n.width,
+        n.height,
+        n.requested.0,
+        n.requested.1
+    );
+    Ok(camera)
+}
+
+/// The recogniser of the config's `[recognizer]` settings with the landmark net `net`
+/// installed, as `run`, `sim` and `calibrate` use it; says which stages run on `out`.
+pub fn make_recognizer(
+    cfg: &StationConfig,
+    net: Option<LandmarkNet>,
+    out: &mut dyn Write,
+) -> Recognizer {
+    let mut recognizer = Recognizer::new(cfg.recognizer);
+    recognizer.set_landmark_net(net);
+    let _ = writeln!(
+        out,
+        "recogniser: {}",
+        if recognizer.uses_landmarks() {
+            "classical candidates checked by the hand landmark model"
+        } else {
+            "classical stage only (no landmark model)"
+        }
+    );
+    recognizer
 }
 
 /// `hrc-station run`: the real station.
@@ -1220,6 +1255,10 @@ pub struct RunArgs {
     /// Print every planner event and every change of reading.
     #[arg(long, short)]
     verbose: bool,
+    /// Skin calibration from `hrc-station calibrate` (default: [skin] calibration of the
+    /// config, else the population skin prior).
+    #[arg(long, value_name = "FILE")]
+    skin_calibration: Option<PathBuf>,
     #[command(flatten)]
     model: crate::model::ModelArgs,
 }
@@ -1238,6 +1277,7 @@ pub fn cli_run(args: RunArgs) -> anyhow::Result<std::process::ExitCode> {
         cycles: args.cycles,
         verbose: args.verbose,
         landmark_net: args.model.load()?,
+        skin_calibration: args.skin_calibration,
     };
     let mut stdout = std::io::stdout();
     let summary = run_station(&opts, &mut stdout)?;

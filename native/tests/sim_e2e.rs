@@ -16,8 +16,8 @@ fn temp_log(name: &str) -> PathBuf {
     dir.join("log.jsonl")
 }
 
-fn run(cycles: u32, seed: u64, log: &Path) -> (SimReport, String) {
-    let opts = SimOptions {
+fn options(cycles: u32, seed: u64, log: &Path) -> SimOptions {
+    SimOptions {
         cycles,
         seed,
         log: log.to_path_buf(),
@@ -26,10 +26,19 @@ fn run(cycles: u32, seed: u64, log: &Path) -> (SimReport, String) {
         fault: None,
         verbose: false,
         bus: None,
-    };
+        skin_calibration: None,
+        calibrate: false,
+    }
+}
+
+fn run_with(opts: &SimOptions) -> (SimReport, String) {
     let mut out = Vec::new();
-    let report = run_sim(&opts, &mut out).unwrap();
+    let report = run_sim(opts, &mut out).unwrap();
     (report, String::from_utf8(out).unwrap())
+}
+
+fn run(cycles: u32, seed: u64, log: &Path) -> (SimReport, String) {
+    run_with(&options(cycles, seed, log))
 }
 
 /// Checks shared by every run: no fault, every cycle reported, nothing filed that was not
@@ -145,5 +154,50 @@ fn a_second_run_appends_to_the_log() {
     let (second, _) = run(2, 3, &log);
     let n = first.summary.logged + second.summary.logged;
     assert_eq!(read_log(&log).unwrap().records.len(), n as usize);
+    std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
+}
+
+#[test]
+fn a_calibrated_run_calibrates_on_the_palm_first_and_files_what_was_meant() {
+    let log = temp_log("calibrate");
+    let opts = SimOptions {
+        calibrate: true,
+        ..options(5, 4, &log)
+    };
+    let (report, out) = run_with(&opts);
+    println!("{out}\n{}", report.summary);
+    check_integrity(&report, 5, &log);
+    let cal = report.calibration.expect("--calibrate took a calibration");
+    assert_ne!(cal.model, cal.prior);
+    assert!(out.contains("skin model calibrated on the palm"), "{out}");
+    // Before the first cycle, and not a second time.
+    let calibrated = out.find("skin model calibrated").unwrap();
+    assert!(calibrated < out.find("cycle ").unwrap(), "{out}");
+    assert!(!out.contains("skin model: population prior"), "{out}");
+    assert_eq!(report.summary.logged, 5, "{}", report.summary);
+    // Without it the run starts from the prior and says so.
+    let (plain, plain_out) = run(1, 4, &log);
+    assert!(plain.calibration.is_none());
+    assert!(
+        plain_out.contains("skin model: population prior"),
+        "{plain_out}"
+    );
+    std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
+}
+
+#[test]
+fn a_missing_calibration_file_stops_the_sim_before_it_starts() {
+    let log = temp_log("missing-calibration");
+    let opts = SimOptions {
+        skin_calibration: Some(log.with_file_name("none.json")),
+        ..options(1, 4, &log)
+    };
+    let err = run_sim(&opts, &mut Vec::new()).expect_err("an error");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("none.json") && msg.contains("hrc-station calibrate"),
+        "{msg}"
+    );
+    assert!(!log.exists(), "nothing was logged");
     std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
 }

@@ -29,6 +29,8 @@ fn run(fault: SimFault, log: &Path) -> (SimReport, String) {
         fault: Some(fault),
         verbose: false,
         bus: None,
+        skin_calibration: None,
+        calibrate: false,
     };
     let mut out = Vec::new();
     let report = run_sim(&opts, &mut out).unwrap();

@@ -113,3 +113,53 @@ fn a_missing_config_is_named() {
     assert!(!out.status.success());
     assert!(err.contains("/nonexistent/station.toml"), "{err}");
 }
+
+#[test]
+fn a_missing_skin_calibration_is_named_before_any_hardware() {
+    let (out, text) = run(
+        &[
+            "--no-model",
+            "--camera",
+            "/dev/video99",
+            "--skin-calibration",
+            "/nonexistent/skin.json",
+        ],
+        Some(Path::new("/dev/ttyUSB99")),
+    );
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains("skin calibration /nonexistent/skin.json"),
+        "{text}"
+    );
+    assert!(text.contains("hrc-station calibrate"), "{text}");
+    assert!(!text.contains("ttyUSB99"), "{text}");
+}
+
+#[test]
+fn calibrate_names_a_missing_camera_and_writes_nothing() {
+    let file = std::env::temp_dir().join(format!("hrc-calibrate-cli-{}.json", std::process::id()));
+    let out = station()
+        .args([
+            "calibrate",
+            "--no-model",
+            "--camera",
+            "/dev/video99",
+            "--config",
+        ])
+        .arg(sample_config())
+        .arg("--out")
+        .arg(&file)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains("camera /dev/video99: no such device"),
+        "{text}"
+    );
+    assert!(!file.exists());
+}

@@ -1,0 +1,763 @@
+//! The operator's skin calibration: `hrc-station calibrate` reads frames until the operator
+//! has held an open palm for a number of frames in a row, fits the recogniser's skin model to
+//! the pixels of a square in that palm, and saves it; `run` and `sim` load the file named by
+//! `--skin-calibration` or `[skin] calibration` in station.toml. The file is the training
+//! page's format (`{"version": 1, "model": {...}}`), so either can use the other's.
+//!
+//! [`calibrate_on_palm`] reads through the station's [`FrameSource`] and [`Clock`], so the
+//! camera and wall clock of `calibrate` and the synthetic operator and simulated time of
+//! `sim --calibrate` run the same routine.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use hrc_core::image::skin::{ChromaGaussian, SkinModelError};
+use hrc_core::image::{ImageView, PixelFormat};
+use hrc_core::pose::Pose;
+use hrc_core::recognizer::{Hand, Recognizer};
+use serde::{Deserialize, Serialize};
+
+use crate::config::StationConfig;
+use crate::station::{
+    make_recognizer, open_camera, CameraSource, Clock, FrameSource, StationError, WallClock,
+};
+
+/// What the operator is asked to do.
+pub const INSTRUCTION: &str = "hold your open palm, fingers spread, toward the camera, ~40 cm away";
+
+/// Where `calibrate` writes when neither `--out` nor the config names a file: beside the
+/// config, where `[skin] calibration = "skin-calibration.json"` finds it.
+pub const DEFAULT_FILE: &str = "skin-calibration.json";
+
+/// Open-palm frames in a row before the palm is sampled: about half a second at 20 fps, so
+/// a hand passing through the picture is not taken for the operator's palm.
+pub const DEFAULT_FRAMES: u32 = 10;
+
+/// How long the operator has to show the palm, s.
+pub const DEFAULT_TIMEOUT_S: u64 = 20;
+
+/// Side of the sampled square in palm radii: it stays inside the palm, off the fingers'
+/// gaps and the background.
+pub const PALM_SQUARE_SIDE: f32 = 1.2;
+
+/// The [`SavedSkinCalibration::version`] this build writes and reads.
+pub const CALIBRATION_VERSION: u32 = 1;
+
+/// What to do about a calibration file that cannot be used.
+const FIX: &str = "make one with `hrc-station calibrate`, or remove `[skin] calibration` from \
+     station.toml (and --skin-calibration) to use the built-in skin model";
+
+/// A skin calibration as saved: the training page's format.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedSkinCalibration {
+    /// Format version, [`CALIBRATION_VERSION`].
+    pub version: u32,
+    /// The operator's chroma model.
+    pub model: ChromaGaussian,
+}
+
+/// Just the version, read first so that another version is reported as such.
+#[derive(Deserialize)]
+struct VersionProbe {
+    version: u32,
+}
+
+/// Why a calibration could not be taken, loaded or saved.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CalibrationError {
+    /// No open palm was held long enough before the time ran out.
+    #[error(
+        "no open palm held for {needed} frames in a row within {:.1} s ({frames} frames read, \
+         at most {longest} in a row{}): {INSTRUCTION}, in even light, and try again",
+        *timeout_ms as f64 / 1000.0,
+        refusals(*refused)
+    )]
+    TimedOut {
+        /// Frames in a row that were needed.
+        needed: u32,
+        /// The time allowed, ms.
+        timeout_ms: u64,
+        /// Frames read.
+        frames: u32,
+        /// The longest run of open-palm frames.
+        longest: u32,
+        /// Times the palm square held too few skin-like pixels.
+        refused: u32,
+    },
+    /// The file could not be read.
+    #[error("skin calibration {}: {reason}; {FIX}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        reason: std::io::Error,
+    },
+    /// The file is not a calibration.
+    #[error("skin calibration {} is not a calibration file ({message}); {FIX}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// serde_json's message, with line and column.
+        message: String,
+    },
+    /// The file is of another format version.
+    #[error(
+        "skin calibration {} has version {found}, this build reads version {expected}; {FIX}",
+        path.display()
+    )]
+    Version {
+        /// The file.
+        path: PathBuf,
+        /// The version in the file.
+        found: u32,
+        /// [`CALIBRATION_VERSION`].
+        expected: u32,
+    },
+    /// The model in the file cannot be used.
+    #[error("skin calibration {}: {error}; {FIX}", path.display())]
+    BadModel {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with the model.
+        error: SkinModelError,
+    },
+    /// The file could not be written.
+    #[error("writing the skin calibration {}: {reason}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        reason: std::io::Error,
+    },
+}
+
+fn refusals(refused: u32) -> String {
+    if refused == 0 {
+        String::new()
+    } else {
+        format!("; {refused} times the palm held too few skin-coloured pixels")
+    }
+}
+
+/// The calibration file as JSON text.
+#[must_use]
+pub fn to_json(model: &ChromaGaussian) -> String {
+    let saved = SavedSkinCalibration {
+        version: CALIBRATION_VERSION,
+        model: *model,
+    };
+    // Five finite floats and an integer always serialise.
+    serde_json::to_string_pretty(&saved).unwrap_or_default()
+}
+
+/// Parses and checks calibration JSON; `path` only names the file in errors.
+///
+/// # Errors
+/// [`CalibrationError::Parse`], [`CalibrationError::Version`] or
+/// [`CalibrationError::BadModel`].
+pub fn from_json(path: &Path, text: &str) -> Result<ChromaGaussian, CalibrationError> {
+    let parse = |e: serde_json::Error| CalibrationError::Parse {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let probe: VersionProbe = serde_json::from_str(text).map_err(parse)?;
+    if probe.version != CALIBRATION_VERSION {
+        return Err(CalibrationError::Version {
+            path: path.to_path_buf(),
+            found: probe.version,
+            expected: CALIBRATION_VERSION,
+        });
+    }
+    let saved: SavedSkinCalibration = serde_json::from_str(text).map_err(parse)?;
+    saved
+        .model
+        .validate()
+        .map_err(|error| CalibrationError::BadModel {
+            path: path.to_path_buf(),
+            error,
+        })?;
+    Ok(saved.model)
+}
+
+/// Reads and checks a calibration file.
+///
+/// # Errors
+/// [`CalibrationError::Read`], or what [`from_json`] finds.
+pub fn load(path: &Path) -> Result<ChromaGaussian, CalibrationError> {
+    let text = std::fs::read_to_string(path).map_err(|reason| CalibrationError::Read {
+        path: path.to_path_buf(),
+        reason,
+    })?;
+    from_json(path, &text)
+}
+
+/// Writes a calibration file (through a temporary file, so an old one is never left half
+/// written).
+///
+/// # Errors
+/// [`CalibrationError::Write`].
+pub fn save(path: &Path, model: &ChromaGaussian) -> Result<(), CalibrationError> {
+    let write = |reason| CalibrationError::Write {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, to_json(model) + "\n").map_err(write)?;
+    std::fs::rename(&tmp, path).map_err(write)
+}
+
+/// Mean and spread of a model, for people.
+#[must_use]
+pub fn describe(m: &ChromaGaussian) -> String {
+    format!(
+        "Cb {:5.1} ± {:4.1}  Cr {:5.1} ± {:4.1}  cov {:6.1}",
+        m.mean_cb,
+        m.var_cb.max(0.0).sqrt(),
+        m.mean_cr,
+        m.var_cr.max(0.0).sqrt(),
+        m.cov
+    )
+}
+
+/// Installs the calibration `run` and `sim` use: the file `flag` (`--skin-calibration`)
+/// names, else the config's `[skin] calibration`, else none (the population prior); says
+/// which on `out`.
+///
+/// # Errors
+/// A named file that is missing or unusable ([`load`]).
+pub fn use_skin_calibration(
+    recognizer: &mut Recognizer,
+    flag: Option<&Path>,
+    cfg: &StationConfig,
+    out: &mut dyn Write,
+) -> Result<(), CalibrationError> {
+    let Some(path) = flag.or(cfg.skin.calibration.as_deref()) else {
+        recognizer.clear_calibration();
+        let _ = writeln!(
+            out,
+            "skin model: population prior ({}); `hrc-station calibrate` fits it to the operator",
+            describe(&recognizer.base_skin_model())
+        );
+        return Ok(());
+    };
+    let model = load(path)?;
+    recognizer
+        .load_calibration(model)
+        .map_err(|error| CalibrationError::BadModel {
+            path: path.to_path_buf(),
+            error,
+        })?;
+    let _ = writeln!(
+        out,
+        "skin model: operator calibration {} ({})",
+        path.display(),
+        describe(&model)
+    );
+    Ok(())
+}
+
+/// How [`calibrate_on_palm`] waits for the palm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PalmOptions {
+    /// Open-palm frames in a row before the palm is sampled.
+    pub frames: u32,
+    /// Give up after this long, ms.
+    pub timeout_ms: u64,
+}
+
+impl Default for PalmOptions {
+    fn default() -> Self {
+        PalmOptions {
+            frames: DEFAULT_FRAMES,
+            timeout_ms: DEFAULT_TIMEOUT_S * 1000,
+        }
+    }
+}
+
+/// A calibration taken.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PalmCalibration {
+    /// The operator's skin model (now the recogniser's calibration).
+    pub model: ChromaGaussian,
+    /// The population prior it replaces.
+    pub prior: ChromaGaussian,
+    /// The square sampled, `[xmin, ymin, xmax, ymax]` in frame pixels, inclusive.
+    pub region: [u32; 4],
+    /// Frames read.
+    pub frames: u32,
+    /// How long it took, ms.
+    pub took_ms: u64,
+}
+
+/// The square of side [`PALM_SQUARE_SIDE`] palm radii around the palm centre, clipped to a
+/// `width × height` frame.
+#[must_use]
+pub fn palm_square(hand: &Hand, width: u32, height: u32) -> [u32; 4] {
+    let [cx, cy] = hand.palm_centre;
+    let half = 0.5 * PALM_SQUARE_SIDE * hand.palm_radius;
+    // `as` saturates (and maps NaN to 0), so the corners always lie in the frame.
+    let clip = |v: f32, size: u32| v.clamp(0.0, size.saturating_sub(1) as f32) as u32;
+    [
+        clip(cx - half, width),
+        clip(cy - half, height),
+        clip(cx + half, width),
+        clip(cy + half, height),
+    ]
+}
+
+/// Reads frames from `source` until the recogniser has read an open palm (five fingers,
+/// [`Pose::M5`]) with a located hand on `opts.frames` frames in a row, then calibrates it on
+/// the square around that palm's centre ([`palm_square`]). Starts from the population prior,
+/// so a stale calibration cannot hide the palm; on success the recogniser keeps the new one.
+///
+/// # Errors
+/// [`CalibrationError::TimedOut`] after `opts.timeout_ms`, or the source's failure.
+pub fn calibrate_on_palm<F: FrameSource, C: Clock>(
+    source: &mut F,
+    clock: &mut C,
+    recognizer: &mut Recognizer,
+    opts: &PalmOptions,
+) -> Result<PalmCalibration, StationError> {
+    recognizer.clear_calibration();
+    recognizer.reset_tracking();
+    let prior = recognizer.base_skin_model();
+    let need = opts.frames.max(1);
+    let start = clock.now();
+    let deadline = start.plus(opts.timeout_ms);
+    let (mut frames, mut run, mut longest, mut refused) = (0u32, 0u32, 0u32, 0u32);
+    loop {
+        let now = clock.now();
+        if now >= deadline {
+            return Err(CalibrationError::TimedOut {
+                needed: need,
+                timeout_ms: opts.timeout_ms,
+                frames,
+                longest,
+                refused,
+            }
+            .into());
+        }
+        if let Some(f) = source.next_frame(now, true)? {
+            if let Ok(view) = ImageView::packed(f.data, f.width, f.height, PixelFormat::Rgb8) {
+                frames += 1;
+                let obs = recognizer.process(&view);
+                let palm = match (obs.pose, &obs.hand) {
+                    (Some(Pose::M5), Some(hand)) => Some(palm_square(hand, f.width, f.height)),
+                    _ => None,
+                };
+                run = palm.map_or(0, |_| run + 1);
+                longest = longest.max(run);
+                if let (Some(region), true) = (palm, run >= need) {
+                    if let Some(model) = recognizer.calibrate(&view, region) {
+                        return Ok(PalmCalibration {
+                            model,
+                            prior,
+                            region,
+                            frames,
+                            took_ms: clock.now().since(start),
+                        });
+                    }
+                    refused += 1;
+                    run = 0;
+                }
+            }
+        }
+        // At least 1 ms, so simulated time moves on even for a source with no interval; a
+        // camera's frame has already taken longer than that to arrive.
+        clock.sleep_until(now.plus(source.frame_interval_ms().max(1)));
+    }
+}
+
+/// Prints a calibration taken, next to the prior.
+pub fn report(out: &mut dyn Write, cal: &PalmCalibration) {
+    let _ = writeln!(
+        out,
+        "skin model calibrated on the palm (square {:?}, after {} frames, {:.1} s):\n  \
+         operator  {}\n  prior     {}",
+        cal.region,
+        cal.frames,
+        cal.took_ms as f64 / 1000.0,
+        describe(&cal.model),
+        describe(&cal.prior)
+    );
+}
+
+/// `hrc-station calibrate`: fit the skin model to the operator's palm.
+#[derive(Debug, clap::Args)]
+pub struct CalibrateArgs {
+    /// V4L2 camera (default: camera.device of the config).
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Station configuration.
+    #[arg(long, default_value = "station.toml")]
+    config: PathBuf,
+    /// Where to write the calibration (default: [skin] calibration of the config, else
+    /// skin-calibration.json beside the config).
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Open-palm frames in a row before the palm is sampled.
+    #[arg(long, default_value_t = DEFAULT_FRAMES)]
+    frames: u32,
+    /// Give up after this many seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TIMEOUT_S)]
+    timeout: u64,
+    #[command(flatten)]
+    model: crate::model::ModelArgs,
+}
+
+/// Runs `hrc-station calibrate`.
+///
+/// # Errors
+/// Config, camera and model failures, a time-out, or a file that cannot be written.
+pub fn cli(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
+    let config = StationConfig::load(&args.config)?;
+    let file = args
+        .out
+        .clone()
+        .or_else(|| config.skin.calibration.clone())
+        .unwrap_or_else(|| args.config.with_file_name(DEFAULT_FILE));
+    let mut stdout = std::io::stdout();
+    let mut recognizer = make_recognizer(&config, args.model.load()?, &mut stdout);
+    let camera = open_camera(&config, args.camera.as_deref(), &mut stdout)?;
+    let opts = PalmOptions {
+        frames: args.frames,
+        timeout_ms: args.timeout.saturating_mul(1000),
+    };
+    println!(
+        "Skin calibration: {INSTRUCTION} (for {} frames in a row; giving up after {} s).",
+        opts.frames, args.timeout
+    );
+    let cal = calibrate_on_palm(
+        &mut CameraSource::new(camera),
+        &mut WallClock::new(),
+        &mut recognizer,
+        &opts,
+    )?;
+    report(&mut stdout, &cal);
+    save(&file, &cal.model)?;
+    println!("written to {}", file.display());
+    if config.skin.calibration.as_deref() != Some(file.as_path()) {
+        // Absolute, as the config resolves a relative path from its own directory.
+        let file = std::path::absolute(&file).unwrap_or(file);
+        println!(
+            "run and sim use it with --skin-calibration {0}, or with\n  [skin]\n  \
+             calibration = \"{0}\"\nin {1}",
+            file.display(),
+            args.config.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::station::{FrameRef, SimClock};
+    use hrc_core::image::skin::ycbcr;
+    use hrc_core::synth::{render, render_with_mask, Difficulty, Rgb, SceneSpec};
+    use hrc_core::time::Millis;
+
+    /// A synthetic camera at 20 fps: `scenes[i % len]` on frame `i`, each with fresh noise;
+    /// `None` is the same room with the hand out of view.
+    struct Scenes {
+        scenes: Vec<Option<SceneSpec>>,
+        room: SceneSpec,
+        frame: u64,
+        buf: Vec<u8>,
+    }
+
+    impl Scenes {
+        fn new(room: SceneSpec, scenes: Vec<Option<SceneSpec>>) -> Scenes {
+            Scenes {
+                scenes,
+                room,
+                frame: 0,
+                buf: Vec::new(),
+            }
+        }
+    }
+
+    impl FrameSource for Scenes {
+        fn next_frame(
+            &mut self,
+            _now: Millis,
+            _want: bool,
+        ) -> Result<Option<FrameRef<'_>>, StationError> {
+            let i = (self.frame % self.scenes.len() as u64) as usize;
+            let mut spec = self.scenes[i].clone().unwrap_or_else(|| {
+                let mut s = self.room.clone();
+                s.centre = (-10.0 * s.width as f32, -10.0 * s.height as f32);
+                s
+            });
+            spec.seed = 7_000 + self.frame;
+            self.frame += 1;
+            render(&spec, &mut self.buf);
+            let (width, height) = spec.effective_size();
+            Ok(Some(FrameRef {
+                data: &self.buf,
+                width,
+                height,
+            }))
+        }
+
+        fn frame_interval_ms(&self) -> u64 {
+            50
+        }
+    }
+
+    fn palm(seed: u64, skin: Option<Rgb>) -> SceneSpec {
+        let mut s = SceneSpec::sample(seed, Some(Pose::M5), 320, 240, Difficulty::Clean);
+        if let Some(c) = skin {
+            s.skin = c;
+        }
+        s
+    }
+
+    /// Chroma of the skin as rendered where the calibration samples, white-balanced with
+    /// the recogniser's `gains`: the mean colour of the noise-free frame's pixels fully
+    /// covered by the hand, inside `region`.
+    fn rendered_skin(spec: &SceneSpec, region: [u32; 4], gains: [f32; 3]) -> [f32; 2] {
+        let mut clean = spec.clone();
+        clean.noise_sigma = 0.0;
+        let (mut rgb, mut mask) = (Vec::new(), Vec::new());
+        render_with_mask(&clean, &mut rgb, &mut mask);
+        let w = clean.effective_size().0 as usize;
+        let (mut sum, mut n) = ([0u64; 3], 0u64);
+        for y in region[1] as usize..=region[3] as usize {
+            for x in region[0] as usize..=region[2] as usize {
+                if mask[y * w + x] == 255 {
+                    for c in 0..3 {
+                        sum[c] += u64::from(rgb[(y * w + x) * 3 + c]);
+                    }
+                    n += 1;
+                }
+            }
+        }
+        assert!(n > 50, "{n} hand pixels in {region:?}");
+        let mut rgb = [0u8; 3];
+        for c in 0..3 {
+            rgb[c] = (sum[c] as f32 / n as f32 * gains[c]).round().min(255.0) as u8;
+        }
+        let [_, cb, cr] = ycbcr(rgb);
+        [f32::from(cb), f32::from(cr)]
+    }
+
+    fn distance(m: &ChromaGaussian, [cb, cr]: [f32; 2]) -> f32 {
+        ((m.mean_cb - cb).powi(2) + (m.mean_cr - cr).powi(2)).sqrt()
+    }
+
+    fn run(
+        source: &mut Scenes,
+        opts: &PalmOptions,
+    ) -> (Result<PalmCalibration, StationError>, Recognizer) {
+        let mut r = Recognizer::default();
+        let mut clock = SimClock::new(Millis(0));
+        (calibrate_on_palm(source, &mut clock, &mut r, opts), r)
+    }
+
+    #[test]
+    fn an_open_palm_calibrates_to_the_operators_skin() {
+        // The synthetic renderer's skin tones, light to dark, and two off its locus.
+        let tones = [
+            Rgb::new(250, 224, 208),
+            Rgb::new(238, 198, 172),
+            Rgb::new(226, 174, 140),
+            Rgb::new(200, 142, 106),
+            Rgb::new(168, 112, 80),
+            Rgb::new(128, 82, 56),
+            Rgb::new(92, 60, 42),
+            Rgb::new(64, 42, 32),
+            Rgb::new(236, 196, 186),
+            Rgb::new(210, 170, 120),
+        ];
+        for (seed, tone) in (40..).zip(tones) {
+            let spec = palm(seed, Some(tone));
+            let mut source = Scenes::new(spec.clone(), vec![Some(spec.clone())]);
+            let (result, r) = run(&mut source, &PalmOptions::default());
+            let cal = result.unwrap();
+            assert_eq!(cal.prior, ChromaGaussian::PRIOR);
+            assert_eq!(r.calibration(), Some(cal.model));
+            assert!(cal.frames >= DEFAULT_FRAMES, "{}", cal.frames);
+            let [x0, y0, x1, y1] = cal.region;
+            assert!(
+                x0 < x1 && y0 < y1 && x1 < 320 && y1 < 240,
+                "{:?}",
+                cal.region
+            );
+            let skin = rendered_skin(&spec, cal.region, r.observation().mask.gains);
+            let (d, d_prior) = (distance(&cal.model, skin), distance(&cal.prior, skin));
+            let what = format!(
+                "seed {seed}, skin {tone:?}: rendered palm Cb/Cr {skin:?}, calibrated {}, \
+                 {d:.1} away; prior {d_prior:.1} away",
+                describe(&cal.model)
+            );
+            assert!(d < d_prior && d < 2.0, "{what}");
+        }
+    }
+
+    #[test]
+    fn the_palm_must_be_held_for_the_frames_in_a_row() {
+        let spec = palm(40, None);
+        let opts = PalmOptions {
+            frames: 4,
+            timeout_ms: 3000,
+        };
+        // The palm on every other frame: never four in a row.
+        let mut source = Scenes::new(spec.clone(), vec![Some(spec.clone()), None]);
+        let (result, r) = run(&mut source, &opts);
+        let Err(StationError::Calibration(CalibrationError::TimedOut {
+            needed,
+            frames,
+            longest,
+            ..
+        })) = result
+        else {
+            panic!("expected a time-out, got {result:?}");
+        };
+        assert_eq!((needed, longest), (4, 1));
+        // 3 s at 20 fps.
+        assert_eq!(frames, 60);
+        assert_eq!(r.calibration(), None);
+        // Three frames of no hand, then the palm: taken on the fourth palm frame.
+        let mut source = Scenes::new(
+            spec.clone(),
+            vec![
+                None,
+                None,
+                None,
+                Some(spec.clone()),
+                Some(spec.clone()),
+                Some(spec.clone()),
+                Some(spec),
+            ],
+        );
+        let cal = run(&mut source, &opts).0.unwrap();
+        assert_eq!(cal.frames, 7);
+    }
+
+    #[test]
+    fn frames_without_a_hand_time_out_with_what_to_do() {
+        let room = palm(41, None);
+        let mut source = Scenes::new(room, vec![None]);
+        let mut r = Recognizer::default();
+        r.load_calibration(ChromaGaussian::PRIOR).unwrap();
+        let mut clock = SimClock::new(Millis(0));
+        let result = calibrate_on_palm(&mut source, &mut clock, &mut r, &PalmOptions::default());
+        let Err(e @ StationError::Calibration(CalibrationError::TimedOut { .. })) = result else {
+            panic!("expected a time-out, got {result:?}");
+        };
+        let msg = e.to_string();
+        assert!(
+            msg.contains("no open palm held for 10 frames in a row"),
+            "{msg}"
+        );
+        assert!(msg.contains(INSTRUCTION), "{msg}");
+        assert_eq!(clock.now(), Millis(20_000));
+        // The old calibration is gone: the routine starts from the prior.
+        assert_eq!(r.calibration(), None);
+    }
+
+    #[test]
+    fn a_calibration_round_trips_through_its_file() {
+        let model = ChromaGaussian {
+            mean_cb: 103.25,
+            mean_cr: 158.5,
+            var_cb: 9.75,
+            var_cr: 12.0,
+            cov: -1.5,
+        };
+        let json = to_json(&model);
+        let saved: SavedSkinCalibration = serde_json::from_str(&json).unwrap();
+        assert_eq!(saved.version, CALIBRATION_VERSION);
+        assert_eq!(from_json(Path::new("x"), &json).unwrap(), model);
+        let dir = temp_dir("roundtrip");
+        let file = dir.join("skin.json");
+        save(&file, &model).unwrap();
+        assert_eq!(load(&file).unwrap(), model);
+        // The training page's export loads too.
+        let page = "{\"version\":1,\"model\":{\"mean_cb\":103.25,\"mean_cr\":158.5,\
+                    \"var_cb\":9.75,\"var_cr\":12.0,\"cov\":-1.5}}";
+        assert_eq!(from_json(Path::new("page"), page).unwrap(), model);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("hrc-calib-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_missing_or_corrupt_file_says_what_to_do() {
+        let dir = temp_dir("bad");
+        let missing = dir.join("none.json");
+        let e = load(&missing).unwrap_err();
+        assert!(matches!(e, CalibrationError::Read { .. }), "{e:?}");
+        let file = dir.join("bad.json");
+        let mut errors = vec![e];
+        let mut bad = |text: &str| {
+            std::fs::write(&file, text).unwrap();
+            let e = load(&file).unwrap_err();
+            let kind = match e {
+                CalibrationError::Parse { .. } => "parse",
+                CalibrationError::Version {
+                    found: 2,
+                    expected: 1,
+                    ..
+                } => "version",
+                CalibrationError::BadModel { .. } => "model",
+                _ => "other",
+            };
+            errors.push(e);
+            kind
+        };
+        assert_eq!(bad("{\"version\": 1, \"model\": {\"mean"), "parse");
+        assert_eq!(bad("{\"version\": 1}"), "parse");
+        assert_eq!(bad("{\"version\": 2, \"model\": 7}"), "version");
+        assert_eq!(
+            bad("{\"version\":1,\"model\":{\"mean_cb\":100,\"mean_cr\":150,\
+                 \"var_cb\":-4,\"var_cr\":9,\"cov\":0}}"),
+            "model"
+        );
+        for e in errors {
+            let msg = e.to_string();
+            assert!(msg.contains("hrc-station calibrate"), "{msg}");
+            assert!(msg.contains("[skin] calibration"), "{msg}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_flag_overrides_the_config_and_a_bad_file_changes_nothing() {
+        let dir = temp_dir("choice");
+        let good = dir.join("good.json");
+        let model = ChromaGaussian {
+            mean_cb: 100.0,
+            ..ChromaGaussian::PRIOR
+        };
+        save(&good, &model).unwrap();
+        let mut cfg = StationConfig::from_toml(Path::new("t"), "").unwrap();
+        let mut r = Recognizer::default();
+        let mut out = Vec::new();
+        use_skin_calibration(&mut r, None, &cfg, &mut out).unwrap();
+        assert_eq!(r.calibration(), None);
+        cfg.skin.calibration = Some(dir.join("missing.json"));
+        let e = use_skin_calibration(&mut r, None, &cfg, &mut out).unwrap_err();
+        assert!(matches!(e, CalibrationError::Read { .. }), "{e:?}");
+        assert_eq!(r.calibration(), None);
+        use_skin_calibration(&mut r, Some(&good), &cfg, &mut out).unwrap();
+        assert_eq!(r.calibration(), Some(model));
+        let text = String::from_utf8(out).unwrap();
+        assert!(
+            text.contains("skin model: population prior (Cb 110.0"),
+            "{text}"
+        );
+        assert!(text.contains("skin model: operator calibration"), "{text}");
+        assert!(text.contains("good.json (Cb 100.0"), "{text}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
