@@ -741,6 +741,13 @@ impl SynthSource {
                 s
             }
         };
+        // One operator in one room: the same skin tone and light in every scene of the run
+        // (what a skin calibration at the start relies on); the clutter, the hand's place
+        // and the camera's noise still change from scene to scene.
+        let mut spec = spec;
+        let first = SceneSpec::sample(mix(self.seed, u64::MAX, 0), Some(Pose::M5), w, h, d);
+        spec.skin = first.skin;
+        spec.light = first.light;
         self.cache = Some((key, spec.clone()));
         spec
     }
@@ -1196,6 +1203,36 @@ mod tests {
         fist_cancel_ms: 1500,
         phase_timeout_ms: 15_000,
     };
+
+    #[test]
+    fn one_operator_in_one_room_for_the_whole_run() {
+        let operator = Operator::new(plan(5, 4), TIMING, 5);
+        let mut source = SynthSource::new(
+            operator,
+            CameraSim::default(),
+            5,
+            None,
+            FaultSwitches::default(),
+        );
+        let a = source.spec_for(Shown::Pose(Pose::RB), 0);
+        let b = source.spec_for(Shown::Pose(Pose::M3), 1);
+        let c = source.spec_for(Shown::Fist, 2);
+        for other in [&b, &c] {
+            assert_eq!(other.skin, a.skin);
+            assert_eq!(other.light, a.light);
+        }
+        // The scenes themselves still differ.
+        assert_ne!(a.centre, b.centre);
+        // Another run is another operator.
+        let mut other_run = SynthSource::new(
+            Operator::new(plan(6, 4), TIMING, 6),
+            CameraSim::default(),
+            6,
+            None,
+            FaultSwitches::default(),
+        );
+        assert_ne!(other_run.spec_for(Shown::Pose(Pose::RB), 0).skin, a.skin);
+    }
 
     #[test]
     fn the_same_seed_gives_the_same_plan() {
