@@ -15,8 +15,9 @@ use std::process::ExitCode;
 use hrc_core::image::skin::{ChromaGaussian, SkinModelError};
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::pose::Pose;
-use hrc_core::recognizer::{Hand, Recognizer};
-use serde::{Deserialize, Serialize};
+use hrc_core::recognizer::{
+    decode_calibration, CalibrationFileError, Hand, Recognizer, SavedCalibration,
+};
 
 use crate::config::StationConfig;
 use crate::station::{
@@ -41,27 +42,9 @@ pub const DEFAULT_TIMEOUT_S: u64 = 20;
 /// gaps and the background.
 pub const PALM_SQUARE_SIDE: f32 = 1.2;
 
-/// The [`SavedSkinCalibration::version`] this build writes and reads.
-pub const CALIBRATION_VERSION: u32 = 1;
-
 /// What to do about a calibration file that cannot be used.
 const FIX: &str = "make one with `hrc-station calibrate`, or remove `[skin] calibration` from \
      station.toml (and --skin-calibration) to use the built-in skin model";
-
-/// A skin calibration as saved: the training page's format.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SavedSkinCalibration {
-    /// Format version, [`CALIBRATION_VERSION`].
-    pub version: u32,
-    /// The operator's chroma model.
-    pub model: ChromaGaussian,
-}
-
-/// Just the version, read first so that another version is reported as such.
-#[derive(Deserialize)]
-struct VersionProbe {
-    version: u32,
-}
 
 /// Why a calibration could not be taken, loaded or saved.
 #[derive(Debug, thiserror::Error)]
@@ -112,7 +95,7 @@ pub enum CalibrationError {
         path: PathBuf,
         /// The version in the file.
         found: u32,
-        /// [`CALIBRATION_VERSION`].
+        /// [`hrc_core::recognizer::CALIBRATION_VERSION`].
         expected: u32,
     },
     /// The model in the file cannot be used.
@@ -144,12 +127,8 @@ fn refusals(refused: u32) -> String {
 /// The calibration file as JSON text.
 #[must_use]
 pub fn to_json(model: &ChromaGaussian) -> String {
-    let saved = SavedSkinCalibration {
-        version: CALIBRATION_VERSION,
-        model: *model,
-    };
     // Five finite floats and an integer always serialise.
-    serde_json::to_string_pretty(&saved).unwrap_or_default()
+    serde_json::to_string_pretty(&SavedCalibration::new(*model)).unwrap_or_default()
 }
 
 /// Parses and checks calibration JSON; `path` only names the file in errors.
@@ -158,27 +137,20 @@ pub fn to_json(model: &ChromaGaussian) -> String {
 /// [`CalibrationError::Parse`], [`CalibrationError::Version`] or
 /// [`CalibrationError::BadModel`].
 pub fn from_json(path: &Path, text: &str) -> Result<ChromaGaussian, CalibrationError> {
-    let parse = |e: serde_json::Error| CalibrationError::Parse {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    };
-    let probe: VersionProbe = serde_json::from_str(text).map_err(parse)?;
-    if probe.version != CALIBRATION_VERSION {
-        return Err(CalibrationError::Version {
-            path: path.to_path_buf(),
-            found: probe.version,
-            expected: CALIBRATION_VERSION,
-        });
-    }
-    let saved: SavedSkinCalibration = serde_json::from_str(text).map_err(parse)?;
-    saved
-        .model
-        .validate()
-        .map_err(|error| CalibrationError::BadModel {
-            path: path.to_path_buf(),
-            error,
-        })?;
-    Ok(saved.model)
+    let path = path.to_path_buf();
+    decode_calibration(text.as_bytes()).map_err(|e| match e {
+        CalibrationFileError::Version { found, expected } => CalibrationError::Version {
+            path,
+            found,
+            expected,
+        },
+        CalibrationFileError::Model(error) => CalibrationError::BadModel { path, error },
+        CalibrationFileError::Malformed(message) => CalibrationError::Parse { path, message },
+        other => CalibrationError::Parse {
+            path,
+            message: other.to_string(),
+        },
+    })
 }
 
 /// Reads and checks a calibration file.
@@ -671,8 +643,8 @@ mod tests {
             cov: -1.5,
         };
         let json = to_json(&model);
-        let saved: SavedSkinCalibration = serde_json::from_str(&json).unwrap();
-        assert_eq!(saved.version, CALIBRATION_VERSION);
+        let saved: SavedCalibration = serde_json::from_str(&json).unwrap();
+        assert_eq!(saved.version, hrc_core::recognizer::CALIBRATION_VERSION);
         assert_eq!(from_json(Path::new("x"), &json).unwrap(), model);
         let dir = temp_dir("roundtrip");
         let file = dir.join("skin.json");

@@ -3,11 +3,15 @@
 //! for bad input. Everything here is plain Rust, so the parity tests can build the same
 //! values natively.
 
-use hrc_core::image::skin::{ChromaGaussian, SkinModelError};
+use hrc_core::image::skin::SkinModelError;
 use hrc_core::image::{ImageView, PixelFormat, ViewError};
 use hrc_core::pose::{DecisionThresholds, Pose};
 use hrc_core::protocol::{prompt_text, Event, Phase, ProtocolConfig, Reading, TwoPose};
-use hrc_core::recognizer::{LandmarkNet, LandmarkNetError, Observation, Recognizer};
+use hrc_core::recognizer::{
+    decode_calibration, CalibrationFileError, LandmarkNet, LandmarkNetError, Observation,
+    Recognizer,
+};
+pub use hrc_core::recognizer::{SavedCalibration, CALIBRATION_VERSION};
 use hrc_core::time::Millis;
 use hrc_core::training::{PoseScore, Progress, TrainingError, TrainingSession};
 use serde::{Deserialize, Serialize};
@@ -171,49 +175,25 @@ pub fn load_landmark_model(recognizer: &mut Recognizer, bytes: &[u8]) -> Result<
     Ok(())
 }
 
-/// The [`SavedCalibration::version`] this build writes and reads.
-pub const CALIBRATION_VERSION: u32 = 1;
-
-/// A skin calibration as the page stores it: `{"version": 1, "model": {...}}`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SavedCalibration {
-    /// Format version, [`CALIBRATION_VERSION`].
-    pub version: u32,
-    /// The operator's chroma model.
-    pub model: ChromaGaussian,
-}
-
-/// Only the version, read first so another version is reported as such.
-#[derive(Deserialize)]
-struct VersionProbe {
-    version: u32,
-}
-
 /// The recogniser's calibration as [`SavedCalibration`] JSON, `None` when not calibrated.
 #[must_use]
 pub fn export_calibration(recognizer: &Recognizer) -> Option<String> {
-    let saved = SavedCalibration {
-        version: CALIBRATION_VERSION,
-        model: recognizer.calibration()?,
-    };
-    serde_json::to_string(&saved).ok()
+    serde_json::to_string(&SavedCalibration::new(recognizer.calibration()?)).ok()
 }
 
 /// Loads a calibration written by [`export_calibration`]; bad data leaves the recogniser's
 /// calibration unchanged and says why.
 pub fn load_calibration(recognizer: &mut Recognizer, json: &[u8]) -> Result<(), CallError> {
-    let probe: VersionProbe =
-        serde_json::from_slice(json).map_err(|e| CallError::BadJson(e.to_string()))?;
-    if probe.version != CALIBRATION_VERSION {
-        return Err(CallError::CalibrationVersion {
-            found: probe.version,
-            expected: CALIBRATION_VERSION,
-        });
-    }
-    let saved: SavedCalibration =
-        serde_json::from_slice(json).map_err(|e| CallError::BadJson(e.to_string()))?;
+    let model = decode_calibration(json).map_err(|e| match e {
+        CalibrationFileError::Version { found, expected } => {
+            CallError::CalibrationVersion { found, expected }
+        }
+        CalibrationFileError::Model(e) => CallError::BadCalibration(e),
+        CalibrationFileError::Malformed(m) => CallError::BadJson(m),
+        other => CallError::BadJson(other.to_string()),
+    })?;
     recognizer
-        .load_calibration(saved.model)
+        .load_calibration(model)
         .map_err(CallError::BadCalibration)
 }
 

@@ -19,12 +19,16 @@
 //! [`Recognizer::process`] cannot fail and allocates nothing once its buffers have grown to
 //! the frame size: the returned observation borrows the recogniser's own storage.
 
+mod calibration;
 mod config;
 mod hand;
 pub mod landmarks;
 mod observation;
 pub mod verifier;
 
+pub use calibration::{
+    decode_calibration, CalibrationFileError, SavedCalibration, CALIBRATION_VERSION,
+};
 pub use config::{work_scale, RecognizerConfig, ShapeRanges};
 pub use observation::{
     Candidate, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,
