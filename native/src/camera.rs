@@ -512,7 +512,10 @@ pub fn mjpeg_to_rgb(jpeg: &[u8], dst: &mut Vec<u8>) -> Result<(u32, u32), FrameE
     // A decoder bug on a corrupt frame must cost one frame, not the station: contain a panic
     // inside the dependency and report it as a bad frame.
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let mut dec = zune_jpeg::JpegDecoder::new_with_options(&data[..], options);
+        let mut dec = zune_jpeg::JpegDecoder::new_with_options(
+            zune_jpeg::zune_core::bytestream::ZCursor::new(&data[..]),
+            options,
+        );
         dec.decode_headers()
             .map_err(|e| FrameError::Mjpeg(format!("{e:?}")))?;
         let (w, h) = dec

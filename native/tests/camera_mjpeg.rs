@@ -76,7 +76,8 @@ fn a_frame_without_dht_decodes_with_the_standard_tables() {
     assert!(!bare.windows(2).any(|m| m == [0xFF, 0xC4]));
 
     // Without the insertion the decoder has no tables (the frame carries no AVI1 marker).
-    let mut raw = zune_jpeg::JpegDecoder::new(&bare[..]);
+    let mut raw =
+        zune_jpeg::JpegDecoder::new(zune_jpeg::zune_core::bytestream::ZCursor::new(&bare[..]));
     assert!(
         raw.decode().is_err(),
         "a JPEG without DHT must not decode as is"
