@@ -37,6 +37,228 @@ pub fn ycbcr(rgb: [u8; 3]) -> [u8; 3] {
     ycc_from_sums(sums)
 }
 
+/// The per-pixel skin rule of the recogniser's threshold: luma within bounds, Cr above a
+/// floor and above Cb by a margin (gates out neutral walls cheaply), then the chroma score.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SkinGates {
+    /// Darkest luma kept.
+    pub(crate) luma_min: u8,
+    /// Brightest luma kept.
+    pub(crate) luma_max: u8,
+    /// Smallest Cr kept.
+    pub(crate) cr_min: u8,
+    /// Smallest Cr − Cb kept.
+    pub(crate) cr_minus_cb_min: i16,
+    /// Smallest table score kept.
+    pub(crate) score_min: u8,
+}
+
+impl SkinGates {
+    /// Whether the pixel `[luma, cb, cr]` is skin under `table`.
+    #[inline(always)]
+    pub(crate) fn pass(&self, table: &SkinTable, [l, cb, cr]: [u8; 3]) -> bool {
+        l >= self.luma_min
+            && l <= self.luma_max
+            && cr >= self.cr_min
+            && i16::from(cr) - i16::from(cb) >= self.cr_minus_cb_min
+            && table.score(cb, cr) >= self.score_min
+    }
+
+    /// `out[i] = pass(px[i])` as 0 or 1, for `min(px.len(), out.len())` pixels: with wasm
+    /// SIMD the gates of 16 pixels at once (the table is looked up only for those that
+    /// pass them), else pixel by pixel.
+    pub(crate) fn mask_into(&self, table: &SkinTable, px: &[[u8; 3]], out: &mut [u8]) {
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        let (px, out) = {
+            let done = wasm::skin_mask(self, table, px, out);
+            (
+                px.get(done..).unwrap_or(&[]),
+                out.get_mut(done..).unwrap_or(&mut []),
+            )
+        };
+        for (m, &p) in out.iter_mut().zip(px) {
+            *m = u8::from(self.pass(table, p));
+        }
+    }
+}
+
+/// wasm SIMD (simd128) kernels for the per-pixel colour work, which Cranelift compiles far
+/// less well from the scalar table lookups than LLVM does natively. Every lane computes the
+/// same integers as the scalar path (the offsets are chosen so no intermediate leaves
+/// 0 ..= 65 535), so results stay bit-identical.
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+pub(crate) mod wasm {
+    use super::{SkinGates, SkinTable};
+    use core::arch::wasm32::{
+        i16x8_add, i16x8_ge, i16x8_mul, i16x8_shl, i16x8_splat, i16x8_sub, i8x16_bitmask,
+        i8x16_narrow_i16x8, i8x16_shuffle, u16x8_extend_high_u8x16, u16x8_extend_low_u8x16,
+        u16x8_min, u16x8_shr, u16x8_splat, u8x16_ge, u8x16_le, u8x16_narrow_i16x8, u8x16_splat,
+        v128, v128_and, v128_load, v128_store,
+    };
+
+    /// 16 RGB (or YCbCr) pixels, 48 bytes, split into one vector per channel.
+    #[inline(always)]
+    pub(crate) fn deinterleave3(a: v128, b: v128, c: v128) -> [v128; 3] {
+        let r = i8x16_shuffle::<0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30, 0, 0, 0, 0, 0>(a, b);
+        let r = i8x16_shuffle::<0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 17, 20, 23, 26, 29>(r, c);
+        let g = i8x16_shuffle::<1, 4, 7, 10, 13, 16, 19, 22, 25, 28, 31, 0, 0, 0, 0, 0>(a, b);
+        let g = i8x16_shuffle::<0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 18, 21, 24, 27, 30>(g, c);
+        let bl = i8x16_shuffle::<2, 5, 8, 11, 14, 17, 20, 23, 26, 29, 0, 0, 0, 0, 0, 0>(a, b);
+        let bl = i8x16_shuffle::<0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 16, 19, 22, 25, 28, 31>(bl, c);
+        [r, g, bl]
+    }
+
+    /// The inverse of [`deinterleave3`].
+    #[inline(always)]
+    fn interleave3(x: v128, y: v128, z: v128) -> [v128; 3] {
+        let t = i8x16_shuffle::<0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5>(x, y);
+        let o0 = i8x16_shuffle::<0, 1, 16, 3, 4, 17, 6, 7, 18, 9, 10, 19, 12, 13, 20, 15>(t, z);
+        let t = i8x16_shuffle::<21, 0, 6, 22, 0, 7, 23, 0, 8, 24, 0, 9, 25, 0, 10, 26>(x, y);
+        let o1 = i8x16_shuffle::<0, 21, 2, 3, 22, 5, 6, 23, 8, 9, 24, 11, 12, 25, 14, 15>(t, z);
+        let t = i8x16_shuffle::<0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0>(x, y);
+        let o2 = i8x16_shuffle::<26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31>(t, z);
+        [o0, o1, o2]
+    }
+
+    /// The 48 bytes of `px` (16 pixels) as three vectors.
+    #[inline(always)]
+    pub(crate) fn load48(px: &[[u8; 3]; 16]) -> [v128; 3] {
+        let p = px.as_ptr().cast::<u8>();
+        // SAFETY: `px` is 48 readable bytes; `v128_load` has no alignment requirement.
+        unsafe {
+            [
+                v128_load(p.cast::<v128>()),
+                v128_load(p.add(16).cast::<v128>()),
+                v128_load(p.add(32).cast::<v128>()),
+            ]
+        }
+    }
+
+    /// `min((v · g) >> 8, 255)` per u16 lane (v ≤ 255) with `g = hi · 256 + lo`: the
+    /// product split so that no lane overflows, exact as the scalar u32 product.
+    #[inline(always)]
+    fn gain(v: v128, lo: v128, hi: v128) -> v128 {
+        let low = u16x8_shr(i16x8_mul(v, lo), 8);
+        u16x8_min(i16x8_add(i16x8_mul(v, hi), low), u16x8_splat(255))
+    }
+
+    /// Y, Cb, Cr of eight gained pixels (u16 lanes, each ≤ 255). Y's sum + 128 is at most
+    /// 65 408; Cb's and Cr's sums lie in ±32 640 and are offset by 128 + 127 · 256, which
+    /// keeps them in 0 ..= 65 280 and turns `128 + (sum + 128) >> 8` into `(u >> 8) + 1`
+    /// (the 256 it can reach is clamped to 255 by the narrowing).
+    #[inline(always)]
+    fn ycc8(r: v128, g: v128, b: v128) -> [v128; 3] {
+        let k = |c: u16| u16x8_splat(c);
+        let y = i16x8_add(
+            i16x8_add(i16x8_mul(r, k(77)), i16x8_mul(g, k(150))),
+            i16x8_add(i16x8_mul(b, k(29)), k(128)),
+        );
+        let off = k(128 + 127 * 256);
+        let cb = i16x8_sub(
+            i16x8_add(off, i16x8_shl(b, 7)),
+            i16x8_add(i16x8_mul(r, k(43)), i16x8_mul(g, k(85))),
+        );
+        let cr = i16x8_sub(
+            i16x8_add(off, i16x8_shl(r, 7)),
+            i16x8_add(i16x8_mul(g, k(107)), i16x8_mul(b, k(21))),
+        );
+        [
+            u16x8_shr(y, 8),
+            i16x8_add(u16x8_shr(cb, 8), k(1)),
+            i16x8_add(u16x8_shr(cr, 8), k(1)),
+        ]
+    }
+
+    /// White balance (per-channel gains `g`, 8.8 fixed point, each ≤ 65 535) and RGB →
+    /// YCbCr of whole blocks of 16 pixels in place, as `ycbcr` of
+    /// `min((v · g) >> 8, 255)` per channel. Returns the pixels left over (fewer than 16).
+    pub(crate) fn gained_ycc(px: &mut [[u8; 3]], g: [u16; 3]) -> &mut [[u8; 3]] {
+        let lo = g.map(|v| u16x8_splat(v & 0xff));
+        let hi = g.map(|v| u16x8_splat(v >> 8));
+        let mut blocks = px.chunks_exact_mut(16);
+        for block in &mut blocks {
+            let Ok(block) = <&mut [[u8; 3]; 16]>::try_from(block) else {
+                continue;
+            };
+            let [a, b, c] = load48(block);
+            let [r, gr, bl] = deinterleave3(a, b, c);
+            let [yl, cbl, crl] = ycc8(
+                gain(u16x8_extend_low_u8x16(r), lo[0], hi[0]),
+                gain(u16x8_extend_low_u8x16(gr), lo[1], hi[1]),
+                gain(u16x8_extend_low_u8x16(bl), lo[2], hi[2]),
+            );
+            let [yh, cbh, crh] = ycc8(
+                gain(u16x8_extend_high_u8x16(r), lo[0], hi[0]),
+                gain(u16x8_extend_high_u8x16(gr), lo[1], hi[1]),
+                gain(u16x8_extend_high_u8x16(bl), lo[2], hi[2]),
+            );
+            let out = interleave3(
+                u8x16_narrow_i16x8(yl, yh),
+                u8x16_narrow_i16x8(cbl, cbh),
+                u8x16_narrow_i16x8(crl, crh),
+            );
+            let p = block.as_mut_ptr().cast::<u8>();
+            // SAFETY: `block` is 48 writable bytes; `v128_store` has no alignment requirement.
+            unsafe {
+                v128_store(p.cast::<v128>(), out[0]);
+                v128_store(p.add(16).cast::<v128>(), out[1]);
+                v128_store(p.add(32).cast::<v128>(), out[2]);
+            }
+        }
+        blocks.into_remainder()
+    }
+
+    /// [`SkinGates::mask_into`] for whole blocks of 16 pixels; returns how many pixels it
+    /// did (a multiple of 16).
+    pub(crate) fn skin_mask(
+        gates: &SkinGates,
+        table: &SkinTable,
+        px: &[[u8; 3]],
+        out: &mut [u8],
+    ) -> usize {
+        let splat = u8x16_splat;
+        let (lmin, lmax, crmin) = (
+            splat(gates.luma_min),
+            splat(gates.luma_max),
+            splat(gates.cr_min),
+        );
+        let dmin = i16x8_splat(gates.cr_minus_cb_min);
+        let mut done = 0;
+        for (block, dst) in px.chunks_exact(16).zip(out.chunks_exact_mut(16)) {
+            let Ok(block) = <&[[u8; 3]; 16]>::try_from(block) else {
+                break;
+            };
+            let [a, b, c] = load48(block);
+            let [l, cb, cr] = deinterleave3(a, b, c);
+            // Cr − Cb in i16 lanes (it spans ±255), the two halves' masks narrowed back.
+            let d = |ext: bool| {
+                let (r, b) = if ext {
+                    (u16x8_extend_high_u8x16(cr), u16x8_extend_high_u8x16(cb))
+                } else {
+                    (u16x8_extend_low_u8x16(cr), u16x8_extend_low_u8x16(cb))
+                };
+                i16x8_ge(i16x8_sub(r, b), dmin)
+            };
+            let margin = i8x16_narrow_i16x8(d(false), d(true));
+            let gate = v128_and(
+                v128_and(u8x16_ge(l, lmin), u8x16_le(l, lmax)),
+                v128_and(u8x16_ge(cr, crmin), margin),
+            );
+            let mut bits = i8x16_bitmask(gate);
+            dst.fill(0);
+            while bits != 0 {
+                let i = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if let (Some(o), Some(&[_, cb, cr])) = (dst.get_mut(i), block.get(i)) {
+                    *o = u8::from(table.score(cb, cr) >= gates.score_min);
+                }
+            }
+            done += 16;
+        }
+        done
+    }
+}
+
 /// Covariance determinants at or below this make a model degenerate.
 const DEGENERATE_DET: f32 = 1e-3;
 
@@ -372,6 +594,87 @@ mod tests {
         }
         assert_eq!(ycbcr([255, 255, 255]), [255, 128, 128]);
         assert_eq!(ycbcr([0, 0, 255]), [29, 255, 107]);
+    }
+
+    /// The lane arithmetic of `wasm::gained_ycc` written out per pixel with the same u16
+    /// wrapping operations (natively this is the proof of its offsets and of the split
+    /// gain product; the parity suite runs the vector code itself under wasm).
+    fn simd_lanes(rgb: [u8; 3], g: [u16; 3]) -> [u8; 3] {
+        let [r, gr, b] = [0, 1, 2].map(|c| {
+            let v = u16::from(rgb[c]);
+            let low = v.wrapping_mul(g[c] & 0xff) >> 8;
+            v.wrapping_mul(g[c] >> 8).wrapping_add(low).min(255)
+        });
+        let y = r
+            .wrapping_mul(77)
+            .wrapping_add(gr.wrapping_mul(150))
+            .wrapping_add(b.wrapping_mul(29).wrapping_add(128));
+        let off: u16 = 128 + 127 * 256;
+        let cb = off
+            .wrapping_add(b << 7)
+            .wrapping_sub(r.wrapping_mul(43).wrapping_add(gr.wrapping_mul(85)));
+        let cr = off
+            .wrapping_add(r << 7)
+            .wrapping_sub(gr.wrapping_mul(107).wrapping_add(b.wrapping_mul(21)));
+        // The narrowing to u8 saturates (every value here is ≥ 0).
+        [y >> 8, (cb >> 8) + 1, (cr >> 8) + 1].map(|v| v.min(255) as u8)
+    }
+
+    /// What the recogniser's `GainedYcc` computes: `ycbcr` of each channel gained in 8.8
+    /// fixed point and clamped.
+    fn gained_reference(rgb: [u8; 3], g: [u16; 3]) -> [u8; 3] {
+        let gained = [0, 1, 2].map(|c| ((u32::from(rgb[c]) * u32::from(g[c])) >> 8).min(255) as u8);
+        ycbcr(gained)
+    }
+
+    #[test]
+    fn simd_lanes_equal_ycbcr_of_every_pixel_at_unity_and_extreme_gains() {
+        for g in [[256u16; 3], [409, 256, 160], [0, 65535, 1]] {
+            for r in 0..=255u8 {
+                for gr in 0..=255u8 {
+                    for b in 0..=255u8 {
+                        let p = [r, gr, b];
+                        assert_eq!(simd_lanes(p, g), gained_reference(p, g), "{p:?} {g:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn simd_lanes_equal_ycbcr_of_the_gained_pixel(
+            rgb in proptest::array::uniform3(proptest::num::u8::ANY),
+            g in proptest::array::uniform3(proptest::prop_oneof![0u16..=1024, proptest::num::u16::ANY]),
+        ) {
+            proptest::prop_assert_eq!(simd_lanes(rgb, g), gained_reference(rgb, g));
+        }
+
+        /// The gates and the table as one rule, over rows of any length (the vector path
+        /// under wasm takes whole blocks of 16, the scalar rest the tail).
+        #[test]
+        fn mask_into_applies_the_rule_to_every_pixel(
+            px in proptest::collection::vec(proptest::array::uniform3(proptest::num::u8::ANY), 0..70),
+            luma_min in 0u8..80,
+            luma_max in 180u8..=255,
+            cr_min in 120u8..150,
+            cr_minus_cb_min in -40i16..60,
+            score_min in 0u8..200,
+        ) {
+            let mut table = SkinTable::default();
+            table.build(&ChromaGaussian { var_cb: 900.0, var_cr: 900.0, ..ChromaGaussian::PRIOR }, 9.0);
+            let gates = SkinGates { luma_min, luma_max, cr_min, cr_minus_cb_min, score_min };
+            let mut out = std::vec![7u8; px.len()];
+            gates.mask_into(&table, &px, &mut out);
+            for (&m, &[l, cb, cr]) in out.iter().zip(&px) {
+                let want = l >= luma_min
+                    && l <= luma_max
+                    && cr >= cr_min
+                    && i16::from(cr) - i16::from(cb) >= cr_minus_cb_min
+                    && table.score(cb, cr) >= score_min;
+                proptest::prop_assert_eq!(m, u8::from(want));
+            }
+        }
     }
 
     #[test]

@@ -33,7 +33,8 @@ pub use verifier::{LandmarkNet, LandmarkNetError, VerifierConfig};
 
 use crate::image::components::{Components, Connectivity};
 use crate::image::skin::{
-    white_balance_gains, ycc_from_sums, ChromaGaussian, ChromaMoments, SkinTable, YCC_WEIGHTS,
+    white_balance_gains, ycc_from_sums, ChromaGaussian, ChromaMoments, SkinGates, SkinTable,
+    YCC_WEIGHTS,
 };
 use crate::image::{ImageView, PixelFormat, Plane};
 use hand::HandScratch;
@@ -278,10 +279,7 @@ impl Recognizer {
         } else {
             [1.0; 3]
         };
-        let convert = GainedYcc::new(gains);
-        for p in self.ycc.data.iter_mut() {
-            *p = convert.apply(*p);
-        }
+        GainedYcc::new(gains).apply_all(&mut self.ycc.data);
         gains
     }
 
@@ -291,22 +289,15 @@ impl Recognizer {
         } else {
             &self.table
         };
-        let min = self.config.skin_min_score;
-        let (lmin, lmax, crmin) = (
-            self.config.luma_min,
-            self.config.luma_max,
-            128 + self.config.min_cr_excess,
-        );
-        let dmin = self.config.min_cr_minus_cb;
+        let gates = SkinGates {
+            luma_min: self.config.luma_min,
+            luma_max: self.config.luma_max,
+            cr_min: 128 + self.config.min_cr_excess,
+            cr_minus_cb_min: self.config.min_cr_minus_cb,
+            score_min: self.config.skin_min_score,
+        };
         self.raw.reset(self.ycc.width, self.ycc.height, 0);
-        for (m, &[l, cb, cr]) in self.raw.data.iter_mut().zip(self.ycc.data.iter()) {
-            let on = l >= lmin
-                && l <= lmax
-                && cr >= crmin
-                && i16::from(cr) - i16::from(cb) >= dmin
-                && table.score(cb, cr) >= min;
-            *m = u8::from(on);
-        }
+        gates.mask_into(table, &self.ycc.data, &mut self.raw.data);
         majority_filter(
             &self.raw,
             &mut self.mask,
@@ -674,6 +665,9 @@ struct Reduce {
 /// integers as `ycbcr` of the gained pixel.
 struct GainedYcc {
     lut: [[[i32; 3]; 256]; 3],
+    /// The gains in 8.8 fixed point, when each fits the wasm SIMD lanes (u16).
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    fixed: Option<[u16; 3]>,
 }
 
 impl GainedYcc {
@@ -686,7 +680,26 @@ impl GainedYcc {
                 *out = YCC_WEIGHTS[c].map(|k| k * gained);
             }
         }
-        GainedYcc { lut }
+        GainedYcc {
+            lut,
+            #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+            fixed: match g.map(u16::try_from) {
+                [Ok(r), Ok(g), Ok(b)] => Some([r, g, b]),
+                _ => None,
+            },
+        }
+    }
+
+    /// [`GainedYcc::apply`] to every pixel; with wasm SIMD 16 pixels at a time.
+    fn apply_all(&self, px: &mut [[u8; 3]]) {
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        let px = match self.fixed {
+            Some(g) => crate::image::skin::wasm::gained_ycc(px, g),
+            None => px,
+        };
+        for p in px.iter_mut() {
+            *p = self.apply(*p);
+        }
     }
 
     #[inline(always)]
@@ -802,10 +815,15 @@ fn majority_filter(
         // Branch-free over zipped windows (it vectorises); the two edge pixels apart.
         let keep = |c: u8, s: u8| u8::from(c != 0) & u8::from(s >= need);
         if w >= 3 {
-            for ((o, &c), win) in row[1..w - 1]
+            // With wasm SIMD the first blocks of 16 are done vectorised.
+            #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+            let start = crate::image::plane::wasm::majority_inner(cur, vsum, row, need);
+            #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+            let start = 1;
+            for ((o, &c), win) in row[start..w - 1]
                 .iter_mut()
-                .zip(&cur[1..w - 1])
-                .zip(vsum.windows(3))
+                .zip(&cur[start..w - 1])
+                .zip(vsum[start - 1..].windows(3))
             {
                 *o = keep(c, win[0] + win[1] + win[2]);
             }
