@@ -736,6 +736,21 @@ fn reduce<const BPP: usize, const R: usize, const B: usize>(
     out: &mut Plane<[u8; 3]>,
     hist: &mut [[u32; 256]; 3],
 ) {
+    if g.s == 1 {
+        copy_whole::<BPP, R, B>(frame, g, out, hist);
+    } else {
+        reduce_cells::<BPP, R, B>(frame, g, out, hist);
+    }
+}
+
+/// [`reduce`] for any scale: the taps of each cell averaged.
+#[inline(always)]
+fn reduce_cells<const BPP: usize, const R: usize, const B: usize>(
+    frame: &ImageView<'_>,
+    g: Reduce,
+    out: &mut Plane<[u8; 3]>,
+    hist: &mut [[u32; 256]; 3],
+) {
     let two = g.taps >= 2;
     let last = g.w.saturating_sub(1) as usize;
     for y in 0..g.wh {
@@ -776,6 +791,82 @@ fn reduce<const BPP: usize, const R: usize, const B: usize>(
             hist[1][usize::from(rgb[1])] += 1;
             hist[2][usize::from(rgb[2])] += 1;
             *d = rgb;
+        }
+    }
+}
+
+/// [`reduce`] at scale 1 (one tap, no offset): every working pixel is its frame pixel, so
+/// the channels are copied (the mean of four equal values is the value) and counted.
+#[inline(always)]
+fn copy_whole<const BPP: usize, const R: usize, const B: usize>(
+    frame: &ImageView<'_>,
+    g: Reduce,
+    out: &mut Plane<[u8; 3]>,
+    hist: &mut [[u32; 256]; 3],
+) {
+    for (y, dst) in out
+        .data
+        .chunks_exact_mut(g.ww.max(1))
+        .take(g.wh)
+        .enumerate()
+    {
+        let mut px = frame.row((y as u32).min(g.h - 1)).chunks_exact(BPP);
+        for d in dst.iter_mut() {
+            // A frame row always holds the whole working row; black otherwise, as reduce.
+            let rgb = px.next().map_or([0; 3], |p| [p[R], p[1], p[B]]);
+            hist[0][usize::from(rgb[0])] += 1;
+            hist[1][usize::from(rgb[1])] += 1;
+            hist[2][usize::from(rgb[2])] += 1;
+            *d = rgb;
+        }
+    }
+}
+
+#[cfg(test)]
+mod reduce_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A reduce kernel: frame, geometry, output plane, histograms.
+    type Kernel = fn(&ImageView<'_>, Reduce, &mut Plane<[u8; 3]>, &mut [[u32; 256]; 3]);
+
+    fn run(f: Kernel, frame: &ImageView<'_>) -> (Plane<[u8; 3]>, [[u32; 256]; 3]) {
+        let (w, h) = (frame.width(), frame.height());
+        let g = Reduce {
+            s: 1,
+            off: 0,
+            taps: 1,
+            w,
+            h,
+            ww: w as usize,
+            wh: h as usize,
+        };
+        let mut out = Plane::default();
+        out.reset(w as usize, h as usize, [9; 3]);
+        let mut hist = [[0u32; 256]; 3];
+        f(frame, g, &mut out, &mut hist);
+        (out, hist)
+    }
+
+    proptest! {
+        /// At scale 1 the copy gives what the general cell average gives, in every format.
+        #[test]
+        fn copy_whole_equals_the_cell_average(
+            w in 1u32..40,
+            h in 1u32..12,
+            bytes in proptest::collection::vec(any::<u8>(), 40 * 12 * 4),
+        ) {
+            for (format, bpp) in [(PixelFormat::Rgb8, 3), (PixelFormat::Rgba8, 4), (PixelFormat::Bgra8, 4)] {
+                let data = &bytes[..(w * h * bpp) as usize];
+                let frame = ImageView::packed(data, w, h, format).unwrap();
+                let (whole, cells) = match format {
+                    PixelFormat::Rgb8 => (run(copy_whole::<3, 0, 2>, &frame), run(reduce_cells::<3, 0, 2>, &frame)),
+                    PixelFormat::Rgba8 => (run(copy_whole::<4, 0, 2>, &frame), run(reduce_cells::<4, 0, 2>, &frame)),
+                    _ => (run(copy_whole::<4, 2, 0>, &frame), run(reduce_cells::<4, 2, 0>, &frame)),
+                };
+                prop_assert_eq!(&whole.0, &cells.0);
+                prop_assert_eq!(whole.1, cells.1);
+            }
         }
     }
 }
