@@ -37,7 +37,8 @@ pub use verifier::{LandmarkNet, LandmarkNetError, VerifierConfig};
 
 use crate::image::components::{Components, Connectivity};
 use crate::image::skin::{
-    white_balance_gains, ycc_from_sums, ChromaGaussian, ChromaMoments, SkinTable, YCC_WEIGHTS,
+    white_balance_gains, ycc_from_sums, ChromaGaussian, ChromaMoments, SkinGates, SkinTable,
+    YCC_WEIGHTS,
 };
 use crate::image::{ImageView, PixelFormat, Plane};
 use hand::HandScratch;
@@ -282,10 +283,7 @@ impl Recognizer {
         } else {
             [1.0; 3]
         };
-        let convert = GainedYcc::new(gains);
-        for p in self.ycc.data.iter_mut() {
-            *p = convert.apply(*p);
-        }
+        GainedYcc::new(gains).apply_all(&mut self.ycc.data);
         gains
     }
 
@@ -295,22 +293,15 @@ impl Recognizer {
         } else {
             &self.table
         };
-        let min = self.config.skin_min_score;
-        let (lmin, lmax, crmin) = (
-            self.config.luma_min,
-            self.config.luma_max,
-            128 + self.config.min_cr_excess,
-        );
-        let dmin = self.config.min_cr_minus_cb;
+        let gates = SkinGates {
+            luma_min: self.config.luma_min,
+            luma_max: self.config.luma_max,
+            cr_min: 128 + self.config.min_cr_excess,
+            cr_minus_cb_min: self.config.min_cr_minus_cb,
+            score_min: self.config.skin_min_score,
+        };
         self.raw.reset(self.ycc.width, self.ycc.height, 0);
-        for (m, &[l, cb, cr]) in self.raw.data.iter_mut().zip(self.ycc.data.iter()) {
-            let on = l >= lmin
-                && l <= lmax
-                && cr >= crmin
-                && i16::from(cr) - i16::from(cb) >= dmin
-                && table.score(cb, cr) >= min;
-            *m = u8::from(on);
-        }
+        gates.mask_into(table, &self.ycc.data, &mut self.raw.data);
         majority_filter(
             &self.raw,
             &mut self.mask,
@@ -678,6 +669,9 @@ struct Reduce {
 /// integers as `ycbcr` of the gained pixel.
 struct GainedYcc {
     lut: [[[i32; 3]; 256]; 3],
+    /// The gains in 8.8 fixed point, when each fits the wasm SIMD lanes (u16).
+    #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+    fixed: Option<[u16; 3]>,
 }
 
 impl GainedYcc {
@@ -690,7 +684,26 @@ impl GainedYcc {
                 *out = YCC_WEIGHTS[c].map(|k| k * gained);
             }
         }
-        GainedYcc { lut }
+        GainedYcc {
+            lut,
+            #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+            fixed: match g.map(u16::try_from) {
+                [Ok(r), Ok(g), Ok(b)] => Some([r, g, b]),
+                _ => None,
+            },
+        }
+    }
+
+    /// [`GainedYcc::apply`] to every pixel; with wasm SIMD 16 pixels at a time.
+    fn apply_all(&self, px: &mut [[u8; 3]]) {
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        let px = match self.fixed {
+            Some(g) => crate::image::skin::wasm::gained_ycc(px, g),
+            None => px,
+        };
+        for p in px.iter_mut() {
+            *p = self.apply(*p);
+        }
     }
 
     #[inline(always)]
@@ -722,6 +735,21 @@ fn mean_of_four<const R: usize, const B: usize>(px: [&[u8]; 4]) -> [u8; 3] {
 /// same pixel four times, so both cases share one loop.
 #[inline(always)]
 fn reduce<const BPP: usize, const R: usize, const B: usize>(
+    frame: &ImageView<'_>,
+    g: Reduce,
+    out: &mut Plane<[u8; 3]>,
+    hist: &mut [[u32; 256]; 3],
+) {
+    if g.s == 1 {
+        copy_whole::<BPP, R, B>(frame, g, out, hist);
+    } else {
+        reduce_cells::<BPP, R, B>(frame, g, out, hist);
+    }
+}
+
+/// [`reduce`] for any scale: the taps of each cell averaged.
+#[inline(always)]
+fn reduce_cells<const BPP: usize, const R: usize, const B: usize>(
     frame: &ImageView<'_>,
     g: Reduce,
     out: &mut Plane<[u8; 3]>,
@@ -771,6 +799,82 @@ fn reduce<const BPP: usize, const R: usize, const B: usize>(
     }
 }
 
+/// [`reduce`] at scale 1 (one tap, no offset): every working pixel is its frame pixel, so
+/// the channels are copied (the mean of four equal values is the value) and counted.
+#[inline(always)]
+fn copy_whole<const BPP: usize, const R: usize, const B: usize>(
+    frame: &ImageView<'_>,
+    g: Reduce,
+    out: &mut Plane<[u8; 3]>,
+    hist: &mut [[u32; 256]; 3],
+) {
+    for (y, dst) in out
+        .data
+        .chunks_exact_mut(g.ww.max(1))
+        .take(g.wh)
+        .enumerate()
+    {
+        let mut px = frame.row((y as u32).min(g.h - 1)).chunks_exact(BPP);
+        for d in dst.iter_mut() {
+            // A frame row always holds the whole working row; black otherwise, as reduce.
+            let rgb = px.next().map_or([0; 3], |p| [p[R], p[1], p[B]]);
+            hist[0][usize::from(rgb[0])] += 1;
+            hist[1][usize::from(rgb[1])] += 1;
+            hist[2][usize::from(rgb[2])] += 1;
+            *d = rgb;
+        }
+    }
+}
+
+#[cfg(test)]
+mod reduce_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A reduce kernel: frame, geometry, output plane, histograms.
+    type Kernel = fn(&ImageView<'_>, Reduce, &mut Plane<[u8; 3]>, &mut [[u32; 256]; 3]);
+
+    fn run(f: Kernel, frame: &ImageView<'_>) -> (Plane<[u8; 3]>, [[u32; 256]; 3]) {
+        let (w, h) = (frame.width(), frame.height());
+        let g = Reduce {
+            s: 1,
+            off: 0,
+            taps: 1,
+            w,
+            h,
+            ww: w as usize,
+            wh: h as usize,
+        };
+        let mut out = Plane::default();
+        out.reset(w as usize, h as usize, [9; 3]);
+        let mut hist = [[0u32; 256]; 3];
+        f(frame, g, &mut out, &mut hist);
+        (out, hist)
+    }
+
+    proptest! {
+        /// At scale 1 the copy gives what the general cell average gives, in every format.
+        #[test]
+        fn copy_whole_equals_the_cell_average(
+            w in 1u32..40,
+            h in 1u32..12,
+            bytes in proptest::collection::vec(any::<u8>(), 40 * 12 * 4),
+        ) {
+            for (format, bpp) in [(PixelFormat::Rgb8, 3), (PixelFormat::Rgba8, 4), (PixelFormat::Bgra8, 4)] {
+                let data = &bytes[..(w * h * bpp) as usize];
+                let frame = ImageView::packed(data, w, h, format).unwrap();
+                let (whole, cells) = match format {
+                    PixelFormat::Rgb8 => (run(copy_whole::<3, 0, 2>, &frame), run(reduce_cells::<3, 0, 2>, &frame)),
+                    PixelFormat::Rgba8 => (run(copy_whole::<4, 0, 2>, &frame), run(reduce_cells::<4, 0, 2>, &frame)),
+                    _ => (run(copy_whole::<4, 2, 0>, &frame), run(reduce_cells::<4, 2, 0>, &frame)),
+                };
+                prop_assert_eq!(&whole.0, &cells.0);
+                prop_assert_eq!(whole.1, cells.1);
+            }
+        }
+    }
+}
+
 /// `dst` = pixels of `src` with at least `need` set pixels in their 3×3 neighbourhood
 /// (outside counts as unset). Returns the number of set pixels. Separable: vertical
 /// 3-sums per column, then a horizontal sliding sum.
@@ -806,10 +910,15 @@ fn majority_filter(
         // Branch-free over zipped windows (it vectorises); the two edge pixels apart.
         let keep = |c: u8, s: u8| u8::from(c != 0) & u8::from(s >= need);
         if w >= 3 {
-            for ((o, &c), win) in row[1..w - 1]
+            // With wasm SIMD the first blocks of 16 are done vectorised.
+            #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+            let start = crate::image::plane::wasm::majority_inner(cur, vsum, row, need);
+            #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+            let start = 1;
+            for ((o, &c), win) in row[start..w - 1]
                 .iter_mut()
-                .zip(&cur[1..w - 1])
-                .zip(vsum.windows(3))
+                .zip(&cur[start..w - 1])
+                .zip(vsum[start - 1..].windows(3))
             {
                 *o = keep(c, win[0] + win[1] + win[2]);
             }
