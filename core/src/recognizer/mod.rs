@@ -731,8 +731,9 @@ fn mean_of_four<const R: usize, const B: usize>(px: [&[u8]; 4]) -> [u8; 3] {
 
 /// Averages the `taps × taps` block at offset `off` of every `s × s` cell into `out`,
 /// counting channel histograms. Frame pixels are `BPP` bytes with R at byte `R`, G at 1
-/// and B at `B` (constants, so the channel reads need no bounds checks). One tap reads the
-/// same pixel four times, so both cases share one loop.
+/// and B at `B` (constants, so the channel reads need no bounds checks). At scale 1 the
+/// pixels are copied ([`copy_whole`]); [`reduce_cells`] also handles one tap, and is the
+/// reference the copy is tested against.
 #[inline(always)]
 fn reduce<const BPP: usize, const R: usize, const B: usize>(
     frame: &ImageView<'_>,
