@@ -687,6 +687,10 @@ pub struct SynthSource {
     operator: Operator,
     camera: CameraSim,
     seed: u64,
+    /// The operator's skin tone and the room's light, the same in every scene of the run
+    /// (what a skin calibration at the start relies on); the clutter, the hand's place and
+    /// the camera's noise change from scene to scene.
+    look: (synth::Rgb, synth::Lighting),
     buf: Vec<u8>,
     cache: Option<((usize, u32, Shown), SceneSpec)>,
     frame_no: u64,
@@ -703,10 +707,19 @@ impl SynthSource {
         fault: Option<SimFault>,
         switches: FaultSwitches,
     ) -> SynthSource {
+        // One operator in one room: the skin tone and light of one scene drawn for the run.
+        let look = SceneSpec::sample(
+            mix(seed, u64::MAX, 0),
+            Some(Pose::M5),
+            camera.width,
+            camera.height,
+            camera.difficulty,
+        );
         SynthSource {
             operator,
             camera,
             seed,
+            look: (look.skin, look.light),
             buf: Vec::new(),
             cache: None,
             frame_no: 0,
@@ -731,7 +744,7 @@ impl SynthSource {
             self.camera.height,
             self.camera.difficulty,
         );
-        let spec = match shown {
+        let mut spec = match shown {
             Shown::Pose(p) => SceneSpec::sample(scene_seed, Some(p), w, h, d),
             Shown::Fist => SceneSpec::sample(scene_seed, None, w, h, d),
             Shown::NoHand => {
@@ -741,13 +754,7 @@ impl SynthSource {
                 s
             }
         };
-        // One operator in one room: the same skin tone and light in every scene of the run
-        // (what a skin calibration at the start relies on); the clutter, the hand's place
-        // and the camera's noise still change from scene to scene.
-        let mut spec = spec;
-        let first = SceneSpec::sample(mix(self.seed, u64::MAX, 0), Some(Pose::M5), w, h, d);
-        spec.skin = first.skin;
-        spec.light = first.light;
+        (spec.skin, spec.light) = self.look;
         self.cache = Some((key, spec.clone()));
         spec
     }
