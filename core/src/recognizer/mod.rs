@@ -237,7 +237,6 @@ impl Recognizer {
         let geometry = Reduce {
             s,
             off,
-            taps,
             w,
             h,
             ww,
@@ -656,7 +655,6 @@ impl Recognizer {
 struct Reduce {
     s: u32,
     off: u32,
-    taps: u32,
     w: u32,
     h: u32,
     ww: usize,
@@ -731,9 +729,9 @@ fn mean_of_four<const R: usize, const B: usize>(px: [&[u8]; 4]) -> [u8; 3] {
 
 /// Averages the `taps × taps` block at offset `off` of every `s × s` cell into `out`,
 /// counting channel histograms. Frame pixels are `BPP` bytes with R at byte `R`, G at 1
-/// and B at `B` (constants, so the channel reads need no bounds checks). At scale 1 the
-/// pixels are copied ([`copy_whole`]); [`reduce_cells`] also handles one tap, and is the
-/// reference the copy is tested against.
+/// and B at `B` (constants, so the channel reads need no bounds checks). At scale 1 (one
+/// tap) the pixels are copied ([`copy_whole`]), from 2 up the 2×2 taps are averaged
+/// ([`reduce_cells`]).
 #[inline(always)]
 fn reduce<const BPP: usize, const R: usize, const B: usize>(
     frame: &ImageView<'_>,
@@ -748,7 +746,8 @@ fn reduce<const BPP: usize, const R: usize, const B: usize>(
     }
 }
 
-/// [`reduce`] for any scale: the taps of each cell averaged.
+/// [`reduce`] from scale 2 up: the 2×2 taps of each cell averaged (the last column's
+/// pixel stands in for its missing right neighbour, the last row for the one below).
 #[inline(always)]
 fn reduce_cells<const BPP: usize, const R: usize, const B: usize>(
     frame: &ImageView<'_>,
@@ -756,23 +755,18 @@ fn reduce_cells<const BPP: usize, const R: usize, const B: usize>(
     out: &mut Plane<[u8; 3]>,
     hist: &mut [[u32; 256]; 3],
 ) {
-    let two = g.taps >= 2;
     let last = g.w.saturating_sub(1) as usize;
     for y in 0..g.wh {
         let fy = y as u32 * g.s + g.off;
         let r0 = frame.row(fy.min(g.h - 1));
-        let r1 = if two {
-            frame.row((fy + 1).min(g.h - 1))
-        } else {
-            r0
-        };
+        let r1 = frame.row((fy + 1).min(g.h - 1));
         let dst = &mut out.data[y * g.ww..(y + 1) * g.ww];
         for (x, d) in dst.iter_mut().enumerate() {
             let fx = (x as u32 * g.s + g.off) as usize;
             let a = fx * BPP;
             // The usual case first: two neighbouring pixels in each row, one slice per row
             // with constant offsets (no per-channel bounds checks).
-            let pairs = if two && fx < last {
+            let pairs = if fx < last {
                 r0.get(a..a + BPP + 3).zip(r1.get(a..a + BPP + 3))
             } else {
                 None
@@ -780,8 +774,8 @@ fn reduce_cells<const BPP: usize, const R: usize, const B: usize>(
             let rgb = if let Some((p, q)) = pairs {
                 mean_of_four::<R, B>([p, &p[BPP..], q, &q[BPP..]])
             } else {
-                // One tap, or the last column: the same pixel stands in for its neighbour.
-                let b = if two { fx.min(last) * BPP } else { a };
+                // The last column: the same pixel stands in for its neighbour.
+                let b = fx.min(last) * BPP;
                 match (
                     r0.get(a..a + 3),
                     r0.get(b..b + 3),
@@ -840,7 +834,6 @@ mod reduce_tests {
         let g = Reduce {
             s: 1,
             off: 0,
-            taps: 1,
             w,
             h,
             ww: w as usize,
@@ -854,9 +847,10 @@ mod reduce_tests {
     }
 
     proptest! {
-        /// At scale 1 the copy gives what the general cell average gives, in every format.
+        /// At scale 1 the copy is the frame read pixel by pixel through the checked
+        /// `ImageView::rgb`, in every format, histograms included.
         #[test]
-        fn copy_whole_equals_the_cell_average(
+        fn copy_whole_is_the_frame_pixel_by_pixel(
             w in 1u32..40,
             h in 1u32..12,
             bytes in proptest::collection::vec(any::<u8>(), 40 * 12 * 4),
@@ -864,13 +858,22 @@ mod reduce_tests {
             for (format, bpp) in [(PixelFormat::Rgb8, 3), (PixelFormat::Rgba8, 4), (PixelFormat::Bgra8, 4)] {
                 let data = &bytes[..(w * h * bpp) as usize];
                 let frame = ImageView::packed(data, w, h, format).unwrap();
-                let (whole, cells) = match format {
-                    PixelFormat::Rgb8 => (run(copy_whole::<3, 0, 2>, &frame), run(reduce_cells::<3, 0, 2>, &frame)),
-                    PixelFormat::Rgba8 => (run(copy_whole::<4, 0, 2>, &frame), run(reduce_cells::<4, 0, 2>, &frame)),
-                    _ => (run(copy_whole::<4, 2, 0>, &frame), run(reduce_cells::<4, 2, 0>, &frame)),
+                let (plane, hist) = match format {
+                    PixelFormat::Rgb8 => run(copy_whole::<3, 0, 2>, &frame),
+                    PixelFormat::Rgba8 => run(copy_whole::<4, 0, 2>, &frame),
+                    _ => run(copy_whole::<4, 2, 0>, &frame),
                 };
-                prop_assert_eq!(&whole.0, &cells.0);
-                prop_assert_eq!(whole.1, cells.1);
+                let mut want_hist = [[0u32; 256]; 3];
+                for y in 0..h {
+                    for x in 0..w {
+                        let p = frame.rgb(x, y);
+                        prop_assert_eq!(plane.data[(y * w + x) as usize], p);
+                        for c in 0..3 {
+                            want_hist[c][usize::from(p[c])] += 1;
+                        }
+                    }
+                }
+                prop_assert_eq!(hist, want_hist);
             }
         }
     }
