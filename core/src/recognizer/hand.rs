@@ -72,6 +72,57 @@ fn round_half_away(v: f32) -> f32 {
     f32::from_bits((r.to_bits() & 0x7fff_ffff) | (v.to_bits() & 0x8000_0000))
 }
 
+/// Where a region leaves the frame below its palm centre `c`: the middle of the longest run
+/// of its pixels along one frame edge, among pixels seen from `c` within 100° of straight
+/// down (an arm is wider where the frame cuts it than a fingertip that touches the edge).
+/// `filled` is the region's plane, at `origin` in a `frame`-sized working frame.
+fn widest_exit(
+    filled: &Plane<u8>,
+    origin: (f32, f32),
+    frame: (u32, u32),
+    c: (f32, f32),
+) -> Option<(f32, f32)> {
+    let (pw, ph) = (filled.width as i64, filled.height as i64);
+    let (ox, oy) = (origin.0 as i64, origin.1 as i64);
+    let (fw, fh) = (i64::from(frame.0), i64::from(frame.1));
+    // The plane's lines that lie on a frame edge: (start, step, length).
+    let edges = [
+        ((-ox, 0), (0, 1), ph),
+        ((fw - 1 - ox, 0), (0, 1), ph),
+        ((0, -oy), (1, 0), pw),
+        ((0, fh - 1 - oy), (1, 0), pw),
+    ];
+    let mut best: Option<(usize, (f32, f32))> = None;
+    for ((x0, y0), (sx, sy), len) in edges {
+        if x0 < 0 || y0 < 0 || x0 >= pw || y0 >= ph {
+            continue;
+        }
+        let mut run: Option<(i64, usize)> = None;
+        for k in 0..=len {
+            let (x, y) = (x0 + sx * k, y0 + sy * k);
+            let inside = k < len
+                && filled.get(x as isize, y as isize).is_some_and(|v| v != 0)
+                && angle_from((0.0, 1.0), (x as f32 - c.0, y as f32 - c.1)).abs() <= 100.0;
+            match (inside, run) {
+                (true, Some((start, n))) => run = Some((start, n + 1)),
+                (true, None) => run = Some((k, 1)),
+                (false, Some((start, n))) => {
+                    if best.is_none_or(|(m, _)| n > m) {
+                        let mid = start as f32 + (n - 1) as f32 * 0.5;
+                        best = Some((
+                            n,
+                            (x0 as f32 + sx as f32 * mid, y0 as f32 + sy as f32 * mid),
+                        ));
+                    }
+                    run = None;
+                }
+                (false, None) => {}
+            }
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
 /// Analyses region `comp` of `comps`; fills `cand`'s measures and verdict and, when the
 /// region has a palm, `hand` (working-resolution coordinates).
 pub(crate) fn analyse(
@@ -152,6 +203,11 @@ pub(crate) fn analyse(
 
     // Protrusions: the region outside the palm circle.
     s.protrusion.reset(pw, ph, 0);
+    let (fw, fh) = (frame.0 as f32, frame.1 as f32);
+    let on_border = |x: f32, y: f32| {
+        let (wx, wy) = (x + ox, y + oy);
+        wx <= 0.0 || wy <= 0.0 || wx >= fw - 1.0 || wy >= fh - 1.0
+    };
     for y in 0..ph {
         for x in 0..pw {
             let i = y * pw + x;
@@ -177,7 +233,6 @@ pub(crate) fn analyse(
     s.prot.clear();
     s.prot.resize(s.pcomp.stats.len(), Protrusion::default());
     let band2 = (rho + 1.5) * (rho + 1.5);
-    let (fw, fh) = (frame.0 as f32, frame.1 as f32);
     for run in &s.pcomp.runs {
         let Some(p) = s.prot.get_mut(run.component as usize) else {
             continue;
@@ -197,42 +252,54 @@ pub(crate) fn analyse(
                 p.base_sum.1 += y;
                 p.base_n += 1;
             }
-            let (wx, wy) = (xf + ox, y + oy);
-            if wx <= 0.0 || wy <= 0.0 || wx >= fw - 1.0 || wy >= fh - 1.0 {
+            if on_border(xf, y) {
                 p.touches_border = true;
             }
         }
     }
 
-    // Forearm: a wide protrusion pointing down-ish that is long or leaves the frame.
-    let mut forearm: Option<usize> = None;
-    for (i, p) in s.prot.iter().enumerate() {
+    // Forearm: a wide protrusion pointing down-ish that is long or leaves the frame; failing
+    // that, a wide stub below the palm (a sleeve hides the rest of the arm).
+    let wide_and_down = |p: &Protrusion| {
         let len = libm::sqrtf(p.tip_d2) - rho;
         let width = p.area as f32 / len.max(1.0);
         let b = p.base();
         let down = angle_from((0.0, 1.0), (b.0 - cx, b.1 - cy)).abs() <= 100.0;
-        if width >= cfg.forearm_min_width_ratio * r && down && (p.touches_border || len >= r) {
-            let better = forearm
-                .and_then(|j| s.prot.get(j))
-                .is_none_or(|q| p.area > q.area);
-            if better {
-                forearm = Some(i);
-            }
-        }
-    }
-    let axis = match forearm.and_then(|i| s.prot.get(i)) {
-        Some(p) => {
-            let b = p.base();
-            let (vx, vy) = (cx - b.0, cy - b.1);
-            let n = libm::sqrtf(vx * vx + vy * vy);
-            if n > 1e-3 {
-                (vx / n, vy / n)
-            } else {
-                (0.0, -1.0)
-            }
-        }
-        None => (0.0, -1.0),
+        (width >= cfg.forearm_min_width_ratio * r && down).then_some(len)
     };
+    let largest = |long_only: bool| {
+        let mut best: Option<usize> = None;
+        for (i, p) in s.prot.iter().enumerate() {
+            let Some(len) = wide_and_down(p) else {
+                continue;
+            };
+            if long_only && !(p.touches_border || len >= r) {
+                continue;
+            }
+            if best
+                .and_then(|j| s.prot.get(j))
+                .is_none_or(|q| p.area > q.area)
+            {
+                best = Some(i);
+            }
+        }
+        best
+    };
+    let forearm = largest(true).or_else(|| largest(false));
+    // The hand's up direction: from the forearm's base to the palm centre; without one,
+    // from where the region leaves the frame below the palm (the arm cut by the frame
+    // inside the palm circle); else image up.
+    let arm_end = match forearm.and_then(|i| s.prot.get(i)) {
+        Some(p) => Some(p.base()),
+        None => widest_exit(&s.filled, (ox, oy), frame, (cx, cy)),
+    };
+    let axis = arm_end
+        .and_then(|(bx, by)| {
+            let (vx, vy) = (cx - bx, cy - by);
+            let n = libm::sqrtf(vx * vx + vy * vy);
+            (n > 1e-3).then(|| (vx / n, vy / n))
+        })
+        .unwrap_or((0.0, -1.0));
     let perp = (-axis.1, axis.0);
 
     // Fingers.

@@ -191,3 +191,37 @@ proptest! {
         prop_assert_eq!(n, count);
     }
 }
+
+/// A tilted hand whose arm the frame cuts inside the palm circle (so no forearm protrudes
+/// from it) still takes its up direction from where it leaves the frame, not image up: a
+/// thumb or a spread finger is judged against the hand's own axis.
+#[test]
+fn a_hand_cut_off_at_the_wrist_takes_its_axis_from_where_it_leaves_the_frame() {
+    use crate::synth::{ground_truth, render, Difficulty, SceneSpec};
+    for (seed, pose, tilt) in [
+        (3, Pose::M7, 30.0f32),
+        (4, Pose::RC, -30.0),
+        (5, Pose::M5, 25.0),
+    ] {
+        let mut spec = SceneSpec::sample(seed, Some(pose), 320, 240, Difficulty::Clean);
+        spec.tilt_deg = tilt;
+        // Move the hand down until its wrist line's middle is 3 pixels above the bottom.
+        let gt = ground_truth(&spec);
+        let wrist_y = (gt.wrist[0].1 + gt.wrist[1].1) * 0.5;
+        spec.centre.1 += 237.0 - wrist_y;
+        let mut px = Vec::new();
+        render(&spec, &mut px);
+        let obs = run(&px, 320, 240);
+        let hand = obs.hand.as_ref().expect("a hand");
+        assert!(
+            !hand.forearm,
+            "seed {seed}: the arm should be cut inside the circle"
+        );
+        assert!(
+            (hand.axis_deg - tilt).abs() < 12.0,
+            "seed {seed}: axis {} for tilt {tilt}",
+            hand.axis_deg
+        );
+        assert_eq!(obs.pose, Some(pose), "seed {seed}");
+    }
+}
