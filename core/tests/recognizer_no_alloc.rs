@@ -32,6 +32,9 @@ fn frame(w: usize, h: usize, k: usize) -> Vec<u8> {
 fn process_allocates_nothing_once_warm() {
     let frames: Vec<Vec<u8>> = (0..4).map(|k| frame(640, 480, k)).collect();
     let mut rec = Recognizer::default();
+    // With a reference of the empty scene too, so the comparison with it is measured.
+    let empty = vec![60u8; 640 * 480 * 3];
+    rec.set_background(&ImageView::packed(&empty, 640, 480, PixelFormat::Rgb8).unwrap());
     // Warm up: every frame once, so each buffer has grown to its largest size.
     // The recogniser cycles three hand buffers, so three rounds grow them all.
     for _ in 0..3 {
@@ -54,5 +57,9 @@ fn process_allocates_nothing_once_warm() {
     }
     let after = counting_alloc::allocations();
     assert!(fingers > 0, "the frames must exercise the finger stage");
+    assert_eq!(
+        rec.observation().mask.background,
+        hrc_core::recognizer::BackgroundUse::Used
+    );
     assert_eq!(after - before, 0, "allocations per warm frame");
 }

@@ -1,21 +1,33 @@
 //! The 14 poses on synthetic frames with clutter (faces, arms, other hands, skin-coloured
-//! walls, lighting, blur, noise): the recogniser against the renderer's ground truth.
+//! walls, lighting, blur, noise): the recogniser against the renderer's ground truth, read
+//! as they come, after a skin calibration, and against a reference frame of the empty room.
 
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::pose::Pose;
 use hrc_core::recognizer::Recognizer;
-use hrc_core::synth::{render, Difficulty, SceneSpec};
+use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
 
-/// Reads every frame; with `calibrate`, first takes the operator's skin colour from the
-/// inner part of their palm in that frame, as the training page's calibration box does.
+/// How each frame is read.
+#[derive(Clone, Copy, PartialEq)]
+enum Reading {
+    /// As it is.
+    Plain,
+    /// First the operator's skin colour is taken from the inner part of their palm in that
+    /// frame, as the training page's calibration box does.
+    Calibrated,
+    /// Against a reference frame of the same room with nobody in it.
+    AgainstEmptyRoom,
+}
+
+/// Reads every frame as `reading` says.
 fn accuracy(
     difficulty: Difficulty,
     per_pose: u64,
     (w, h): (u32, u32),
-    calibrate: bool,
+    reading: Reading,
 ) -> (usize, usize, Vec<String>) {
     let mut rec = Recognizer::default();
-    let mut buf = Vec::new();
+    let (mut buf, mut room) = (Vec::new(), Vec::new());
     let (mut ok, mut n) = (0, 0);
     let mut misses = Vec::new();
     for (pi, pose) in Pose::ALL.iter().enumerate() {
@@ -24,7 +36,11 @@ fn accuracy(
             let spec = SceneSpec::sample(seed, Some(*pose), w, h, difficulty);
             let truth = render(&spec, &mut buf);
             let v = ImageView::packed(&buf, w, h, PixelFormat::Rgb8).unwrap();
-            if calibrate {
+            if reading == Reading::AgainstEmptyRoom {
+                render_background(&spec, &mut room);
+                rec.set_background(&ImageView::packed(&room, w, h, PixelFormat::Rgb8).unwrap());
+            }
+            if reading == Reading::Calibrated {
                 let ((cx, cy), r) = (truth.palm_centre, truth.palm_radius * 0.6);
                 let region = [
                     (cx - r).max(0.0) as u32,
@@ -57,8 +73,8 @@ fn accuracy(
 }
 
 /// Prints the accuracy and the first misses, then returns the accuracy (of ≥ 1400 frames).
-fn measured(what: &str, difficulty: Difficulty, calibrate: bool) -> f64 {
-    let (ok, n, misses) = accuracy(difficulty, 100, (320, 240), calibrate);
+fn measured(what: &str, difficulty: Difficulty, reading: Reading) -> f64 {
+    let (ok, n, misses) = accuracy(difficulty, 100, (320, 240), reading);
     let acc = ok as f64 / n as f64;
     eprintln!("synthetic {what}: {ok}/{n} = {:.1} %", acc * 100.0);
     for m in misses.iter().take(30) {
@@ -70,11 +86,11 @@ fn measured(what: &str, difficulty: Difficulty, calibrate: bool) -> f64 {
 
 #[test]
 fn fourteen_poses_with_clutter() {
-    let acc = measured("Typical", Difficulty::Typical, false);
-    // Regression floor just under the figure measured when it was set (55.6 %): about a
+    let acc = measured("Typical", Difficulty::Typical, Reading::Plain);
+    // Regression floor just under the figure measured when it was set (56.7 %): about a
     // third of these frames lose the hand to a skin-coloured door or wall it merges with.
     // The target is 99 %.
-    assert!(acc >= 0.55, "accuracy {acc}");
+    assert!(acc >= 0.56, "accuracy {acc}");
 }
 
 #[test]
@@ -82,17 +98,31 @@ fn fourteen_poses_with_clutter_after_calibration() {
     let acc = measured(
         "Typical, skin calibrated on the palm",
         Difficulty::Typical,
-        true,
+        Reading::Calibrated,
     );
-    // Floor just under the figure measured when it was set (69.7 %): a calibrated skin model
+    // Floor just under the figure measured when it was set (71.3 %): a calibrated skin model
     // keeps other people's skin tones and orange sleeves out of the mask.
-    assert!(acc >= 0.69, "accuracy {acc}");
+    assert!(acc >= 0.71, "accuracy {acc}");
 }
 
 #[test]
 fn fourteen_poses_on_plain_backgrounds() {
-    let acc = measured("Clean", Difficulty::Clean, false);
+    let acc = measured("Clean", Difficulty::Clean, Reading::Plain);
     // The 14 poses' target, 99 %, on plain backgrounds (99.6 % when set): what is left to
     // miss here is the pose logic itself (finger count, thumb, θmax), not segmentation.
     assert!(acc >= 0.99, "accuracy {acc}");
+}
+
+#[test]
+fn fourteen_poses_with_clutter_against_the_empty_room() {
+    let acc = measured(
+        "Typical, against the empty room",
+        Difficulty::Typical,
+        Reading::AgainstEmptyRoom,
+    );
+    // Floor just under the figure measured when it was set (77.9 %): the room's doors,
+    // wood and bricks no longer merge with the hand, but its people (faces, arms, other
+    // hands) are still in the frame, and a hand the colour of what is behind it loses
+    // pixels to the comparison.
+    assert!(acc >= 0.77, "accuracy {acc}");
 }

@@ -3,8 +3,8 @@
 
 use hrc_core::pose::Pose;
 use hrc_core::synth::{
-    ground_truth, render, render_with_mask, Clutter, Difficulty, GroundTruth, Lighting, Rgb,
-    SceneSpec, MAX_DIM,
+    ground_truth, render, render_background, render_with_mask, Clutter, Difficulty, GroundTruth,
+    Lighting, Rgb, SceneSpec, MAX_DIM,
 };
 use proptest::prelude::*;
 
@@ -30,6 +30,65 @@ fn same_spec_same_bytes_and_seed_changes_them() {
         let mut z = Vec::new();
         render(&c, &mut z);
         assert!(x != z, "{p:?}: different seeds gave the same frame");
+    }
+}
+
+/// The empty room is the frame without the operator's hand and without people: where
+/// neither was drawn it differs from the frame by sensor noise only, and it holds the
+/// hand's place as room.
+#[test]
+fn the_empty_room_is_the_frame_without_hand_and_people() {
+    for (i, p) in all_poses().into_iter().enumerate() {
+        let mut spec = SceneSpec::sample(77 + i as u64, p, 160, 120, DIFFS[i % 2]);
+        let (mut room, mut with_people) = (Vec::new(), Vec::new());
+        render_background(&spec, &mut with_people);
+        spec.clutter.people.clear();
+        spec.clutter.arms.clear();
+        spec.clutter.other_hands.clear();
+        render_background(&spec, &mut room);
+        assert!(
+            room == with_people,
+            "{p:?}: the people are in the empty room"
+        );
+        // Nothing that reaches beyond the hand's mask: blur, chroma smear, a sleeve.
+        spec.blur_px = 0.0;
+        spec.chroma_subsample = false;
+        spec.hand.sleeve = None;
+        let (mut frame, mut mask) = (Vec::new(), Vec::new());
+        render_with_mask(&spec, &mut frame, &mut mask);
+        render_background(&spec, &mut room);
+        assert_eq!(room.len(), frame.len());
+        // Noise of σ levels on each of two exposures: a difference beyond 8σ + 2 is drawing.
+        let most = 8.0 * spec.noise_sigma + 2.0;
+        let (mut hand, mut hand_changed) = (0, 0);
+        for (k, &m) in mask.iter().enumerate() {
+            let d = (0..3)
+                .map(|c| (i32::from(frame[k * 3 + c]) - i32::from(room[k * 3 + c])).abs())
+                .max()
+                .unwrap_or(0);
+            let (x, y) = ((k % 160) as i64, (k / 160) as i64);
+            let near_hand = (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    let (u, v) = (x + dx, y + dy);
+                    (0..160).contains(&u)
+                        && (0..120).contains(&v)
+                        && mask[(v * 160 + u) as usize] > 0
+                })
+            });
+            if !near_hand {
+                assert!(
+                    d as f32 <= most,
+                    "{p:?}: pixel {k} off the hand differs by {d}"
+                );
+            } else if m == 255 {
+                hand += 1;
+                hand_changed += usize::from(d > 0);
+            }
+        }
+        assert!(
+            hand > 0 && hand_changed * 2 > hand,
+            "{p:?}: the hand is in the room"
+        );
     }
 }
 

@@ -150,6 +150,8 @@ pub struct RecognizerConfig {
     pub single_thumb_min_angle_deg: f32,
     /// The decision table's θmax thresholds.
     pub decision: DecisionThresholds,
+    /// How a reference frame of the empty scene, when set, is compared with each frame.
+    pub background: super::background::BackgroundConfig,
     /// The learned second stage (used when a landmark model is loaded).
     pub landmarks: super::verifier::VerifierConfig,
 }
@@ -191,6 +193,7 @@ impl Default for RecognizerConfig {
             single_thumb_max_length_ratio: 1.27,
             single_thumb_min_angle_deg: 18.0,
             decision: DecisionThresholds::default(),
+            background: super::background::BackgroundConfig::default(),
             landmarks: super::verifier::VerifierConfig::default(),
         }
     }

@@ -19,6 +19,7 @@
 //! [`Recognizer::process`] cannot fail and allocates nothing once its buffers have grown to
 //! the frame size: the returned observation borrows the recogniser's own storage.
 
+mod background;
 mod calibration;
 mod config;
 mod hand;
@@ -26,6 +27,7 @@ pub mod landmarks;
 mod observation;
 pub mod verifier;
 
+pub use background::{BackgroundConfig, BackgroundUse};
 pub use calibration::{
     decode_calibration, CalibrationFileError, SavedCalibration, CALIBRATION_VERSION,
 };
@@ -41,6 +43,7 @@ use crate::image::skin::{
     YCC_WEIGHTS,
 };
 use crate::image::{ImageView, PixelFormat, Plane};
+use background::Background;
 use hand::HandScratch;
 use landmarks::{extended_fingers, extended_tips, palm_centre, palm_length, theta_max_deg, Roi};
 use verifier::NetRun;
@@ -73,6 +76,14 @@ pub struct Recognizer {
     ranked: alloc::vec::Vec<(f32, usize)>,
     /// Where the last frame's hand was, for tracking.
     track: Option<Roi>,
+    /// The reference frame of the empty scene, if one was set.
+    background: Option<Background>,
+    /// This frame against the reference: 1 = changed (may be skin).
+    changed: Plane<u8>,
+    /// How this frame used the reference.
+    background_use: BackgroundUse,
+    /// Working pixels that changed since the reference, this frame.
+    changed_pixels: u32,
 }
 
 impl Default for Recognizer {
@@ -105,7 +116,42 @@ impl Recognizer {
             runs: alloc::vec::Vec::new(),
             ranked: alloc::vec::Vec::new(),
             track: None,
+            background: None,
+            changed: Plane::default(),
+            background_use: BackgroundUse::None,
+            changed_pixels: 0,
         }
+    }
+
+    /// Takes `frame` as the reference of the empty scene (no hand in it, the camera where
+    /// it will be when the operator answers): from now on only what changed since it may
+    /// be skin. Frames of another size, or a frame in which most of the scene changed, are
+    /// read without it (see [`MaskStats::background`]).
+    pub fn set_background(&mut self, frame: &ImageView<'_>) {
+        let mut bg = self.background.take().unwrap_or_default();
+        let c = &self.config;
+        let sizes = [
+            (c.work_width, c.work_height),
+            (c.landmarks.work_width, c.landmarks.work_height),
+        ];
+        for (plane, (ww, wh)) in [&mut bg.classical, &mut bg.learned].into_iter().zip(sizes) {
+            self.reduce_frame(frame, (ww, wh));
+            plane.reset(self.ycc.width, self.ycc.height, [0; 3]);
+            plane.data.copy_from_slice(&self.ycc.data);
+        }
+        bg.frame = (frame.width(), frame.height());
+        self.background = Some(bg);
+    }
+
+    /// Forgets the reference frame.
+    pub fn clear_background(&mut self) {
+        self.background = None;
+    }
+
+    /// Whether a reference frame of the empty scene is set.
+    #[must_use]
+    pub fn has_background(&self) -> bool {
+        self.background.is_some()
     }
 
     /// Installs (or with `None` removes) the learned second stage.
@@ -211,18 +257,64 @@ impl Recognizer {
             && cr >= 128 + self.config.min_cr_excess
     }
 
-    /// Downscales into `ycc` with white balance; returns the gains.
+    /// Downscales into `ycc` with white balance, and compares with the reference frame if
+    /// one is set; returns the gains.
     fn prepare(&mut self, frame: &ImageView<'_>) -> [f32; 3] {
-        let (w, h) = (frame.width(), frame.height());
         // With the learned check the classical stage only proposes where to look: a coarser
         // mask is enough (and merges less with the background), and 4× cheaper.
-        let (work_w, work_h) = if self.uses_landmarks() {
+        let work = if self.uses_landmarks() {
             let l = &self.config.landmarks;
             (l.work_width, l.work_height)
         } else {
             (self.config.work_width, self.config.work_height)
         };
+        let [hr, hg, hb] = self.reduce_frame(frame, work);
+        self.compare_with_background((frame.width(), frame.height()));
         let c = &self.config;
+        let gains = if c.white_balance {
+            white_balance_gains(&hr, &hg, &hb, c.wb_top_fraction, c.wb_max_gain)
+        } else {
+            [1.0; 3]
+        };
+        GainedYcc::new(gains).apply_all(&mut self.ycc.data);
+        gains
+    }
+
+    /// Marks the working pixels that changed since the reference frame (while `ycc` still
+    /// holds RGB), and decides whether the reference is used for this frame.
+    fn compare_with_background(&mut self, frame: (u32, u32)) {
+        self.changed_pixels = 0;
+        let work = (self.ycc.width, self.ycc.height);
+        self.background_use = match self.background.as_ref().map(|bg| bg.at(frame, work)) {
+            None => BackgroundUse::None,
+            Some(None) => BackgroundUse::OtherSize,
+            Some(Some(reference)) => {
+                let cfg = self.config.background;
+                self.changed.reset(work.0, work.1, 0);
+                self.changed_pixels = background::changed_into(
+                    &reference.data,
+                    &self.ycc.data,
+                    cfg.min_difference,
+                    &mut self.changed.data,
+                );
+                let area = self.ycc.data.len().max(1) as f32;
+                if self.changed_pixels as f32 > cfg.max_changed_fraction * area {
+                    BackgroundUse::Stale
+                } else {
+                    BackgroundUse::Used
+                }
+            }
+        };
+    }
+
+    /// Reduces `frame` into `ycc` as RGB (no white balance yet) at the scale that brings it
+    /// nearest to `(work_w, work_h)`; returns the R, G, B histograms.
+    fn reduce_frame(
+        &mut self,
+        frame: &ImageView<'_>,
+        (work_w, work_h): (u32, u32),
+    ) -> [[u32; 256]; 3] {
+        let (w, h) = (frame.width(), frame.height());
         let s = config::work_scale(w, h, work_w, work_h);
         self.scale = s;
         let (ww, wh) = ((w / s).max(1) as usize, (h / s).max(1) as usize);
@@ -276,14 +368,7 @@ impl Recognizer {
                 }
             }
         }
-        let [hr, hg, hb] = *hist;
-        let gains = if c.white_balance {
-            white_balance_gains(&hr, &hg, &hb, c.wb_top_fraction, c.wb_max_gain)
-        } else {
-            [1.0; 3]
-        };
-        GainedYcc::new(gains).apply_all(&mut self.ycc.data);
-        gains
+        *hist
     }
 
     fn threshold(&mut self, adapted: bool) -> u32 {
@@ -301,6 +386,11 @@ impl Recognizer {
         };
         self.raw.reset(self.ycc.width, self.ycc.height, 0);
         gates.mask_into(table, &self.ycc.data, &mut self.raw.data);
+        if self.background_use == BackgroundUse::Used {
+            for (m, &c) in self.raw.data.iter_mut().zip(&self.changed.data) {
+                *m &= c;
+            }
+        }
         majority_filter(
             &self.raw,
             &mut self.mask,
@@ -391,6 +481,8 @@ impl Recognizer {
             gains,
             model: base,
             adapted: false,
+            background: self.background_use,
+            changed_fraction: self.changed_pixels as f32 / work_area,
         };
         let mut chosen = self.choose();
         if let (Some(i), true) = (chosen, self.config.adapt) {

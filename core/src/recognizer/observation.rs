@@ -1,6 +1,7 @@
 //! What the recogniser saw: every intermediate result a page needs to draw and explain it.
 //! All coordinates are frame pixels (x right, y down); angles are degrees.
 
+use super::background::BackgroundUse;
 use super::landmarks::{pose_with_fingers, Roi, LANDMARKS};
 use super::RecognizerConfig;
 use crate::image::components::ComponentStats;
@@ -22,6 +23,10 @@ pub struct MaskStats {
     pub model: ChromaGaussian,
     /// Whether that model was adapted to the chosen hand.
     pub adapted: bool,
+    /// Whether the frame was read against a reference frame of the empty scene.
+    pub background: BackgroundUse,
+    /// Fraction of the frame that changed since that reference (0 without one).
+    pub changed_fraction: f32,
 }
 
 impl Default for MaskStats {
@@ -32,6 +37,8 @@ impl Default for MaskStats {
             gains: [1.0; 3],
             model: ChromaGaussian::PRIOR,
             adapted: false,
+            background: BackgroundUse::None,
+            changed_fraction: 0.0,
         }
     }
 }

@@ -109,6 +109,87 @@ fn calibration_takes_the_sampled_colour() {
     assert_eq!(r.base_skin_model(), g);
 }
 
+/// `px` in a light room with a skin-coloured door: the wall repainted light grey, and a
+/// door from column `x0` to the right edge, full height.
+fn with_door(mut px: Vec<u8>, w: usize, h: usize, x0: usize) -> Vec<u8> {
+    const LIGHT: [u8; 3] = [190, 190, 186];
+    const DOOR: [u8; 3] = [178, 128, 98];
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) * 3;
+            if px[i..i + 3] == WALL {
+                px[i..i + 3].copy_from_slice(if x >= x0 { &DOOR } else { &LIGHT });
+            }
+        }
+    }
+    px
+}
+
+/// A hand against a skin-coloured door merges with it into one region; with a reference
+/// frame of the empty room the door is no longer skin and the hand reads right.
+#[test]
+fn a_reference_of_the_empty_room_keeps_a_skin_coloured_door_out_of_the_hand() {
+    let (w, h) = (320usize, 240usize);
+    let scene = with_door(
+        drawn_hand(w, h, &[-40.0, -15.0, 5.0, 25.0, 55.0]),
+        w,
+        h,
+        212,
+    );
+    let room = with_door(WALL.repeat(w * h), w, h, 212);
+    fn view(px: &[u8]) -> ImageView<'_> {
+        ImageView::packed(px, 320, 240, PixelFormat::Rgb8).unwrap()
+    }
+    let mut r = Recognizer::default();
+    let merged = r.process(&view(&scene)).clone();
+    assert_ne!(
+        merged.pose,
+        Some(Pose::M5),
+        "the door should spoil the plain reading"
+    );
+    r.set_background(&view(&room));
+    assert!(r.has_background());
+    let o = r.process(&view(&scene)).clone();
+    assert_eq!(o.mask.background, BackgroundUse::Used);
+    assert!(o.mask.changed_fraction > 0.02 && o.mask.changed_fraction < 0.3);
+    assert_eq!(o.pose, Some(Pose::M5), "{:?}", o.no_pose);
+    let hand = o.hand.expect("a hand");
+    // The little finger reaches to x ≈ 226 over the door; the door goes on to 319.
+    assert!(
+        hand.bbox[2] < 235,
+        "the box {:?} takes in the door",
+        hand.bbox
+    );
+    // Forgetting the reference gives the plain reading back.
+    r.clear_background();
+    assert_eq!(r.process(&view(&scene)).clone(), merged);
+}
+
+/// A reference that no longer matches (most of the frame changed), or was taken at another
+/// size, is not used: the reading is the plain one, and the observation says why.
+#[test]
+fn a_stale_or_other_sized_reference_is_ignored() {
+    let (w, h) = (160usize, 120usize);
+    let scene = drawn_hand(w, h, &[-27.0, 33.0]);
+    fn view(px: &[u8], w: usize, h: usize) -> ImageView<'_> {
+        ImageView::packed(px, w as u32, h as u32, PixelFormat::Rgb8).unwrap()
+    }
+    let mut r = Recognizer::default();
+    let plain = r.process(&view(&scene, w, h)).clone();
+    assert_eq!(plain.mask.background, BackgroundUse::None);
+    let white = vec![255u8; w * h * 3];
+    r.set_background(&view(&white, w, h));
+    let o = r.process(&view(&scene, w, h)).clone();
+    assert_eq!(o.mask.background, BackgroundUse::Stale);
+    assert_eq!(o.pose, plain.pose);
+    assert_eq!(o.candidates, plain.candidates);
+    let small = vec![0u8; 80 * 60 * 3];
+    r.set_background(&view(&small, 80, 60));
+    let o = r.process(&view(&scene, w, h)).clone();
+    assert_eq!(o.mask.background, BackgroundUse::OtherSize);
+    assert_eq!(o.candidates, plain.candidates);
+}
+
 fn finite(o: &Observation) -> bool {
     let ok = |v: f32| v.is_finite();
     o.candidates
@@ -128,7 +209,7 @@ proptest! {
     /// Noise, blocks of skin and odd sizes never panic, and every output is finite and in
     /// the frame.
     #[test]
-    fn arbitrary_frames_are_safe(w in 1u32..96, h in 1u32..96, seed in any::<u64>(), blocks in 0usize..6) {
+    fn arbitrary_frames_are_safe(w in 1u32..96, h in 1u32..96, seed in any::<u64>(), blocks in 0usize..6, reference in any::<bool>()) {
         let mut s = seed | 1;
         let mut next = move || { s ^= s << 13; s ^= s >> 7; s ^= s << 17; s };
         let mut px: Vec<u8> = (0..w * h * 3).map(|_| next() as u8).collect();
@@ -140,7 +221,15 @@ proptest! {
                 px[i..i + 3].copy_from_slice(&SKIN);
             }}
         }
-        let o = run(&px, w, h);
+        let o = if reference {
+            // Against a reference of noise of its own (another exposure of nothing alike).
+            let bg: Vec<u8> = (0..w * h * 3).map(|_| next() as u8).collect();
+            let mut r = Recognizer::default();
+            r.set_background(&ImageView::packed(&bg, w, h, PixelFormat::Rgb8).unwrap());
+            r.process(&ImageView::packed(&px, w, h, PixelFormat::Rgb8).unwrap()).clone()
+        } else {
+            run(&px, w, h)
+        };
         prop_assert!(finite(&o));
         if let Some(hand) = &o.hand {
             prop_assert!(hand.bbox[2] < w && hand.bbox[3] < h);

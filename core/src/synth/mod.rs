@@ -353,6 +353,28 @@ pub fn render_with_mask(spec: &SceneSpec, out: &mut Vec<u8>, mask: &mut Vec<u8>)
     render_inner(spec, out, Some(mask))
 }
 
+/// Draw the room of `spec` as the station sees it before anyone answers: the walls and
+/// furniture under the same light, blur and camera, but no operator's hand and no people
+/// (faces, arms and other hands move, so a reference frame cannot hold them). The sensor
+/// noise is drawn anew (another exposure). Same buffer contract as [`render`].
+pub fn render_background(spec: &SceneSpec, out: &mut Vec<u8>) {
+    let (w, h) = spec.effective_size();
+    let mut canvas = raster::Canvas::new(w as usize, h as usize);
+    let room = Clutter {
+        other_hands: Vec::new(),
+        arms: Vec::new(),
+        people: Vec::new(),
+        ..spec.clutter.clone()
+    };
+    scene::draw_clutter(&mut canvas, &room);
+    canvas.blur(spec.blur_px);
+    if spec.chroma_subsample {
+        canvas.chroma_422();
+    }
+    let mut rng = rng::SplitMix64::new(spec.seed ^ 0xBAC4_6E0D_0E4F_A11E);
+    canvas.finish(&spec.light, spec.noise_sigma, &mut rng, out);
+}
+
 fn render_inner(spec: &SceneSpec, out: &mut Vec<u8>, mask: Option<&mut Vec<u8>>) -> GroundTruth {
     let (w, h) = spec.effective_size();
     let (w, h) = (w as usize, h as usize);
