@@ -8,7 +8,7 @@ use hrc_core::image::skin::{ChromaGaussian, SkinTable};
 use hrc_core::image::{ImageView, PixelFormat, Plane};
 use hrc_core::pose::Pose;
 use hrc_core::recognizer::Recognizer;
-use hrc_core::synth::{render, Difficulty, SceneSpec};
+use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
 
 fn frame(w: u32, h: u32, seed: u64) -> Vec<u8> {
     let mut buf = Vec::new();
@@ -37,6 +37,48 @@ fn pipeline(c: &mut Criterion) {
     for (w, h) in [(640u32, 480u32), (1920, 1080)] {
         let name = format!("recognizer/process {w}x{h}");
         bench_process(c, &name, Recognizer::default(), (w, h));
+    }
+}
+
+/// Against a reference of the empty room: four poses in one Typical room, read plainly and
+/// against the room, side by side (the comparison with the reference is one more pass over
+/// the working frame).
+fn against_the_room(c: &mut Criterion) {
+    let (w, h) = (640u32, 480u32);
+    let room = SceneSpec::sample(0, Some(Pose::M5), w, h, Difficulty::Typical);
+    let frames: Vec<Vec<u8>> = [Pose::M5, Pose::RB, Pose::M2, Pose::RE]
+        .iter()
+        .enumerate()
+        .map(|(k, &p)| {
+            let mut buf = Vec::new();
+            render(&room.with_pose(Some(p), k as u64), &mut buf);
+            buf
+        })
+        .collect();
+    let mut empty = Vec::new();
+    render_background(&room, &mut empty);
+    for with_reference in [false, true] {
+        let mut rec = Recognizer::default();
+        if with_reference {
+            rec.set_background(&ImageView::packed(&empty, w, h, PixelFormat::Rgb8).unwrap());
+        }
+        let name = format!(
+            "recognizer/one room {w}x{h} {}",
+            if with_reference {
+                "against the empty room"
+            } else {
+                "plain"
+            }
+        );
+        let mut i = 0;
+        c.bench_function(&name, |b| {
+            b.iter(|| {
+                let f = &frames[i % frames.len()];
+                i += 1;
+                let v = ImageView::packed(f, w, h, PixelFormat::Rgb8).unwrap();
+                black_box(rec.process(&v).pose)
+            })
+        });
     }
 }
 
@@ -137,5 +179,12 @@ fn learned(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, pipeline, proposal, stages, learned);
+criterion_group!(
+    benches,
+    pipeline,
+    against_the_room,
+    proposal,
+    stages,
+    learned
+);
 criterion_main!(benches);
