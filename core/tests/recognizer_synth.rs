@@ -9,15 +9,18 @@ use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
 
 /// How each frame is read.
 #[derive(Clone, Copy, PartialEq)]
-enum Reading {
-    /// As it is.
-    Plain,
+struct Reading {
     /// First the operator's skin colour is taken from the inner part of their palm in that
     /// frame, as the training page's calibration box does.
-    Calibrated,
+    calibrated: bool,
     /// Against a reference frame of the same room with nobody in it.
-    AgainstEmptyRoom,
+    against_empty_room: bool,
 }
+
+const PLAIN: Reading = Reading {
+    calibrated: false,
+    against_empty_room: false,
+};
 
 /// Reads every frame as `reading` says.
 fn accuracy(
@@ -36,11 +39,11 @@ fn accuracy(
             let spec = SceneSpec::sample(seed, Some(*pose), w, h, difficulty);
             let truth = render(&spec, &mut buf);
             let v = ImageView::packed(&buf, w, h, PixelFormat::Rgb8).unwrap();
-            if reading == Reading::AgainstEmptyRoom {
+            if reading.against_empty_room {
                 render_background(&spec, &mut room);
                 rec.set_background(&ImageView::packed(&room, w, h, PixelFormat::Rgb8).unwrap());
             }
-            if reading == Reading::Calibrated {
+            if reading.calibrated {
                 let ((cx, cy), r) = (truth.palm_centre, truth.palm_radius * 0.6);
                 let region = [
                     (cx - r).max(0.0) as u32,
@@ -86,7 +89,7 @@ fn measured(what: &str, difficulty: Difficulty, reading: Reading) -> f64 {
 
 #[test]
 fn fourteen_poses_with_clutter() {
-    let acc = measured("Typical", Difficulty::Typical, Reading::Plain);
+    let acc = measured("Typical", Difficulty::Typical, PLAIN);
     // Regression floor just under the figure measured when it was set (56.7 %): about a
     // third of these frames lose the hand to a skin-coloured door or wall it merges with.
     // The target is 99 %.
@@ -98,16 +101,20 @@ fn fourteen_poses_with_clutter_after_calibration() {
     let acc = measured(
         "Typical, skin calibrated on the palm",
         Difficulty::Typical,
-        Reading::Calibrated,
+        Reading {
+            calibrated: true,
+            ..PLAIN
+        },
     );
-    // Floor just under the figure measured when it was set (71.3 %): a calibrated skin model
-    // keeps other people's skin tones and orange sleeves out of the mask.
-    assert!(acc >= 0.71, "accuracy {acc}");
+    // Floor just under the figure measured when it was set (73.4 %): a calibrated skin model
+    // keeps other people's skin tones and orange sleeves out of the mask, and lowers the
+    // colour gates to a pale operator's skin.
+    assert!(acc >= 0.73, "accuracy {acc}");
 }
 
 #[test]
 fn fourteen_poses_on_plain_backgrounds() {
-    let acc = measured("Clean", Difficulty::Clean, Reading::Plain);
+    let acc = measured("Clean", Difficulty::Clean, PLAIN);
     // The 14 poses' target, 99 %, on plain backgrounds (99.6 % when set): what is left to
     // miss here is the pose logic itself (finger count, thumb, θmax), not segmentation.
     assert!(acc >= 0.99, "accuracy {acc}");
@@ -118,11 +125,31 @@ fn fourteen_poses_with_clutter_against_the_empty_room() {
     let acc = measured(
         "Typical, against the empty room",
         Difficulty::Typical,
-        Reading::AgainstEmptyRoom,
+        Reading {
+            against_empty_room: true,
+            ..PLAIN
+        },
     );
     // Floor just under the figure measured when it was set (77.9 %): the room's doors,
     // wood and bricks no longer merge with the hand, but its people (faces, arms, other
     // hands) are still in the frame, and a hand the colour of what is behind it loses
     // pixels to the comparison.
     assert!(acc >= 0.77, "accuracy {acc}");
+}
+
+#[test]
+fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
+    let acc = measured(
+        "Typical, calibrated and against the empty room",
+        Difficulty::Typical,
+        Reading {
+            calibrated: true,
+            against_empty_room: true,
+        },
+    );
+    // The station set up as the README says (skin calibration, reference of the empty
+    // scene). Floor just under the figure measured when it was set (89.2 %); what is left
+    // is mostly other people's hands and arms chosen or merged, and hands that lose pixels
+    // where they are the colour of the wall behind them.
+    assert!(acc >= 0.89, "accuracy {acc}");
 }

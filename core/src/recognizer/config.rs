@@ -152,6 +152,11 @@ pub struct RecognizerConfig {
     pub decision: DecisionThresholds,
     /// How a reference frame of the empty scene, when set, is compared with each frame.
     pub background: super::background::BackgroundConfig,
+    /// With a calibration, the Cr and Cr − Cb gates are lowered to the operator's mean less
+    /// this many standard deviations when that is lower (0 = the fixed gates always). 2
+    /// measured best on the synthetic rooms (2.5 and 3 a little lower); it changes nothing
+    /// without a calibration.
+    pub calibrated_gate_sd: f32,
     /// The learned second stage (used when a landmark model is loaded).
     pub landmarks: super::verifier::VerifierConfig,
 }
@@ -194,6 +199,7 @@ impl Default for RecognizerConfig {
             single_thumb_min_angle_deg: 18.0,
             decision: DecisionThresholds::default(),
             background: super::background::BackgroundConfig::default(),
+            calibrated_gate_sd: 2.0,
             landmarks: super::verifier::VerifierConfig::default(),
         }
     }

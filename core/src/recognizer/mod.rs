@@ -199,7 +199,12 @@ impl Recognizer {
         for y in y0..=y1.min(self.ycc.height.saturating_sub(1)) {
             for x in x0..=x1.min(self.ycc.width.saturating_sub(1)) {
                 let [l, cb, cr] = self.ycc.data[y * self.ycc.width + x];
-                if self.gates(l, cr)
+                // Half the Cr gate here: a pale palm under cool light is nearly neutral
+                // (the gates then follow the calibration, see `cr_gates`), a grey wall is
+                // not warmer than neutral at all.
+                let lit = (self.config.luma_min..=self.config.luma_max).contains(&l);
+                if lit
+                    && cr >= 128 + self.config.min_cr_excess.div_ceil(2)
                     && self
                         .config
                         .skin_prior
@@ -249,12 +254,6 @@ impl Recognizer {
     /// Forgets the calibration (back to the population prior).
     pub fn clear_calibration(&mut self) {
         self.calibration = None;
-    }
-
-    fn gates(&self, luma: u8, cr: u8) -> bool {
-        luma >= self.config.luma_min
-            && luma <= self.config.luma_max
-            && cr >= 128 + self.config.min_cr_excess
     }
 
     /// Downscales into `ycc` with white balance, and compares with the reference frame if
@@ -377,11 +376,12 @@ impl Recognizer {
         } else {
             &self.table
         };
+        let (cr_min, cr_minus_cb_min) = self.cr_gates();
         let gates = SkinGates {
             luma_min: self.config.luma_min,
             luma_max: self.config.luma_max,
-            cr_min: 128 + self.config.min_cr_excess,
-            cr_minus_cb_min: self.config.min_cr_minus_cb,
+            cr_min,
+            cr_minus_cb_min,
             score_min: self.config.skin_min_score,
         };
         self.raw.reset(self.ycc.width, self.ycc.height, 0);
@@ -397,6 +397,26 @@ impl Recognizer {
             &mut self.colsum,
             self.config.majority,
         )
+    }
+
+    /// The lowest Cr and Cr − Cb skin may have. Without a calibration, the configured gates
+    /// (they keep neutral walls out). With one, no higher than the operator's own skin
+    /// reaches: its mean less `calibrated_gate_sd` standard deviations, never below
+    /// neutral, so a pale operator under cool light keeps their hand.
+    fn cr_gates(&self) -> (u8, i16) {
+        let c = &self.config;
+        let (cr, diff) = (128u8.saturating_add(c.min_cr_excess), c.min_cr_minus_cb);
+        let k = c.calibrated_gate_sd;
+        match self.calibration {
+            Some(g) if k > 0.0 => {
+                let sd_cr = libm::sqrtf(g.var_cr.max(0.0));
+                let own_cr = (g.mean_cr - k * sd_cr).clamp(128.0, 255.0) as u8;
+                let sd_diff = libm::sqrtf((g.var_cr + g.var_cb - 2.0 * g.cov).max(0.0));
+                let own_diff = (g.mean_cr - g.mean_cb - k * sd_diff).clamp(-255.0, 255.0) as i16;
+                (cr.min(own_cr), diff.min(own_diff))
+            }
+            _ => (cr, diff),
+        }
     }
 
     fn park_hand(&mut self) {

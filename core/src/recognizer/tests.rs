@@ -190,6 +190,35 @@ fn a_stale_or_other_sized_reference_is_ignored() {
     assert_eq!(o.candidates, plain.candidates);
 }
 
+/// A pale hand under cool light is nearly neutral: the fixed Cr gates (there to keep
+/// walls out) drop it, but once calibrated on it the gates follow the operator's own skin.
+#[test]
+fn calibrating_on_a_pale_palm_lowers_the_gates_to_it() {
+    let (w, h) = (320usize, 240usize);
+    // Cr about 132 after white balance: between half the fixed Cr gate (131), which the
+    // calibration samples above, and the fixed gate (134).
+    const PALE: [u8; 3] = [203, 192, 185];
+    let mut px = drawn_hand(w, h, &[-60.0, -20.0, 0.0, 20.0, 40.0]);
+    for p in px.chunks_exact_mut(3) {
+        let c = if p == SKIN { PALE } else { [128; 3] };
+        p.copy_from_slice(&c);
+    }
+    let v = ImageView::packed(&px, w as u32, h as u32, PixelFormat::Rgb8).unwrap();
+    let mut r = Recognizer::default();
+    let plain = r.process(&v).clone();
+    assert_ne!(plain.pose, Some(Pose::M5), "{:?}", plain.mask);
+    // The palm: the drawn hand's disc is at (160, 132) with radius 28.8.
+    let g = r
+        .calibrate(&v, [145, 118, 175, 146])
+        .expect("the palm is sampled");
+    assert!(
+        g.mean_cr < 128.0 + f32::from(r.config().min_cr_excess),
+        "{g:?}"
+    );
+    let o = r.process(&v).clone();
+    assert_eq!(o.pose, Some(Pose::M5), "{:?} {:?}", o.mask, o.no_pose);
+}
+
 fn finite(o: &Observation) -> bool {
     let ok = |v: f32| v.is_finite();
     o.candidates
