@@ -4,14 +4,16 @@
 //! 1. reduce the frame to a working resolution and estimate a white balance from its bright
 //!    pixels (illumination normalisation);
 //! 2. score every pixel's chroma against a Gaussian skin model (population prior, or the
-//!    operator's calibration) and gate out near-neutral pixels (walls, ceilings);
+//!    operator's calibration) and gate out near-neutral pixels (walls, ceilings); with a
+//!    reference frame of the empty scene, only pixels that changed since it may be skin;
 //! 3. label skin regions; measure solidity, circularity, extent and holes for each, and
 //!    analyse each as a hand (palm, forearm, fingers);
 //! 4. pick the operator's hand by evidence (fingers found, shape, forearm, size, no eye
 //!    holes) rather than by hard gates, then adapt the skin model to that hand's own colour
 //!    and analyse it once more;
 //! 5. palm centre = distance-transform maximum; forearm = the wide protrusion, which gives
-//!    the wrist line and the hand's own up direction; fingers = narrow protrusions beyond a
+//!    the wrist line and the hand's own up direction (where the frame cuts the arm short,
+//!    the place the region leaves the frame gives it); fingers = narrow protrusions beyond a
 //!    circle around the palm, merged fingers split by width; thumb by its angle and the gap
 //!    to its neighbour; θmax between segment tips at the palm centre;
 //! 6. the decision table of [`crate::pose`].
