@@ -6,6 +6,9 @@
 //! many bytes at `hrc_output_ptr()`, `hrc_free` the input. The output stays valid until the next call.
 //! Bad input gives a JSON `{"error": {"kind", "message"}}` object, never a trap.
 //!
+//! `hrc_set_background` takes a frame (as `hrc_process` takes it) as the reference of the
+//! empty scene for every later `hrc_process`, `hrc_clear_background` forgets it.
+//!
 //! `hrc_load_model` installs the learned second stage (a `hand_landmark_*.hrcnn` file's
 //! bytes) for every later `hrc_process`; without it the recogniser is the classical
 //! pipeline alone, as before. `hrc_reset_tracking` makes the next frame a fresh search.
@@ -129,6 +132,44 @@ pub extern "C" fn hrc_reset_tracking() {
     });
 }
 
+/// Takes the packed frame at `ptr` (`format` as for [`hrc_process`]) as the reference of
+/// the empty scene: later frames of its size are read against it (their observation's
+/// `mask.background` says whether it was used). Returns 0 when it was set; otherwise the
+/// length of an error report (kind `bad_frame`, `unknown_format` or `null_input`) at
+/// [`hrc_output_ptr`], and the reference stays as it was.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_set_background(
+    ptr: *const u8,
+    len: u32,
+    width: u32,
+    height: u32,
+    format: u32,
+) -> i32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    let n = with_session(|s| {
+        let r = match data {
+            Ok(d) => s.set_background(d, width, height, format),
+            Err(e) => Err(s.fail(&e)),
+        };
+        // An error report is never empty, so 0 can only mean success.
+        r.err().unwrap_or(0)
+    });
+    i32::try_from(n).unwrap_or(i32::MAX)
+}
+
+/// Forgets the reference of the empty scene: later frames are read on colour alone.
+#[no_mangle]
+pub extern "C" fn hrc_clear_background() {
+    with_session(|s| {
+        s.clear_background();
+        0
+    });
+}
+
 /// Applies one JSON protocol input (see [`crate::ProtocolInput`]) held at `ptr`; the
 /// output is the [`crate::ProtocolOutput`] JSON. Returns the output's length.
 ///
@@ -216,6 +257,52 @@ mod tests {
         // SAFETY: allocated above with this length.
         unsafe { hrc_free(p, len) };
         hrc_reset_tracking();
+    }
+
+    #[test]
+    fn a_background_is_set_used_refused_and_cleared() {
+        let (w, h) = (32u32, 24u32);
+        let len = w * h * 3;
+        let p = hrc_alloc(len);
+        // SAFETY: `p` holds `len` bytes.
+        unsafe { std::ptr::write_bytes(p, 60, len as usize) };
+        // SAFETY: as above.
+        assert_eq!(unsafe { hrc_set_background(p, len, w, h, 0) }, 0);
+        // SAFETY: as above.
+        let n = unsafe { hrc_process(p, len, w, h, 0) };
+        assert!(
+            output(n).contains("\"background\":\"used\""),
+            "{}",
+            output(n)
+        );
+        // A frame of the wrong length, an unknown format, a null pointer: refused, and the
+        // reference is kept.
+        // SAFETY: as above; `len - 1` bytes are readable.
+        let n = unsafe { hrc_set_background(p, len - 1, w, h, 0) };
+        assert!(n > 0 && output(n as u32).contains("\"bad_frame\""));
+        // SAFETY: as above.
+        let n = unsafe { hrc_set_background(p, len, w, h, 8) };
+        assert!(n > 0 && output(n as u32).contains("\"unknown_format\""));
+        // SAFETY: a null pointer is allowed by the contract.
+        let n = unsafe { hrc_set_background(std::ptr::null(), 4, 1, 1, 0) };
+        assert!(n > 0 && output(n as u32).contains("\"null_input\""));
+        // SAFETY: as above.
+        let n = unsafe { hrc_process(p, len, w, h, 0) };
+        assert!(
+            output(n).contains("\"background\":\"used\""),
+            "{}",
+            output(n)
+        );
+        hrc_clear_background();
+        // SAFETY: as above.
+        let n = unsafe { hrc_process(p, len, w, h, 0) };
+        assert!(
+            output(n).contains("\"background\":\"none\""),
+            "{}",
+            output(n)
+        );
+        // SAFETY: allocated above with this length.
+        unsafe { hrc_free(p, len) };
     }
 
     #[test]

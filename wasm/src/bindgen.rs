@@ -5,7 +5,8 @@
 use crate::overlay::{self, canvas, OverlayOptions};
 use crate::session::{
     decision_table, export_calibration, load_calibration, pose_of, process_frame, protocol_step,
-    reading_of, score_rows, CallError, ProtocolInput, FORMAT_RGB8, FORMAT_RGBA8,
+    reading_of, score_rows, set_background_frame, CallError, ProtocolInput, FORMAT_RGB8,
+    FORMAT_RGBA8,
 };
 use hrc_core::image::ImageView;
 use hrc_core::image::PixelFormat;
@@ -135,6 +136,41 @@ impl WasmRecognizer {
         let obs = process_frame(&mut self.inner, data, width, height, format).map_err(js)?;
         self.processed = true;
         serde_json::to_string(obs).map_err(js)
+    }
+
+    /// Takes an RGBA frame (a canvas `ImageData` of the empty scene, e.g. the mean of a few
+    /// camera frames) as the reference: from the next frame on, only what changed since it
+    /// may be skin. Each observation's `mask.background` then says `"used"`, `"stale"` (most
+    /// of the scene changed: take a new one) or `"other_size"`, and `mask.changed_fraction`
+    /// how much changed. Throws (keeping the reference as it was) for a buffer that does not
+    /// fit the size.
+    pub fn set_background_rgba(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+    ) -> Result<(), JsError> {
+        set_background_frame(&mut self.inner, data, width, height, FORMAT_RGBA8).map_err(js)
+    }
+
+    /// [`WasmRecognizer::set_background_rgba`] for an RGB frame.
+    pub fn set_background_rgb(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+    ) -> Result<(), JsError> {
+        set_background_frame(&mut self.inner, data, width, height, FORMAT_RGB8).map_err(js)
+    }
+
+    /// Forgets the reference of the empty scene.
+    pub fn clear_background(&mut self) {
+        self.inner.clear_background();
+    }
+
+    /// Whether a reference of the empty scene is set.
+    pub fn has_background(&self) -> bool {
+        self.inner.has_background()
     }
 
     /// Learns the operator's skin colour from the skin-like pixels of the box

@@ -2,7 +2,8 @@
 //! and separation circles, wrist line, finger segments with the thumb highlighted, the
 //! learned stage's 21-landmark skeleton with the extended fingertips marked, and the
 //! numbers (pose, confidence, segments, θmax against its threshold, landmark presence and
-//! fingers, frame time, fps).
+//! fingers, the reference of the empty scene and how much changed since it, frame time,
+//! fps).
 //!
 //! What to draw is computed here on every target (so `cargo test -p hrc-wasm` checks it);
 //! the drawing itself (`canvas`, wasm32 only) puts it on a `CanvasRenderingContext2d`
@@ -11,7 +12,7 @@
 use hrc_core::image::Plane;
 use hrc_core::pose::finger;
 use hrc_core::recognizer::landmarks::extended_tips;
-use hrc_core::recognizer::{Landmarks, Observation};
+use hrc_core::recognizer::{BackgroundUse, Landmarks, Observation};
 use serde::{Deserialize, Serialize};
 
 /// Which layers to draw; JSON with every field optional (missing = drawn).
@@ -173,10 +174,28 @@ pub fn stats_lines(obs: &Observation, frame_ms: f64, fps: f64) -> Vec<String> {
             if lm.tracked { "  tracked" } else { "" }
         ));
     }
+    if let Some(line) = background_line(obs) {
+        lines.push(line);
+    }
     if frame_ms > 0.0 {
         lines.push(format!("{frame_ms:.1} ms/frame  {fps:.1} fps"));
     }
     lines
+}
+
+/// The numbers box's line on the reference of the empty scene, when one is set: whether
+/// this frame used it and how much of the scene changed since it.
+#[must_use]
+pub fn background_line(obs: &Observation) -> Option<String> {
+    let pct = (obs.mask.changed_fraction * 100.0).round();
+    match obs.mask.background {
+        BackgroundUse::None => None,
+        BackgroundUse::Used => Some(format!("reference used  {pct}% changed")),
+        BackgroundUse::Stale => Some(format!("reference out of date  {pct}% changed")),
+        BackgroundUse::OtherSize => Some(String::from("reference of another size")),
+        // A state added to the core later: say it is not used, in its own words.
+        other => Some(format!("reference not used ({other:?})")),
+    }
 }
 
 /// The calibration box `[x0, y0, x1, y1]` (inclusive) for a `width × height` frame: the
@@ -504,6 +523,45 @@ mod tests {
         assert_eq!(lines[2], "12.3 ms/frame  29.0 fps");
         let empty = Observation::default();
         assert_eq!(stats_lines(&empty, 0.0, 0.0), ["pose –  conf 0.00"]);
+    }
+
+    #[test]
+    fn stats_say_whether_the_reference_was_used() {
+        let spec = SceneSpec::sample(1, Some(Pose::RB), 320, 240, Difficulty::Typical);
+        let (mut rgb, mut room) = (Vec::new(), Vec::new());
+        render(&spec, &mut rgb);
+        hrc_core::synth::render_background(&spec, &mut room);
+        let (w, h) = spec.effective_size();
+        let frame = ImageView::packed(&rgb, w, h, PixelFormat::Rgb8).unwrap();
+        let mut r = Recognizer::default();
+        let plain = r.process(&frame).clone();
+        assert_eq!(background_line(&plain), None);
+        r.set_background(&ImageView::packed(&room, w, h, PixelFormat::Rgb8).unwrap());
+        let obs = r.process(&frame).clone();
+        let line = background_line(&obs).unwrap();
+        // The hand and noise changed; the room did not.
+        let pct = obs.mask.changed_fraction * 100.0;
+        assert!(pct > 1.0 && pct < 60.0, "{pct}");
+        assert_eq!(line, format!("reference used  {}% changed", pct.round()));
+        assert!(stats_lines(&obs, 0.0, 0.0).contains(&line));
+        // The reference taken at another size is not used, and says so.
+        let small: Vec<u8> = room[..160 * 120 * 3].to_vec();
+        r.set_background(&ImageView::packed(&small, 160, 120, PixelFormat::Rgb8).unwrap());
+        let obs = r.process(&frame).clone();
+        assert_eq!(
+            background_line(&obs).as_deref(),
+            Some("reference of another size")
+        );
+        // A scene that changed everywhere (the light went down): out of date.
+        let dark: Vec<u8> = room.iter().map(|&v| v / 3).collect();
+        r.set_background(&ImageView::packed(&dark, w, h, PixelFormat::Rgb8).unwrap());
+        let obs = r.process(&frame).clone();
+        assert!(
+            background_line(&obs)
+                .unwrap()
+                .starts_with("reference out of date  "),
+            "{obs:?}"
+        );
     }
 
     #[test]

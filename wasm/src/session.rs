@@ -167,6 +167,22 @@ pub fn process_frame<'r>(
     Ok(recognizer.process(&view))
 }
 
+/// Takes a packed frame (same formats and checks as [`process_frame`]) as `recognizer`'s
+/// reference of the empty scene (see [`Recognizer::set_background`]). A bad frame leaves
+/// the reference as it was (set or not) and says why.
+pub fn set_background_frame(
+    recognizer: &mut Recognizer,
+    data: &[u8],
+    width: u32,
+    height: u32,
+    format: u32,
+) -> Result<(), CallError> {
+    let format = format_from_code(format).ok_or(CallError::UnknownFormat { code: format })?;
+    let view = ImageView::packed(data, width, height, format).map_err(CallError::View)?;
+    recognizer.set_background(&view);
+    Ok(())
+}
+
 /// Installs the landmark model `bytes` (a `hand_landmark_*.hrcnn` file) as `recognizer`'s
 /// learned second stage; bad bytes leave the recogniser as it was and say why.
 pub fn load_landmark_model(recognizer: &mut Recognizer, bytes: &[u8]) -> Result<(), CallError> {
@@ -563,6 +579,25 @@ impl Session {
         self.recognizer.reset_tracking();
     }
 
+    /// Takes a packed frame as the reference of the empty scene (see
+    /// [`set_background_frame`]). `Ok` leaves the output as it was; a bad frame sets it to
+    /// the [`ErrorReport`], gives its length and leaves the reference as it was.
+    pub fn set_background(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+        format: u32,
+    ) -> Result<(), usize> {
+        set_background_frame(&mut self.recognizer, data, width, height, format)
+            .map_err(|e| self.fail(&e))
+    }
+
+    /// Forgets the reference of the empty scene (see [`Recognizer::clear_background`]).
+    pub fn clear_background(&mut self) {
+        self.recognizer.clear_background();
+    }
+
     /// Processes a packed frame; the output becomes the observation's JSON or an
     /// [`ErrorReport`]. Returns the output's length.
     pub fn process(&mut self, data: &[u8], width: u32, height: u32, format: u32) -> usize {
@@ -702,6 +737,39 @@ mod tests {
         s.process(&[0u8; 64], u32::MAX, u32::MAX, FORMAT_RGBA8);
         let v: ErrorReport = serde_json::from_slice(s.output()).unwrap();
         assert_eq!(v.error.kind, "bad_frame");
+    }
+
+    #[test]
+    fn a_background_frame_is_set_refused_and_cleared() {
+        use hrc_core::recognizer::BackgroundUse;
+        use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
+        let spec = SceneSpec::sample(5, Some(Pose::RC), 320, 240, Difficulty::Typical);
+        let (mut rgb, mut room) = (Vec::new(), Vec::new());
+        render(&spec, &mut rgb);
+        render_background(&spec, &mut room);
+        let (w, h) = spec.effective_size();
+        let mut s = Session::default();
+        let read = |s: &mut Session| -> Observation {
+            let n = s.process(&rgb, w, h, FORMAT_RGB8);
+            serde_json::from_slice(&s.output()[..n]).unwrap()
+        };
+        assert_eq!(read(&mut s).mask.background, BackgroundUse::None);
+        s.set_background(&room, w, h, FORMAT_RGB8).unwrap();
+        assert!(s.recognizer().has_background());
+        let obs = read(&mut s);
+        assert_eq!(obs.mask.background, BackgroundUse::Used);
+        assert!(obs.mask.changed_fraction > 0.0 && obs.mask.changed_fraction < 0.6);
+        // The same checks as a frame to process; a refused frame keeps the reference.
+        let n = s.set_background(&room[1..], w, h, FORMAT_RGB8).unwrap_err();
+        let e: ErrorReport = serde_json::from_slice(&s.output()[..n]).unwrap();
+        assert_eq!(e.error.kind, "bad_frame");
+        let n = s.set_background(&room, w, h, 11).unwrap_err();
+        let e: ErrorReport = serde_json::from_slice(&s.output()[..n]).unwrap();
+        assert_eq!(e.error.kind, "unknown_format");
+        assert_eq!(read(&mut s), obs);
+        s.clear_background();
+        assert!(!s.recognizer().has_background());
+        assert_eq!(read(&mut s).mask.background, BackgroundUse::None);
     }
 
     #[test]
