@@ -59,6 +59,41 @@ rec.clear_calibration();
 assert.equal(rec.export_calibration(), undefined);
 assert.deepEqual(Array.from(m.calibration_box(640, 480)), [250, 168, 390, 311]);
 
+// The empty-scene picture: set from RGBA (and RGB), used, refused when the buffer does not
+// fit (the reference kept), of another size, out of date when the light changed, cleared;
+// and the page's words for each state.
+const { referenceWords, describe } = await import(new URL("../../www/js/explain.js", import.meta.url));
+const bg = new m.WasmRecognizer();
+assert.equal(bg.has_background(), false);
+const scene = new Uint8Array(w * h * 4);
+for (let i = 0; i < scene.length; i += 4) scene.set([60 + (i % 97), 90, 120, 255], i);
+const words = (o) => referenceWords(o).text;
+assert.equal(words(JSON.parse(bg.process_rgba(scene, w, h))), "Empty scene: no picture taken.");
+bg.set_background_rgba(scene, w, h);
+assert.equal(bg.has_background(), true);
+const same = JSON.parse(bg.process_rgba(scene, w, h));
+assert.equal(same.mask.background, "used");
+assert.equal(same.mask.changed_fraction, 0);
+assert.deepEqual(referenceWords(same), { state: "used", changed: "0 %", text: "Empty scene: picture in use — only what changed since it can be your hand." });
+assert.match(describe(same), /^Nothing skin-coloured has changed since the picture of the empty scene/);
+assert.throws(() => bg.set_background_rgba(scene.subarray(1), w, h), /truncated|bytes/);
+assert.throws(() => bg.set_background_rgb(scene, w, 2 * h), /truncated|bytes/);
+assert.equal(JSON.parse(bg.process_rgba(scene, w, h)).mask.background, "used");
+const dim = scene.map((v, i) => (i % 4 === 3 ? v : v >> 1));
+const stale = JSON.parse(bg.process_rgba(dim, w, h));
+assert.equal(stale.mask.background, "stale");
+assert.ok(stale.mask.changed_fraction > 0.6, String(stale.mask.changed_fraction));
+assert.match(words(stale), /out of date .* Take a new one\.$/);
+assert.equal(referenceWords(stale).changed, `${Math.round(100 * stale.mask.changed_fraction)} %`);
+const other = JSON.parse(bg.process_rgba(new Uint8Array(32 * 24 * 4).fill(50), 32, 24));
+assert.equal(other.mask.background, "other_size");
+assert.match(words(other), /another frame size .* Take a new one\.$/);
+bg.set_background_rgb(new Uint8Array(w * h * 3).fill(50), w, h);
+assert.equal(JSON.parse(bg.process_rgba(scene, w, h)).mask.background, "stale");
+bg.clear_background();
+assert.equal(bg.has_background(), false);
+assert.equal(JSON.parse(bg.process_rgba(scene, w, h)).mask.background, "none");
+
 // Training: the core's session behind the page's practice.
 const tr = new m.WasmTraining('{"hold_ms":100}');
 assert.equal(tr.hold_ms(), 100);

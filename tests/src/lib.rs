@@ -142,6 +142,8 @@ pub struct WasmSession {
     train: TypedFunc<(u32, u32), u32>,
     load_model: TypedFunc<(u32, u32), i32>,
     reset_tracking: TypedFunc<(), ()>,
+    set_background: TypedFunc<(u32, u32, u32, u32, u32), i32>,
+    clear_background: TypedFunc<(), ()>,
     output_ptr: TypedFunc<(), u32>,
 }
 
@@ -172,6 +174,8 @@ impl WasmSession {
             train: instance.get_typed_func(&mut store, "hrc_training_step")?,
             load_model: instance.get_typed_func(&mut store, "hrc_load_model")?,
             reset_tracking: instance.get_typed_func(&mut store, "hrc_reset_tracking")?,
+            set_background: instance.get_typed_func(&mut store, "hrc_set_background")?,
+            clear_background: instance.get_typed_func(&mut store, "hrc_clear_background")?,
             output_ptr: instance.get_typed_func(&mut store, "hrc_output_ptr")?,
             memory,
             store,
@@ -260,6 +264,58 @@ impl WasmSession {
             Ok(0) => Ok(None),
             Ok(n) => Ok(Some(self.output(n)?)),
             Err(_) => bail!("hrc_load_model returned {n}"),
+        }
+    }
+
+    /// `hrc_set_background` on a packed frame: `Ok(None)` when the reference was set, else
+    /// the error report's JSON.
+    pub fn set_background(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+        format: u32,
+    ) -> Result<Option<Vec<u8>>> {
+        let len = u32::try_from(data.len()).context("frame larger than 4 GiB")?;
+        let ptr = self.alloc.call(&mut self.store, len)?;
+        if ptr == 0 && len > 0 {
+            bail!("hrc_alloc({len}) returned null");
+        }
+        self.memory.write(&mut self.store, ptr as usize, data)?;
+        let n = self
+            .set_background
+            .call(&mut self.store, (ptr, len, width, height, format))?;
+        self.free.call(&mut self.store, (ptr, len))?;
+        self.report(n, "hrc_set_background")
+    }
+
+    /// `hrc_set_background` with a pointer and length the host makes up (for bad-input
+    /// tests).
+    pub fn set_background_raw(
+        &mut self,
+        ptr: u32,
+        len: u32,
+        width: u32,
+        height: u32,
+        format: u32,
+    ) -> Result<Option<Vec<u8>>> {
+        let n = self
+            .set_background
+            .call(&mut self.store, (ptr, len, width, height, format))?;
+        self.report(n, "hrc_set_background")
+    }
+
+    /// `hrc_clear_background`.
+    pub fn clear_background(&mut self) -> Result<()> {
+        Ok(self.clear_background.call(&mut self.store, ())?)
+    }
+
+    /// The result of a call returning 0 for success or an error report's length.
+    fn report(&mut self, n: i32, what: &str) -> Result<Option<Vec<u8>>> {
+        match u32::try_from(n) {
+            Ok(0) => Ok(None),
+            Ok(n) => Ok(Some(self.output(n)?)),
+            Err(_) => bail!("{what} returned {n}"),
         }
     }
 

@@ -2,13 +2,15 @@
 //! return byte-identical JSON to the native core's `serde_json` output for the same frames
 //! and the same protocol trace. With the learned second stage installed (the lite landmark
 //! model, loaded into both through `hrc_load_model`), the observations — landmarks and
-//! presence scores included — must be byte-identical too.
+//! presence scores included — must be byte-identical too. So must they when frames are
+//! read against a reference of the empty scene (`hrc_set_background`): used, out of date
+//! (the light changed), of another size, refused, cleared.
 
 use hrc_core::image::ImageView;
 use hrc_core::pose::Pose;
 use hrc_core::protocol::{ProtocolConfig, Reading, TwoPose};
 use hrc_core::recognizer::{LandmarkNet, Recognizer};
-use hrc_core::synth::{render, Difficulty, SceneSpec};
+use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
 use hrc_core::time::Millis;
 use hrc_tests::{locate_or_build_module, WasmSession};
 use hrc_wasm::{
@@ -241,6 +243,21 @@ impl Native {
                 serde_json::to_vec(self.recognizer.process(&view)).unwrap()
             }
             Err(e) => serde_json::to_vec(&CallError::View(e).report()).unwrap(),
+        }
+    }
+
+    /// The native twin of `hrc_set_background`: `None` when set, else the error report.
+    fn set_background(&mut self, f: &Frame) -> Option<Vec<u8>> {
+        let Some(format) = format_from_code(f.format) else {
+            let e = CallError::UnknownFormat { code: f.format };
+            return Some(serde_json::to_vec(&e.report()).unwrap());
+        };
+        match ImageView::packed(&f.data, f.width, f.height, format) {
+            Ok(view) => {
+                self.recognizer.set_background(&view);
+                None
+            }
+            Err(e) => Some(serde_json::to_vec(&CallError::View(e).report()).unwrap()),
         }
     }
 
@@ -662,6 +679,236 @@ fn learned_stage_wasm_matches_native_byte_for_byte() {
         "the learned stage never ran"
     );
     tally.assert_identical();
+}
+
+/// Packed RGB in the pixel format `format`.
+fn in_format(rgb: &[u8], width: u32, format: u32) -> Vec<u8> {
+    match format {
+        FORMAT_RGBA8 => rgb_to_4(rgb, false),
+        FORMAT_BGRA8 => rgb_to_4(rgb, true),
+        FORMAT_YUYV => rgb_to_yuyv(rgb, width),
+        _ => rgb.to_vec(),
+    }
+}
+
+/// A synthetic frame and the reference of its empty room (`render_background`), in the
+/// same size and format.
+struct WithRoom {
+    frame: Frame,
+    room: Frame,
+}
+
+/// 15 subjects × 4 seeds of Typical (skin-coloured walls, doors, people) and 15 × 1 of
+/// Hard, each with its empty room; a quarter at 640 × 480, all four pixel formats.
+fn frames_with_rooms() -> Vec<WithRoom> {
+    let subjects: Vec<Option<Pose>> = Pose::ALL.iter().copied().map(Some).chain([None]).collect();
+    let (mut rgb, mut room) = (Vec::new(), Vec::new());
+    let mut out = Vec::new();
+    for (difficulty, seeds) in [(Difficulty::Typical, 0..4u64), (Difficulty::Hard, 4..5)] {
+        for (pi, pose) in subjects.iter().enumerate() {
+            for seed in seeds.clone() {
+                let k = pi as u64 + seed;
+                let (w, h) = if k % 4 == 3 { (640, 480) } else { (320, 240) };
+                let spec =
+                    SceneSpec::sample(7_000 + seed * 100 + pi as u64, *pose, w, h, difficulty);
+                render(&spec, &mut rgb);
+                render_background(&spec, &mut room);
+                let (w, h) = spec.effective_size();
+                let format = [FORMAT_RGB8, FORMAT_RGBA8, FORMAT_BGRA8, FORMAT_YUYV][k as usize % 4];
+                let name = format!(
+                    "room {difficulty:?} {} seed {seed} fmt {format}",
+                    pose.map_or("fist", Pose::label)
+                );
+                let frame = |name: String, rgb: &[u8]| Frame {
+                    name,
+                    data: in_format(rgb, w, format),
+                    width: w,
+                    height: h,
+                    format,
+                };
+                out.push(WithRoom {
+                    frame: frame(name.clone(), &rgb),
+                    room: frame(format!("{name} (empty room)"), &room),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Frames read against a reference of the empty scene give byte-identical observations
+/// natively and in the wasm module (which has the simd128 paths), in every state the
+/// reference can be in: used (each frame against its own room, the empty room itself),
+/// out of date (the light went down), of another size, after a
+/// refused reference (kept), and cleared. Without and, when the lite model is here, with
+/// the learned stage (whose working size has its own reduced reference).
+#[test]
+fn background_wasm_matches_native_byte_for_byte() {
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    let mut native = Native::new();
+    let mut tally = Tally::default();
+    let cases = frames_with_rooms();
+    let mut seen = std::collections::BTreeMap::<&str, usize>::new();
+    let mut states = |json: &[u8]| {
+        let s = String::from_utf8_lossy(json);
+        for state in ["none", "used", "stale", "other_size"] {
+            if s.contains(&format!("\"background\":\"{state}\"")) {
+                *seen.entry(state).or_default() += 1;
+            }
+        }
+    };
+    let (mut changed_reading, mut own_room_stale) = (0, 0);
+    let mut compare =
+        |tally: &mut Tally, wasm: &mut WasmSession, native: &mut Native, f: &Frame| {
+            let w = wasm
+                .process(&f.data, f.width, f.height, f.format)
+                .unwrap_or_else(|e| panic!("{}: wasm call failed: {e:#}", f.name));
+            let n = native.process(f);
+            states(&n);
+            tally.compare(&f.name, &n, &w);
+            n
+        };
+    let set = |tally: &mut Tally, wasm: &mut WasmSession, native: &mut Native, f: &Frame| {
+        let w = wasm
+            .set_background(&f.data, f.width, f.height, f.format)
+            .unwrap_or_else(|e| panic!("{}: wasm call failed: {e:#}", f.name));
+        let n = native.set_background(f);
+        let what = format!("set background {}", f.name);
+        match (&n, &w) {
+            (None, None) => tally.compare(&what, b"set", b"set"),
+            (Some(n), Some(w)) => tally.compare(&what, n, w),
+            _ => tally.compare(
+                &what,
+                format!("{n:?}").as_bytes(),
+                format!("{w:?}").as_bytes(),
+            ),
+        }
+        n
+    };
+
+    for (i, c) in cases.iter().enumerate() {
+        // The plain reading first (no reference), then against the empty room.
+        wasm.clear_background().unwrap();
+        native.recognizer.clear_background();
+        let plain = compare(&mut tally, &mut wasm, &mut native, &c.frame);
+        assert_eq!(
+            set(&mut tally, &mut wasm, &mut native, &c.room),
+            None,
+            "{}",
+            c.room.name
+        );
+        let used = compare(&mut tally, &mut wasm, &mut native, &c.frame);
+        changed_reading += usize::from(reading(&used) != reading(&plain));
+        // Hard's sensor noise (fresh in each render) makes most of its frames differ from
+        // their own room: out of date, not used. Counted, so the log shows it.
+        own_room_stale += usize::from(String::from_utf8_lossy(&used).contains("\"stale\""));
+        if i % 5 == 0 {
+            // The empty room itself: nothing changed, nothing is skin.
+            compare(&mut tally, &mut wasm, &mut native, &c.room);
+        }
+        if i % 6 == 1 {
+            // The light went down: everything changed, the reference is out of date.
+            let dark = Frame {
+                name: format!("{} darkened", c.frame.name),
+                data: c.frame.data.iter().map(|&v| v / 2).collect(),
+                ..clone_frame(&c.frame)
+            };
+            compare(&mut tally, &mut wasm, &mut native, &dark);
+        }
+        if i % 6 == 2 {
+            // A frame of the next case, of another size or room, against this room.
+            compare(
+                &mut tally,
+                &mut wasm,
+                &mut native,
+                &cases[(i + 1) % cases.len()].frame,
+            );
+        }
+        if i % 10 == 3 {
+            // Refused references (too short, unknown format, null pointer) keep this one.
+            let short = Frame {
+                name: format!("{} truncated", c.room.name),
+                data: c.room.data[..c.room.data.len() - 1].to_vec(),
+                ..clone_frame(&c.room)
+            };
+            assert!(set(&mut tally, &mut wasm, &mut native, &short).is_some());
+            let odd = Frame {
+                name: format!("{} unknown format", c.room.name),
+                format: 9,
+                ..clone_frame(&c.room)
+            };
+            assert!(set(&mut tally, &mut wasm, &mut native, &odd).is_some());
+            let w = wasm.set_background_raw(0, 12, 2, 2, FORMAT_RGB8).unwrap();
+            let n = serde_json::to_vec(&CallError::NullInput { len: 12 }.report()).unwrap();
+            tally.compare("set background null input", &n, &w.unwrap_or_default());
+            let again = compare(&mut tally, &mut wasm, &mut native, &c.frame);
+            assert_eq!(
+                again, used,
+                "{}: a refused reference changed the reading",
+                c.frame.name
+            );
+        }
+    }
+
+    // The learned stage (its own, coarser working size) against the empty room.
+    let mut learned = 0;
+    if let Some(model) = lite_model() {
+        assert_eq!(wasm.load_model(&model).unwrap(), None, "hrc_load_model");
+        native
+            .recognizer
+            .set_landmark_net(Some(LandmarkNet::from_bytes(&model).unwrap()));
+        for c in cases.iter().step_by(8) {
+            wasm.reset_tracking().unwrap();
+            native.recognizer.reset_tracking();
+            assert_eq!(set(&mut tally, &mut wasm, &mut native, &c.room), None);
+            compare(&mut tally, &mut wasm, &mut native, &c.frame);
+            learned += 1;
+        }
+    }
+    wasm.clear_background().unwrap();
+    native.recognizer.clear_background();
+    compare(&mut tally, &mut wasm, &mut native, &cases[0].frame);
+
+    println!(
+        "background parity: {} of {} outputs byte-identical ({} frames with their empty \
+         rooms, {learned} of them with the learned stage); states seen {seen:?}; the \
+         reference changed the reading (pose or why none) of {changed_reading} of {} frames; \
+         {own_room_stale} frames found their own room out of date",
+        tally.identical,
+        tally.identical + tally.different.len(),
+        cases.len(),
+        cases.len()
+    );
+    for state in ["none", "used", "stale", "other_size"] {
+        assert!(
+            seen.get(state).copied().unwrap_or(0) > 0,
+            "no frame was {state}: {seen:?}"
+        );
+    }
+    // A reference that never changed a reading would make this parity say little.
+    assert!(
+        changed_reading * 4 > cases.len(),
+        "the reference changed only {changed_reading} readings"
+    );
+    tally.assert_identical();
+}
+
+/// The pose read and why there is none, from an observation's JSON.
+fn reading(json: &[u8]) -> (serde_json::Value, serde_json::Value) {
+    let v: serde_json::Value = serde_json::from_slice(json).unwrap();
+    (v["pose"].clone(), v["no_pose"].clone())
+}
+
+fn clone_frame(f: &Frame) -> Frame {
+    Frame {
+        name: f.name.clone(),
+        data: f.data.clone(),
+        width: f.width,
+        height: f.height,
+        format: f.format,
+    }
 }
 
 /// The trace must actually reach the outcomes it is meant to exercise, or its parity says
