@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Browser test of the training page: Debian's Chromium with a fake camera playing a synthetic
 # rank + material video must complete the station drill with that result, and without a
-# camera the page must fall back to the synthetic frames with no error.
-# Writes target/browser/{drill.y4m,drill.png,nocamera.png,serve.log}. Bounded to about 3 min.
+# camera the page must fall back to the synthetic frames with no error; a picture of the
+# empty scene taken while a second video shows the empty room must then be in use.
+# Writes target/browser/{drill,reference}.y4m, {drill,nocamera,reference}.png and serve.log.
+# Bounded to about 4 min.
 #   RANK=RB MATERIAL=3 SEED=1 DIFFICULTY=clean scripts/browser-test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -43,6 +45,14 @@ if ! "$bin" video --out "$out/drill.y4m" --poses "$RANK,$MATERIAL" --difficulty 
         --seconds-per-pose 2.5 --gap-seconds 0.8 --fps 15 --seed "$SEED" --check; then
     echo "browser-test: the native recogniser misreads this video (see 'check:' above); the" \
         "drill could not be expected to give $RANK-$MATERIAL: pick other poses or SEED" >&2
+    exit 1
+fi
+
+# The empty-scene picture's video: the room empty for 4 s, the rank for 3 s, empty for 4 s:
+# looped, 8 s of empty room in a row, in which the page's 3 s countdown must take it.
+if ! "$bin" video --out "$out/reference.y4m" --poses "$RANK" --difficulty "$DIFFICULTY" \
+        --seconds-per-pose 3 --gap-seconds 4 --fps 15 --seed "$SEED" --check; then
+    echo "browser-test: the native recogniser misreads $RANK in the reference video" >&2
     exit 1
 fi
 
@@ -111,8 +121,10 @@ if [ -z "$url" ]; then
 fi
 echo "browser-test: page at $url, expecting drill result $RANK-$MATERIAL"
 
-if ! timeout 230 node tests/browser/drill.mjs --url "$url" --y4m "$PWD/$out/drill.y4m" \
-        --expect "$RANK-$MATERIAL" --model "$model" "${photo_args[@]}" --out "$out"; then
+if ! timeout 300 node tests/browser/drill.mjs --url "$url" --y4m "$PWD/$out/drill.y4m" \
+        --expect "$RANK-$MATERIAL" --model "$model" \
+        --ref-y4m "$PWD/$out/reference.y4m" --ref-expect "$RANK" \
+        "${photo_args[@]}" --out "$out"; then
     echo "browser-test: FAILED (screenshots in $out/)" >&2
     exit 1
 fi

@@ -12,10 +12,15 @@
 //  3. Camera permission refused: the page says so and falls back to the synthetic frames.
 //  4. Camera busy (getUserMedia rejects with NotReadableError): the page says the camera is
 //     busy and falls back to the synthetic frames.
-//  5. (with --photo-y4m) a real hand photo as the fake camera: with the learned check on,
+//  5. (with --ref-y4m) the picture of the empty scene: a fake camera playing a long empty
+//     room, then the pose --ref-expect in the same room. Taken while the room is empty, the
+//     page must report it in use for the following frames: nothing changed in the empty
+//     room (and the explanation says so), the hand changed and is still read as
+//     --ref-expect. Forgetting it must work, and so must a source change during the countdown.
+//  6. (with --photo-y4m) a real hand photo as the fake camera: with the learned check on,
 //     the page must read --photo-expect.
 // Usage: node drill.mjs --url URL --y4m FILE --expect RB-3 --model yes|no
-//        [--photo-y4m FILE --photo-expect 5] --out DIR
+//        [--ref-y4m FILE --ref-expect RB] [--photo-y4m FILE --photo-expect 5] --out DIR
 import { chromium } from 'playwright-core';
 import { mkdtempSync, rmSync, mkdirSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -33,6 +38,8 @@ const drillTimeout = Number(arg('drill-timeout-ms', '60000'));
 const model = arg('model', 'yes') === 'yes';
 const photoY4m = arg('photo-y4m');
 const photoExpect = arg('photo-expect', '5');
+const refY4m = arg('ref-y4m');
+const refExpect = arg('ref-expect', 'RB');
 if (!url || !y4m || !expect) {
   console.error('usage: node drill.mjs --url URL --y4m FILE --expect RB-3 [--out DIR]');
   process.exit(2);
@@ -152,6 +159,109 @@ async function learnedOnThenOff(page) {
   const off = await status();
   if (!/^learned check: off/.test(off) || (await page.isChecked('#learned'))) fail(`the toggle did not switch the learned check off: "${off}"`);
   else console.log(`learned check: switched off with the keyboard for the synthetic drill video: "${off}"`);
+}
+
+// Waits up to `ms` for `pred(state)` over the page's state after each new frame; the last
+// state, and whether the predicate held.
+async function untilFrame(page, ms, pred) {
+  const t0 = Date.now();
+  let last = null;
+  let n0 = -1;
+  while (Date.now() - t0 < ms) {
+    const s = await pageState(page);
+    if (s.frames !== n0) {
+      n0 = s.frames;
+      last = s;
+      if (pred(s)) return { ok: true, s };
+    }
+    await page.waitForTimeout(50);
+  }
+  return { ok: false, s: last };
+}
+
+// What the page shows of the last frame and of the empty-scene picture.
+const pageState = (page) => page.evaluate(() => ({
+  frames: Number(document.body.dataset.frames || 0),
+  state: document.body.dataset.reference || '',
+  pose: document.querySelector('[data-testid=pose]').textContent.trim(),
+  reading: document.getElementById('reading-text').textContent.trim(),
+  status: document.querySelector('[data-testid=reference-status]').textContent.trim(),
+  changed: document.querySelector('[data-testid=reference-changed]').textContent.trim(),
+  clearDisabled: document.getElementById('clear-reference').disabled,
+}));
+
+// The empty-scene picture on a fake camera: a 8 s stretch of the empty room (the video's
+// last and first gaps, back to back as Chromium loops it) and 3 s of the pose.
+async function referenceRun() {
+  const b = await launch(fakeCamera(refY4m));
+  try {
+    const page = b.page;
+    await ready(page);
+    await startCamera(page);
+    // The learned check reads rendered hands poorly (see drillRun); the classical stage alone.
+    if (await page.isChecked('#learned')) await page.uncheck('#learned');
+    let r = await untilFrame(page, 10000, (s) => s.frames > 0);
+    if (!r.ok || r.s.state !== 'none' || r.s.status !== 'Empty scene: no picture taken.' || !r.s.clearDisabled) {
+      return fail(`before any picture: ${JSON.stringify(r.s)}`);
+    }
+    // The hand is shown, then leaves: the empty room is on screen for 8 s from then.
+    r = await untilFrame(page, 20000, (s) => s.pose === refExpect);
+    if (!r.ok) return fail(`the reference video never showed ${refExpect}: ${JSON.stringify(r.s)}`);
+    r = await untilFrame(page, 10000, (s) => s.pose === '');
+    if (!r.ok) return fail(`the hand never left the reference video: ${JSON.stringify(r.s)}`);
+    await page.click('#take-reference');
+    const counting = await text(page, '[data-testid=reference-status]');
+    if (!/^Step out of view/.test(counting)) fail(`no countdown after "Take empty-scene picture": "${counting}"`);
+    r = await untilFrame(page, 8000, (s) => /picture taken/.test(s.status) || /moved/.test(s.status));
+    if (!r.ok || !/picture taken \(5 frames, \d+ × \d+\)/.test(r.s.status)) return fail(`the picture was not taken: ${JSON.stringify(r.s)}`);
+    console.log(`reference: countdown "${counting}", then "${r.s.status}"`);
+    // Every following frame uses it: the empty room changed nowhere (and the explanation
+    // says nothing changed), the hand did and is still read.
+    const empty = [], hand = [], other = [];
+    const t0 = Date.now();
+    let n0 = r.s.frames;
+    while (Date.now() - t0 < 16000 && (empty.length < 5 || hand.length < 5)) {
+      const s = await pageState(page);
+      if (s.frames !== n0) {
+        n0 = s.frames;
+        const pct = Number(s.changed.replace(' %', ''));
+        if (s.state !== 'used' || !(pct >= 0)) other.push(s);
+        else if (s.pose === refExpect) hand.push(pct);
+        else if (!s.pose) {
+          empty.push(pct);
+          if (!/^Nothing skin-coloured has changed since the picture/.test(s.reading)) other.push(s);
+        } else other.push(s);
+      }
+      await page.waitForTimeout(60);
+    }
+    await page.locator('.live').screenshot({ path: join(out, 'reference.png') });
+    const status = await text(page, '[data-testid=reference-status]');
+    const span = (a) => (a.length ? `${Math.min(...a)}–${Math.max(...a)} %` : 'none');
+    console.log(`reference: in use; empty room ${empty.length} frames, changed ${span(empty)}; ${refExpect} read in ${hand.length} frames, changed ${span(hand)}; status "${status}"; other frames ${other.length}`);
+    if (other.length) fail(`with the picture: ${other.length} frames not in use, or misread: ${JSON.stringify(other.slice(0, 3))}`);
+    if (empty.length < 5 || empty.some((p) => p > 1)) fail(`the empty room changed since its own picture: ${JSON.stringify(empty)} %`);
+    if (hand.length < 5 || hand.some((p) => p < 1)) fail(`${refExpect} not read with the picture in use, or its hand did not change the scene: ${JSON.stringify(hand)} %`);
+    if (status !== 'Empty scene: picture in use — only what changed since it can be your hand.') fail(`status with the picture in use: "${status}"`);
+    if (await page.isDisabled('#clear-reference')) fail('"Forget the picture" is disabled while a picture is in use');
+    // Forgetting it: the following frames are read without it.
+    await page.click('#clear-reference');
+    r = await untilFrame(page, 5000, (s) => s.state === 'none');
+    if (!r.ok || r.s.status !== 'Empty scene: no picture taken.' || r.s.changed !== '–' || !r.s.clearDisabled) fail(`after "Forget the picture": ${JSON.stringify(r.s)}`);
+    r = await untilFrame(page, 2000, (s) => s.state !== 'none');
+    if (r.ok) fail(`a forgotten picture came back: ${JSON.stringify(r.s)}`);
+    else console.log(`reference: forgotten, status "${(await pageState(page)).status}"`);
+    // A source change during the countdown forgets the picture being taken.
+    await page.click('#take-reference');
+    await page.click('#stop-source');
+    await startCamera(page);
+    r = await untilFrame(page, 6000, (s) => /picture taken/.test(s.status) || s.state !== 'none');
+    const after = await pageState(page);
+    if (r.ok || !/^Empty scene: picture forgotten \(the video source stopped or changed\)/.test(after.status)) fail(`a picture begun before the source changed was kept: ${JSON.stringify(after)}`);
+    else console.log(`reference: source changed during the countdown: "${after.status}"`);
+    b.errors.forEach((e) => fail(`reference run: ${e}`));
+  } finally {
+    await b.close();
+  }
 }
 
 // A real photo of a hand (ASL digit 5) as the fake camera, the learned check on: the page
@@ -387,6 +497,8 @@ try {
   await noCameraRun();
   await deniedRun();
   await busyRun();
+  if (refY4m) await referenceRun();
+  else console.log('NOTICE: no --ref-y4m; the empty-scene picture part is skipped');
   if (photoY4m) await photoRun();
   else console.log('NOTICE: no --photo-y4m; the real-photo part is skipped');
 } catch (e) {
@@ -396,4 +508,4 @@ if (failures.length) {
   console.error(`browser test: ${failures.length} failure(s)`);
   process.exit(1);
 }
-console.log(`browser test: ${model ? 'learned check on then off, ' : ''}drill, overlay, practice, scores, calibration, no-camera, denied- and busy-camera fallbacks${photoY4m ? `, real photo read ${photoExpect}` : ''} passed`);
+console.log(`browser test: ${model ? 'learned check on then off, ' : ''}drill, overlay, practice, scores, calibration, no-camera, denied- and busy-camera fallbacks${refY4m ? ', empty-scene picture taken, in use, forgotten' : ''}${photoY4m ? `, real photo read ${photoExpect}` : ''} passed`);

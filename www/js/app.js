@@ -4,7 +4,7 @@
 // canvas, the practice session (hold-to-confirm, next target, scores) is the core's
 // TrainingSession, and explanations use the recogniser's own decision table.
 import { parseY4m, i420ToRgba } from './y4m.js';
-import { describe, why, fingerNames, listWords, useDecisionTable } from './explain.js';
+import { describe, why, fingerNames, listWords, useDecisionTable, referenceWords } from './explain.js';
 
 const $ = (id) => document.getElementById(id);
 const MAX_WIDTH = 640;    // frames are scaled down to this width before recognition
@@ -15,6 +15,12 @@ const LEARNED_KEY = 'hrc-inspect.learned';   // the operator's choice for a came
 // The learned check's model, copied into pkg/ by scripts/build-wasm.sh (same origin) when
 // models/ has it; pkg/models.json names it (or null).
 const MODELS_URL = 'pkg/models.json';
+// The empty-scene picture: a countdown to step out of view, then the mean of a few frames
+// (less sensor noise than one); refused when too much moved between its first and last frame.
+const REF_COUNTDOWN_MS = 3000;
+const REF_FRAMES = 5;
+const REF_MOVED_MAX = 0.02;   // fraction of pixels that may change during the capture
+const REF_MIN_DIFF = 20;      // |ΔR|+|ΔG|+|ΔB| that counts as a change (the core's default)
 const SYNTH_NOTE = 'The learned check is off for the built-in synthetic frames: the landmark net reads rendered hands poorly, and these frames are there to exercise the classical stage.';
 
 const st = {
@@ -23,6 +29,9 @@ const st = {
   obs: null, stats: { ms: 0, fps: 0, last: 0 }, frames: 0,
   model: null,   // null while loading, then { ok: true } or { ok: false, why }
   practice: null, drill: null, calib: null,
+  ref: null,       // an empty-scene picture being taken: { until, frames: [], w, h }
+  refState: '',    // the reference state last put into words (the status is read out: only
+  refHold: 0,      // changes are written; not before refHold, which keeps "picture taken")
   work: document.createElement('canvas'),
 };
 
@@ -201,6 +210,8 @@ async function listCameras() {
 }
 
 function stopSource() {
+  // A picture of the empty scene belongs to one camera where it stood.
+  if (st.rec && (st.rec.has_background() || st.ref)) clearReference('Empty scene: picture forgotten (the video source stopped or changed). Take a new one.');
   st.running = false;
   clearTimeout(st.timer);
   if (st.stream) st.stream.getTracks().forEach((t) => t.stop());
@@ -315,6 +326,7 @@ function tick() {
 function processFrame(frame, t0) {
   const { width: w, height: h, data } = frame;
   if (st.calib && t0 >= st.calib.until) finishCalibration(data, w, h);
+  if (st.ref && t0 >= st.ref.until) collectReference(data, w, h);
   const json = st.rec.process_rgba(data, w, h);
   const ms = performance.now() - t0;
   const obs = JSON.parse(json);
@@ -340,6 +352,12 @@ function processFrame(frame, t0) {
     const left = Math.max(0, Math.ceil((st.calib.until - t0) / 1000));
     st.wasm.draw_calibration_box(ctx, st.calib.box, `Hold your palm in the box… ${left}`);
   }
+
+  if (st.ref) {
+    const left = Math.max(0, Math.ceil((st.ref.until - t0) / 1000));
+    banner(ctx, left > 0 ? `Step out of view… ${left}` : 'Hold still: taking the picture…');
+  }
+  showReference(obs);
 
   $('pose').value = obs.pose ?? '';
   $('pose').textContent = obs.pose ?? '';
@@ -392,6 +410,97 @@ function clearCalibration() {
   st.rec.clear_calibration();
   store(CALIB_KEY, null);
   $('calib-status').textContent = 'Skin model: built-in.';
+}
+
+// ---------------------------------------------------------------- the empty-scene picture
+
+// A caption across the bottom of the view (the countdown; the numbers box is at the top),
+// in the overlay's box style.
+function banner(ctx, text) {
+  const fs = Math.max(16, Math.round(ctx.canvas.width / 28));
+  ctx.save();
+  ctx.font = `bold ${fs}px system-ui, sans-serif`;
+  const tw = ctx.measureText(text).width;
+  const x = (ctx.canvas.width - tw) / 2;
+  const y = ctx.canvas.height - fs - 24;
+  ctx.fillStyle = 'rgba(0,0,0,0.6)';
+  ctx.fillRect(x - 12, y, tw + 24, fs + 16);
+  ctx.fillStyle = '#fff';
+  ctx.fillText(text, x, y + fs + 4);
+  ctx.restore();
+}
+
+function startReference() {
+  if (!st.running) { $('reference-status').textContent = 'Start the camera first.'; return; }
+  st.ref = { until: performance.now() + REF_COUNTDOWN_MS, frames: [], w: 0, h: 0 };
+  $('reference-status').textContent = `Step out of view: the picture of the empty scene is taken in ${REF_COUNTDOWN_MS / 1000} seconds.`;
+}
+
+// Keeps copies of REF_FRAMES frames (the source's canvas reuses its buffer), then sets their
+// mean as the reference.
+function collectReference(data, w, h) {
+  const r = st.ref;
+  if (r.w !== w || r.h !== h) { r.frames = []; r.w = w; r.h = h; }
+  r.frames.push(new Uint8ClampedArray(data));
+  if (r.frames.length >= REF_FRAMES) finishReference();
+}
+
+// The fraction of pixels of two RGBA frames that differ by at least REF_MIN_DIFF.
+function movedFraction(a, b) {
+  let n = 0;
+  for (let i = 0; i < a.length; i += 4) {
+    if (Math.abs(a[i] - b[i]) + Math.abs(a[i + 1] - b[i + 1]) + Math.abs(a[i + 2] - b[i + 2]) >= REF_MIN_DIFF) n += 1;
+  }
+  return n / (a.length / 4);
+}
+
+function finishReference() {
+  const { frames, w, h } = st.ref;
+  st.ref = null;
+  const moved = movedFraction(frames[0], frames[frames.length - 1]);
+  if (moved > REF_MOVED_MAX) {
+    $('reference-status').textContent = `Something moved while the picture was taken (${Math.round(100 * moved)} % of the scene): step fully out of view and take it again. ${st.rec.has_background() ? 'The previous picture is still used.' : ''}`.trim();
+    return;
+  }
+  const sum = new Uint16Array(frames[0].length);
+  for (const f of frames) for (let i = 0; i < f.length; i++) sum[i] += f[i];
+  const mean = new Uint8Array(sum.length);
+  const k = frames.length;
+  for (let i = 0; i < sum.length; i++) mean[i] = Math.round(sum[i] / k);
+  try {
+    st.rec.set_background_rgba(mean, w, h);
+    st.rec.reset_tracking();
+    $('clear-reference').disabled = false;
+    $('reference-status').textContent = `Empty scene: picture taken (${k} frames, ${w} × ${h}). Come back into view.`;
+    // The frames' own state replaces this sentence after a moment.
+    st.refState = '';
+    st.refHold = performance.now() + 1500;
+  } catch (e) {
+    $('reference-status').textContent = `The picture could not be used: ${e.message || e}`;
+  }
+}
+
+function clearReference(text = 'Empty scene: no picture taken.') {
+  st.ref = null;
+  st.rec.clear_background();
+  $('clear-reference').disabled = true;
+  $('reference-status').textContent = text;
+  $('reference-changed').textContent = '–';
+  st.refState = 'none';
+  document.body.dataset.reference = 'none';
+}
+
+// The reference's state for this frame, where the page explains the mask: the status is
+// written only when the state changes (it is read out), the changed fraction every frame.
+function showReference(obs) {
+  const r = referenceWords(obs);
+  document.body.dataset.reference = r.state;
+  $('reference-changed').textContent = r.changed;
+  if (st.ref || performance.now() < st.refHold) return;
+  if (r.state !== st.refState) {
+    $('reference-status').textContent = r.text;
+    st.refState = r.state;
+  }
 }
 
 // ---------------------------------------------------------------- practice
@@ -522,6 +631,8 @@ function wire() {
   $('device').addEventListener('change', () => { if (st.source === 'camera') startCamera(); });
   $('calibrate').addEventListener('click', startCalibration);
   $('clear-calib').addEventListener('click', clearCalibration);
+  $('take-reference').addEventListener('click', startReference);
+  $('clear-reference').addEventListener('click', () => clearReference());
   $('practice-start').addEventListener('click', startPractice);
   $('practice-next').addEventListener('click', () => nextPractice(true));
   $('target').addEventListener('change', () => { if (st.practice) startPractice(); });

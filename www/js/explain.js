@@ -56,6 +56,25 @@ function describeLandmarks(obs) {
   return s;
 }
 
+const percent = (f) => `${Math.round(100 * f)} %`;
+
+/**
+ * The empty-scene picture (the recogniser's reference frame) as the observation reports it
+ * (mask.background, mask.changed_fraction): { state, text, changed } in plain words.
+ */
+export function referenceWords(obs) {
+  const m = obs && obs.mask;
+  const state = (m && m.background) || 'none';
+  const changed = state === 'used' || state === 'stale' ? percent(m.changed_fraction) : '–';
+  switch (state) {
+    case 'used': return { state, changed, text: 'Empty scene: picture in use — only what changed since it can be your hand.' };
+    case 'stale': return { state, changed, text: 'Empty scene: the picture is out of date (most of the scene changed: light or camera moved) and is not used. Take a new one.' };
+    case 'other_size': return { state, changed, text: 'Empty scene: the picture was taken at another frame size and is not used. Take a new one.' };
+    case 'none': return { state, changed, text: 'Empty scene: no picture taken.' };
+    default: return { state, changed, text: `Empty scene: the picture is not used (${state}).` };
+  }
+}
+
 /** One sentence: what the recogniser sees. */
 export function describe(obs) {
   if (!obs) return 'No frame yet.';
@@ -67,7 +86,9 @@ export function describe(obs) {
     return `I see skin (${n} region${n === 1 ? '' : 's'}) but the learned check finds no hand in ${n === 1 ? 'it' : 'them'} (best ${presence(best)}): hold the hand up, inside the frame.`;
   }
   switch (obs.no_pose) {
-    case 'NoSkin': return 'I see no skin-coloured pixels: check the light, or calibrate the skin colour.';
+    case 'NoSkin':
+      if (obs.mask && obs.mask.background === 'used') return 'Nothing skin-coloured has changed since the picture of the empty scene: show your hand to the camera.';
+      return 'I see no skin-coloured pixels: check the light, or calibrate the skin colour.';
     case 'NoHand': {
       const n = obs.candidates.length;
       return `I see skin (${n} region${n === 1 ? '' : 's'}) but nothing shaped like a hand: hold the hand up, inside the frame.`;
