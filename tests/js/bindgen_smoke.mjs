@@ -94,6 +94,16 @@ bg.clear_background();
 assert.equal(bg.has_background(), false);
 assert.equal(JSON.parse(bg.process_rgba(scene, w, h)).mask.background, "none");
 
+// The page's arithmetic for the picture: the mean of the frames, and how much moved.
+const { meanFrame, movedFraction } = await import(new URL("../../www/js/reference.js", import.meta.url));
+assert.deepEqual(Array.from(meanFrame([new Uint8Array([0, 10, 255, 255]), new Uint8Array([1, 20, 255, 255]), new Uint8Array([1, 30, 254, 255])])), [1, 20, 255, 255]);
+const still = new Uint8ClampedArray(400).fill(100);
+const walked = still.slice();
+walked.set([130, 100, 100, 255, 110, 105, 104, 255], 0); // one pixel changed by 30, one by 19
+assert.equal(movedFraction(still, still), 0);
+assert.equal(movedFraction(still, walked), 1 / 100);
+assert.equal(movedFraction(new Uint8Array(0), new Uint8Array(0)), 0);
+
 // Training: the core's session behind the page's practice.
 const tr = new m.WasmTraining('{"hold_ms":100}');
 assert.equal(tr.hold_ms(), 100);

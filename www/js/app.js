@@ -4,6 +4,7 @@
 // canvas, the practice session (hold-to-confirm, next target, scores) is the core's
 // TrainingSession, and explanations use the recogniser's own decision table.
 import { parseY4m, i420ToRgba } from './y4m.js';
+import { meanFrame, movedFraction } from './reference.js';
 import { describe, why, fingerNames, listWords, useDecisionTable, referenceWords } from './explain.js';
 
 const $ = (id) => document.getElementById(id);
@@ -20,7 +21,6 @@ const MODELS_URL = 'pkg/models.json';
 const REF_COUNTDOWN_MS = 3000;
 const REF_FRAMES = 5;
 const REF_MOVED_MAX = 0.02;   // fraction of pixels that may change during the capture
-const REF_MIN_DIFF = 20;      // |ΔR|+|ΔG|+|ΔB| that counts as a change (the core's default)
 const SYNTH_NOTE = 'The learned check is off for the built-in synthetic frames: the landmark net reads rendered hands poorly, and these frames are there to exercise the classical stage.';
 
 const st = {
@@ -445,15 +445,6 @@ function collectReference(data, w, h) {
   if (r.frames.length >= REF_FRAMES) finishReference();
 }
 
-// The fraction of pixels of two RGBA frames that differ by at least REF_MIN_DIFF.
-function movedFraction(a, b) {
-  let n = 0;
-  for (let i = 0; i < a.length; i += 4) {
-    if (Math.abs(a[i] - b[i]) + Math.abs(a[i + 1] - b[i + 1]) + Math.abs(a[i + 2] - b[i + 2]) >= REF_MIN_DIFF) n += 1;
-  }
-  return n / (a.length / 4);
-}
-
 function finishReference() {
   const { frames, w, h } = st.ref;
   st.ref = null;
@@ -462,11 +453,8 @@ function finishReference() {
     $('reference-status').textContent = `Something moved while the picture was taken (${Math.round(100 * moved)} % of the scene): step fully out of view and take it again. ${st.rec.has_background() ? 'The previous picture is still used.' : ''}`.trim();
     return;
   }
-  const sum = new Uint16Array(frames[0].length);
-  for (const f of frames) for (let i = 0; i < f.length; i++) sum[i] += f[i];
-  const mean = new Uint8Array(sum.length);
+  const mean = meanFrame(frames);
   const k = frames.length;
-  for (let i = 0; i < sum.length; i++) mean[i] = Math.round(sum[i] / k);
   try {
     st.rec.set_background_rgba(mean, w, h);
     st.rec.reset_tracking();
