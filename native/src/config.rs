@@ -7,7 +7,9 @@
 //! `RecognizerConfig`, `[protocol]` is `ProtocolConfig`, `[planner]` the rest of
 //! `PlannerConfig` and `[layout]` is `StationLayout`, validated by its own `validate`
 //! against the planner's joint limits. Missing keys take the core's defaults. `[skin]` is
-//! the shell's own: where the operator's skin calibration (`hrc-station calibrate`) is.
+//! the shell's own: where the operator's skin calibration (`hrc-station calibrate`) is;
+//! so is `[camera] background`, the reference frame of the empty scene
+//! (`hrc-station background`).
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -69,6 +71,10 @@ pub struct CameraConfig {
     pub height: u32,
     /// `auto`, `yuyv` or `mjpeg`.
     pub format: FormatChoice,
+    /// The reference frame of the empty scene `hrc-station background` wrote (a PNG of the
+    /// camera's frame size); relative paths are taken from the config file's directory.
+    /// `None`: frames are read without one.
+    pub background: Option<PathBuf>,
 }
 
 impl Default for CameraConfig {
@@ -78,6 +84,7 @@ impl Default for CameraConfig {
             width: 640,
             height: 480,
             format: FormatChoice::Auto,
+            background: None,
         }
     }
 }
@@ -327,8 +334,9 @@ impl StationConfig {
         }
     }
 
-    /// Reads and validates a file. A relative `skin.calibration` is made relative to the
-    /// file's directory, so the station finds it from any working directory.
+    /// Reads and validates a file. A relative `skin.calibration` or `camera.background` is
+    /// made relative to the file's directory, so the station finds it from any working
+    /// directory.
     ///
     /// # Errors
     /// [`ConfigError`].
@@ -338,8 +346,16 @@ impl StationConfig {
             reason,
         })?;
         let mut cfg = StationConfig::from_toml(path, &text)?;
-        if let (Some(dir), Some(file)) = (path.parent(), cfg.skin.calibration.as_mut()) {
-            *file = dir.join(&*file);
+        if let Some(dir) = path.parent() {
+            for file in [
+                cfg.skin.calibration.as_mut(),
+                cfg.camera.background.as_mut(),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                *file = dir.join(&*file);
+            }
         }
         Ok(cfg)
     }
@@ -417,6 +433,15 @@ impl StationConfig {
             bad(
                 "skin.calibration",
                 "empty path (remove the key to use the built-in skin model)".to_owned(),
+            );
+        }
+        if c.background
+            .as_ref()
+            .is_some_and(|p| p.as_os_str().is_empty())
+        {
+            bad(
+                "camera.background",
+                "empty path (remove the key to read frames without a reference)".to_owned(),
             );
         }
         if let Err(e) = self.layout.validate(&self.planner.limits) {
@@ -547,6 +572,23 @@ mod tests {
         assert!(msg.contains("skin.calibration: empty path"), "{msg}");
         let msg = parse_error("[skin]\ncalibrate = \"x\"\n");
         assert!(msg.contains("unknown field `calibrate`"), "{msg}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_background_is_relative_to_the_config_file() {
+        assert_eq!(parse("").unwrap().camera.background, None);
+        let dir = std::env::temp_dir().join(format!("hrc-config-bg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("station.toml");
+        std::fs::write(&file, "[camera]\nbackground = \"empty.png\"\n").unwrap();
+        let cfg = StationConfig::load(&file).unwrap();
+        assert_eq!(cfg.camera.background, Some(dir.join("empty.png")));
+        std::fs::write(&file, "[camera]\nbackground = \"/srv/empty.png\"\n").unwrap();
+        let cfg = StationConfig::load(&file).unwrap();
+        assert_eq!(cfg.camera.background, Some(PathBuf::from("/srv/empty.png")));
+        let msg = parse_error("[camera]\nbackground = \"\"\n");
+        assert!(msg.contains("camera.background: empty path"), "{msg}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 

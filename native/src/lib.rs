@@ -3,12 +3,14 @@
 //!
 //! The shell does the I/O the core may not: the V4L2 camera ([`camera`]), the durable
 //! inspection log ([`inspection_log`]), the station configuration ([`config`]), the
-//! operator's skin calibration ([`calibrate`]) and the synthetic operator of the simulation
+//! operator's skin calibration ([`calibrate`]), the reference frame of the empty scene
+//! ([`background`]) and the synthetic operator of the simulation
 //! ([`sim`]), the station run loop ([`station`]) and batch classification of image files
 //! ([`classify`]), synthetic sample frames ([`samples`]), and the servo bus: serial
 //! transport ([`serial`]), driver ([`driver`]), the simulated bus on a pty ([`simbus`]) and
 //! `bus scan` ([`bus_cmd`]).
 
+pub mod background;
 pub mod bus_cmd;
 pub mod calibrate;
 pub mod camera;

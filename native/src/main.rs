@@ -3,7 +3,9 @@
 //! reports here and nowhere deeper.
 
 use clap::{Parser, Subcommand};
-use hrc_station::{bus_cmd, calibrate, classify, samples, serve, sim, simbus, station, video};
+use hrc_station::{
+    background, bus_cmd, calibrate, classify, samples, serve, sim, simbus, station, video,
+};
 use std::process::ExitCode;
 
 /// The hrc-inspect station.
@@ -21,6 +23,9 @@ enum Command {
     /// Fit the skin model to the operator's open palm on the V4L2 camera; writes a file
     /// `run` and `sim` load.
     Calibrate(calibrate::CalibrateArgs),
+    /// Take the reference frame of the empty scene on the V4L2 camera (arm at its present
+    /// pose, nothing in view); writes a PNG `run` and `sim` load.
+    Background(background::BackgroundArgs),
     /// The whole inspection cycle with no hardware: simulated servos, synthetic operator.
     Sim(sim::SimArgs),
     /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
@@ -41,6 +46,7 @@ fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(args) => station::cli_run(args),
         Command::Calibrate(args) => calibrate::cli(args),
+        Command::Background(args) => background::cli(args),
         Command::Sim(args) => sim::cli(args),
         Command::Classify(args) => classify::run(args),
         Command::Samples(args) => samples::run(args),

@@ -22,6 +22,10 @@ use hrc_core::synth::{self, Difficulty, SceneSpec};
 use hrc_core::time::Millis;
 use serde::{Deserialize, Serialize};
 
+use crate::background::{
+    self, capture_reference, load_for_run, use_background, Capture, CaptureOptions,
+    LoadedReference, INSTRUCTION as BACKGROUND_INSTRUCTION,
+};
 use crate::calibrate::{
     calibrate_on_palm, report, use_skin_calibration, PalmCalibration, PalmOptions, INSTRUCTION,
 };
@@ -687,10 +691,16 @@ pub struct SynthSource {
     operator: Operator,
     camera: CameraSim,
     seed: u64,
-    /// The operator's skin tone and the room's light, the same in every scene of the run
-    /// (what a skin calibration at the start relies on); the clutter, the hand's place and
-    /// the camera's noise change from scene to scene.
-    look: (synth::Rgb, synth::Lighting),
+    /// The run's room, drawn once: its walls, doors and furniture, its light, the camera's
+    /// blur, noise level and chroma subsampling, and the operator's skin tone are the same
+    /// in every scene (what a skin calibration or a reference of the empty room taken at
+    /// the start relies on). The hand's place, pose and sleeve, the people and other hands
+    /// in view, and each frame's sensor noise change from scene to scene.
+    room: SceneSpec,
+    /// Show the empty room (no hand, no people) instead of the operator.
+    empty_room: bool,
+    /// From this time on the room's light level is multiplied by the factor.
+    light_change: Option<(Millis, f32)>,
     buf: Vec<u8>,
     cache: Option<((usize, u32, Shown), SceneSpec)>,
     frame_no: u64,
@@ -707,8 +717,8 @@ impl SynthSource {
         fault: Option<SimFault>,
         switches: FaultSwitches,
     ) -> SynthSource {
-        // One operator in one room: the skin tone and light of one scene drawn for the run.
-        let look = SceneSpec::sample(
+        // One operator in one room: one scene's room, light and skin drawn for the run.
+        let room = SceneSpec::sample(
             mix(seed, u64::MAX, 0),
             Some(Pose::M5),
             camera.width,
@@ -719,7 +729,9 @@ impl SynthSource {
             operator,
             camera,
             seed,
-            look: (look.skin, look.light),
+            room,
+            empty_room: false,
+            light_change: None,
             buf: Vec::new(),
             cache: None,
             frame_no: 0,
@@ -754,9 +766,35 @@ impl SynthSource {
                 s
             }
         };
-        (spec.skin, spec.light) = self.look;
+        let room = &self.room;
+        (spec.skin, spec.light) = (room.skin, room.light);
+        (spec.blur_px, spec.noise_sigma, spec.chroma_subsample) =
+            (room.blur_px, room.noise_sigma, room.chroma_subsample);
+        // The walls and furniture stay; people and other hands come and go. (Walls and
+        // furniture are drawn without regard to the hand, so any of them may be behind it.)
+        spec.clutter.wall = room.clutter.wall;
+        spec.clutter.blocks.clone_from(&room.clutter.blocks);
         self.cache = Some((key, spec.clone()));
         spec
+    }
+
+    /// With `true`, the camera shows the run's room empty, as for the reference of the empty
+    /// scene: no hand and no people (fresh sensor noise in every frame); with `false`, the
+    /// operator again.
+    pub fn show_empty_room(&mut self, empty: bool) {
+        self.empty_room = empty;
+    }
+
+    /// From `at` on, the room's light level is multiplied by `factor` (a lamp switched off,
+    /// a cloud): what makes a reference of the empty scene stale.
+    pub fn change_light_at(&mut self, at: Millis, factor: f32) {
+        self.light_change = Some((at, factor));
+    }
+
+    /// The run's room (walls, furniture, light, camera, skin).
+    #[must_use]
+    pub fn room(&self) -> &SceneSpec {
+        &self.room
     }
 
     /// Starts the fault's countdown at the first matching moment.
@@ -797,12 +835,25 @@ impl FrameSource for SynthSource {
         if !want {
             return Ok(None);
         }
-        let (shown, scene) = self.operator.shown_scene(now);
-        let mut spec = self.spec_for(shown, scene);
+        let mut spec = if self.empty_room {
+            self.room.clone()
+        } else {
+            let (shown, scene) = self.operator.shown_scene(now);
+            self.spec_for(shown, scene)
+        };
         // Fresh sensor noise in every frame.
         spec.seed = mix(self.seed, 0xF4A3, self.frame_no);
+        if let Some((at, factor)) = self.light_change {
+            if now >= at {
+                spec.light.level *= factor;
+            }
+        }
         let (w, h) = spec.effective_size();
-        synth::render(&spec, &mut self.buf);
+        if self.empty_room {
+            synth::render_background(&spec, &mut self.buf);
+        } else {
+            synth::render(&spec, &mut self.buf);
+        }
         Ok(Some(FrameRef {
             data: &self.buf,
             width: w,
@@ -890,6 +941,29 @@ pub struct SimOptions {
     /// Before the first cycle, calibrate the skin model on the synthetic operator's open
     /// palm, as `hrc-station calibrate` does on the camera (instead of loading a file).
     pub calibrate: bool,
+    /// The reference frame of the empty scene.
+    pub background: SimBackground,
+    /// At this simulated time, ms, the room's light level drops to [`LIGHT_CHANGE_FACTOR`]
+    /// of what it was (to see a reference go stale).
+    pub light_change_ms: Option<u64>,
+}
+
+/// What the simulated station's light level is multiplied by at
+/// [`SimOptions::light_change_ms`]: a lamp switched off.
+pub const LIGHT_CHANGE_FACTOR: f32 = 0.6;
+
+/// Where `sim` gets its reference frame of the empty scene.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SimBackground {
+    /// None: frames are read on colour alone.
+    #[default]
+    None,
+    /// This PNG (from `hrc-station background`, or saved from a simulated room).
+    File(PathBuf),
+    /// Taken before the first cycle from the simulated room, empty, with the routine of
+    /// `hrc-station background`.
+    Capture,
 }
 
 /// What a simulation run did, beyond the loop's summary.
@@ -905,6 +979,8 @@ pub struct SimReport {
     pub torque_on: bool,
     /// The calibration taken with [`SimOptions::calibrate`].
     pub calibration: Option<PalmCalibration>,
+    /// The reference taken with [`SimBackground::Capture`].
+    pub background: Option<Capture>,
 }
 
 /// `sim --calibrate`: the synthetic operator is asked for an open palm and the station's
@@ -928,6 +1004,25 @@ fn calibrate_in_sim<C: Clock>(
     source.operator.lower_hand(clock.now());
     report(out, &cal);
     Ok(cal)
+}
+
+/// `sim --background`: the camera shows the run's room with nobody in it, and the routine
+/// of `hrc-station background` takes the reference from it, on the loop's clock.
+fn background_in_sim<C: Clock>(
+    source: &mut SynthSource,
+    clock: &mut C,
+    out: &mut dyn std::io::Write,
+) -> Result<Capture, StationError> {
+    let _ = writeln!(
+        out,
+        "reference of the empty scene: the room is cleared ({BACKGROUND_INSTRUCTION})"
+    );
+    source.show_empty_room(true);
+    let cap = capture_reference(source, clock, &CaptureOptions::default());
+    source.show_empty_room(false);
+    let cap = cap?;
+    background::report(out, &cap);
+    Ok(cap)
 }
 
 /// Runs the whole station with no hardware: the planner drives the simulated servo bus
@@ -967,6 +1062,28 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         opts.fault,
         switches.clone(),
     );
+    if let Some(ms) = opts.light_change_ms {
+        source.change_light_at(Millis(ms), LIGHT_CHANGE_FACTOR);
+    }
+    // A reference file is checked against the simulated camera's frames before the bus.
+    // The config's `[camera] background` is a picture of the real cell, not of this room.
+    if let Some(p) = &cfg.camera.background {
+        let _ = writeln!(
+            out,
+            "(sim does not use [camera] background {}: it shows the real cell, not the \
+             simulated room)",
+            p.display()
+        );
+    }
+    let frame_size = source.room().effective_size();
+    match &opts.background {
+        SimBackground::File(p) => {
+            let loaded = load_for_run(Some(p))?;
+            use_background(&mut recognizer, loaded.as_ref(), frame_size, out)?;
+        }
+        SimBackground::None => use_background(&mut recognizer, None, frame_size, out)?,
+        _ => {}
+    }
     // The servos: the in-process bus on simulated time, or a serial port on the wall clock.
     enum Arm {
         Sim(DriverArm<SimTimePort>, SimClock),
@@ -997,6 +1114,20 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
     for w in existing.warnings(&opts.log) {
         let _ = writeln!(out, "warning: {w}");
     }
+    let background = if opts.background == SimBackground::Capture {
+        let cap = match &mut arm {
+            Arm::Sim(_, clock) => background_in_sim(&mut source, clock, out),
+            Arm::Serial(_, clock) => background_in_sim(&mut source, clock, out),
+        }?;
+        let loaded = LoadedReference {
+            path: None,
+            reference: cap.reference.clone(),
+        };
+        use_background(&mut recognizer, Some(&loaded), frame_size, out)?;
+        Some(cap)
+    } else {
+        None
+    };
     let calibration = if opts.calibrate {
         Some(match &mut arm {
             Arm::Sim(_, clock) => calibrate_in_sim(&mut source, clock, &mut recognizer, out),
@@ -1056,6 +1187,7 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         final_ticks,
         torque_on,
         calibration,
+        background,
     })
 }
 
@@ -1106,6 +1238,14 @@ pub struct SimArgs {
     /// palm with the routine of `hrc-station calibrate`.
     #[arg(long)]
     calibrate: bool,
+    /// Read frames against a reference of the empty room: FILE (a PNG of the simulated
+    /// camera's size), or with no FILE one taken before the first cycle from the simulated
+    /// room, emptied, with the routine of `hrc-station background`.
+    #[arg(long, value_name = "FILE", num_args = 0..=1)]
+    background: Option<Option<PathBuf>>,
+    /// At this simulated time the room's light dims (to see a reference go stale).
+    #[arg(long, value_name = "SECONDS")]
+    light_change: Option<u64>,
 }
 
 fn parse_difficulty(s: &str) -> Result<Difficulty, String> {
@@ -1179,6 +1319,12 @@ pub fn cli(args: SimArgs) -> anyhow::Result<std::process::ExitCode> {
         bus: args.bus.clone(),
         skin_calibration: args.skin_calibration.clone(),
         calibrate: args.calibrate,
+        background: match &args.background {
+            None => SimBackground::None,
+            Some(None) => SimBackground::Capture,
+            Some(Some(p)) => SimBackground::File(p.clone()),
+        },
+        light_change_ms: args.light_change.map(|s| s.saturating_mul(1000)),
     };
     let started = std::time::Instant::now();
     let mut stdout = std::io::stdout();
@@ -1227,8 +1373,15 @@ mod tests {
         for other in [&b, &c] {
             assert_eq!(other.skin, a.skin);
             assert_eq!(other.light, a.light);
+            // The same walls, doors and furniture, seen by the same camera.
+            assert_eq!(other.clutter.wall, a.clutter.wall);
+            assert_eq!(other.clutter.blocks, a.clutter.blocks);
+            assert_eq!(
+                (other.blur_px, other.noise_sigma, other.chroma_subsample),
+                (a.blur_px, a.noise_sigma, a.chroma_subsample)
+            );
         }
-        // The scenes themselves still differ.
+        // The hand's place still differs.
         assert_ne!(a.centre, b.centre);
         // Another run is another operator.
         let mut other_run = SynthSource::new(
@@ -1239,6 +1392,37 @@ mod tests {
             FaultSwitches::default(),
         );
         assert_ne!(other_run.spec_for(Shown::Pose(Pose::RB), 0).skin, a.skin);
+    }
+
+    #[test]
+    fn the_empty_room_is_the_run_s_room_with_nobody_in_it_until_the_light_changes() {
+        let camera = CameraSim {
+            difficulty: Difficulty::Typical,
+            ..CameraSim::default()
+        };
+        let operator = Operator::new(plan(5, 2), TIMING, 5);
+        let mut source = SynthSource::new(operator, camera, 5, None, FaultSwitches::default());
+        source.show_empty_room(true);
+        let room = source.room().clone();
+        let frame = |source: &mut SynthSource, t: u64| {
+            let f = source.next_frame(Millis(t), true).unwrap().unwrap();
+            (f.data.to_vec(), f.width, f.height)
+        };
+        let (a, w, h) = frame(&mut source, 0);
+        let (b, _, _) = frame(&mut source, 50);
+        assert_eq!((w, h), (320, 240));
+        // Fresh noise, same room: close but not equal.
+        assert_ne!(a, b);
+        let mut expected = room.clone();
+        expected.seed = mix(5, 0xF4A3, 1);
+        let mut drawn = Vec::new();
+        synth::render_background(&expected, &mut drawn);
+        assert_eq!(a, drawn);
+        // From the change on, the light is dimmer.
+        source.change_light_at(Millis(1000), LIGHT_CHANGE_FACTOR);
+        let (dim, _, _) = frame(&mut source, 1000);
+        let mean = |v: &[u8]| v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64;
+        assert!(mean(&dim) < 0.75 * mean(&b), "{} {}", mean(&dim), mean(&b));
     }
 
     #[test]

@@ -28,6 +28,7 @@ use hrc_core::servo::control_table::xm430;
 use hrc_core::time::Millis;
 use serde::Serialize;
 
+use crate::background::StaleWatch;
 use crate::camera::{Camera, CameraError};
 use crate::config::{BusPath, ConfigError, StationConfig};
 use crate::driver::{Driver, DriverError};
@@ -175,6 +176,9 @@ pub enum StationError {
     /// The skin calibration could not be taken or loaded.
     #[error(transparent)]
     Calibration(#[from] crate::calibrate::CalibrationError),
+    /// The reference frame of the empty scene could not be taken, loaded or used.
+    #[error(transparent)]
+    Background(#[from] crate::background::BackgroundError),
 }
 
 /// Servo IDs of the arm.
@@ -690,6 +694,8 @@ struct Runner<'a, F, P: Port, C> {
     stop_sent: bool,
     estop_sent: bool,
     last_reading: Option<Reading>,
+    /// Says once when the reference of the empty scene stops matching the scene.
+    stale: StaleWatch,
 }
 
 fn reading_of(obs: &Observation) -> Reading {
@@ -954,6 +960,9 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
                         match ImageView::packed(f.data, f.width, f.height, CorePixelFormat::Rgb8) {
                             Ok(view) => {
                                 let obs = self.setup.recognizer.process(&view);
+                                if let Some(w) = self.stale.observe(t, obs.mask.background) {
+                                    let _ = writeln!(self.setup.out, "warning: {w}");
+                                }
                                 let r = reading_of(obs);
                                 if let Reading::Pose(p) = r {
                                     let e = self.track.conf.entry(p).or_insert((0.0, 0));
@@ -1020,6 +1029,7 @@ pub fn run_loop<F: FrameSource, P: Port, C: Clock>(
         stop_sent: false,
         estop_sent: false,
         last_reading: None,
+        stale: StaleWatch::new(),
     };
     let result = runner.run_inner();
     at_end(&mut runner.arm);
@@ -1094,6 +1104,8 @@ pub struct RunOptions {
     pub landmark_net: Option<LandmarkNet>,
     /// Skin calibration file (overrides `[skin] calibration` of the config).
     pub skin_calibration: Option<PathBuf>,
+    /// Reference frame of the empty scene (overrides `[camera] background` of the config).
+    pub background: Option<PathBuf>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -1102,8 +1114,10 @@ extern "C" fn on_signal(_: libc::c_int) {
     STOP.store(true, Ordering::SeqCst);
 }
 
-/// Runs the real station: the servo bus is opened and every servo pinged first, then the
-/// camera, then the log; each start-up failure says what to check.
+/// Runs the real station: the files named (skin calibration, reference of the empty scene)
+/// are read first, then the servo bus is opened and every servo pinged, then the camera
+/// (whose frame size the reference must have), then the log; each start-up failure says
+/// what to check, and nothing moves before all of them passed.
 ///
 /// # Errors
 /// Start-up failures, or a camera that fails mid-run (after the arm was stopped).
@@ -1117,6 +1131,11 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
         opts.skin_calibration.as_deref(),
         cfg,
         out,
+    )?;
+    let reference = crate::background::load_for_run(
+        opts.background
+            .as_deref()
+            .or(cfg.camera.background.as_deref()),
     )?;
     let planner_cfg = cfg.planner_config();
     let bus_path = match (&opts.bus, &cfg.bus.path) {
@@ -1143,6 +1162,13 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
         let _ = writeln!(out, "{n}");
     }
     let camera = open_camera(cfg, opts.camera.as_deref(), out)?;
+    let size = camera.negotiated();
+    crate::background::use_background(
+        &mut recognizer,
+        reference.as_ref(),
+        (size.width, size.height),
+        out,
+    )?;
     let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
     let (log, existing) = InspectionLog::open(&opts.log)?;
     for w in existing.warnings(&opts.log) {
@@ -1259,6 +1285,10 @@ pub struct RunArgs {
     /// config, else the population skin prior).
     #[arg(long, value_name = "FILE")]
     skin_calibration: Option<PathBuf>,
+    /// Reference frame of the empty scene from `hrc-station background` (default:
+    /// [camera] background of the config, else none).
+    #[arg(long, value_name = "FILE")]
+    background: Option<PathBuf>,
     #[command(flatten)]
     model: crate::model::ModelArgs,
 }
@@ -1278,6 +1308,7 @@ pub fn cli_run(args: RunArgs) -> anyhow::Result<std::process::ExitCode> {
         verbose: args.verbose,
         landmark_net: args.model.load()?,
         skin_calibration: args.skin_calibration,
+        background: args.background,
     };
     let mut stdout = std::io::stdout();
     let summary = run_station(&opts, &mut stdout)?;

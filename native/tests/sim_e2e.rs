@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use hrc_core::pose::{Pose, PoseKind};
 use hrc_station::config::StationConfig;
 use hrc_station::inspection_log::read_log;
-use hrc_station::sim::{run_sim, CameraSim, SimOptions, SimReport};
+use hrc_station::sim::{run_sim, CameraSim, SimBackground, SimOptions, SimReport};
 
 fn temp_log(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("hrc-sim-{name}-{}", std::process::id()));
@@ -28,6 +28,8 @@ fn options(cycles: u32, seed: u64, log: &Path) -> SimOptions {
         bus: None,
         skin_calibration: None,
         calibrate: false,
+        background: SimBackground::None,
+        light_change_ms: None,
     }
 }
 
@@ -200,4 +202,132 @@ fn a_missing_calibration_file_stops_the_sim_before_it_starts() {
     );
     assert!(!log.exists(), "nothing was logged");
     std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
+}
+
+fn typical(cycles: u32, seed: u64, log: &Path) -> SimOptions {
+    SimOptions {
+        camera: CameraSim {
+            difficulty: hrc_core::synth::Difficulty::Typical,
+            ..CameraSim::default()
+        },
+        ..options(cycles, seed, log)
+    }
+}
+
+#[test]
+fn a_run_with_a_reference_of_the_empty_room_takes_it_first_and_files_what_was_meant() {
+    let log = temp_log("background");
+    let opts = SimOptions {
+        background: SimBackground::Capture,
+        ..typical(4, 2, &log)
+    };
+    let (report, out) = run_with(&opts);
+    println!("{out}\n{}", report.summary);
+    check_integrity(&report, 4, &log);
+    assert_eq!(report.summary.logged, 4, "{}", report.summary);
+    let cap = report.background.expect("--background took a reference");
+    assert_eq!((cap.reference.width, cap.reference.height), (320, 240));
+    assert_eq!(cap.frames, 8);
+    let taken = out
+        .find("(taken in this run) (320×240); only what changed since it can be skin")
+        .expect(&out);
+    assert!(taken < out.find("cycle ").unwrap(), "{out}");
+    // The room stays as it was: no stale warning.
+    assert!(!out.contains("no longer matches"), "{out}");
+    // Without it the run says there is none.
+    let (plain, plain_out) = run(1, 4, &log);
+    assert!(plain.background.is_none());
+    assert!(
+        plain_out.contains("reference of the empty scene: none"),
+        "{plain_out}"
+    );
+    std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
+}
+
+#[test]
+fn a_reference_goes_stale_when_the_light_changes_and_the_station_says_so_once() {
+    // The light dims 10 s into the first cycle; the cycle then takes over a minute of
+    // simulated time (read on colour alone in the dim room), all of it stale.
+    let log = temp_log("stale");
+    let opts = SimOptions {
+        background: SimBackground::Capture,
+        light_change_ms: Some(10_000),
+        ..typical(1, 2, &log)
+    };
+    let (report, out) = run_with(&opts);
+    println!("{out}\n{}", report.summary);
+    assert_eq!(report.summary.fault, None);
+    assert_eq!(report.summary.cycles.len(), 1, "{}", report.summary);
+    assert!(
+        report.summary.cycles[0].cycle_ms > 30_000,
+        "{}",
+        report.summary
+    );
+    assert_eq!(
+        out.matches("no longer matches the scene").count(),
+        1,
+        "{out}"
+    );
+    assert!(out.contains("Run `hrc-station background` again"), "{out}");
+    std::fs::remove_dir_all(log.parent().unwrap()).unwrap();
+}
+
+#[test]
+fn a_reference_file_of_the_room_is_used_and_a_bad_one_stops_the_sim_before_it_starts() {
+    use hrc_station::background::{save, Reference};
+    let log = temp_log("background-file");
+    let dir = log.parent().unwrap().to_path_buf();
+    // A file of another size than the simulated camera's 320 × 240.
+    let small = dir.join("small.png");
+    save(
+        &small,
+        &Reference {
+            width: 64,
+            height: 48,
+            rgb: vec![128; 64 * 48 * 3],
+        },
+    )
+    .unwrap();
+    let corrupt = dir.join("corrupt.png");
+    std::fs::write(&corrupt, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    for (file, what) in [
+        (small, "is 64×48, the camera's frames are 320×240"),
+        (corrupt, "is not a readable PNG image"),
+        (dir.join("none.png"), "none.png"),
+    ] {
+        let opts = SimOptions {
+            background: SimBackground::File(file.clone()),
+            ..options(1, 4, &log)
+        };
+        let mut out = Vec::new();
+        let err = run_sim(&opts, &mut out).expect_err("an error");
+        let msg = err.to_string();
+        assert!(
+            msg.contains(what) && msg.contains("hrc-station background"),
+            "{msg}"
+        );
+        // Before the servos were set up and the log opened.
+        let out = String::from_utf8(out).unwrap();
+        assert!(!out.contains("servo"), "{out}");
+        assert!(!log.exists(), "{}", log.display());
+    }
+    // A file of the right size is used.
+    let good = dir.join("good.png");
+    save(
+        &good,
+        &Reference {
+            width: 320,
+            height: 240,
+            rgb: vec![90; 320 * 240 * 3],
+        },
+    )
+    .unwrap();
+    let opts = SimOptions {
+        background: SimBackground::File(good),
+        ..options(1, 4, &log)
+    };
+    let (report, out) = run_with(&opts);
+    assert_eq!(report.summary.cycles.len(), 1);
+    assert!(out.contains("good.png (320×240)"), "{out}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -9,7 +9,8 @@ use hrc_core::planner::Fault;
 use hrc_station::config::StationConfig;
 use hrc_station::inspection_log::read_log;
 use hrc_station::sim::{
-    parse_fault, run_sim, CameraSim, FaultKind, FaultWhen, SimFault, SimOptions, SimReport,
+    parse_fault, run_sim, CameraSim, FaultKind, FaultWhen, SimBackground, SimFault, SimOptions,
+    SimReport,
 };
 
 fn temp_log(name: &str) -> PathBuf {
@@ -31,6 +32,8 @@ fn run(fault: SimFault, log: &Path) -> (SimReport, String) {
         bus: None,
         skin_calibration: None,
         calibrate: false,
+        background: SimBackground::None,
+        light_change_ms: None,
     };
     let mut out = Vec::new();
     let report = run_sim(&opts, &mut out).unwrap();

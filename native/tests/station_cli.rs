@@ -163,3 +163,57 @@ fn calibrate_names_a_missing_camera_and_writes_nothing() {
     );
     assert!(!file.exists());
 }
+
+#[test]
+fn background_names_a_missing_camera_and_writes_nothing() {
+    let file = std::env::temp_dir().join(format!("hrc-background-cli-{}.png", std::process::id()));
+    let out = station()
+        .args(["background", "--camera", "/dev/video99", "--config"])
+        .arg(sample_config())
+        .arg("--out")
+        .arg(&file)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains("camera /dev/video99: no such device"),
+        "{text}"
+    );
+    assert!(text.contains("ls /dev/video*"), "{text}");
+    assert!(!file.exists());
+}
+
+#[test]
+fn a_missing_or_corrupt_background_is_named_before_any_hardware() {
+    let corrupt =
+        std::env::temp_dir().join(format!("hrc-background-bad-{}.png", std::process::id()));
+    std::fs::write(&corrupt, b"GIF89a").unwrap();
+    for (file, what) in [
+        (
+            Path::new("/nonexistent/empty.png").to_path_buf(),
+            "reference of the empty scene /nonexistent/empty.png",
+        ),
+        (corrupt.clone(), "is not a readable PNG image"),
+    ] {
+        let (out, text) = run(
+            &[
+                "--no-model",
+                "--camera",
+                "/dev/video99",
+                "--background",
+                file.to_str().unwrap(),
+            ],
+            Some(Path::new("/dev/ttyUSB99")),
+        );
+        assert!(!out.status.success(), "{text}");
+        assert!(text.contains(what), "{text}");
+        assert!(text.contains("hrc-station background"), "{text}");
+        assert!(!text.contains("ttyUSB99"), "{text}");
+    }
+    let _ = std::fs::remove_file(&corrupt);
+}
