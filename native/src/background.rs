@@ -11,6 +11,11 @@
 //! frames averaged per pixel (less sensor noise than one frame), refused if the scene moved
 //! between them. During a run [`StaleWatch`] says once when the reference no longer matches
 //! the scene (the light changed or the camera moved).
+//!
+//! `background` does not touch the servo bus: it does not move the arm to the present pose.
+//! The integrator brings the arm there (with the camera above the gripper, as it will be
+//! when the operator answers) before running it; a reference taken from another pose reads
+//! as stale for every frame, and the run says so.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
