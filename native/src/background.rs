@@ -14,8 +14,9 @@
 //!
 //! `background` does not touch the servo bus: it does not move the arm to the present pose.
 //! The integrator brings the arm there (with the camera above the gripper, as it will be
-//! when the operator answers) before running it; a reference taken from another pose reads
-//! as stale for every frame, and the run says so.
+//! when the operator answers) before running it. A reference taken from a pose far off
+//! reads as stale (and the run says so); one a little off is used, but marks the edges of
+//! the walls and furniture as changed, where they can again merge with the hand.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
