@@ -152,10 +152,11 @@ pub struct RecognizerConfig {
     pub decision: DecisionThresholds,
     /// How a reference frame of the empty scene, when set, is compared with each frame.
     pub background: super::background::BackgroundConfig,
-    /// With a calibration, the Cr and Cr − Cb gates are lowered to the operator's mean less
-    /// this many standard deviations when that is lower (0 = the fixed gates always). 2
-    /// measured best on the synthetic rooms (2.5 and 3 a little lower); it changes nothing
-    /// without a calibration.
+    /// With a calibration and a reference frame of the empty scene in use, the Cr and
+    /// Cr − Cb gates are lowered to the operator's mean less this many standard deviations
+    /// when that is lower (0 = the fixed gates always). 2 measured best on the synthetic
+    /// rooms (2.5 and 3 a little lower). Without a reference the fixed gates stay: lowered,
+    /// they let near-neutral walls in (one simulated run went from 16 to 54 corrections).
     pub calibrated_gate_sd: f32,
     /// The learned second stage (used when a landmark model is loaded).
     pub landmarks: super::verifier::VerifierConfig,

@@ -401,16 +401,18 @@ impl Recognizer {
         )
     }
 
-    /// The lowest Cr and Cr − Cb skin may have. Without a calibration, the configured gates
-    /// (they keep neutral walls out). With one, no higher than the operator's own skin
-    /// reaches: its mean less `calibrated_gate_sd` standard deviations, never below
-    /// neutral, so a pale operator under cool light keeps their hand.
+    /// The lowest Cr and Cr − Cb skin may have: the configured gates, which keep neutral
+    /// walls out. With a calibration and a reference frame in use (which keeps the walls
+    /// out instead), no higher than the operator's own skin reaches: its mean less
+    /// `calibrated_gate_sd` standard deviations, never below neutral, so a pale operator
+    /// under cool light keeps their hand.
     fn cr_gates(&self) -> (u8, i16) {
         let c = &self.config;
         let (cr, diff) = (128u8.saturating_add(c.min_cr_excess), c.min_cr_minus_cb);
         let k = c.calibrated_gate_sd;
+        let walls_kept_out = self.background_use == BackgroundUse::Used;
         match self.calibration {
-            Some(g) if k > 0.0 => {
+            Some(g) if k > 0.0 && walls_kept_out => {
                 let sd_cr = libm::sqrtf(g.var_cr.max(0.0));
                 let own_cr = (g.mean_cr - k * sd_cr).clamp(128.0, 255.0) as u8;
                 let sd_diff = libm::sqrtf((g.var_cr + g.var_cb - 2.0 * g.cov).max(0.0));

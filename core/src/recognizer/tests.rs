@@ -191,9 +191,10 @@ fn a_stale_or_other_sized_reference_is_ignored() {
 }
 
 /// A pale hand under cool light is nearly neutral: the fixed Cr gates (there to keep
-/// walls out) drop it, but once calibrated on it the gates follow the operator's own skin.
+/// walls out) drop it, even calibrated; with a reference of the empty scene keeping the
+/// walls out, the gates follow the operator's own skin.
 #[test]
-fn calibrating_on_a_pale_palm_lowers_the_gates_to_it() {
+fn calibrating_on_a_pale_palm_lowers_the_gates_to_it_against_a_reference() {
     let (w, h) = (320usize, 240usize);
     // Cr about 132 after white balance: between half the fixed Cr gate (131), which the
     // calibration samples above, and the fixed gate (134).
@@ -203,6 +204,7 @@ fn calibrating_on_a_pale_palm_lowers_the_gates_to_it() {
         let c = if p == SKIN { PALE } else { [128; 3] };
         p.copy_from_slice(&c);
     }
+    let grey = vec![128u8; w * h * 3];
     let v = ImageView::packed(&px, w as u32, h as u32, PixelFormat::Rgb8).unwrap();
     let mut r = Recognizer::default();
     let plain = r.process(&v).clone();
@@ -215,6 +217,12 @@ fn calibrating_on_a_pale_palm_lowers_the_gates_to_it() {
         g.mean_cr < 128.0 + f32::from(r.config().min_cr_excess),
         "{g:?}"
     );
+    assert_ne!(
+        r.process(&v).pose,
+        Some(Pose::M5),
+        "calibrated, no reference"
+    );
+    r.set_background(&ImageView::packed(&grey, w as u32, h as u32, PixelFormat::Rgb8).unwrap());
     let o = r.process(&v).clone();
     assert_eq!(o.pose, Some(Pose::M5), "{:?} {:?}", o.mask, o.no_pose);
 }
