@@ -206,7 +206,7 @@ impl Recognizer {
                 // not warmer than neutral at all.
                 let lit = (self.config.luma_min..=self.config.luma_max).contains(&l);
                 if lit
-                    && cr >= 128 + self.config.min_cr_excess.div_ceil(2)
+                    && cr >= 128u8.saturating_add(self.config.min_cr_excess.div_ceil(2))
                     && self
                         .config
                         .skin_prior

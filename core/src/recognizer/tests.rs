@@ -109,6 +109,21 @@ fn calibration_takes_the_sampled_colour() {
     assert_eq!(r.base_skin_model(), g);
 }
 
+/// Extreme gate settings from a config file never overflow: the largest Cr excess gates
+/// everything out, in calibration and in reading, against a reference too.
+#[test]
+fn the_largest_cr_excess_is_safe_everywhere() {
+    let px = drawn_hand(160, 120, &[0.0]);
+    let v = ImageView::packed(&px, 160, 120, PixelFormat::Rgb8).unwrap();
+    let mut r = Recognizer::new(RecognizerConfig {
+        min_cr_excess: u8::MAX,
+        ..RecognizerConfig::default()
+    });
+    assert!(r.calibrate(&v, [0, 0, 159, 119]).is_none());
+    r.set_background(&v);
+    assert_eq!(r.process(&v).no_pose, Some(NoPose::NoSkin));
+}
+
 /// `px` in a light room with a skin-coloured door: the wall repainted light grey, and a
 /// door from column `x0` to the right edge, full height.
 fn with_door(mut px: Vec<u8>, w: usize, h: usize, x0: usize) -> Vec<u8> {
