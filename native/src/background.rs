@@ -421,15 +421,10 @@ pub fn decode_png(path: &Path, bytes: &[u8]) -> Result<Reference, BackgroundErro
 /// [`BackgroundError::Encode`] or [`BackgroundError::Write`].
 pub fn save(path: &Path, reference: &Reference) -> Result<(), BackgroundError> {
     let bytes = encode_png(path, reference)?;
-    let write = |reason| BackgroundError::Write {
+    crate::write_replacing(path, &bytes).map_err(|reason| BackgroundError::Write {
         path: path.to_path_buf(),
         reason,
-    };
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).map_err(write)?;
-    std::fs::rename(&tmp, path).map_err(write)
+    })
 }
 
 /// Reads and decodes a reference file.

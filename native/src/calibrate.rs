@@ -171,15 +171,12 @@ pub fn load(path: &Path) -> Result<ChromaGaussian, CalibrationError> {
 /// # Errors
 /// [`CalibrationError::Write`].
 pub fn save(path: &Path, model: &ChromaGaussian) -> Result<(), CalibrationError> {
-    let write = |reason| CalibrationError::Write {
-        path: path.to_path_buf(),
-        reason,
-    };
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, to_json(model) + "\n").map_err(write)?;
-    std::fs::rename(&tmp, path).map_err(write)
+    crate::write_replacing(path, (to_json(model) + "\n").as_bytes()).map_err(|reason| {
+        CalibrationError::Write {
+            path: path.to_path_buf(),
+            reason,
+        }
+    })
 }
 
 /// Mean and spread of a model, for people.

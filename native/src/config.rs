@@ -424,25 +424,21 @@ impl StationConfig {
                 bad(name, format!("{v} ms is out of range 1..=60000"));
             }
         }
-        if self
-            .skin
-            .calibration
-            .as_ref()
-            .is_some_and(|p| p.as_os_str().is_empty())
-        {
-            bad(
+        for (name, file, without) in [
+            (
                 "skin.calibration",
-                "empty path (remove the key to use the built-in skin model)".to_owned(),
-            );
-        }
-        if c.background
-            .as_ref()
-            .is_some_and(|p| p.as_os_str().is_empty())
-        {
-            bad(
+                &self.skin.calibration,
+                "to use the built-in skin model",
+            ),
+            (
                 "camera.background",
-                "empty path (remove the key to read frames without a reference)".to_owned(),
-            );
+                &c.background,
+                "to read frames without a reference",
+            ),
+        ] {
+            if file.as_ref().is_some_and(|p| p.as_os_str().is_empty()) {
+                bad(name, format!("empty path (remove the key {without})"));
+            }
         }
         if let Err(e) = self.layout.validate(&self.planner.limits) {
             out.push(layout_invalid(&e));

@@ -27,3 +27,17 @@ pub mod sim;
 pub mod simbus;
 pub mod station;
 pub mod video;
+
+/// Writes `bytes` to `path` through `path` + `.tmp` and a rename, so a file the station
+/// reads at start (a skin calibration, a reference of the empty scene) is never left half
+/// written.
+///
+/// # Errors
+/// The OS error of the write or the rename.
+pub fn write_replacing(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}

@@ -135,20 +135,15 @@ fn a_missing_skin_calibration_is_named_before_any_hardware() {
     assert!(!text.contains("ttyUSB99"), "{text}");
 }
 
-#[test]
-fn calibrate_names_a_missing_camera_and_writes_nothing() {
-    let file = std::env::temp_dir().join(format!("hrc-calibrate-cli-{}.json", std::process::id()));
+/// Runs `args` (a capture command) with `--camera /dev/video99 --config <sample> --out FILE`:
+/// it must fail, name the missing camera and write nothing; returns what it printed.
+fn capture_without_camera(args: &[&str], file: &Path) -> String {
     let out = station()
-        .args([
-            "calibrate",
-            "--no-model",
-            "--camera",
-            "/dev/video99",
-            "--config",
-        ])
+        .args(args)
+        .args(["--camera", "/dev/video99", "--config"])
         .arg(sample_config())
         .arg("--out")
-        .arg(&file)
+        .arg(file)
         .output()
         .unwrap();
     let text = format!(
@@ -162,30 +157,20 @@ fn calibrate_names_a_missing_camera_and_writes_nothing() {
         "{text}"
     );
     assert!(!file.exists());
+    text
+}
+
+#[test]
+fn calibrate_names_a_missing_camera_and_writes_nothing() {
+    let file = std::env::temp_dir().join(format!("hrc-calibrate-cli-{}.json", std::process::id()));
+    capture_without_camera(&["calibrate", "--no-model"], &file);
 }
 
 #[test]
 fn background_names_a_missing_camera_and_writes_nothing() {
     let file = std::env::temp_dir().join(format!("hrc-background-cli-{}.png", std::process::id()));
-    let out = station()
-        .args(["background", "--camera", "/dev/video99", "--config"])
-        .arg(sample_config())
-        .arg("--out")
-        .arg(&file)
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(!out.status.success(), "{text}");
-    assert!(
-        text.contains("camera /dev/video99: no such device"),
-        "{text}"
-    );
+    let text = capture_without_camera(&["background"], &file);
     assert!(text.contains("ls /dev/video*"), "{text}");
-    assert!(!file.exists());
 }
 
 #[test]

@@ -162,9 +162,18 @@ pub fn process_frame<'r>(
     height: u32,
     format: u32,
 ) -> Result<&'r Observation, CallError> {
+    Ok(recognizer.process(&packed_view(data, width, height, format)?))
+}
+
+/// A packed frame (stride = width × bytes per pixel) of format code `format` as a view.
+fn packed_view(
+    data: &[u8],
+    width: u32,
+    height: u32,
+    format: u32,
+) -> Result<ImageView<'_>, CallError> {
     let format = format_from_code(format).ok_or(CallError::UnknownFormat { code: format })?;
-    let view = ImageView::packed(data, width, height, format).map_err(CallError::View)?;
-    Ok(recognizer.process(&view))
+    ImageView::packed(data, width, height, format).map_err(CallError::View)
 }
 
 /// Takes a packed frame (same formats and checks as [`process_frame`]) as `recognizer`'s
@@ -177,9 +186,7 @@ pub fn set_background_frame(
     height: u32,
     format: u32,
 ) -> Result<(), CallError> {
-    let format = format_from_code(format).ok_or(CallError::UnknownFormat { code: format })?;
-    let view = ImageView::packed(data, width, height, format).map_err(CallError::View)?;
-    recognizer.set_background(&view);
+    recognizer.set_background(&packed_view(data, width, height, format)?);
     Ok(())
 }
 
