@@ -202,6 +202,9 @@ pub struct CaptureOptions {
     pub timeout_ms: u64,
     /// The largest share of blocks, %, in which a frame may differ from the average.
     pub max_moving_percent: f32,
+    /// What counts as a change in a block's mean, |ΔR| + |ΔG| + |ΔB|: the recogniser's own
+    /// [`BackgroundConfig::min_difference`], so the check and the reading agree.
+    pub min_difference: u16,
 }
 
 impl Default for CaptureOptions {
@@ -211,6 +214,7 @@ impl Default for CaptureOptions {
             settle_ms: DEFAULT_SETTLE_MS,
             timeout_ms: DEFAULT_TIMEOUT_MS,
             max_moving_percent: DEFAULT_MAX_MOVING_PERCENT,
+            min_difference: BackgroundConfig::default().min_difference,
         }
     }
 }
@@ -263,12 +267,17 @@ fn block_sums(rgb: &[u8], w: u32, h: u32) -> Vec<[u32; 3]> {
     out
 }
 
-/// Share of blocks, %, in which `frame` differs from `mean` by at least the recogniser's
-/// change threshold (|ΔR| + |ΔG| + |ΔB| of the block means).
-fn moving_percent(frame: &[Vec<u8>], mean: &[[u32; 3]], w: u32, h: u32) -> Vec<f32> {
+/// Share of blocks, %, in which each of `frames` differs from `mean` by at least
+/// `min_difference` (|ΔR| + |ΔG| + |ΔB| of the block means).
+fn moving_percent(
+    frames: &[Vec<u8>],
+    mean: &[[u32; 3]],
+    (w, h): (u32, u32),
+    min_difference: u16,
+) -> Vec<f32> {
     let px = STILL_BLOCK * STILL_BLOCK;
-    let min = u32::from(BackgroundConfig::default().min_difference) * px;
-    frame
+    let min = u32::from(min_difference) * px;
+    frames
         .iter()
         .map(|f| {
             let blocks = block_sums(f, w, h);
@@ -336,7 +345,7 @@ pub fn capture_reference<F: FrameSource, C: Clock>(
     let (width, height) = size.unwrap_or((0, 0));
     let rgb = average(&frames);
     let mean = block_sums(&rgb, width, height);
-    let moving = moving_percent(&frames, &mean, width, height);
+    let moving = moving_percent(&frames, &mean, (width, height), opts.min_difference);
     let (worst, percent) = moving
         .iter()
         .copied()
@@ -630,6 +639,7 @@ pub fn cli(args: BackgroundArgs) -> anyhow::Result<ExitCode> {
         frames: args.frames,
         settle_ms: settle,
         max_moving_percent: args.max_moving,
+        min_difference: config.recognizer.background.min_difference,
         ..CaptureOptions::default()
     };
     println!(

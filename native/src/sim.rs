@@ -1011,6 +1011,7 @@ fn calibrate_in_sim<C: Clock>(
 fn background_in_sim<C: Clock>(
     source: &mut SynthSource,
     clock: &mut C,
+    opts: &CaptureOptions,
     out: &mut dyn std::io::Write,
 ) -> Result<Capture, StationError> {
     let _ = writeln!(
@@ -1018,7 +1019,7 @@ fn background_in_sim<C: Clock>(
         "reference of the empty scene: the room is cleared ({BACKGROUND_INSTRUCTION})"
     );
     source.show_empty_room(true);
-    let cap = capture_reference(source, clock, &CaptureOptions::default());
+    let cap = capture_reference(source, clock, opts);
     source.show_empty_room(false);
     let cap = cap?;
     background::report(out, &cap);
@@ -1115,9 +1116,13 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         let _ = writeln!(out, "warning: {w}");
     }
     let background = if opts.background == SimBackground::Capture {
+        let capture = CaptureOptions {
+            min_difference: cfg.recognizer.background.min_difference,
+            ..CaptureOptions::default()
+        };
         let cap = match &mut arm {
-            Arm::Sim(_, clock) => background_in_sim(&mut source, clock, out),
-            Arm::Serial(_, clock) => background_in_sim(&mut source, clock, out),
+            Arm::Sim(_, clock) => background_in_sim(&mut source, clock, &capture, out),
+            Arm::Serial(_, clock) => background_in_sim(&mut source, clock, &capture, out),
         }?;
         let loaded = LoadedReference {
             path: None,
