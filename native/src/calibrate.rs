@@ -374,6 +374,11 @@ pub struct CalibrateArgs {
     /// Give up after this many seconds.
     #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TIMEOUT_S)]
     timeout: u64,
+    /// Reference frame of the empty scene from `hrc-station background` (default:
+    /// [camera] background of the config, else none). With it the palm is sampled where
+    /// the scene changed, whatever colour white balance gives it.
+    #[arg(long, value_name = "FILE")]
+    background: Option<PathBuf>,
     #[command(flatten)]
     model: crate::model::ModelArgs,
 }
@@ -391,7 +396,19 @@ pub fn cli(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|| args.config.with_file_name(DEFAULT_FILE));
     let mut stdout = std::io::stdout();
     let mut recognizer = make_recognizer(&config, args.model.load()?, &mut stdout);
+    let reference = crate::background::load_for_run(
+        args.background
+            .as_deref()
+            .or(config.camera.background.as_deref()),
+    )?;
     let camera = open_camera(&config, args.camera.as_deref(), &mut stdout)?;
+    let size = camera.negotiated();
+    crate::background::use_background(
+        &mut recognizer,
+        reference.as_ref(),
+        (size.width, size.height),
+        &mut stdout,
+    )?;
     let opts = PalmOptions {
         frames: args.frames,
         timeout_ms: args.timeout.saturating_mul(1000),

@@ -36,6 +36,11 @@ fn run(args: &[&str], bus: Option<&Path>) -> (Output, String) {
     if let Some(b) = bus {
         cmd.arg("--bus").arg(b);
     }
+    output(&mut cmd)
+}
+
+/// Runs `cmd`; returns its output and what it printed (stdout, then stderr).
+fn output(cmd: &mut Command) -> (Output, String) {
     let out = cmd.output().expect("run hrc-station");
     let text = format!(
         "{}{}",
@@ -138,18 +143,13 @@ fn a_missing_skin_calibration_is_named_before_any_hardware() {
 /// Runs `args` (a capture command) with `--camera /dev/video99 --config <sample> --out FILE`:
 /// it must fail, name the missing camera and write nothing; returns what it printed.
 fn capture_without_camera(args: &[&str], file: &Path) -> String {
-    let out = station()
-        .args(args)
-        .args(["--camera", "/dev/video99", "--config"])
-        .arg(sample_config())
-        .arg("--out")
-        .arg(file)
-        .output()
-        .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
+    let (out, text) = output(
+        station()
+            .args(args)
+            .args(["--camera", "/dev/video99", "--config"])
+            .arg(sample_config())
+            .arg("--out")
+            .arg(file),
     );
     assert!(!out.status.success(), "{text}");
     assert!(
@@ -164,6 +164,26 @@ fn capture_without_camera(args: &[&str], file: &Path) -> String {
 fn calibrate_names_a_missing_camera_and_writes_nothing() {
     let file = std::env::temp_dir().join(format!("hrc-calibrate-cli-{}.json", std::process::id()));
     capture_without_camera(&["calibrate", "--no-model"], &file);
+}
+
+#[test]
+fn calibrate_names_a_missing_background_before_the_camera_and_writes_nothing() {
+    let file = std::env::temp_dir().join(format!("hrc-calibrate-bg-{}.json", std::process::id()));
+    let (out, text) = output(
+        station()
+            .args(["calibrate", "--no-model", "--camera", "/dev/video99"])
+            .args(["--background", "/nonexistent/empty.png", "--config"])
+            .arg(sample_config())
+            .arg("--out")
+            .arg(&file),
+    );
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains("reference of the empty scene /nonexistent/empty.png"),
+        "{text}"
+    );
+    assert!(!text.contains("video99"), "{text}");
+    assert!(!file.exists());
 }
 
 #[test]

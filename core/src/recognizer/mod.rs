@@ -188,31 +188,38 @@ impl Recognizer {
     }
 
     /// Learns the operator's skin colour from the pixels of `region` (`[xmin, ymin, xmax,
-    /// ymax]`, frame pixels, inclusive) that look roughly like skin. Returns the model, or
-    /// `None` (calibration unchanged) when the region holds too few such pixels.
+    /// ymax]`, frame pixels, inclusive) that look roughly like skin, or, with a reference
+    /// frame of the empty scene in use, that changed since it. Returns the model, or `None`
+    /// (calibration unchanged) when the region holds too few such pixels.
     pub fn calibrate(&mut self, frame: &ImageView<'_>, region: [u32; 4]) -> Option<ChromaGaussian> {
-        let gains = self.prepare(frame);
-        let _ = gains;
+        self.prepare(frame);
         let s = self.scale.max(1);
         let (x0, y0) = ((region[0] / s) as usize, (region[1] / s) as usize);
         let (x1, y1) = ((region[2] / s) as usize, (region[3] / s) as usize);
         let mut m = ChromaMoments::default();
         let loose = self.config.skin_max_d2 * 3.0;
+        // What is not the room is the palm, whatever its colour after white balance (a pale
+        // palm in an orange room comes out cyan); without a reference, pixels roughly like
+        // skin, with half the Cr gate: a pale palm under cool light is nearly neutral, a
+        // grey wall is not warmer than neutral at all.
+        let foreground_known = self.background_use == BackgroundUse::Used;
+        let cr_gate = 128u8.saturating_add(self.config.min_cr_excess.div_ceil(2));
+        let width = self.ycc.width;
         for y in y0..=y1.min(self.ycc.height.saturating_sub(1)) {
-            for x in x0..=x1.min(self.ycc.width.saturating_sub(1)) {
-                let [l, cb, cr] = self.ycc.data[y * self.ycc.width + x];
-                // Half the Cr gate here: a pale palm under cool light is nearly neutral
-                // (the gates then follow the calibration, see `cr_gates`), a grey wall is
-                // not warmer than neutral at all.
+            for x in x0..=x1.min(width.saturating_sub(1)) {
+                let [l, cb, cr] = self.ycc.data[y * width + x];
                 let lit = (self.config.luma_min..=self.config.luma_max).contains(&l);
-                if lit
-                    && cr >= 128u8.saturating_add(self.config.min_cr_excess.div_ceil(2))
-                    && self
-                        .config
-                        .skin_prior
-                        .mahalanobis2(f32::from(cb), f32::from(cr))
-                        < loose
-                {
+                let palm = if foreground_known {
+                    self.changed.data.get(y * width + x) == Some(&1)
+                } else {
+                    cr >= cr_gate
+                        && self
+                            .config
+                            .skin_prior
+                            .mahalanobis2(f32::from(cb), f32::from(cr))
+                            < loose
+                };
+                if lit && palm {
                     m.add(cb, cr);
                 }
             }
@@ -404,8 +411,9 @@ impl Recognizer {
     /// The lowest Cr and Cr − Cb skin may have: the configured gates, which keep neutral
     /// walls out. With a calibration and a reference frame in use (which keeps the walls
     /// out instead), no higher than the operator's own skin reaches: its mean less
-    /// `calibrated_gate_sd` standard deviations, never below neutral, so a pale operator
-    /// under cool light keeps their hand.
+    /// `calibrated_gate_sd` standard deviations, even below neutral, so a pale operator
+    /// under cool light or in a warm room (white balance turns the hand cyan) keeps their
+    /// hand.
     fn cr_gates(&self) -> (u8, i16) {
         let c = &self.config;
         let (cr, diff) = (128u8.saturating_add(c.min_cr_excess), c.min_cr_minus_cb);
@@ -414,7 +422,7 @@ impl Recognizer {
         match self.calibration {
             Some(g) if k > 0.0 && walls_kept_out => {
                 let sd_cr = libm::sqrtf(g.var_cr.max(0.0));
-                let own_cr = (g.mean_cr - k * sd_cr).clamp(128.0, 255.0) as u8;
+                let own_cr = (g.mean_cr - k * sd_cr).clamp(0.0, 255.0) as u8;
                 let sd_diff = libm::sqrtf((g.var_cr + g.var_cb - 2.0 * g.cov).max(0.0));
                 let own_diff = (g.mean_cr - g.mean_cb - k * sd_diff).clamp(-255.0, 255.0) as i16;
                 (cr.min(own_cr), diff.min(own_diff))

@@ -205,6 +205,16 @@ fn a_stale_or_other_sized_reference_is_ignored() {
     assert_eq!(o.candidates, plain.candidates);
 }
 
+/// An open hand of `skin` on a grey wall, and the wall alone.
+fn open_hand_on_grey(w: usize, h: usize, skin: [u8; 3]) -> (Vec<u8>, Vec<u8>) {
+    let mut px = drawn_hand(w, h, &[-60.0, -20.0, 0.0, 20.0, 40.0]);
+    for p in px.chunks_exact_mut(3) {
+        let c = if p == SKIN { skin } else { [128; 3] };
+        p.copy_from_slice(&c);
+    }
+    (px, vec![128u8; w * h * 3])
+}
+
 /// A pale hand under cool light is nearly neutral: the fixed Cr gates (there to keep
 /// walls out) drop it, even calibrated; with a reference of the empty scene keeping the
 /// walls out, the gates follow the operator's own skin.
@@ -214,12 +224,7 @@ fn calibrating_on_a_pale_palm_lowers_the_gates_to_it_against_a_reference() {
     // Cr about 132 after white balance: between half the fixed Cr gate (131), which the
     // calibration samples above, and the fixed gate (134).
     const PALE: [u8; 3] = [203, 192, 185];
-    let mut px = drawn_hand(w, h, &[-60.0, -20.0, 0.0, 20.0, 40.0]);
-    for p in px.chunks_exact_mut(3) {
-        let c = if p == SKIN { PALE } else { [128; 3] };
-        p.copy_from_slice(&c);
-    }
-    let grey = vec![128u8; w * h * 3];
+    let (px, grey) = open_hand_on_grey(w, h, PALE);
     let v = ImageView::packed(&px, w as u32, h as u32, PixelFormat::Rgb8).unwrap();
     let mut r = Recognizer::default();
     let plain = r.process(&v).clone();
@@ -240,6 +245,30 @@ fn calibrating_on_a_pale_palm_lowers_the_gates_to_it_against_a_reference() {
     r.set_background(&ImageView::packed(&grey, w as u32, h as u32, PixelFormat::Rgb8).unwrap());
     let o = r.process(&v).clone();
     assert_eq!(o.pose, Some(Pose::M5), "{:?} {:?}", o.mask, o.no_pose);
+}
+
+/// A pale hand in a warm room comes out of white balance cyan (Cr below neutral): no
+/// warm pixel to calibrate on and none to read. Against a reference of the empty scene the
+/// palm is what changed, whatever its colour, and the gates follow it below neutral.
+#[test]
+fn a_palm_white_balance_turns_cyan_calibrates_and_reads_against_a_reference() {
+    let (w, h) = (320usize, 240usize);
+    // Cr ≈ 117, Cr − Cb ≈ −19 on a grey wall (gains ≈ 1).
+    const CYAN: [u8; 3] = [170, 190, 200];
+    let (px, grey) = open_hand_on_grey(w, h, CYAN);
+    let v = ImageView::packed(&px, w as u32, h as u32, PixelFormat::Rgb8).unwrap();
+    let palm = [145, 118, 175, 146];
+    let mut r = Recognizer::default();
+    assert_eq!(r.calibrate(&v, palm), None, "nothing warm to sample");
+    assert_eq!(r.process(&v).hand, None);
+    r.set_background(&ImageView::packed(&grey, w as u32, h as u32, PixelFormat::Rgb8).unwrap());
+    let g = r.calibrate(&v, palm).expect("the changed palm is sampled");
+    assert!(g.mean_cr < 128.0, "{g:?}");
+    let o = r.process(&v).clone();
+    assert_eq!(o.pose, Some(Pose::M5), "{:?} {:?}", o.mask, o.no_pose);
+    // Without the reference the calibrated gates go back up to the fixed ones.
+    r.clear_background();
+    assert_ne!(r.process(&v).pose, Some(Pose::M5));
 }
 
 fn finite(o: &Observation) -> bool {
