@@ -147,7 +147,7 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (92.4 %); what is left
+    // scene). Floor just under the figure measured when it was set (92.9 %); what is left
     // is mostly finger counts and thumbs (a third of it the pose logic's own, see a perfect
     // mask), and other people's hands and arms chosen or merged.
     assert!(acc >= 0.92, "accuracy {acc}");

@@ -148,6 +148,12 @@ pub struct RecognizerConfig {
     pub single_thumb_max_length_ratio: f32,
     /// … and leans at least this far from the axis (degrees).
     pub single_thumb_min_angle_deg: f32,
+    /// A lone segment is also a thumbs-up when its tip rises no higher than this above the
+    /// palm centre along the axis, × the palm radius, however upright: a thumbs-up's tip
+    /// clears the fist by little, a raised index's by a finger's length. 2.35 measured
+    /// best with the real photos (2.5 reads more drawn thumbs, and 8 more real raised
+    /// indexes as thumbs).
+    pub single_thumb_max_tip_ratio: f32,
     /// The decision table's θmax thresholds.
     pub decision: DecisionThresholds,
     /// How a reference frame of the empty scene, when set, is compared with each frame.
@@ -198,6 +204,7 @@ impl Default for RecognizerConfig {
             thumb_max_base_ratio: 0.75,
             single_thumb_max_length_ratio: 1.27,
             single_thumb_min_angle_deg: 18.0,
+            single_thumb_max_tip_ratio: 2.35,
             decision: DecisionThresholds::default(),
             background: super::background::BackgroundConfig::default(),
             calibrated_gate_sd: 2.0,

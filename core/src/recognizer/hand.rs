@@ -427,9 +427,11 @@ pub(crate) fn analyse(
             let separated = n == 1 || g >= cfg.thumb_min_gap_deg;
             // A thumbs-up has its thumb on top of the fist: short and leaning, unlike a
             // raised index, which is long and nearly along the axis.
+            let tip = ((seg.tip[0] - cx) * axis.0 + (seg.tip[1] - cy) * axis.1) / r;
             let thumbs_up = n == 1
-                && seg.length <= cfg.single_thumb_max_length_ratio * r
-                && a >= cfg.single_thumb_min_angle_deg;
+                && ((seg.length <= cfg.single_thumb_max_length_ratio * r
+                    && a >= cfg.single_thumb_min_angle_deg)
+                    || tip <= cfg.single_thumb_max_tip_ratio);
             let score = (a - cfg.thumb_min_angle_deg)
                 + (g - cfg.thumb_min_gap_deg)
                 + 40.0 * (cfg.thumb_max_base_ratio - base);

@@ -10,18 +10,24 @@ const WALL: [u8; 3] = [70, 90, 120];
 
 /// A crude open hand: palm disc, five finger bars fanned around it, a forearm below.
 fn drawn_hand(w: usize, h: usize, fingers: &[f32]) -> Vec<u8> {
+    let full: Vec<(f32, f32)> = fingers.iter().map(|&deg| (deg, 2.6)).collect();
+    drawn_hand_of(w, h, &full)
+}
+
+/// [`drawn_hand`] with each finger's (angle, reach from the palm centre × palm radius).
+fn drawn_hand_of(w: usize, h: usize, fingers: &[(f32, f32)]) -> Vec<u8> {
     let mut px = vec![0u8; w * h * 3];
     let (cx, cy, r) = (w as f32 * 0.5, h as f32 * 0.55, h as f32 * 0.12);
     for y in 0..h {
         for x in 0..w {
             let (fx, fy) = (x as f32 - cx, y as f32 - cy);
             let mut on = fx * fx + fy * fy <= r * r || (fy > 0.0 && fx.abs() < r * 0.8);
-            for &deg in fingers {
+            for &(deg, reach) in fingers {
                 let a = deg.to_radians();
                 let (ux, uy) = (a.sin(), -a.cos());
                 let along = fx * ux + fy * uy;
                 let across = (fx * uy - fy * ux).abs();
-                on |= along > 0.0 && along < r * 2.6 && across < r * 0.2;
+                on |= along > 0.0 && along < r * reach && across < r * 0.2;
             }
             let c = if on { SKIN } else { WALL };
             px[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
@@ -45,6 +51,23 @@ fn reads_a_drawn_open_hand_as_five() {
     assert!(hand.forearm);
     assert_eq!(o.pose, Some(Pose::M5));
     assert!(hand.segments[0].thumb);
+}
+
+/// A lone segment whose tip clears the fist by little is a thumbs-up even when it stands
+/// nearly upright; one a finger's length above the palm is a raised index.
+#[test]
+fn a_short_upright_lone_segment_is_a_thumbs_up_and_a_long_one_an_index() {
+    let thumb = run(&drawn_hand_of(320, 240, &[(10.0, 2.0)]), 320, 240);
+    let hand = thumb.hand.as_ref().expect("a hand");
+    assert_eq!(hand.finger_count(), 1, "{:?}", hand.segments);
+    let lean = hand.segments[0].angle_deg.abs();
+    assert!(
+        lean < Recognizer::default().config().single_thumb_min_angle_deg,
+        "{lean}"
+    );
+    assert_eq!(thumb.pose, Some(Pose::RA), "{:?}", hand.segments);
+    let index = run(&drawn_hand_of(320, 240, &[(5.0, 2.6)]), 320, 240);
+    assert_eq!(index.pose, Some(Pose::M1), "{:?}", index.hand);
 }
 
 #[test]
