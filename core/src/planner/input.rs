@@ -1,6 +1,7 @@
 //! What the shell feeds the planner: time-stamped inputs, plain data (serde) so a trace of
 //! inputs replays a run exactly.
 
+use super::layout::Target;
 use crate::protocol::Reading;
 use crate::time::Millis;
 use serde::{Deserialize, Serialize};
@@ -86,6 +87,20 @@ pub enum Input {
         /// Host time.
         now: Millis,
     },
+    /// Outside an inspection cycle, move to the layout's `target` and hold there (a set-up
+    /// move: the empty-scene reference is taken at [`Target::Present`]). Accepted when idle
+    /// (torque on, gripper open and the move home first, as for `Start`), ready, or holding
+    /// after an earlier `MoveTo`; ignored otherwise. The goal is the layout's validated joint
+    /// solution, planned and checked against the joint limits like every move of a cycle.
+    /// [`crate::planner::PlannerEvent::Arrived`] says when the arm is there and still; at
+    /// [`Target::Home`] the planner is then ready, elsewhere it holds there (status watchdog
+    /// armed) until the next `MoveTo`, `Stop` or a fault.
+    MoveTo {
+        /// Host time.
+        now: Millis,
+        /// Where to.
+        target: Target,
+    },
 }
 
 impl Input {
@@ -101,7 +116,8 @@ impl Input {
             | Input::EStop { now }
             | Input::Timeout { now }
             | Input::Reset { now }
-            | Input::Stop { now } => *now,
+            | Input::Stop { now }
+            | Input::MoveTo { now, .. } => *now,
         }
     }
 }

@@ -350,6 +350,21 @@ impl Resolved {
         let i = rank_index(rank)? * 9 + material_index(material)?;
         self.places.get(i).copied()
     }
+
+    /// The joints of `target` (None for a place whose rank and material kinds are swapped).
+    #[must_use]
+    pub fn joints(&self, target: Target) -> Option<JointAngles> {
+        Some(match target {
+            Target::Home => self.home,
+            Target::PickApproach => self.pick_approach,
+            Target::Pick => self.pick,
+            Target::Present => self.present,
+            Target::PlaceApproach { rank, material } => self.place(rank, material)?.0,
+            Target::Place { rank, material } => self.place(rank, material)?.1,
+            Target::UnresolvedApproach => self.unresolved_approach,
+            Target::Unresolved => self.unresolved,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -437,6 +452,30 @@ mod tests {
             lay.validate(&l),
             Err(LayoutError::ApproachHeight { .. })
         ));
+    }
+
+    #[test]
+    fn every_target_names_its_solved_joints() {
+        let r = StationLayout::default()
+            .resolve(&ArmLimits::default())
+            .unwrap();
+        assert_eq!(r.joints(Target::Home), Some(r.home));
+        assert_eq!(r.joints(Target::PickApproach), Some(r.pick_approach));
+        assert_eq!(r.joints(Target::Pick), Some(r.pick));
+        assert_eq!(r.joints(Target::Present), Some(r.present));
+        assert_eq!(
+            r.joints(Target::UnresolvedApproach),
+            Some(r.unresolved_approach)
+        );
+        assert_eq!(r.joints(Target::Unresolved), Some(r.unresolved));
+        let (a, p) = r.place(Pose::RB, Pose::M4).unwrap();
+        let (rank, material) = (Pose::RB, Pose::M4);
+        assert_eq!(r.joints(Target::PlaceApproach { rank, material }), Some(a));
+        assert_eq!(r.joints(Target::Place { rank, material }), Some(p));
+        assert_ne!(a, p);
+        // Kinds swapped: no such place.
+        let (rank, material) = (Pose::M4, Pose::RB);
+        assert_eq!(r.joints(Target::Place { rank, material }), None);
     }
 
     #[test]

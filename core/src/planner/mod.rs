@@ -19,6 +19,10 @@
 //!   was not confirmed by the operator files nothing.
 //! * Every [`ArmCommand::MoveJoints`] goal is a validated layout solution and is checked
 //!   against the joint limits again when the move is planned.
+//! * Outside a cycle, [`Input::MoveTo`] moves the arm to one named layout target and holds it
+//!   there ([`PlannerEvent::Arrived`] once it is still), with the same checks, watchdog and
+//!   fault handling as a cycle's moves: the set-up moves of the shell (the empty-scene
+//!   reference is taken at [`Target::Present`]) need no motion code of their own.
 //!
 //! Time is the host's [`Millis`]; nothing here reads a clock.
 
@@ -88,7 +92,8 @@ impl Default for PlannerConfig {
 pub enum Mode {
     /// Not started (or reset): waiting for `Start`.
     Idle,
-    /// A cycle (or the homing before it) is running.
+    /// A cycle (or the homing before it) is running, or an [`Input::MoveTo`] is under way
+    /// or holding at its target.
     Running,
     /// Home, waiting for `Start`.
     Ready,
@@ -106,16 +111,23 @@ enum Step {
     Ask,
     AwaitLog,
     Finish(Outcome),
+    /// The end of a [`Input::MoveTo`]: say so, then hold (or, at home, be ready).
+    Arrive(Target),
 }
 
 /// The step in progress.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Active {
     None,
-    Move { target: Target, goal: JointAngles },
+    Move {
+        target: Target,
+        goal: JointAngles,
+    },
     Gripper,
     Ask,
     AwaitLog,
+    /// Holding at the target of a [`Input::MoveTo`].
+    Hold(Target),
 }
 
 /// The inspection-cycle state machine; see the module doc.
@@ -228,7 +240,40 @@ impl Planner {
                 }
             }
             Input::Stop { .. } => self.on_stop(),
+            Input::MoveTo { now, target } => self.on_move_to(now, target),
         }
+    }
+
+    /// Torque on, gripper open and the move home: how the planner leaves idle.
+    fn home_first(&mut self) {
+        self.command(ArmCommand::TorqueOn);
+        self.steps
+            .push_back(Step::Gripper(self.layout.gripper_open_mm));
+        self.steps
+            .push_back(Step::Move(Target::Home, self.resolved.home));
+    }
+
+    fn on_move_to(&mut self, now: Millis, target: Target) {
+        let homing = match (self.mode, self.active) {
+            (Mode::Idle, _) => true,
+            (Mode::Ready, _) | (Mode::Running, Active::Hold(_)) => false,
+            _ => return,
+        };
+        let Some(goal) = self.resolved.joints(target) else {
+            return;
+        };
+        self.mode = Mode::Running;
+        self.active = Active::None;
+        if homing {
+            self.home_first();
+        }
+        if !(homing && target == Target::Home) {
+            self.steps.push_back(Step::Move(target, goal));
+        }
+        self.steps.push_back(Step::Arrive(target));
+        self.timers
+            .set(Timer::Status, now.plus(self.cfg.status_timeout_ms));
+        self.advance(now);
     }
 
     fn on_start(&mut self, now: Millis) {
@@ -241,11 +286,7 @@ impl Planner {
         self.mode = Mode::Running;
         self.event(PlannerEvent::CycleStarted { cycle: self.cycle });
         if homing {
-            self.command(ArmCommand::TorqueOn);
-            self.steps
-                .push_back(Step::Gripper(self.layout.gripper_open_mm));
-            self.steps
-                .push_back(Step::Move(Target::Home, self.resolved.home));
+            self.home_first();
         }
         let r = &self.resolved;
         let script = [
@@ -491,6 +532,17 @@ impl Planner {
                         outcome,
                     });
                 }
+                Step::Arrive(target) => {
+                    self.event(PlannerEvent::Arrived { target });
+                    if target == Target::Home {
+                        // Parked as after a cycle: `Start` begins one, `Stop` turns torque off.
+                        self.steps.clear();
+                        self.timers.clear_all();
+                        self.mode = Mode::Ready;
+                    } else {
+                        self.active = Active::Hold(target);
+                    }
+                }
             }
         }
     }
@@ -560,5 +612,277 @@ mod tests {
         ));
         assert_eq!(p.mode(), Mode::Faulted);
         assert_eq!(p.poll_output(), Output::Timeout(NO_DEADLINE));
+    }
+
+    fn at(q: JointAngles, moving: bool) -> ArmStatus {
+        ArmStatus {
+            present_ticks: q.to_ticks(),
+            moving,
+            ..ArmStatus::default()
+        }
+    }
+
+    fn goals(out: &[Output]) -> alloc::vec::Vec<JointAngles> {
+        out.iter()
+            .filter_map(|o| match o {
+                Output::Command(ArmCommand::MoveJoints { goal, .. }) => Some(*goal),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn arrived(out: &[Output]) -> alloc::vec::Vec<Target> {
+        out.iter()
+            .filter_map(|o| match o {
+                Output::Event(PlannerEvent::Arrived { target }) => Some(*target),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// A planner that was told to go to `target` from idle and is holding there at 3000 ms.
+    fn holding_at(target: Target) -> (Planner, Resolved) {
+        let layout = StationLayout::default();
+        let r = layout.resolve(&ArmLimits::default()).unwrap();
+        let mut p = Planner::new(PlannerConfig::default(), layout).unwrap();
+        p.handle_input(Input::MoveTo {
+            now: Millis(0),
+            target,
+        });
+        let out = drain(&mut p);
+        assert_eq!(out[0], Output::Command(ArmCommand::TorqueOn));
+        // Gripper open, then home from where the arm rests, then the target.
+        let rest = JointAngles([0.0; 4]);
+        for t in [100, 550] {
+            p.handle_input(Input::ServoStatus {
+                now: Millis(t),
+                status: at(rest, false),
+            });
+            assert!(goals(&drain(&mut p)).is_empty(), "the gripper opens first");
+        }
+        p.handle_input(Input::Timeout { now: Millis(1000) });
+        assert_eq!(goals(&drain(&mut p)), [r.home]);
+        p.handle_input(Input::ServoStatus {
+            now: Millis(1400),
+            status: at(r.home, false),
+        });
+        let out = drain(&mut p);
+        assert_eq!(goals(&out), [r.joints(target).unwrap()]);
+        assert!(arrived(&out).is_empty(), "home is not the target");
+        (p, r)
+    }
+
+    #[test]
+    fn move_to_present_homes_first_then_says_when_it_is_there_and_still() {
+        let (mut p, r) = holding_at(Target::Present);
+        // Within the tolerance but still moving, then still but short: not there yet.
+        for (status, t) in [
+            (at(r.present, true), 1800),
+            (at(JointAngles(r.present.0.map(|q| q + 0.05)), false), 2200),
+        ] {
+            p.handle_input(Input::ServoStatus {
+                now: Millis(t),
+                status,
+            });
+            assert!(arrived(&drain(&mut p)).is_empty());
+        }
+        p.handle_input(Input::ServoStatus {
+            now: Millis(2600),
+            status: at(r.present, false),
+        });
+        assert_eq!(arrived(&drain(&mut p)), [Target::Present]);
+        assert_eq!(p.mode(), Mode::Running);
+        assert_eq!(p.cycle(), 0, "no inspection cycle");
+        // Holding: no cycle starts, readings are not answers, the watchdog stays armed.
+        p.handle_input(Input::Start { now: Millis(2700) });
+        assert!(drain(&mut p).is_empty());
+        assert_eq!(p.poll_output(), Output::Timeout(Millis(3100)));
+        // Stop away from home holds the arm (torque kept), it does not drop it.
+        p.handle_input(Input::Stop { now: Millis(2800) });
+        let out = drain(&mut p);
+        assert_eq!(out[0], Output::Command(ArmCommand::HoldPosition));
+        assert_eq!(p.mode(), Mode::Stopped);
+    }
+
+    #[test]
+    fn from_holding_a_move_home_leaves_the_planner_ready_and_parked() {
+        let (mut p, r) = holding_at(Target::Present);
+        p.handle_input(Input::ServoStatus {
+            now: Millis(2600),
+            status: at(r.present, false),
+        });
+        drain(&mut p);
+        p.handle_input(Input::MoveTo {
+            now: Millis(3000),
+            target: Target::Home,
+        });
+        let out = drain(&mut p);
+        assert_eq!(goals(&out), [r.home]);
+        assert!(out
+            .iter()
+            .all(|o| o != &Output::Command(ArmCommand::TorqueOn)));
+        p.handle_input(Input::ServoStatus {
+            now: Millis(4500),
+            status: at(r.home, false),
+        });
+        assert_eq!(arrived(&drain(&mut p)), [Target::Home]);
+        assert_eq!(p.mode(), Mode::Ready);
+        assert_eq!(p.poll_output(), Output::Timeout(NO_DEADLINE));
+        // Ready at home: Stop turns the torque off, as at the end of a run.
+        p.handle_input(Input::Stop { now: Millis(5000) });
+        assert_eq!(drain(&mut p)[0], Output::Command(ArmCommand::TorqueOff));
+    }
+
+    #[test]
+    fn every_target_is_reached_with_its_checked_joints() {
+        let limits = ArmLimits::default();
+        let layout = StationLayout::default();
+        let r = layout.resolve(&limits).unwrap();
+        let mut targets = alloc::vec![
+            Target::Home,
+            Target::PickApproach,
+            Target::Pick,
+            Target::Present,
+            Target::UnresolvedApproach,
+            Target::Unresolved,
+        ];
+        for rank in [Pose::RA, Pose::RE] {
+            for material in [Pose::M1, Pose::M9] {
+                targets.push(Target::PlaceApproach { rank, material });
+                targets.push(Target::Place { rank, material });
+            }
+        }
+        // From ready at home, one after the other, each from where the last one ended
+        // (statuses only every second here: the watchdog is set to allow it).
+        let cfg = PlannerConfig {
+            status_timeout_ms: 5000,
+            ..PlannerConfig::default()
+        };
+        let mut p = Planner::new(cfg, layout).unwrap();
+        let mut now = 0;
+        let mut pos = JointAngles([0.0; 4]);
+        let feed = |p: &mut Planner, input: Input| {
+            p.handle_input(input);
+            drain(p)
+        };
+        let mut step = |p: &mut Planner, target: Target| -> alloc::vec::Vec<Output> {
+            now += 1000;
+            let mut out = feed(
+                p,
+                Input::MoveTo {
+                    now: Millis(now),
+                    target,
+                },
+            );
+            // Feed statuses (the arm jumps to each goal) until it says it arrived.
+            for _ in 0..6 {
+                now += 20;
+                let g = goals(&out);
+                if let Some(goal) = g.last() {
+                    pos = *goal;
+                }
+                if !arrived(&out).is_empty() {
+                    return out;
+                }
+                out.extend(feed(
+                    p,
+                    Input::ServoStatus {
+                        now: Millis(now),
+                        status: at(pos, false),
+                    },
+                ));
+                now += 1000;
+                out.extend(feed(p, Input::Timeout { now: Millis(now) }));
+            }
+            out
+        };
+        step(&mut p, Target::Home);
+        assert_eq!(p.mode(), Mode::Ready);
+        for t in targets {
+            let out = step(&mut p, t);
+            let g = goals(&out);
+            assert_eq!(g, [r.joints(t).unwrap()], "{t:?}");
+            limits.check(&g[0]).unwrap();
+            assert_eq!(arrived(&out), [t], "{t:?}");
+        }
+    }
+
+    #[test]
+    fn a_move_to_is_ignored_during_a_cycle_a_fault_or_for_a_place_that_does_not_exist() {
+        let mut p = Planner::new(PlannerConfig::default(), StationLayout::default()).unwrap();
+        // Kinds swapped: nothing happens at all.
+        let (rank, material) = (Pose::M1, Pose::RA);
+        p.handle_input(Input::MoveTo {
+            now: Millis(0),
+            target: Target::Place { rank, material },
+        });
+        assert!(drain(&mut p).is_empty());
+        assert_eq!(p.mode(), Mode::Idle);
+        p.handle_input(Input::Start { now: Millis(0) });
+        drain(&mut p);
+        p.handle_input(Input::MoveTo {
+            now: Millis(10),
+            target: Target::Present,
+        });
+        assert!(drain(&mut p).is_empty());
+        p.handle_input(Input::EStop { now: Millis(20) });
+        drain(&mut p);
+        p.handle_input(Input::MoveTo {
+            now: Millis(30),
+            target: Target::Present,
+        });
+        assert!(drain(&mut p).is_empty());
+        assert_eq!(p.mode(), Mode::Faulted);
+    }
+
+    #[test]
+    fn an_alert_or_a_move_that_never_arrives_stops_the_arm_short_of_the_target() {
+        let (mut p, r) = holding_at(Target::Present);
+        let mut status = at(r.home, true);
+        status.hardware_error[1] = 0x20;
+        p.handle_input(Input::ServoStatus {
+            now: Millis(1600),
+            status,
+        });
+        let out = drain(&mut p);
+        assert_eq!(out[0], Output::Command(ArmCommand::HoldPosition));
+        assert!(matches!(
+            out[1],
+            Output::Event(PlannerEvent::Fault {
+                fault: Fault::ServoAlert { .. },
+                ..
+            })
+        ));
+        assert!(arrived(&out).is_empty());
+        // Stuck half way, statuses coming: the motion timer names the target.
+        let (mut p, r) = holding_at(Target::Present);
+        let Output::Timeout(deadline) = p.poll_output() else {
+            panic!("a deadline is armed");
+        };
+        let mut t = 1400;
+        let half = JointAngles(core::array::from_fn(|i| {
+            (r.home.0[i] + r.present.0[i]) / 2.0
+        }));
+        let mut faults = alloc::vec::Vec::new();
+        while faults.is_empty() && t < 60_000 {
+            t += 100;
+            p.handle_input(Input::ServoStatus {
+                now: Millis(t),
+                status: at(half, false),
+            });
+            p.handle_input(Input::Timeout { now: Millis(t) });
+            for o in drain(&mut p) {
+                if let Output::Event(PlannerEvent::Fault { fault, .. }) = o {
+                    faults.push(fault);
+                }
+            }
+        }
+        assert_eq!(
+            faults,
+            [Fault::MotionTimeout {
+                target: Target::Present
+            }]
+        );
+        assert!(t >= deadline.0, "{t} {deadline:?}");
     }
 }

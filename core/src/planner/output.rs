@@ -139,6 +139,12 @@ pub enum PlannerEvent {
         /// Where the object will be placed.
         place: ToolPose,
     },
+    /// The arm arrived at the target of an [`super::Input::MoveTo`] and is still: no joint
+    /// moving, every joint within [`super::PlannerConfig::arrive_tolerance_rad`].
+    Arrived {
+        /// Where it is.
+        target: Target,
+    },
     /// The cycle finished and the arm is back home, ready.
     CycleDone {
         /// The cycle.
