@@ -12,22 +12,37 @@
 //! between them. During a run [`StaleWatch`] says once when the reference no longer matches
 //! the scene (the light changed or the camera moved).
 //!
-//! `background` does not touch the servo bus: it does not move the arm to the present pose.
-//! The integrator brings the arm there (with the camera above the gripper, as it will be
-//! when the operator answers) before running it. A reference taken from a pose far off
-//! reads as stale (and the run says so); one a little off is used, but marks the edges of
-//! the walls and furniture as changed, where they can again merge with the hand.
+//! The camera sits above the gripper, so it sees the scene of the present pose only with the
+//! arm there. `background --move-arm` takes it there itself ([`capture_at_present`]): on
+//! the servo bus of station.toml, through the run's [`DriverArm`] and the planner's
+//! [`Input::MoveTo`] ([`ArmMover`]), so every goal is the layout's checked joint solution,
+//! planned and checked against the joint limits as in a run. The picture is taken once the
+//! arm has arrived and is still, with the servos watched throughout; then the arm goes home
+//! and its torque is turned off, as `run` leaves it. A servo alert, a lost bus, a move that
+//! does not arrive or Ctrl-C stop the arm where it is, as the run loop does, with a
+//! [`BackgroundError`] that says what to do, and nothing is written. Without `--move-arm`
+//! the command does not touch the bus, and the integrator brings the arm to its present pose
+//! first. A reference taken from a pose far off reads as stale (and the run says so); one a
+//! little off is used, but marks the edges of the walls and furniture as changed, where they
+//! can again merge with the hand.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use hrc_core::image::{ImageView, PixelFormat};
+use hrc_core::planner::{Fault, Input, Mode, Output, Planner, PlannerEvent, Target, NO_DEADLINE};
 use hrc_core::recognizer::{BackgroundConfig, BackgroundUse, Recognizer};
+use hrc_core::servo::HardwareError;
 use hrc_core::time::Millis;
 
 use crate::config::StationConfig;
-use crate::station::{open_camera, CameraSource, Clock, FrameSource, StationError, WallClock};
+use crate::serial::Port;
+use crate::station::{
+    open_arm, open_camera, send_command, status_input, stop_on_ctrl_c, CameraSource, Clock,
+    DriverArm, FrameRef, FrameSource, StationError, WallClock,
+};
 
 /// What the integrator is asked to do while the reference is taken.
 pub const INSTRUCTION: &str = "keep hands and people out of the camera's view and nothing \
@@ -189,6 +204,108 @@ pub enum BackgroundError {
         /// The encoder's message.
         message: String,
     },
+    /// `--move-arm`: the planner stopped the arm on its way to `target` or while it held
+    /// there (Hold Position: it stays where it stopped, torque on).
+    #[error(
+        "the arm stopped going to or holding at {}: {}; it holds where it stopped (torque \
+         on). {}",
+        place(*target), fault_text(fault), fault_fix(fault)
+    )]
+    Arm {
+        /// Where it was going or holding.
+        target: Target,
+        /// Why the planner stopped it.
+        fault: Fault,
+    },
+    /// `--move-arm`: Ctrl-C stopped the arm (Hold Position, as in a run).
+    #[error(
+        "interrupted (Ctrl-C) with the arm going to or holding at {}: it holds where it \
+         stopped (torque on); run `hrc-station background --move-arm` again",
+        place(*target)
+    )]
+    Interrupted {
+        /// Where it was going or holding.
+        target: Target,
+    },
+    /// `--move-arm`: the planner did not take the move (it was stopped or faulted before).
+    #[error("the planner did not take the move to {} (it is {mode:?})", place(*target))]
+    NotTaken {
+        /// Where to.
+        target: Target,
+        /// The planner's state.
+        mode: Mode,
+    },
+}
+
+/// A target as the integrator knows it from station.toml.
+fn place(target: Target) -> String {
+    match target {
+        Target::Present => "its present pose (layout.present)".to_owned(),
+        Target::Home => "home (layout.home)".to_owned(),
+        other => format!("{other:?}"),
+    }
+}
+
+/// What stopped the arm.
+fn fault_text(fault: &Fault) -> String {
+    match fault {
+        Fault::ServoAlert {
+            hardware_error,
+            alert,
+        } => {
+            let servos: Vec<String> = hardware_error
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| **e != 0)
+                .map(|(i, e)| {
+                    let name = if i < 4 {
+                        format!("joint {}", i + 1)
+                    } else {
+                        "the gripper".to_owned()
+                    };
+                    format!("{name}: hardware error {}", HardwareError(*e))
+                })
+                .collect();
+            if servos.is_empty() {
+                format!("servo alert (alert bit {alert})")
+            } else {
+                format!("servo alert, {}", servos.join(", "))
+            }
+        }
+        Fault::BusLost => "the servo bus stopped answering".to_owned(),
+        Fault::StatusTimeout => "no servo status came in time".to_owned(),
+        Fault::MotionTimeout { target } => format!(
+            "it had not arrived at {} (still, within the arrive tolerance) by the end of \
+             the planned move and its margin",
+            place(*target)
+        ),
+        Fault::Plan { target, error } => {
+            format!("the move to {} cannot be planned: {error}", place(*target))
+        }
+        Fault::EStop => "a command was refused or the e-stop pressed".to_owned(),
+        other => format!("{other:?}"),
+    }
+}
+
+/// What to do about it.
+fn fault_fix(fault: &Fault) -> &'static str {
+    match fault {
+        Fault::ServoAlert { .. } => {
+            "Find and remove the cause (something blocking the arm, a load too heavy, a hot \
+             servo, the supply voltage), switch the 12 V supply off and on to clear the \
+             alert, and run again"
+        }
+        Fault::BusLost | Fault::StatusTimeout => {
+            "Check the U2D2's USB cable, the servo bus cable and the 12 V supply, and run \
+             again"
+        }
+        Fault::MotionTimeout { .. } => {
+            "Check that nothing blocks the arm and that the servos are not overloaded, and \
+             run again"
+        }
+        Fault::Plan { .. } => "Check layout.present and layout.home in station.toml",
+        _ => "See the message above, and run again",
+    }
 }
 
 /// How [`capture_reference`] takes the frames.
@@ -593,6 +710,286 @@ pub fn report(out: &mut dyn Write, cap: &Capture) {
     );
 }
 
+/// The arm moved for the picture: [`Input::MoveTo`] through the planner and the run's
+/// [`DriverArm`] ([`send_command`], [`status_input`]), so every goal is the layout's checked
+/// joint solution and every fault is handled as in the run loop: the planner holds the arm
+/// where it is (torque on) and nothing more moves.
+pub struct ArmMover<'a, P: Port> {
+    planner: Planner,
+    arm: DriverArm<P>,
+    status_period_ms: u64,
+    stop: Option<&'a AtomicBool>,
+    /// The planner's next deadline.
+    deadline: Millis,
+    next_status: Millis,
+    /// Where the arm is going or holding.
+    target: Target,
+    arrived: bool,
+    fault: Option<Fault>,
+    interrupted: bool,
+}
+
+impl<'a, P: Port> ArmMover<'a, P> {
+    /// A planner for the config's layout and limits, driving `arm` (connected, torque as it
+    /// was); `stop` is the Ctrl-C flag.
+    ///
+    /// # Errors
+    /// [`StationError::Layout`] when the layout does not fit the joint limits (its present
+    /// pose out of reach, …): refused before anything is sent to the arm.
+    pub fn new(
+        cfg: &StationConfig,
+        arm: DriverArm<P>,
+        stop: Option<&'a AtomicBool>,
+    ) -> Result<ArmMover<'a, P>, StationError> {
+        let planner = Planner::new(cfg.planner_config(), cfg.layout.clone())?;
+        Ok(ArmMover {
+            planner,
+            arm,
+            status_period_ms: cfg.timings.servo_poll_ms.max(1),
+            stop,
+            deadline: NO_DEADLINE,
+            next_status: Millis(0),
+            target: Target::Home,
+            arrived: false,
+            fault: None,
+            interrupted: false,
+        })
+    }
+
+    /// The arm (the simulation and tests look at its bus).
+    pub fn arm_mut(&mut self) -> &mut DriverArm<P> {
+        &mut self.arm
+    }
+
+    /// The planner.
+    #[must_use]
+    pub fn planner(&self) -> &Planner {
+        &self.planner
+    }
+
+    /// Whether a fault or Ctrl-C stopped the arm.
+    #[must_use]
+    pub fn halted(&self) -> bool {
+        self.interrupted || self.fault.is_some()
+    }
+
+    /// Feeds one input and acts on every output, as the run loop does.
+    fn feed(&mut self, input: Input, out: &mut dyn Write) {
+        let now = input.now();
+        self.planner.handle_input(input);
+        loop {
+            match self.planner.poll_output() {
+                Output::Timeout(t) => {
+                    self.deadline = t;
+                    return;
+                }
+                Output::Command(cmd) => {
+                    send_command(&mut self.planner, &mut self.arm, &cmd, now, out);
+                }
+                Output::Event(PlannerEvent::Arrived { target }) => {
+                    self.arrived |= target == self.target;
+                }
+                Output::Event(PlannerEvent::Fault { fault, .. }) => {
+                    let _ = writeln!(out, "FAULT: {fault:?}; the arm holds its position");
+                    self.fault = Some(fault);
+                }
+                Output::Event(_) => {}
+                other => {
+                    let _ = writeln!(out, "(unhandled planner output {other:?})");
+                }
+            }
+        }
+    }
+
+    /// What the run loop does between frames: Ctrl-C, the planner's deadline, the status
+    /// poll; then whether the arm was stopped.
+    fn service(&mut self, now: Millis, out: &mut dyn Write) -> Result<(), BackgroundError> {
+        if !self.halted() {
+            if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                self.interrupted = true;
+                let _ = writeln!(out, "Ctrl-C: stopping the arm");
+                self.feed(Input::Stop { now }, out);
+            } else {
+                if now >= self.deadline {
+                    self.feed(Input::Timeout { now }, out);
+                }
+                if now >= self.next_status && !self.halted() {
+                    self.next_status = now.plus(self.status_period_ms);
+                    let input = status_input(&mut self.arm, now, out);
+                    self.feed(input, out);
+                }
+            }
+        }
+        self.failure()
+    }
+
+    fn failure(&self) -> Result<(), BackgroundError> {
+        let target = self.target;
+        if self.interrupted {
+            return Err(BackgroundError::Interrupted { target });
+        }
+        match &self.fault {
+            Some(fault) => Err(BackgroundError::Arm {
+                target,
+                fault: fault.clone(),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Moves the arm to `target` and returns once it has arrived and is still (no joint
+    /// moving, each within the planner's arrive tolerance); it then holds there, watched by
+    /// [`ArmMover::watch`], until the next move.
+    ///
+    /// # Errors
+    /// [`BackgroundError::Arm`] (a servo alert, a lost bus, not arrived in time, …) or
+    /// [`BackgroundError::Interrupted`], with the arm stopped where it was;
+    /// [`BackgroundError::NotTaken`] after either.
+    pub fn move_to<C: Clock>(
+        &mut self,
+        target: Target,
+        clock: &mut C,
+        out: &mut dyn Write,
+    ) -> Result<(), BackgroundError> {
+        self.failure()?;
+        self.target = target;
+        self.arrived = false;
+        self.feed(
+            Input::MoveTo {
+                now: clock.now(),
+                target,
+            },
+            out,
+        );
+        self.failure()?;
+        let mode = self.planner.mode();
+        if mode != Mode::Running && !self.arrived {
+            return Err(BackgroundError::NotTaken { target, mode });
+        }
+        // Bounded: while it runs the planner always has a deadline (watchdog, motion timer).
+        while !self.arrived {
+            self.service(clock.now(), out)?;
+            if !self.arrived {
+                clock.sleep_until(self.deadline.min(self.next_status));
+            }
+        }
+        Ok(())
+    }
+
+    /// `source` with the arm watched between frames (the status poll, the planner's
+    /// deadlines, Ctrl-C): a fault ends the reading with its error.
+    pub fn watch<'s, F: FrameSource>(
+        &'s mut self,
+        source: &'s mut F,
+        out: &'s mut dyn Write,
+    ) -> Watched<'s, 'a, F, P> {
+        Watched {
+            mover: self,
+            source,
+            out,
+        }
+    }
+
+    /// Home, then parked as `run` leaves the arm: [`Input::Stop`] at home turns the torque
+    /// off.
+    ///
+    /// # Errors
+    /// As [`ArmMover::move_to`].
+    pub fn park<C: Clock>(
+        &mut self,
+        clock: &mut C,
+        out: &mut dyn Write,
+    ) -> Result<(), BackgroundError> {
+        self.move_to(Target::Home, clock, out)?;
+        self.feed(Input::Stop { now: clock.now() }, out);
+        Ok(())
+    }
+}
+
+/// A frame source read while [`ArmMover`] watches the arm ([`ArmMover::watch`]).
+pub struct Watched<'s, 'a, F, P: Port> {
+    mover: &'s mut ArmMover<'a, P>,
+    source: &'s mut F,
+    out: &'s mut dyn Write,
+}
+
+impl<F: FrameSource, P: Port> FrameSource for Watched<'_, '_, F, P> {
+    fn next_frame(
+        &mut self,
+        now: Millis,
+        want: bool,
+    ) -> Result<Option<FrameRef<'_>>, StationError> {
+        self.mover.service(now, self.out)?;
+        self.source.next_frame(now, want)
+    }
+
+    fn frame_interval_ms(&self) -> u64 {
+        self.source.frame_interval_ms()
+    }
+}
+
+/// Prints the capture and writes it to `file`.
+fn keep(out: &mut dyn Write, cap: &Capture, file: &Path) -> Result<(), BackgroundError> {
+    report(out, cap);
+    save(file, &cap.reference)?;
+    let _ = writeln!(out, "written to {}", file.display());
+    Ok(())
+}
+
+/// `background --move-arm` on any bus, frame source and clock (the U2D2, camera and wall
+/// clock, or the simulated ones): the arm to the layout's present pose, the reference taken
+/// there ([`capture_reference`]) with the arm watched, the arm home and its torque off as
+/// `run` leaves it, the reference written to `file`. A capture refused (the scene moved, no
+/// frames) sends the arm home all the same; an arm that did not arrive or stopped writes
+/// nothing.
+///
+/// # Errors
+/// [`BackgroundError::Arm`] and [`BackgroundError::Interrupted`] (the arm stopped where it
+/// was), what [`capture_reference`] refuses, or the file.
+pub fn capture_at_present<F: FrameSource, P: Port, C: Clock>(
+    mover: &mut ArmMover<'_, P>,
+    source: &mut F,
+    clock: &mut C,
+    opts: &CaptureOptions,
+    file: &Path,
+    out: &mut dyn Write,
+) -> Result<Capture, StationError> {
+    let _ = writeln!(out, "arm: moving to {} …", place(Target::Present));
+    if let Err(e) = mover.move_to(Target::Present, clock, out) {
+        let _ = writeln!(out, "no reference was taken");
+        return Err(e.into());
+    }
+    let _ = writeln!(
+        out,
+        "arm: at its present pose and still. Taking {} frames in {:.1} s: {INSTRUCTION}",
+        opts.frames,
+        opts.settle_ms as f64 / 1000.0
+    );
+    let taken = capture_reference(&mut mover.watch(source, out), clock, opts);
+    if mover.halted() {
+        let _ = writeln!(out, "no reference was written");
+        return taken;
+    }
+    let _ = writeln!(out, "arm: going home …");
+    let parked = mover.park(clock, out);
+    if parked.is_ok() {
+        let _ = writeln!(out, "arm: home, torque off");
+    }
+    let cap = match taken {
+        Ok(cap) => cap,
+        Err(e) => {
+            if let Err(p) = parked {
+                let _ = writeln!(out, "{p}");
+            }
+            return Err(e);
+        }
+    };
+    // The picture was taken at the present pose, still: kept even when the way home fails.
+    keep(out, &cap, file)?;
+    parked?;
+    Ok(cap)
+}
+
 /// `hrc-station background`: take the reference of the empty scene.
 #[derive(Debug, clap::Args)]
 pub struct BackgroundArgs {
@@ -615,6 +1012,15 @@ pub struct BackgroundArgs {
     /// The largest share of the picture, %, in which one frame may differ from the others.
     #[arg(long, value_name = "PERCENT", default_value_t = DEFAULT_MAX_MOVING_PERCENT)]
     max_moving: f32,
+    /// Bring the arm to the layout's present pose first (on the servo bus of the config, as
+    /// `run`), take the picture once it is there and still, then take it home and turn its
+    /// torque off.
+    #[arg(long)]
+    move_arm: bool,
+    /// Servo bus serial port for --move-arm (default: bus.path of the config; "auto" finds
+    /// the U2D2).
+    #[arg(long, requires = "move_arm")]
+    bus: Option<PathBuf>,
 }
 
 /// Runs `hrc-station background`.
@@ -629,6 +1035,14 @@ pub fn cli(args: BackgroundArgs) -> anyhow::Result<ExitCode> {
         .or_else(|| config.camera.background.clone())
         .unwrap_or_else(|| args.config.with_file_name(DEFAULT_FILE));
     let mut stdout = std::io::stdout();
+    // The bus before the camera, as `run`: nothing moves before both are open.
+    let mover = if args.move_arm {
+        let arm = open_arm(&config, args.bus.as_deref(), &mut stdout)?;
+        let stop = stop_on_ctrl_c(&mut stdout);
+        Some(ArmMover::new(&config, arm, Some(stop))?)
+    } else {
+        None
+    };
     let camera = open_camera(&config, args.camera.as_deref(), &mut stdout)?;
     let settle = if args.settle.is_finite() && args.settle > 0.0 {
         (args.settle * 1000.0).min(600_000.0) as u64
@@ -642,15 +1056,27 @@ pub fn cli(args: BackgroundArgs) -> anyhow::Result<ExitCode> {
         min_difference: config.recognizer.background.min_difference,
         ..CaptureOptions::default()
     };
-    println!(
-        "Reference of the empty scene: {INSTRUCTION}. Taking {} frames in {:.1} s.",
-        opts.frames,
-        settle as f64 / 1000.0
-    );
-    let cap = capture_reference(&mut CameraSource::new(camera), &mut WallClock::new(), &opts)?;
-    report(&mut stdout, &cap);
-    save(&file, &cap.reference)?;
-    println!("written to {}", file.display());
+    let mut source = CameraSource::new(camera);
+    let mut clock = WallClock::new();
+    if let Some(mut mover) = mover {
+        println!("Reference of the empty scene: keep clear of the arm, it moves first.");
+        capture_at_present(
+            &mut mover,
+            &mut source,
+            &mut clock,
+            &opts,
+            &file,
+            &mut stdout,
+        )?;
+    } else {
+        println!(
+            "Reference of the empty scene: {INSTRUCTION}. Taking {} frames in {:.1} s.",
+            opts.frames,
+            settle as f64 / 1000.0
+        );
+        let cap = capture_reference(&mut source, &mut clock, &opts)?;
+        keep(&mut stdout, &cap, &file)?;
+    }
     if config.camera.background.as_deref() != Some(file.as_path()) {
         // Absolute, as the config resolves a relative path from its own directory.
         let file = std::path::absolute(&file).unwrap_or(file);
@@ -1012,5 +1438,473 @@ mod tests {
         feed(&mut w, 10_000, BackgroundUse::OtherSize, &mut warnings);
         assert_eq!(warnings.len(), 3, "{warnings:?}");
         assert!(warnings[2].1.contains("size"));
+    }
+
+    // --move-arm on the simulated bus and a synthetic empty room, on simulated time.
+
+    use crate::driver::Driver;
+    use crate::serial::PortError;
+    use crate::sim::{FaultSwitches, SimTimePort};
+    use crate::station::{ArmIds, DriverArm};
+    use hrc_core::arm::JointAngles;
+    use hrc_core::planner::LayoutError;
+    use hrc_core::servo::control_table::xm430;
+    use hrc_core::servo::sim::{SimBus, SimConfig};
+    use std::cell::{Cell, RefCell};
+    use std::rc::Rc;
+
+    /// Goal ticks of joints 1–4, and the servo to overload on the way there.
+    type AlertOnWay = ([i32; 4], u8);
+
+    /// The simulated bus, shared with the test's camera (which looks at the servos), able to
+    /// raise an overload on a servo once the joints are on their way to a goal.
+    #[derive(Clone)]
+    struct SharedBus {
+        port: Rc<RefCell<SimTimePort>>,
+        switches: FaultSwitches,
+        /// (goal ticks of joints 1–4, servo): overload that servo at the first write after
+        /// the joints were sent to that goal, while they are still far from it.
+        alert_on_way_to: Rc<Cell<Option<AlertOnWay>>>,
+    }
+
+    impl SharedBus {
+        fn items(&self, item: &hrc_core::servo::control_table::Item) -> Vec<i32> {
+            let port = self.port.borrow();
+            port.bus().servos().iter().map(|s| s.get(item)).collect()
+        }
+
+        fn ticks(&self) -> Vec<i32> {
+            self.items(&xm430::PRESENT_POSITION)
+        }
+
+        fn torque(&self) -> Vec<bool> {
+            let port = self.port.borrow();
+            port.bus()
+                .servos()
+                .iter()
+                .map(|s| s.torque_enabled())
+                .collect()
+        }
+
+        fn instructions(&self) -> u64 {
+            self.port.borrow().bus().stats().instructions
+        }
+    }
+
+    impl Port for SharedBus {
+        fn write_all(&mut self, bytes: &[u8]) -> Result<(), PortError> {
+            if let Some((goal, id)) = self.alert_on_way_to.get() {
+                let (goals, now) = (self.items(&xm430::GOAL_POSITION), self.ticks());
+                let far = (0..4).any(|j| (now[j] - goal[j]).abs() > 100);
+                if goals[..4] == goal && far {
+                    self.switches.alert.set(Some(id));
+                    self.alert_on_way_to.set(None);
+                }
+            }
+            self.port.borrow_mut().write_all(bytes)
+        }
+
+        fn read(
+            &mut self,
+            buf: &mut [u8],
+            deadline: std::time::Instant,
+        ) -> Result<usize, PortError> {
+            self.port.borrow_mut().read(buf, deadline)
+        }
+
+        fn discard_input(&mut self) -> Result<(), PortError> {
+            self.port.borrow_mut().discard_input()
+        }
+
+        fn baud(&self) -> u32 {
+            self.port.borrow().baud()
+        }
+
+        fn latency_margin(&self) -> std::time::Duration {
+            self.port.borrow().latency_margin()
+        }
+
+        fn name(&self) -> String {
+            self.port.borrow().name()
+        }
+    }
+
+    /// Where the simulated arm rests before the command: away from home and the present
+    /// pose.
+    const REST: JointAngles = JointAngles([0.5, -1.2, 0.6, 0.6]);
+
+    /// The arm of `cfg` connected on a simulated bus at [`REST`] (torque off), as
+    /// `background --move-arm` connects the real one.
+    fn sim_arm(cfg: &StationConfig) -> (DriverArm<SharedBus>, SharedBus, SimClock) {
+        let clock = SimClock::new(Millis(0));
+        let ids = ArmIds {
+            joints: cfg.bus.joint_ids,
+            gripper: cfg.bus.gripper_id,
+        };
+        let switches = FaultSwitches::default();
+        let mut sim = SimConfig::with_ids(&ids.all());
+        for (servo, t) in sim.servos.iter_mut().zip(REST.to_ticks()) {
+            servo.start_position = t;
+        }
+        let port = SimTimePort::new(
+            SimBus::new_at(sim, Millis(0)),
+            clock.clone(),
+            switches.clone(),
+        );
+        let bus = SharedBus {
+            port: Rc::new(RefCell::new(port)),
+            switches,
+            alert_on_way_to: Rc::new(Cell::new(None)),
+        };
+        let (arm, _) = DriverArm::connect(
+            Driver::new(bus.clone()),
+            ids,
+            cfg.planner.limits.clone(),
+            cfg.planner.drive_profile,
+        )
+        .unwrap();
+        (arm, bus, clock)
+    }
+
+    /// A 20 fps camera on the empty synthetic room that notes where the servos are at the
+    /// first frame it is asked for; frame `hand_at` (of those asked for) has a hand in it,
+    /// and from frame `stop_at` on it pulls the bus cable or presses Ctrl-C.
+    struct RoomCamera<'a> {
+        room: SceneSpec,
+        bus: SharedBus,
+        frame: u64,
+        wanted: u32,
+        at_first: Option<Vec<i32>>,
+        hand_at: Option<u32>,
+        unplug_at: Option<u32>,
+        ctrl_c: Option<(u32, &'a AtomicBool)>,
+        buf: Vec<u8>,
+    }
+
+    fn room_camera<'a>(bus: &SharedBus) -> RoomCamera<'a> {
+        RoomCamera {
+            room: SceneSpec::sample(31, Some(Pose::M5), 160, 120, Difficulty::Typical),
+            bus: bus.clone(),
+            frame: 0,
+            wanted: 0,
+            at_first: None,
+            hand_at: None,
+            unplug_at: None,
+            ctrl_c: None,
+            buf: Vec::new(),
+        }
+    }
+
+    impl FrameSource for RoomCamera<'_> {
+        fn next_frame(
+            &mut self,
+            _now: Millis,
+            want: bool,
+        ) -> Result<Option<FrameRef<'_>>, StationError> {
+            self.frame += 1;
+            if !want {
+                return Ok(None);
+            }
+            self.wanted += 1;
+            if self.at_first.is_none() {
+                self.at_first = Some(self.bus.ticks());
+            }
+            if self.unplug_at == Some(self.wanted) {
+                self.bus.switches.disconnected.set(true);
+            }
+            if let Some((at, flag)) = self.ctrl_c {
+                if at == self.wanted {
+                    flag.store(true, Ordering::SeqCst);
+                }
+            }
+            let mut spec = self.room.clone();
+            spec.seed = 1000 + self.frame;
+            if self.hand_at == Some(self.wanted) {
+                render(&spec, &mut self.buf);
+            } else {
+                render_background(&spec, &mut self.buf);
+            }
+            Ok(Some(FrameRef {
+                data: &self.buf,
+                width: 160,
+                height: 120,
+            }))
+        }
+
+        fn frame_interval_ms(&self) -> u64 {
+            50
+        }
+    }
+
+    fn near(ticks: &[i32], goal: JointAngles, within: i32) -> bool {
+        ticks
+            .iter()
+            .zip(goal.to_ticks())
+            .all(|(t, g)| (t - g).abs() <= within)
+    }
+
+    fn defaults() -> StationConfig {
+        StationConfig::from_toml(Path::new("(defaults)"), "").unwrap()
+    }
+
+    /// The layout's home and present joints.
+    fn poses(cfg: &StationConfig) -> (JointAngles, JointAngles) {
+        let r = cfg.layout.resolve(&cfg.planner.limits).unwrap();
+        (r.home, r.present)
+    }
+
+    /// The arrive tolerance in ticks (0.03 rad ≈ 19.6).
+    fn tolerance(cfg: &StationConfig) -> i32 {
+        (cfg.planner.arrive_tolerance_rad / (std::f32::consts::TAU / 4096.0)).ceil() as i32
+    }
+
+    fn move_arm_opts(cfg: &StationConfig) -> CaptureOptions {
+        CaptureOptions {
+            min_difference: cfg.recognizer.background.min_difference,
+            ..CaptureOptions::default()
+        }
+    }
+
+    #[test]
+    fn move_arm_takes_the_picture_at_the_present_pose_and_parks_the_arm_home() {
+        let cfg = defaults();
+        let (home, present) = poses(&cfg);
+        let (arm, bus, mut clock) = sim_arm(&cfg);
+        // Where the arm starts, home and present are far apart: the checks below mean it.
+        let start = bus.ticks();
+        assert!(near(&start[..4], REST, 0), "{start:?}");
+        for (a, b) in [(REST, present), (REST, home), (home, present)] {
+            assert!(!near(&a.to_ticks(), b, 100), "{a:?} {b:?}");
+        }
+        let mut mover = ArmMover::new(&cfg, arm, None).unwrap();
+        let mut camera = room_camera(&bus);
+        let dir = temp_dir("move-arm");
+        let file = dir.join("empty.png");
+        let mut out = Vec::new();
+        let opts = move_arm_opts(&cfg);
+        let cap = capture_at_present(&mut mover, &mut camera, &mut clock, &opts, &file, &mut out)
+            .unwrap();
+        let text = String::from_utf8(out).unwrap();
+        // At the first frame of the capture (the settle delay's frames are not asked for),
+        // the simulated servos themselves are at the present pose.
+        let first = camera.at_first.clone().unwrap();
+        assert!(
+            near(&first[..4], present, tolerance(&cfg)),
+            "{first:?} vs {:?}",
+            present.to_ticks()
+        );
+        assert_eq!(camera.wanted, DEFAULT_FRAMES);
+        // Home again, torque off, as `run` leaves the arm.
+        let end = bus.ticks();
+        assert!(near(&end[..4], home, tolerance(&cfg)), "{end:?}");
+        assert_eq!(bus.torque(), [false; 5]);
+        assert_eq!(mover.planner().mode(), Mode::Stopped);
+        assert_eq!(load(&file).unwrap(), cap.reference);
+        assert!(
+            text.contains("arm: at its present pose and still"),
+            "{text}"
+        );
+        assert!(text.contains("arm: home, torque off"), "{text}");
+        // Stopped: no more moves.
+        let e = mover
+            .move_to(Target::Present, &mut clock, &mut Vec::new())
+            .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                BackgroundError::NotTaken {
+                    mode: Mode::Stopped,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Runs `capture_at_present` on a fresh simulated arm set up by `prepare`; returns the
+    /// error, the bus, what was printed, and the frames asked for. The file must not exist.
+    fn failing<'a>(
+        name: &str,
+        prepare: impl FnOnce(&SharedBus, &mut RoomCamera<'a>),
+        stop: Option<&'a AtomicBool>,
+    ) -> (StationError, SharedBus, String, u32) {
+        let cfg = defaults();
+        let (arm, bus, mut clock) = sim_arm(&cfg);
+        let mut mover = ArmMover::new(&cfg, arm, stop).unwrap();
+        let mut camera = room_camera(&bus);
+        prepare(&bus, &mut camera);
+        let dir = temp_dir(name);
+        let file = dir.join("empty.png");
+        let mut out = Vec::new();
+        let opts = move_arm_opts(&cfg);
+        let e = capture_at_present(&mut mover, &mut camera, &mut clock, &opts, &file, &mut out)
+            .unwrap_err();
+        assert!(!file.exists(), "{name}: a file was written");
+        let _ = std::fs::remove_dir_all(&dir);
+        (e, bus, String::from_utf8(out).unwrap(), camera.wanted)
+    }
+
+    #[test]
+    fn a_servo_alert_on_the_way_to_the_present_pose_stops_the_arm_and_writes_nothing() {
+        let cfg = defaults();
+        let (_, present) = poses(&cfg);
+        let (e, bus, text, wanted) = failing(
+            "alert",
+            |bus, _| bus.alert_on_way_to.set(Some((present.to_ticks(), 12))),
+            None,
+        );
+        let StationError::Background(BackgroundError::Arm {
+            target: Target::Present,
+            fault: Fault::ServoAlert { hardware_error, .. },
+        }) = &e
+        else {
+            panic!("expected a servo alert on the way to Present, got {e:?}");
+        };
+        assert_eq!(hardware_error[1], 0x20, "{hardware_error:?}");
+        assert_eq!(wanted, 0, "no frame was taken");
+        assert!(bus.alert_on_way_to.get().is_none(), "the alert was raised");
+        // Stopped short of the pose; the joints without the alert keep their torque.
+        assert!(!near(&bus.ticks()[..4], present, tolerance(&cfg)));
+        let torque = bus.torque();
+        assert!(torque[0] && torque[2] && torque[3], "{torque:?}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("joint 2: hardware error 0x20 (overload)"),
+            "{msg}"
+        );
+        assert!(msg.contains("12 V supply off and on"), "{msg}");
+        assert!(text.contains("no reference was taken"), "{text}");
+    }
+
+    #[test]
+    fn a_lost_bus_or_ctrl_c_during_the_capture_stops_the_arm_and_writes_nothing() {
+        let cfg = defaults();
+        let (_, present) = poses(&cfg);
+        let (e, _, text, wanted) = failing("unplug", |_, cam| cam.unplug_at = Some(3), None);
+        assert!(
+            matches!(
+                e,
+                StationError::Background(BackgroundError::Arm {
+                    target: Target::Present,
+                    fault: Fault::BusLost
+                })
+            ),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("U2D2's USB cable"), "{e}");
+        assert!(wanted < DEFAULT_FRAMES, "{wanted}");
+        assert!(text.contains("no reference was written"), "{text}");
+        let stop = AtomicBool::new(false);
+        let (e, bus, _, wanted) = failing(
+            "ctrl-c",
+            |_, cam| cam.ctrl_c = Some((4, &stop)),
+            Some(&stop),
+        );
+        assert!(
+            matches!(
+                e,
+                StationError::Background(BackgroundError::Interrupted {
+                    target: Target::Present
+                })
+            ),
+            "{e:?}"
+        );
+        assert_eq!(wanted, 4);
+        // Held where it was (at the present pose), torque on: not dropped, not sent home.
+        assert!(near(&bus.ticks()[..4], present, tolerance(&cfg)));
+        assert_eq!(bus.torque(), [true; 5]);
+    }
+
+    #[test]
+    fn a_refused_capture_still_takes_the_arm_home_and_writes_nothing() {
+        let cfg = defaults();
+        let (home, _) = poses(&cfg);
+        let (e, bus, text, _) = failing("hand", |_, cam| cam.hand_at = Some(5), None);
+        assert!(
+            matches!(
+                e,
+                StationError::Background(BackgroundError::Moving { frame: 5, .. })
+            ),
+            "{e:?}"
+        );
+        assert!(near(&bus.ticks()[..4], home, tolerance(&cfg)));
+        assert_eq!(bus.torque(), [false; 5]);
+        assert!(text.contains("arm: home, torque off"), "{text}");
+    }
+
+    #[test]
+    fn a_present_pose_outside_the_limits_is_refused_before_anything_is_sent_to_the_arm() {
+        let mut cfg = defaults();
+        cfg.layout.present.x_mm = 600.0;
+        let (arm, bus, _) = sim_arm(&cfg);
+        let before = (
+            bus.instructions(),
+            bus.ticks(),
+            bus.items(&xm430::GOAL_POSITION),
+        );
+        let e = ArmMover::new(&cfg, arm, None).err().unwrap();
+        assert!(
+            matches!(
+                e,
+                StationError::Layout(LayoutError::Unreachable {
+                    entry: Target::Present,
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+        let after = (
+            bus.instructions(),
+            bus.ticks(),
+            bus.items(&xm430::GOAL_POSITION),
+        );
+        assert_eq!(after, before);
+        assert_eq!(bus.torque(), [false; 5]);
+        // A station.toml with it is refused when it is read, before any hardware.
+        let text = "[layout.present]\nx_mm = 600.0\ny_mm = 0.0\nz_mm = 200.0\npitch_deg = 0.0\n";
+        let e = StationConfig::from_toml(Path::new("station.toml"), text).unwrap_err();
+        assert!(e.to_string().contains("layout.present"), "{e}");
+    }
+
+    #[test]
+    fn every_fault_says_what_to_do() {
+        let target = Target::Present;
+        for fault in [
+            Fault::MotionTimeout { target },
+            Fault::StatusTimeout,
+            Fault::EStop,
+            Fault::ServoAlert {
+                hardware_error: [0, 0, 0, 0, 0x04],
+                alert: true,
+            },
+        ] {
+            let msg = BackgroundError::Arm {
+                target,
+                fault: fault.clone(),
+            }
+            .to_string();
+            assert!(msg.contains("layout.present"), "{msg}");
+            assert!(msg.contains("run again"), "{msg}");
+            assert!(msg.contains("holds where it stopped"), "{msg}");
+        }
+        let msg = BackgroundError::Arm {
+            target,
+            fault: Fault::MotionTimeout { target },
+        }
+        .to_string();
+        assert!(msg.contains("had not arrived"), "{msg}");
+        let msg = BackgroundError::Arm {
+            target,
+            fault: Fault::ServoAlert {
+                hardware_error: [0, 0, 0, 0, 0x04],
+                alert: true,
+            },
+        }
+        .to_string();
+        assert!(
+            msg.contains("the gripper: hardware error 0x04 (overheating)"),
+            "{msg}"
+        );
     }
 }

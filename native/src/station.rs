@@ -728,17 +728,13 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
                 }
                 Output::Command(cmd) => {
                     let now = self.clock.now();
-                    match self.arm.execute(&cmd) {
-                        Ok(()) => {}
-                        Err(LinkError::Lost(e)) => {
-                            let _ = writeln!(self.setup.out, "servo bus: {e}");
-                            self.setup.planner.handle_input(Input::BusLost { now });
-                        }
-                        Err(LinkError::Refused(why)) => {
-                            let _ = writeln!(self.setup.out, "refused: {why}; stopping the arm");
-                            self.setup.planner.handle_input(Input::EStop { now });
-                        }
-                    }
+                    send_command(
+                        &mut self.setup.planner,
+                        &mut self.arm,
+                        &cmd,
+                        now,
+                        self.setup.out,
+                    );
                 }
                 Output::Event(ev) => self.on_event(ev)?,
                 // Outputs added to the core later are shown, not guessed at.
@@ -928,18 +924,8 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
             }
             if now >= next_status {
                 next_status = now.plus(period);
-                match self.arm.status() {
-                    Ok(status) => self.feed(Input::ServoStatus { now, status })?,
-                    Err(LinkError::Lost(e)) => {
-                        let _ = writeln!(self.setup.out, "servo bus: {e}");
-                        self.feed(Input::BusLost { now })?;
-                    }
-                    Err(LinkError::Refused(_)) => {
-                        // An alert: the planner sees it in the status.
-                        let status = self.arm.last_status();
-                        self.feed(Input::ServoStatus { now, status })?;
-                    }
-                }
+                let input = status_input(&mut self.arm, now, self.setup.out);
+                self.feed(input)?;
             }
             if now >= next_frame && !self.finished {
                 let want = self.asking;
@@ -998,6 +984,46 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
             self.clock.sleep_until(wake);
         }
         Ok(())
+    }
+}
+
+/// Sends one planner command to the arm; a lost bus or a command the shell refuses goes back
+/// to the planner ([`Input::BusLost`], [`Input::EStop`]), which then stops the arm. Every
+/// command of the run loop (and of `background --move-arm`) leaves through here.
+pub fn send_command<P: Port>(
+    planner: &mut Planner,
+    arm: &mut DriverArm<P>,
+    cmd: &ArmCommand,
+    now: Millis,
+    out: &mut dyn Write,
+) {
+    match arm.execute(cmd) {
+        Ok(()) => {}
+        Err(LinkError::Lost(e)) => {
+            let _ = writeln!(out, "servo bus: {e}");
+            planner.handle_input(Input::BusLost { now });
+        }
+        Err(LinkError::Refused(why)) => {
+            let _ = writeln!(out, "refused: {why}; stopping the arm");
+            planner.handle_input(Input::EStop { now });
+        }
+    }
+}
+
+/// Reads the servos' status as the planner's input: [`Input::ServoStatus`] (with the
+/// hardware error of a servo that raised an alert), or [`Input::BusLost`].
+pub fn status_input<P: Port>(arm: &mut DriverArm<P>, now: Millis, out: &mut dyn Write) -> Input {
+    match arm.status() {
+        Ok(status) => Input::ServoStatus { now, status },
+        Err(LinkError::Lost(e)) => {
+            let _ = writeln!(out, "servo bus: {e}");
+            Input::BusLost { now }
+        }
+        // An alert: the planner sees it in the status.
+        Err(LinkError::Refused(_)) => Input::ServoStatus {
+            now,
+            status: arm.last_status(),
+        },
     }
 }
 
@@ -1138,29 +1164,7 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
             .or(cfg.camera.background.as_deref()),
     )?;
     let planner_cfg = cfg.planner_config();
-    let bus_path = match (&opts.bus, &cfg.bus.path) {
-        (Some(p), _) => Some(p.clone()),
-        (None, BusPath::Path(p)) => Some(p.clone()),
-        (None, BusPath::Auto) => None,
-    };
-    let port = SerialPort::open(bus_path.as_deref(), cfg.bus.baud)
-        .map_err(|e| StationError::Bus(e.to_string()))?;
-    if let Some(w) = port.latency_warning() {
-        let _ = writeln!(out, "{w}");
-    }
-    let ids = ArmIds {
-        joints: cfg.bus.joint_ids,
-        gripper: cfg.bus.gripper_id,
-    };
-    let (arm, notes) = DriverArm::connect(
-        Driver::new(port),
-        ids,
-        planner_cfg.limits.clone(),
-        planner_cfg.drive_profile,
-    )?;
-    for n in notes {
-        let _ = writeln!(out, "{n}");
-    }
+    let arm = open_arm(cfg, opts.bus.as_deref(), out)?;
     let camera = open_camera(cfg, opts.camera.as_deref(), out)?;
     let size = camera.negotiated();
     crate::background::use_background(
@@ -1180,6 +1184,69 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
         existing.records.len(),
         opts.log.display()
     );
+    let stop = stop_on_ctrl_c(out);
+    let setup = LoopSetup {
+        planner,
+        recognizer,
+        log,
+        cycles: opts.cycles,
+        status_period_ms: cfg.timings.servo_poll_ms,
+        out,
+        wall_time: true,
+        stop: Some(stop),
+        estop: None,
+        verbose: opts.verbose,
+    };
+    run_loop(
+        setup,
+        CameraSource::new(camera),
+        arm,
+        WallClock::new(),
+        |_| {},
+    )
+}
+
+/// Opens the servo bus `bus` (default: the config's `bus.path`; `auto` finds the U2D2) at
+/// the config's baud rate and connects the arm of its `[bus]` IDs ([`DriverArm::connect`]:
+/// every servo pinged, the modes set; nothing moves), saying on `out` what it set.
+///
+/// # Errors
+/// The port cannot be found or opened, or servos are missing or of another model.
+pub fn open_arm(
+    cfg: &StationConfig,
+    bus: Option<&Path>,
+    out: &mut dyn Write,
+) -> Result<DriverArm<SerialPort>, StationError> {
+    let bus_path = match (bus, &cfg.bus.path) {
+        (Some(p), _) => Some(p.to_path_buf()),
+        (None, BusPath::Path(p)) => Some(p.clone()),
+        (None, BusPath::Auto) => None,
+    };
+    let port = SerialPort::open(bus_path.as_deref(), cfg.bus.baud)
+        .map_err(|e| StationError::Bus(e.to_string()))?;
+    if let Some(w) = port.latency_warning() {
+        let _ = writeln!(out, "{w}");
+    }
+    let ids = ArmIds {
+        joints: cfg.bus.joint_ids,
+        gripper: cfg.bus.gripper_id,
+    };
+    let planner_cfg = &cfg.planner;
+    let (arm, notes) = DriverArm::connect(
+        Driver::new(port),
+        ids,
+        planner_cfg.limits.clone(),
+        planner_cfg.drive_profile,
+    )?;
+    for n in notes {
+        let _ = writeln!(out, "{n}");
+    }
+    Ok(arm)
+}
+
+/// Makes Ctrl-C set the returned flag instead of killing the process, so the loop that
+/// reads it can stop the arm first; says on `out` when the handler cannot be installed.
+pub fn stop_on_ctrl_c(out: &mut dyn Write) -> &'static AtomicBool {
     let handler = nix::sys::signal::SigAction::new(
         nix::sys::signal::SigHandler::Handler(on_signal),
         nix::sys::signal::SaFlags::empty(),
@@ -1191,25 +1258,7 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
     {
         let _ = writeln!(out, "warning: Ctrl-C handler not installed ({e}); Ctrl-C will kill the station without stopping the arm");
     }
-    let setup = LoopSetup {
-        planner,
-        recognizer,
-        log,
-        cycles: opts.cycles,
-        status_period_ms: cfg.timings.servo_poll_ms,
-        out,
-        wall_time: true,
-        stop: Some(&STOP),
-        estop: None,
-        verbose: opts.verbose,
-    };
-    run_loop(
-        setup,
-        CameraSource::new(camera),
-        arm,
-        WallClock::new(),
-        |_| {},
-    )
+    &STOP
 }
 
 /// Opens the V4L2 camera `camera` (default: the config's `camera.device`) as the config
