@@ -232,26 +232,21 @@ fn background_move_arm(tag: &str, text: &str, args: &[&str]) -> (Output, String,
     let config = dir.join("station.toml");
     std::fs::write(&config, text).unwrap();
     let file = dir.join("background.png");
-    let out = station()
-        .args([
-            "background",
-            "--move-arm",
-            "--camera",
-            "/dev/video99",
-            "--config",
-        ])
-        .arg(&config)
-        .arg("--out")
-        .arg(&file)
-        .args(args)
-        .output()
-        .unwrap();
-    let printed = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
+    let (out, text) = output(
+        station()
+            .args([
+                "background",
+                "--move-arm",
+                "--camera",
+                "/dev/video99",
+                "--config",
+            ])
+            .arg(&config)
+            .arg("--out")
+            .arg(&file)
+            .args(args),
     );
-    (out, printed, file)
+    (out, text, file)
 }
 
 #[test]
