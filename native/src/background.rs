@@ -1462,8 +1462,8 @@ mod tests {
     struct SharedBus {
         port: Rc<RefCell<SimTimePort>>,
         switches: FaultSwitches,
-        /// (goal ticks of joints 1–4, servo): overload that servo at the first write after
-        /// the joints were sent to that goal, while they are still far from it.
+        /// (goal ticks of joints 1–4, servo): overload that servo at the first write while
+        /// the joints are on their way to that goal, 50–200 ticks short of it.
         alert_on_way_to: Rc<Cell<Option<AlertOnWay>>>,
     }
 
@@ -1495,8 +1495,9 @@ mod tests {
         fn write_all(&mut self, bytes: &[u8]) -> Result<(), PortError> {
             if let Some((goal, id)) = self.alert_on_way_to.get() {
                 let (goals, now) = (self.items(&xm430::GOAL_POSITION), self.ticks());
-                let far = (0..4).any(|j| (now[j] - goal[j]).abs() > 100);
-                if goals[..4] == goal && far {
+                // Mid-move: well on the way (the moves here are 300 ticks and more), not there.
+                let left = (0..4).map(|j| (now[j] - goal[j]).abs()).max().unwrap_or(0);
+                if goals[..4] == goal && (50..=200).contains(&left) {
                     self.switches.alert.set(Some(id));
                     self.alert_on_way_to.set(None);
                 }
@@ -1578,6 +1579,8 @@ mod tests {
         hand_at: Option<u32>,
         unplug_at: Option<u32>,
         ctrl_c: Option<(u32, &'a AtomicBool)>,
+        /// At this frame, arm the bus's alert for the way to a goal.
+        alert_after: Option<(u32, AlertOnWay)>,
         buf: Vec<u8>,
     }
 
@@ -1591,6 +1594,7 @@ mod tests {
             hand_at: None,
             unplug_at: None,
             ctrl_c: None,
+            alert_after: None,
             buf: Vec::new(),
         }
     }
@@ -1611,6 +1615,11 @@ mod tests {
             }
             if self.unplug_at == Some(self.wanted) {
                 self.bus.switches.disconnected.set(true);
+            }
+            if let Some((at, alert)) = self.alert_after {
+                if at == self.wanted {
+                    self.bus.alert_on_way_to.set(Some(alert));
+                }
             }
             if let Some((at, flag)) = self.ctrl_c {
                 if at == self.wanted {
@@ -1674,7 +1683,7 @@ mod tests {
         let start = bus.ticks();
         assert!(near(&start[..4], REST, 0), "{start:?}");
         for (a, b) in [(REST, present), (REST, home), (home, present)] {
-            assert!(!near(&a.to_ticks(), b, 100), "{a:?} {b:?}");
+            assert!(!near(&a.to_ticks(), b, 300), "{a:?} {b:?}");
         }
         let mut mover = ArmMover::new(&cfg, arm, None).unwrap();
         let mut camera = room_camera(&bus);
@@ -1764,8 +1773,11 @@ mod tests {
         assert_eq!(hardware_error[1], 0x20, "{hardware_error:?}");
         assert_eq!(wanted, 0, "no frame was taken");
         assert!(bus.alert_on_way_to.get().is_none(), "the alert was raised");
-        // Stopped short of the pose; the joints without the alert keep their torque.
-        assert!(!near(&bus.ticks()[..4], present, tolerance(&cfg)));
+        // Stopped between home and the pose; the joints without the alert keep their torque.
+        let (home, _) = poses(&cfg);
+        let end = bus.ticks();
+        assert!(!near(&end[..4], present, tolerance(&cfg)), "{end:?}");
+        assert!(!near(&end[..4], home, tolerance(&cfg)), "{end:?}");
         let torque = bus.torque();
         assert!(torque[0] && torque[2] && torque[3], "{torque:?}");
         let msg = e.to_string();
@@ -1814,6 +1826,41 @@ mod tests {
         // Held where it was (at the present pose), torque on: not dropped, not sent home.
         assert!(near(&bus.ticks()[..4], present, tolerance(&cfg)));
         assert_eq!(bus.torque(), [true; 5]);
+    }
+
+    #[test]
+    fn a_fault_on_the_way_home_after_the_capture_keeps_the_picture_and_says_so() {
+        let cfg = defaults();
+        let (home, present) = poses(&cfg);
+        let (arm, bus, mut clock) = sim_arm(&cfg);
+        let mut mover = ArmMover::new(&cfg, arm, None).unwrap();
+        let mut camera = room_camera(&bus);
+        camera.alert_after = Some((DEFAULT_FRAMES, (home.to_ticks(), 13)));
+        let dir = temp_dir("way-home");
+        let file = dir.join("empty.png");
+        let mut out = Vec::new();
+        let opts = move_arm_opts(&cfg);
+        let e = capture_at_present(&mut mover, &mut camera, &mut clock, &opts, &file, &mut out)
+            .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                StationError::Background(BackgroundError::Arm {
+                    target: Target::Home,
+                    fault: Fault::ServoAlert { .. }
+                })
+            ),
+            "{e:?}"
+        );
+        // Stopped between the present pose and home; the picture (taken at the present
+        // pose, the arm still) is written.
+        let end = bus.ticks();
+        assert!(!near(&end[..4], home, tolerance(&cfg)), "{end:?}");
+        assert!(!near(&end[..4], present, tolerance(&cfg)), "{end:?}");
+        assert!(load(&file).is_ok());
+        let text = String::from_utf8(out).unwrap();
+        assert!(text.contains("written to"), "{text}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
