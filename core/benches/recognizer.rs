@@ -88,7 +88,7 @@ fn proposal(c: &mut Criterion) {
     cfg.work_width = cfg.landmarks.work_width;
     cfg.work_height = cfg.landmarks.work_height;
     let name = "recognizer/process 640x480 at 160x120";
-    bench_process(c, name, Recognizer::new(cfg), (640, 480));
+    bench_process(c, name, Recognizer::new(cfg).unwrap(), (640, 480));
 }
 
 fn stages(c: &mut Criterion) {
@@ -149,7 +149,7 @@ fn learned(c: &mut Criterion) {
         for track in [false, true] {
             let mut cfg = hrc_core::recognizer::RecognizerConfig::default();
             cfg.landmarks.track = track;
-            let mut rec = Recognizer::new(cfg);
+            let mut rec = Recognizer::new(cfg).unwrap();
             rec.set_landmark_net(Some(
                 hrc_core::recognizer::LandmarkNet::from_bytes(&bytes).unwrap(),
             ));

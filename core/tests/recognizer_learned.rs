@@ -126,7 +126,7 @@ fn a_warm_frame_allocates_nothing() {
     };
     let mut cfg = RecognizerConfig::default();
     cfg.landmarks.track = false;
-    let mut rec = Recognizer::new(cfg);
+    let mut rec = Recognizer::new(cfg).unwrap();
     rec.set_landmark_net(Some(net));
     let view = ImageView::packed(&frame, w, h, PixelFormat::Rgb8).unwrap();
     for _ in 0..3 {

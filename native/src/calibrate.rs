@@ -395,7 +395,7 @@ pub fn cli(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         .or_else(|| config.skin.calibration.clone())
         .unwrap_or_else(|| args.config.with_file_name(DEFAULT_FILE));
     let mut stdout = std::io::stdout();
-    let mut recognizer = make_recognizer(&config, args.model.load()?, &mut stdout);
+    let mut recognizer = make_recognizer(&config, args.model.load()?, &mut stdout)?;
     let reference = crate::background::load_for_run(
         args.background
             .as_deref()

@@ -220,12 +220,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .with_context(|| format!("{} is not a valid recogniser configuration", p.display()))?,
         None => RecognizerConfig::default(),
     };
+    // Checked before any image is read: a field out of range is named with its range.
+    let mut rec = Recognizer::new(config).with_context(|| match &args.config {
+        Some(p) => format!("{} is not a usable recogniser configuration", p.display()),
+        None => "the default recogniser configuration".to_owned(),
+    })?;
     let labels = match &args.labels {
         Some(p) => Some(read_labels(p)?),
         None => None,
     };
     let files = expand(&args.paths)?;
-    let mut rec = Recognizer::new(config);
     rec.set_landmark_net(args.model.load()?);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();

@@ -6,7 +6,8 @@
 //! The core's own config types are embedded as they are: `[recognizer]` is
 //! `RecognizerConfig`, `[protocol]` is `ProtocolConfig`, `[planner]` the rest of
 //! `PlannerConfig` and `[layout]` is `StationLayout`, validated by its own `validate`
-//! against the planner's joint limits. Missing keys take the core's defaults. `[skin]` is
+//! against the planner's joint limits; `[recognizer]` by `RecognizerConfig::problems`
+//! (`recognizer.background.min_difference: 0 is out of range 1..=765`). Missing keys take the core's defaults. `[skin]` is
 //! the shell's own: where the operator's skin calibration (`hrc-station calibrate`) is;
 //! so is `[camera] background`, the reference frame of the empty scene
 //! (`hrc-station background`).
@@ -18,7 +19,7 @@ use hrc_core::arm::IkError;
 use hrc_core::planner::{GripperSetting, LayoutError, PlannerConfig, StationLayout, Target};
 use hrc_core::pose::{Pose, PoseKind};
 use hrc_core::protocol::ProtocolConfig;
-use hrc_core::recognizer::RecognizerConfig;
+use hrc_core::recognizer::{ConfigError as RecognizerConfigError, RecognizerConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{CameraRequest, FormatChoice};
@@ -313,6 +314,33 @@ fn layout_invalid(e: &LayoutError) -> Invalid {
     }
 }
 
+/// A recogniser setting out of range as an entry of the config file.
+fn recognizer_invalid(e: &RecognizerConfigError) -> Invalid {
+    let reason = match *e {
+        RecognizerConfigError::NotFinite {
+            value, min, max, ..
+        } => format!("{value} is not a finite number in {min}..={max}"),
+        RecognizerConfigError::OutOfRange {
+            value, min, max, ..
+        } => format!("{value} is out of range {min}..={max}"),
+        RecognizerConfigError::IntegerOutOfRange {
+            value, min, max, ..
+        } => format!("{value} is out of range {min}..={max}"),
+        RecognizerConfigError::Reversed {
+            low,
+            high_field,
+            high,
+            ..
+        } => format!("{low} is above recognizer.{high_field} ({high})"),
+        RecognizerConfigError::SkinPrior { error } => error.to_string(),
+        ref other => other.to_string(),
+    };
+    Invalid {
+        entry: format!("recognizer.{}", e.field()),
+        reason,
+    }
+}
+
 impl StationConfig {
     /// Parses TOML text. `path` only names the file in errors.
     ///
@@ -440,6 +468,7 @@ impl StationConfig {
                 bad(name, format!("empty path (remove the key {without})"));
             }
         }
+        out.extend(self.recognizer.problems().iter().map(recognizer_invalid));
         if let Err(e) = self.layout.validate(&self.planner.limits) {
             out.push(layout_invalid(&e));
         }
@@ -586,6 +615,55 @@ mod tests {
         let msg = parse_error("[camera]\nbackground = \"\"\n");
         assert!(msg.contains("camera.background: empty path"), "{msg}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn recognizer_config_out_of_range_is_named_with_its_range() {
+        let text =
+            "[recognizer]\nwb_max_gain = 0.5\nmajority = 10\nluma_min = 200\nluma_max = 100\n\
+            [recognizer.background]\nmin_difference = 0\n\
+            [recognizer.landmarks]\nfallback_grid = 1000\n";
+        let Err(ConfigError::Invalid { problems, .. }) = parse(text) else {
+            panic!("expected Invalid");
+        };
+        let reason = |entry: &str| {
+            problems
+                .iter()
+                .find(|p| p.entry == entry)
+                .map(|p| p.reason.clone())
+                .unwrap_or_else(|| panic!("{entry} missing from {problems:?}"))
+        };
+        assert_eq!(
+            reason("recognizer.wb_max_gain"),
+            "0.5 is out of range 1..=255"
+        );
+        assert_eq!(reason("recognizer.majority"), "10 is out of range 0..=9");
+        assert_eq!(
+            reason("recognizer.luma_min"),
+            "200 is above recognizer.luma_max (100)"
+        );
+        assert_eq!(
+            reason("recognizer.background.min_difference"),
+            "0 is out of range 1..=765"
+        );
+        assert_eq!(
+            reason("recognizer.landmarks.fallback_grid"),
+            "1000 is out of range 0..=16"
+        );
+        assert_eq!(problems.len(), 5, "{problems:?}");
+        // NaN and infinities (TOML spells them nan and inf) are refused too, and the skin
+        // prior is checked as a calibration is.
+        let msg = parse_error("[recognizer]\nskin_max_d2 = nan\ncalibrated_gate_sd = inf\n");
+        assert!(
+            msg.contains("recognizer.skin_max_d2: NaN is not a finite number in 0.1..=1000"),
+            "{msg}"
+        );
+        assert!(msg.contains("recognizer.calibrated_gate_sd: inf"), "{msg}");
+        let msg = parse_error("[recognizer.skin_prior]\nmean_cb = 110\nmean_cr = 150\nvar_cb = -1\nvar_cr = 60\ncov = 0\n");
+        assert!(
+            msg.contains("recognizer.skin_prior: skin model var_cb is -1"),
+            "{msg}"
+        );
     }
 
     #[test]

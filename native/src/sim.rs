@@ -1052,7 +1052,7 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
     let profile = planner_cfg.drive_profile;
     let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
     // A calibration file that cannot be used stops the run before anything starts.
-    let mut recognizer = make_recognizer(cfg, None, out);
+    let mut recognizer = make_recognizer(cfg, None, out)?;
     if !opts.calibrate {
         use_skin_calibration(&mut recognizer, opts.skin_calibration.as_deref(), cfg, out)?;
     }

@@ -161,6 +161,9 @@ pub enum StationError {
     /// The configuration is unusable.
     #[error(transparent)]
     Config(#[from] ConfigError),
+    /// The recogniser's settings are out of range.
+    #[error("recognizer.{0}")]
+    Recognizer(#[from] hrc_core::recognizer::ConfigError),
     /// The layout does not fit the arm.
     #[error("layout: {0}")]
     Layout(#[from] LayoutError),
@@ -1151,7 +1154,7 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
     let cfg = &opts.config;
     // The recogniser first: a missing calibration file is a configuration error, reported
     // before any hardware is touched.
-    let mut recognizer = make_recognizer(cfg, opts.landmark_net.clone(), out);
+    let mut recognizer = make_recognizer(cfg, opts.landmark_net.clone(), out)?;
     crate::calibrate::use_skin_calibration(
         &mut recognizer,
         opts.skin_calibration.as_deref(),
@@ -1290,12 +1293,16 @@ pub fn open_camera(
 
 /// The recogniser of the config's `[recognizer]` settings with the landmark net `net`
 /// installed, as `run`, `sim` and `calibrate` use it; says which stages run on `out`.
+///
+/// # Errors
+/// [`StationError::Recognizer`] for settings out of range (a config read by
+/// [`StationConfig::load`] has had them checked already).
 pub fn make_recognizer(
     cfg: &StationConfig,
     net: Option<LandmarkNet>,
     out: &mut dyn Write,
-) -> Recognizer {
-    let mut recognizer = Recognizer::new(cfg.recognizer);
+) -> Result<Recognizer, StationError> {
+    let mut recognizer = Recognizer::new(cfg.recognizer)?;
     recognizer.set_landmark_net(net);
     let _ = writeln!(
         out,
@@ -1306,7 +1313,7 @@ pub fn make_recognizer(
             "classical stage only (no landmark model)"
         }
     );
-    recognizer
+    Ok(recognizer)
 }
 
 /// `hrc-station run`: the real station.

@@ -120,6 +120,55 @@ fn a_missing_config_is_named() {
 }
 
 #[test]
+fn a_recognizer_config_out_of_range_is_named_before_any_hardware() {
+    let sample = std::fs::read_to_string(sample_config()).unwrap();
+    assert!(
+        sample.contains("\n[recognizer]"),
+        "the sample has no [recognizer] table"
+    );
+    let bad = sample.replacen(
+        "\n[recognizer]",
+        "\n[recognizer]\nmin_cr_minus_cb = 300\n",
+        1,
+    );
+    let file =
+        std::env::temp_dir().join(format!("hrc-station-bad-rec-{}.toml", std::process::id()));
+    std::fs::write(&file, bad).unwrap();
+    let camera: &[&str] = &["--camera", "/dev/video99"];
+    for (cmd, more) in [
+        ("run", camera),
+        ("sim", &[][..]),
+        ("calibrate", camera),
+        ("background", camera),
+    ] {
+        let out = station()
+            .args([cmd, "--config"])
+            .arg(&file)
+            .args(more)
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(!out.status.success(), "{cmd}: {text}");
+        assert!(
+            text.contains("recognizer.min_cr_minus_cb: 300 is out of range -255..=255"),
+            "{cmd}: {text}"
+        );
+        // Refused at loading: no camera, bus or model was looked for.
+        for opened in ["/dev/video99", "servo", "landmark"] {
+            assert!(
+                !text.contains(opened),
+                "{cmd} got as far as {opened}: {text}"
+            );
+        }
+    }
+    let _ = std::fs::remove_file(&file);
+}
+
+#[test]
 fn a_missing_skin_calibration_is_named_before_any_hardware() {
     let (out, text) = run(
         &[

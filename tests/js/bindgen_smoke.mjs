@@ -95,14 +95,28 @@ assert.equal(bg.has_background(), false);
 assert.equal(JSON.parse(bg.process_rgba(scene, w, h)).mask.background, "none");
 
 // The page's arithmetic for the picture: the mean of the frames, and how much moved.
-const { meanFrame, movedFraction } = await import(new URL("../../www/js/reference.js", import.meta.url));
+// Its change threshold is the recogniser's own background.min_difference.
+const { meanFrame, minDifference, movedFraction } = await import(new URL("../../www/js/reference.js", import.meta.url));
 assert.deepEqual(Array.from(meanFrame([new Uint8Array([0, 10, 255, 255]), new Uint8Array([1, 20, 255, 255]), new Uint8Array([1, 30, 254, 255])])), [1, 20, 255, 255]);
+const config = JSON.parse(rec.config_json());
+assert.equal(config.background.min_difference, 20);
+assert.equal(config.work_width, 240);
+assert.equal(minDifference(rec), 20);
+const coarse = new m.WasmRecognizer('{"background": {"min_difference": 31}}');
+assert.equal(minDifference(coarse), 31);
+assert.equal(JSON.parse(coarse.config_json()).background.max_changed_fraction, 0.6);
 const still = new Uint8ClampedArray(400).fill(100);
 const walked = still.slice();
 walked.set([130, 100, 100, 255, 110, 105, 104, 255], 0); // one pixel changed by 30, one by 19
-assert.equal(movedFraction(still, still), 0);
-assert.equal(movedFraction(still, walked), 1 / 100);
-assert.equal(movedFraction(new Uint8Array(0), new Uint8Array(0)), 0);
+assert.equal(movedFraction(still, still, minDifference(rec)), 0);
+assert.equal(movedFraction(still, walked, minDifference(rec)), 1 / 100);
+assert.equal(movedFraction(still, walked, minDifference(coarse)), 0);
+assert.equal(movedFraction(new Uint8Array(0), new Uint8Array(0), 20), 0);
+assert.throws(() => movedFraction(still, walked), /change threshold/);
+assert.throws(() => minDifference({ config_json: () => "{}" }), /min_difference is undefined/);
+// A configuration out of range is refused, naming the field and its range.
+assert.throws(() => new m.WasmRecognizer('{"background": {"min_difference": 0}}'), /background\.min_difference is 0, expected 1 \.\.= 765/);
+assert.throws(() => new m.WasmRecognizer('{"wb_max_gain": 0.5}'), /wb_max_gain is 0\.5, expected 1 \.\.= 255/);
 
 // Training: the core's session behind the page's practice.
 const tr = new m.WasmTraining('{"hold_ms":100}');

@@ -49,7 +49,8 @@ pub struct WasmRecognizer {
 #[wasm_bindgen]
 impl WasmRecognizer {
     /// A recogniser with the default configuration, or with `config_json` (a
-    /// `RecognizerConfig`; missing fields take their defaults).
+    /// `RecognizerConfig`; missing fields take their defaults). Throws for JSON that is not
+    /// such a config, or a field out of its range (the message names it and the range).
     #[wasm_bindgen(constructor)]
     pub fn new(config_json: Option<String>) -> Result<WasmRecognizer, JsError> {
         console_error_panic_hook::set_once();
@@ -59,7 +60,7 @@ impl WasmRecognizer {
         };
         Ok(WasmRecognizer {
             learned: config.landmarks.enabled,
-            inner: Recognizer::new(config),
+            inner: Recognizer::new(config).map_err(js)?,
             processed: false,
             scratch: canvas::Scratch::default(),
             net: None,
@@ -209,6 +210,14 @@ impl WasmRecognizer {
     /// unusable model.
     pub fn load_calibration(&mut self, json: &str) -> Result<(), JsError> {
         load_calibration(&mut self.inner, json.as_bytes()).map_err(js)
+    }
+
+    /// The configuration in use, as `RecognizerConfig` JSON (every field, defaults filled
+    /// in): what the page's own arithmetic must agree with, e.g. `background.min_difference`
+    /// for its stillness check of the empty-scene picture.
+    pub fn config_json(&self) -> String {
+        // A config of plain numbers and flags always serialises; "{}" is unreachable.
+        serde_json::to_string(self.inner.config()).unwrap_or_else(|_| String::from("{}"))
     }
 
     /// The decision table of this recogniser's configuration, as JSON: `{"thresholds":

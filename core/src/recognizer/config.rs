@@ -1,8 +1,11 @@
 //! Every threshold of the recogniser, in one serde-able value (the paper's values as
-//! defaults where they help).
+//! defaults where they help), and the ranges a configuration must keep to: a config file can
+//! hold anything, so [`RecognizerConfig::validate`] refuses, naming the field and its range,
+//! every value that would panic, overflow, loop without bound or silently read nothing.
 
-use crate::image::skin::ChromaGaussian;
+use crate::image::skin::{ChromaGaussian, SkinModelError};
 use crate::pose::DecisionThresholds;
+use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
 /// An inclusive `[min, max]` range with a soft tolerance outside it.
@@ -213,6 +216,342 @@ impl Default for RecognizerConfig {
     }
 }
 
+/// Why a [`RecognizerConfig`] cannot be used. `field` is the dotted path of the entry inside
+/// the configuration (`background.min_difference`, `shape.solidity.min`), as it is spelled
+/// under `[recognizer]` in station.toml and in the page's JSON.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// A number is NaN or infinite.
+    #[error("{field} is {value}, expected a finite number in {min} ..= {max}")]
+    NotFinite {
+        /// The entry.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+        /// Smallest allowed.
+        min: f32,
+        /// Largest allowed.
+        max: f32,
+    },
+    /// A number lies outside its range.
+    #[error("{field} is {value}, expected {min} ..= {max}")]
+    OutOfRange {
+        /// The entry.
+        field: &'static str,
+        /// Its value.
+        value: f32,
+        /// Smallest allowed.
+        min: f32,
+        /// Largest allowed.
+        max: f32,
+    },
+    /// A whole number lies outside its range.
+    #[error("{field} is {value}, expected {min} ..= {max}")]
+    IntegerOutOfRange {
+        /// The entry.
+        field: &'static str,
+        /// Its value (wide enough for every integer field exactly).
+        value: i128,
+        /// Smallest allowed.
+        min: i128,
+        /// Largest allowed.
+        max: i128,
+    },
+    /// The lower end of a range lies above its upper end (nothing could ever pass).
+    #[error("{low_field} is {low}, above {high_field} ({high})")]
+    Reversed {
+        /// The lower end's entry.
+        low_field: &'static str,
+        /// Its value.
+        low: f32,
+        /// The upper end's entry.
+        high_field: &'static str,
+        /// Its value.
+        high: f32,
+    },
+    /// The population skin model cannot score pixels.
+    #[error("skin_prior: {error}")]
+    SkinPrior {
+        /// What is wrong with it.
+        error: SkinModelError,
+    },
+}
+
+impl ConfigError {
+    /// The dotted path of the entry at fault (the lower end's for [`ConfigError::Reversed`]).
+    #[must_use]
+    pub fn field(&self) -> &'static str {
+        match *self {
+            ConfigError::NotFinite { field, .. }
+            | ConfigError::OutOfRange { field, .. }
+            | ConfigError::IntegerOutOfRange { field, .. } => field,
+            ConfigError::Reversed { low_field, .. } => low_field,
+            ConfigError::SkinPrior { .. } => "skin_prior",
+        }
+    }
+}
+
+/// Collects every [`ConfigError`] of one configuration.
+struct Checker(Vec<ConfigError>);
+
+impl Checker {
+    /// `value` must be finite and within `min ..= max`.
+    fn float(&mut self, field: &'static str, value: f32, (min, max): (f32, f32)) {
+        if !value.is_finite() {
+            self.0.push(ConfigError::NotFinite {
+                field,
+                value,
+                min,
+                max,
+            });
+        } else if !(min..=max).contains(&value) {
+            self.0.push(ConfigError::OutOfRange {
+                field,
+                value,
+                min,
+                max,
+            });
+        }
+    }
+
+    /// `value` must be within `min ..= max`.
+    fn int(&mut self, field: &'static str, value: i128, (min, max): (i128, i128)) {
+        if !(min..=max).contains(&value) {
+            self.0.push(ConfigError::IntegerOutOfRange {
+                field,
+                value,
+                min,
+                max,
+            });
+        }
+    }
+
+    /// `low` must not lie above `high` (both already checked on their own).
+    fn ordered(
+        &mut self,
+        (low_field, low): (&'static str, f32),
+        (high_field, high): (&'static str, f32),
+    ) {
+        if low > high {
+            self.0.push(ConfigError::Reversed {
+                low_field,
+                low,
+                high_field,
+                high,
+            });
+        }
+    }
+
+    /// A [`SoftRange`] whose ends are fractions (shape measures lie in 0 … 1).
+    fn soft_fraction(&mut self, fields: [&'static str; 3], r: &SoftRange) {
+        let [min, max, tolerance] = fields;
+        self.float(min, r.min, UNIT);
+        self.float(max, r.max, UNIT);
+        self.float(tolerance, r.tolerance, RATIO);
+        self.ordered((min, r.min), (max, r.max));
+    }
+}
+
+/// Fractions of something (of the frame, of the pixels, a score out of 1).
+const UNIT: (f32, f32) = (0.0, 1.0);
+/// Multiples of the palm radius (or a crop margin), and weights: 10 is far beyond any
+/// hand's proportions.
+const RATIO: (f32, f32) = (0.0, 10.0);
+/// The same, for positions along the hand's axis, which may lie below the palm centre.
+const SIGNED_RATIO: (f32, f32) = (-10.0, 10.0);
+/// Angles between directions seen from the palm centre.
+const ANGLE: (f32, f32) = (0.0, 180.0);
+/// Working sizes: [`work_scale`] treats anything below 16 as 16, and a working size above
+/// 4096 is larger than any camera frame the station accepts.
+const WORK_SIZE: (i128, i128) = (16, 4096);
+/// Squared Mahalanobis distances at which a skin score reaches 0: at 0 nothing is skin,
+/// past 1000 every colour is.
+const MAX_D2: (f32, f32) = (0.1, 1000.0);
+/// Search budgets of the learned stage (net runs per frame grow with them; the search
+/// loops are bounded by them).
+const RUNS: (i128, i128) = (0, 16);
+
+impl RecognizerConfig {
+    /// Checks every numeric field against its range (NaN and infinities refused) and the
+    /// skin prior with [`ChromaGaussian::validate`]; returns the first problem.
+    /// [`crate::recognizer::Recognizer::new`] calls it, so a recogniser never runs on a
+    /// configuration that could panic, overflow or loop without bound.
+    ///
+    /// # Errors
+    /// The first [`ConfigError`] of [`RecognizerConfig::problems`].
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        match self.problems().into_iter().next() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// Every problem of the configuration, in field order (empty when it is usable).
+    #[must_use]
+    pub fn problems(&self) -> Vec<ConfigError> {
+        let mut c = Checker(Vec::new());
+        c.int("work_width", self.work_width.into(), WORK_SIZE);
+        c.int("work_height", self.work_height.into(), WORK_SIZE);
+        c.float("wb_top_fraction", self.wb_top_fraction, UNIT);
+        // Below 1 the gain clamp's bounds cross (a panic in `f32::clamp`, NaN included);
+        // a gain never exceeds 255 (grey ≤ 255 over a channel mean ≥ 1), so a larger
+        // limit would read as 255.
+        c.float("wb_max_gain", self.wb_max_gain, (1.0, 255.0));
+        if let Err(error) = self.skin_prior.validate() {
+            c.0.push(ConfigError::SkinPrior { error });
+        }
+        c.float("skin_max_d2", self.skin_max_d2, MAX_D2);
+        // skin_min_score and min_cr_excess: every u8 is meaningful (the Cr gate saturates).
+        // Cr − Cb lies in −255 … 255: beyond, the gate passes everything or nothing.
+        c.int("min_cr_minus_cb", self.min_cr_minus_cb.into(), (-255, 255));
+        // A 3×3 neighbourhood holds at most 9 skin pixels.
+        c.int("majority", self.majority.into(), (0, 9));
+        c.ordered(
+            ("luma_min", f32::from(self.luma_min)),
+            ("luma_max", f32::from(self.luma_max)),
+        );
+        c.float("adapt_max_d2", self.adapt_max_d2, MAX_D2);
+        // From 0.1 up a regularised model (|cov| ≤ 0.9 σ_cb σ_cr) is never degenerate.
+        c.float("adapt_min_var", self.adapt_min_var, (0.1, 255.0 * 255.0));
+        c.float("min_region_fraction", self.min_region_fraction, UNIT);
+        // 0 would never analyse a region.
+        c.int("max_candidates", self.max_candidates as i128, (1, 64));
+        let s = &self.shape;
+        c.soft_fraction(
+            [
+                "shape.solidity.min",
+                "shape.solidity.max",
+                "shape.solidity.tolerance",
+            ],
+            &s.solidity,
+        );
+        c.soft_fraction(
+            [
+                "shape.circularity.min",
+                "shape.circularity.max",
+                "shape.circularity.tolerance",
+            ],
+            &s.circularity,
+        );
+        c.soft_fraction(
+            [
+                "shape.extent.min",
+                "shape.extent.max",
+                "shape.extent.tolerance",
+            ],
+            &s.extent,
+        );
+        c.float("shape_weight", self.shape_weight, RATIO);
+        c.float("size_weight", self.size_weight, RATIO);
+        c.float("convex_solidity", self.convex_solidity, UNIT);
+        c.float("min_hand_score", self.min_hand_score, SIGNED_RATIO);
+        // Below 1 the palm itself would count as protrusions.
+        c.float("palm_circle_ratio", self.palm_circle_ratio, (1.0, 10.0));
+        c.float(
+            "finger_min_length_ratio",
+            self.finger_min_length_ratio,
+            RATIO,
+        );
+        c.float(
+            "finger_min_tip_ratio",
+            self.finger_min_tip_ratio,
+            SIGNED_RATIO,
+        );
+        c.float("finger_width_ratio", self.finger_width_ratio, RATIO);
+        c.float(
+            "forearm_min_width_ratio",
+            self.forearm_min_width_ratio,
+            RATIO,
+        );
+        c.float("thumb_min_angle_deg", self.thumb_min_angle_deg, ANGLE);
+        c.float("thumb_min_gap_deg", self.thumb_min_gap_deg, ANGLE);
+        c.float(
+            "thumb_max_base_ratio",
+            self.thumb_max_base_ratio,
+            SIGNED_RATIO,
+        );
+        c.float(
+            "single_thumb_max_length_ratio",
+            self.single_thumb_max_length_ratio,
+            RATIO,
+        );
+        c.float(
+            "single_thumb_min_angle_deg",
+            self.single_thumb_min_angle_deg,
+            ANGLE,
+        );
+        // θmax lies in 0 … 180°; a NaN threshold would read every θ as "at or below".
+        let d = &self.decision;
+        c.float("decision.two_thumb_deg", d.two_thumb_deg, ANGLE);
+        c.float("decision.two_no_thumb_deg", d.two_no_thumb_deg, ANGLE);
+        c.float("decision.three_thumb_deg", d.three_thumb_deg, ANGLE);
+        c.float("decision.three_no_thumb_deg", d.three_no_thumb_deg, ANGLE);
+        c.float("decision.four_thumb_deg", d.four_thumb_deg, ANGLE);
+        // |ΔR| + |ΔG| + |ΔB| lies in 0 … 765: at 0 every pixel changed, above 765 none.
+        let b = &self.background;
+        c.int(
+            "background.min_difference",
+            b.min_difference.into(),
+            (1, 765),
+        );
+        c.float(
+            "background.max_changed_fraction",
+            b.max_changed_fraction,
+            UNIT,
+        );
+        c.float("calibrated_gate_sd", self.calibrated_gate_sd, (0.0, 10.0));
+        let l = &self.landmarks;
+        c.int("landmarks.work_width", l.work_width.into(), WORK_SIZE);
+        c.int("landmarks.work_height", l.work_height.into(), WORK_SIZE);
+        c.int(
+            "landmarks.max_candidates",
+            l.max_candidates as i128,
+            (0, 64),
+        );
+        c.float("landmarks.box_margin", l.box_margin, RATIO);
+        c.int("landmarks.refine", l.refine as i128, RUNS);
+        c.float("landmarks.refine_scale", l.refine_scale, RATIO);
+        c.int("landmarks.polish", l.polish as i128, RUNS);
+        c.float("landmarks.extra_margin", l.extra_margin, RATIO);
+        c.float("landmarks.min_presence", l.min_presence, UNIT);
+        c.int("landmarks.fallback_grid", l.fallback_grid as i128, RUNS);
+        c.float("landmarks.fallback_window", l.fallback_window, UNIT);
+        let r = &l.rules;
+        c.float(
+            "landmarks.rules.finger_max_bend_deg",
+            r.finger_max_bend_deg,
+            ANGLE,
+        );
+        c.float(
+            "landmarks.rules.finger_reach_ratio",
+            r.finger_reach_ratio,
+            RATIO,
+        );
+        c.float(
+            "landmarks.rules.finger_min_thumb_gap",
+            r.finger_min_thumb_gap,
+            RATIO,
+        );
+        c.float(
+            "landmarks.rules.thumb_max_bend_deg",
+            r.thumb_max_bend_deg,
+            ANGLE,
+        );
+        c.float(
+            "landmarks.rules.thumb_min_index_gap",
+            r.thumb_min_index_gap,
+            RATIO,
+        );
+        c.float(
+            "landmarks.rules.thumb_min_tip_gap",
+            r.thumb_min_tip_gap,
+            RATIO,
+        );
+        c.0
+    }
+}
+
 /// The integer reduction factor that brings a `width × height` frame nearest to a
 /// `work_width × work_height` working size: per axis the nearest integer ratio, the larger
 /// of the two, at least 1. Nearest, not "fits within": 320 × 240 stays whole for a
@@ -229,6 +568,185 @@ pub fn work_scale(width: u32, height: u32, work_width: u32, work_height: u32) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::recognizer::Recognizer;
+    use alloc::string::ToString;
+
+    /// The default configuration with `f` applied, validated.
+    fn check(f: impl FnOnce(&mut RecognizerConfig)) -> Result<(), ConfigError> {
+        let mut c = RecognizerConfig::default();
+        f(&mut c);
+        c.validate()
+    }
+
+    #[test]
+    fn the_defaults_and_the_papers_values_are_valid() {
+        assert_eq!(RecognizerConfig::default().validate(), Ok(()));
+        assert!(RecognizerConfig::default().problems().is_empty());
+        // docs/poses.md: θmax thresholds 50 … 120°, shape ranges within 0.1 … 0.75.
+        assert_eq!(
+            check(|c| {
+                c.decision = DecisionThresholds {
+                    two_thumb_deg: 90.0,
+                    two_no_thumb_deg: 50.0,
+                    three_thumb_deg: 100.0,
+                    three_no_thumb_deg: 60.0,
+                    four_thumb_deg: 120.0,
+                };
+                c.shape = ShapeRanges::default();
+            }),
+            Ok(())
+        );
+        // The values the docs report trying (min_difference 12 … 36, gate sd 2 … 3, the
+        // learned stage's working size for the classical stage).
+        for d in [12, 16, 24, 36] {
+            assert_eq!(check(|c| c.background.min_difference = d), Ok(()));
+        }
+        for k in [0.0, 2.5, 3.0] {
+            assert_eq!(check(|c| c.calibrated_gate_sd = k), Ok(()));
+        }
+        assert_eq!(
+            check(|c| (c.work_width, c.work_height) = (160, 120)),
+            Ok(())
+        );
+        assert!(Recognizer::new(RecognizerConfig::default()).is_ok());
+    }
+
+    #[test]
+    fn nan_and_infinities_are_refused_by_name() {
+        for v in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let e = check(|c| c.wb_top_fraction = v).unwrap_err();
+            assert!(
+                matches!(e, ConfigError::NotFinite { field: "wb_top_fraction", min, max, .. } if (min, max) == (0.0, 1.0)),
+                "{e:?}"
+            );
+            let e = check(|c| c.landmarks.rules.thumb_min_tip_gap = v).unwrap_err();
+            assert_eq!(e.field(), "landmarks.rules.thumb_min_tip_gap");
+        }
+        let e = check(|c| c.decision.three_thumb_deg = f32::NAN).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "decision.three_thumb_deg is NaN, expected a finite number in 0 ..= 180"
+        );
+    }
+
+    #[test]
+    fn floats_out_of_range_are_refused_and_the_ends_kept() {
+        // Below 1 the white-balance clamp's bounds would cross.
+        assert_eq!(
+            check(|c| c.wb_max_gain = 0.99),
+            Err(ConfigError::OutOfRange {
+                field: "wb_max_gain",
+                value: 0.99,
+                min: 1.0,
+                max: 255.0
+            })
+        );
+        assert_eq!(check(|c| c.wb_max_gain = 1.0), Ok(()));
+        assert_eq!(check(|c| c.wb_max_gain = 255.0), Ok(()));
+        let e = check(|c| c.background.max_changed_fraction = -0.1).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "background.max_changed_fraction is -0.1, expected 0 ..= 1"
+        );
+        assert_eq!(
+            check(|c| c.adapt_min_var = 0.0).map_err(|e| e.field()),
+            Err("adapt_min_var")
+        );
+        assert_eq!(
+            check(|c| c.palm_circle_ratio = 0.5).map_err(|e| e.field()),
+            Err("palm_circle_ratio")
+        );
+    }
+
+    #[test]
+    fn integers_out_of_range_are_refused_and_the_ends_kept() {
+        assert_eq!(
+            check(|c| c.background.min_difference = 0),
+            Err(ConfigError::IntegerOutOfRange {
+                field: "background.min_difference",
+                value: 0,
+                min: 1,
+                max: 765
+            })
+        );
+        assert!(check(|c| c.background.min_difference = 766).is_err());
+        assert_eq!(check(|c| c.background.min_difference = 1), Ok(()));
+        assert_eq!(check(|c| c.background.min_difference = 765), Ok(()));
+        assert!(check(|c| c.majority = 10).is_err());
+        assert_eq!(check(|c| c.majority = 9), Ok(()));
+        assert!(check(|c| c.max_candidates = 0).is_err());
+        assert!(check(|c| c.work_width = 15).is_err());
+        assert!(check(|c| c.min_cr_minus_cb = i16::MIN).is_err());
+        // Every u8 of the Cr excess is usable: the gate saturates.
+        assert_eq!(check(|c| c.min_cr_excess = u8::MAX), Ok(()));
+        // The learned stage's search budgets: a huge one would loop without bound.
+        let e = check(|c| c.landmarks.polish = usize::MAX).unwrap_err();
+        assert_eq!(
+            e,
+            ConfigError::IntegerOutOfRange {
+                field: "landmarks.polish",
+                value: usize::MAX as i128,
+                min: 0,
+                max: 16
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            alloc::format!("landmarks.polish is {}, expected 0 ..= 16", usize::MAX)
+        );
+    }
+
+    #[test]
+    fn reversed_ranges_and_a_bad_prior_are_refused() {
+        assert_eq!(
+            check(|c| (c.luma_min, c.luma_max) = (200, 100)),
+            Err(ConfigError::Reversed {
+                low_field: "luma_min",
+                low: 200.0,
+                high_field: "luma_max",
+                high: 100.0
+            })
+        );
+        assert_eq!(check(|c| (c.luma_min, c.luma_max) = (100, 100)), Ok(()));
+        let e = check(|c| c.shape.extent.min = 0.7).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "shape.extent.min is 0.7, above shape.extent.max (0.6)"
+        );
+        let e = check(|c| c.skin_prior.var_cr = 0.0).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ConfigError::SkinPrior {
+                    error: SkinModelError::VarianceOutOfRange {
+                        field: "var_cr",
+                        ..
+                    }
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(e.field(), "skin_prior");
+    }
+
+    #[test]
+    fn every_problem_is_listed_and_the_recogniser_refuses_the_first() {
+        let mut c = RecognizerConfig {
+            work_height: 0,
+            skin_max_d2: -1.0,
+            ..RecognizerConfig::default()
+        };
+        c.landmarks.fallback_grid = 17;
+        let fields: Vec<&str> = c.problems().iter().map(ConfigError::field).collect();
+        assert_eq!(
+            fields,
+            ["work_height", "skin_max_d2", "landmarks.fallback_grid"]
+        );
+        assert_eq!(
+            Recognizer::new(c).map(|_| ()).map_err(|e| e.field()),
+            Err("work_height")
+        );
+    }
 
     #[test]
     fn work_scale_is_the_nearest_integer_reduction() {

@@ -33,7 +33,7 @@ pub use background::{BackgroundConfig, BackgroundUse};
 pub use calibration::{
     decode_calibration, CalibrationFileError, SavedCalibration, CALIBRATION_VERSION,
 };
-pub use config::{work_scale, RecognizerConfig, ShapeRanges};
+pub use config::{work_scale, ConfigError, RecognizerConfig, ShapeRanges};
 pub use observation::{
     Candidate, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,
 };
@@ -89,15 +89,24 @@ pub struct Recognizer {
 }
 
 impl Default for Recognizer {
+    /// A recogniser with the default configuration (valid: a unit test checks it).
     fn default() -> Self {
-        Recognizer::new(RecognizerConfig::default())
+        Recognizer::with_valid(RecognizerConfig::default())
     }
 }
 
 impl Recognizer {
-    /// A recogniser with `config`.
-    #[must_use]
-    pub fn new(config: RecognizerConfig) -> Self {
+    /// A recogniser with `config`, once [`RecognizerConfig::validate`] accepted it.
+    ///
+    /// # Errors
+    /// The first field of `config` out of its range.
+    pub fn new(config: RecognizerConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(Recognizer::with_valid(config))
+    }
+
+    /// A recogniser with a `config` already validated.
+    fn with_valid(config: RecognizerConfig) -> Self {
         Recognizer {
             config,
             calibration: None,
@@ -508,7 +517,7 @@ impl Recognizer {
         self.park_hand();
         self.obs.reset(frame.width(), frame.height(), self.scale);
         self.obs.mask = MaskStats {
-            skin_pixels: skin * self.scale * self.scale,
+            skin_pixels: frame_pixels(skin, self.scale),
             skin_fraction: skin as f32 / work_area,
             gains,
             model: base,
@@ -526,7 +535,7 @@ impl Recognizer {
                     chosen = again;
                     self.obs.mask.adapted = true;
                     self.obs.mask.model = model;
-                    self.obs.mask.skin_pixels = skin * self.scale * self.scale;
+                    self.obs.mask.skin_pixels = frame_pixels(skin, self.scale);
                     self.obs.mask.skin_fraction = skin as f32 / work_area;
                 } else {
                     // The adapted model lost the hand: go back to the first reading.
@@ -772,6 +781,12 @@ impl Recognizer {
         }
         Some(ChromaGaussian::from_moments(&m, 30)?.regularised(self.config.adapt_min_var))
     }
+}
+
+/// `n` working pixels as frame pixels at `scale`; saturating, so a frame of more than 2³²
+/// pixels (or a tiny working size on a huge frame) cannot overflow.
+fn frame_pixels(n: u32, scale: u32) -> u32 {
+    n.saturating_mul(scale.saturating_mul(scale))
 }
 
 /// Where the working pixels come from in the frame.

@@ -99,7 +99,8 @@ impl Candidate {
                 (s.x_max + 1) * scale - 1,
                 (s.y_max + 1) * scale - 1,
             ],
-            area: s.area * scale * scale,
+            // Saturating: more than 2³² frame pixels cannot overflow.
+            area: s.area.saturating_mul(scale.saturating_mul(scale)),
             solidity: 0.0,
             circularity: 0.0,
             extent: 0.0,

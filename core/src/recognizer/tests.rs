@@ -141,7 +141,8 @@ fn the_largest_cr_excess_is_safe_everywhere() {
     let mut r = Recognizer::new(RecognizerConfig {
         min_cr_excess: u8::MAX,
         ..RecognizerConfig::default()
-    });
+    })
+    .unwrap();
     assert!(r.calibrate(&v, [0, 0, 159, 119]).is_none());
     r.set_background(&v);
     assert_eq!(r.process(&v).no_pose, Some(NoPose::NoSkin));
