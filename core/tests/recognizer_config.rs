@@ -286,13 +286,9 @@ fn read_frames(config: RecognizerConfig, seed: u64) -> Result<(), TestCaseError>
     sane(&mut rec, &view)?;
     // Calibrated on the palm (as the page's box), then the whole frame (walls included).
     let ((cx, cy), r) = (truth.palm_centre, truth.palm_radius * 0.6);
-    let palm = [
-        (cx - r).max(0.0) as u32,
-        (cy - r).max(0.0) as u32,
-        ((cx + r).max(0.0) as u32).min(w - 1),
-        ((cy + r).max(0.0) as u32).min(h - 1),
-    ];
-    rec.calibrate(&view, palm);
+    // (`as` saturates; `calibrate` clips a box that leaves the frame.)
+    let px = |v: f32| v as u32;
+    rec.calibrate(&view, [px(cx - r), px(cy - r), px(cx + r), px(cy + r)]);
     sane(&mut rec, &view)?;
     rec.calibrate(&view, [0, 0, u32::MAX, u32::MAX]);
     rec.set_background(&empty);
@@ -312,7 +308,7 @@ fn read_frames(config: RecognizerConfig, seed: u64) -> Result<(), TestCaseError>
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 192, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
 
     /// A drawn config is refused or read; refused, it is moved field by field to the ends
     /// of the ranges the errors name until it is accepted, and then read too.

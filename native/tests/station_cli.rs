@@ -141,17 +141,7 @@ fn a_recognizer_config_out_of_range_is_named_before_any_hardware() {
         ("calibrate", camera),
         ("background", camera),
     ] {
-        let out = station()
-            .args([cmd, "--config"])
-            .arg(&file)
-            .args(more)
-            .output()
-            .unwrap();
-        let text = format!(
-            "{}{}",
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let (out, text) = output(station().args([cmd, "--config"]).arg(&file).args(more));
         assert!(!out.status.success(), "{cmd}: {text}");
         assert!(
             text.contains("recognizer.min_cr_minus_cb: 300 is out of range -255..=255"),

@@ -68,7 +68,9 @@ impl Default for ShapeRanges {
     }
 }
 
-/// All recogniser settings.
+/// All recogniser settings. Any value serde accepts can be written here; the ones that
+/// could panic, overflow or read nothing are refused by [`RecognizerConfig::validate`],
+/// which names the field and its range.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct RecognizerConfig {
