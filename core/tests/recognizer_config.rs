@@ -81,6 +81,7 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 thumb_max_base_ratio,
     F32 single_thumb_max_length_ratio,
     F32 single_thumb_min_angle_deg,
+    F32 single_thumb_max_tip_ratio,
     F32 decision.two_thumb_deg,
     F32 decision.two_no_thumb_deg,
     F32 decision.three_thumb_deg,
@@ -401,6 +402,44 @@ fn the_table_holds_every_numeric_field() {
     assert_eq!(json, table);
 }
 
+/// Out of range for every integer field once cast: 255 as u8, 32767 as i16 and u16, and
+/// beyond 2³¹ as u32 and usize.
+const TOO_LARGE: u64 = 0x7fff_ffff_ffff_7fff;
+
+/// The fields whose every value is usable (the u8 gates; the luma pair only as a pair).
+const UNCHECKED: [&str; 4] = ["skin_min_score", "min_cr_excess", "luma_min", "luma_max"];
+
+/// Every other field is checked: NaN (floats) or [`TOO_LARGE`] (integers) is refused
+/// by that field's name, so a field added without a range fails here.
+#[test]
+fn every_field_with_a_range_is_checked() {
+    for f in FIELDS {
+        let mut c = RecognizerConfig::default();
+        let extreme = Draw {
+            set: true,
+            float: f32::NAN,
+            int: TOO_LARGE,
+            to_max: true,
+        };
+        apply(&mut c, f.1, &extreme);
+        let n = name(f);
+        match c.validate() {
+            Ok(()) => assert!(UNCHECKED.contains(&n), "{n} accepts {extreme:?}"),
+            Err(e) => {
+                let expected = if n.starts_with("skin_prior.") {
+                    "skin_prior"
+                } else {
+                    n
+                };
+                assert_eq!(e.field(), expected);
+                // An unchecked field is refused only as the lower end of a reversed pair.
+                let reversed = matches!(e, ConfigError::Reversed { .. });
+                assert!(!UNCHECKED.contains(&n) || reversed, "{n}: {e}");
+            }
+        }
+    }
+}
+
 /// Every range end `validate` names is accepted, for every field at once at its low ends
 /// and at once at its high ends.
 #[test]
@@ -411,12 +450,12 @@ fn every_field_at_either_end_of_its_range_is_read() {
             Draw {
                 set: true,
                 float: f32::NAN,
-                int: u64::MAX,
+                int: TOO_LARGE,
                 to_max,
             };
             FIELDS.len()
         ];
-        // Out of range first (NaN, the type's maximum), then moved to the named end.
+        // Out of range first (NaN, TOO_LARGE), then moved to the named end.
         for (f, d) in FIELDS.iter().zip(&draws) {
             if !name(f).starts_with("skin_prior.") {
                 apply(&mut c, f.1, d);
@@ -428,8 +467,9 @@ fn every_field_at_either_end_of_its_range_is_read() {
             steps += 1;
             assert!(steps <= 2 * FIELDS.len(), "{e}");
         }
-        // Everything with a range was refused and moved (only the u8 gates have none).
-        assert!(steps >= FIELDS.len() - 12, "{steps} repairs");
+        // Everything with a range was refused and moved (not the prior, left out above,
+        // nor the unchecked u8 gates).
+        assert_eq!(steps, FIELDS.len() - 5 - UNCHECKED.len());
         for seed in 0..4 {
             read_frames(c, seed).unwrap();
         }

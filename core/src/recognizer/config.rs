@@ -483,6 +483,11 @@ impl RecognizerConfig {
             self.single_thumb_min_angle_deg,
             ANGLE,
         );
+        c.float(
+            "single_thumb_max_tip_ratio",
+            self.single_thumb_max_tip_ratio,
+            SIGNED_RATIO,
+        );
         // θmax lies in 0 … 180°; a NaN threshold would read every θ as "at or below".
         let d = &self.decision;
         c.float("decision.two_thumb_deg", d.two_thumb_deg, ANGLE);
