@@ -206,11 +206,7 @@ pub enum BackgroundError {
     },
     /// `--move-arm`: the planner stopped the arm on its way to `target` or while it held
     /// there (Hold Position: it stays where it stopped, torque on).
-    #[error(
-        "the arm stopped going to or holding at {}: {}; it holds where it stopped (torque \
-         on). {}",
-        place(*target), fault_text(fault), fault_fix(fault)
-    )]
+    #[error("{}", arm_stopped(*target, fault))]
     Arm {
         /// Where it was going or holding.
         target: Target,
@@ -218,11 +214,7 @@ pub enum BackgroundError {
         fault: Fault,
     },
     /// `--move-arm`: Ctrl-C stopped the arm (Hold Position, as in a run).
-    #[error(
-        "interrupted (Ctrl-C) with the arm going to or holding at {}: it holds where it \
-         stopped (torque on); run `hrc-station background --move-arm` again",
-        place(*target)
-    )]
+    #[error("{}", interrupted(*target, "background"))]
     Interrupted {
         /// Where it was going or holding.
         target: Target,
@@ -235,6 +227,27 @@ pub enum BackgroundError {
         /// The planner's state.
         mode: Mode,
     },
+}
+
+/// Why the planner stopped the arm on its way to `target` or while it held there, and what
+/// to do: the message of `--move-arm`'s arm faults, whichever command moved it.
+pub(crate) fn arm_stopped(target: Target, fault: &Fault) -> String {
+    format!(
+        "the arm stopped going to or holding at {}: {}; it holds where it stopped (torque \
+         on). {}",
+        place(target),
+        fault_text(fault),
+        fault_fix(fault)
+    )
+}
+
+/// Ctrl-C stopped the arm of `hrc-station {command} --move-arm`.
+pub(crate) fn interrupted(target: Target, command: &str) -> String {
+    format!(
+        "interrupted (Ctrl-C) with the arm going to or holding at {}: it holds where it \
+         stopped (torque on); run `hrc-station {command} --move-arm` again",
+        place(target)
+    )
 }
 
 /// A target as the integrator knows it from station.toml.
@@ -936,10 +949,62 @@ fn keep(out: &mut dyn Write, cap: &Capture, file: &Path) -> Result<(), Backgroun
     Ok(())
 }
 
+/// The sequence `--move-arm` runs, for `background` and `calibrate` alike, on any bus and
+/// clock: the arm to the layout's present pose; `work` once it is there and still (it reads
+/// its frames through [`ArmMover::watch`], so a fault or Ctrl-C ends it); unless the arm was
+/// stopped, home and its torque off as `run` leaves it; then `keep` (print and write) what
+/// `work` took. `what` names it in the messages ("no {what} was taken"). `work` starts on
+/// the line "arm: at its present pose and still. ", which it ends.
+///
+/// What `work` refuses (no frames, a time-out) sends the arm home all the same and keeps
+/// nothing; an arm that did not arrive or stopped keeps nothing and stays where it stopped;
+/// a fault on the way home keeps what was taken at the present pose, then gives the fault.
+///
+/// # Errors
+/// [`BackgroundError::Arm`] and [`BackgroundError::Interrupted`] (the arm stopped where it
+/// was), what `work` or `keep` gives.
+pub fn at_present<'a, P: Port, C: Clock, T>(
+    mover: &mut ArmMover<'a, P>,
+    clock: &mut C,
+    what: &str,
+    out: &mut dyn Write,
+    work: impl FnOnce(&mut ArmMover<'a, P>, &mut C, &mut dyn Write) -> Result<T, StationError>,
+    keep: impl FnOnce(&T, &mut dyn Write) -> Result<(), StationError>,
+) -> Result<T, StationError> {
+    let _ = writeln!(out, "arm: moving to {} …", place(Target::Present));
+    if let Err(e) = mover.move_to(Target::Present, clock, out) {
+        let _ = writeln!(out, "no {what} was taken");
+        return Err(e.into());
+    }
+    let _ = write!(out, "arm: at its present pose and still. ");
+    let taken = work(mover, clock, out);
+    if mover.halted() {
+        let _ = writeln!(out, "no {what} was written");
+        return taken;
+    }
+    let _ = writeln!(out, "arm: going home …");
+    let parked = mover.park(clock, out);
+    if parked.is_ok() {
+        let _ = writeln!(out, "arm: home, torque off");
+    }
+    let taken = match taken {
+        Ok(taken) => taken,
+        Err(e) => {
+            if let Err(p) = parked {
+                let _ = writeln!(out, "{p}");
+            }
+            return Err(e);
+        }
+    };
+    // Taken at the present pose, still: kept even when the way home fails.
+    keep(&taken, out)?;
+    parked?;
+    Ok(taken)
+}
+
 /// `background --move-arm` on any bus, frame source and clock (the U2D2, camera and wall
-/// clock, or the simulated ones): the arm to the layout's present pose, the reference taken
-/// there ([`capture_reference`]) with the arm watched, the arm home and its torque off as
-/// `run` leaves it, the reference written to `file`. A capture refused (the scene moved, no
+/// clock, or the simulated ones): [`at_present`] with the reference taken there
+/// ([`capture_reference`]) and written to `file`. A capture refused (the scene moved, no
 /// frames) sends the arm home all the same; an arm that did not arrive or stopped writes
 /// nothing.
 ///
@@ -954,40 +1019,22 @@ pub fn capture_at_present<F: FrameSource, P: Port, C: Clock>(
     file: &Path,
     out: &mut dyn Write,
 ) -> Result<Capture, StationError> {
-    let _ = writeln!(out, "arm: moving to {} …", place(Target::Present));
-    if let Err(e) = mover.move_to(Target::Present, clock, out) {
-        let _ = writeln!(out, "no reference was taken");
-        return Err(e.into());
-    }
-    let _ = writeln!(
+    at_present(
+        mover,
+        clock,
+        "reference",
         out,
-        "arm: at its present pose and still. Taking {} frames in {:.1} s: {INSTRUCTION}",
-        opts.frames,
-        opts.settle_ms as f64 / 1000.0
-    );
-    let taken = capture_reference(&mut mover.watch(source, out), clock, opts);
-    if mover.halted() {
-        let _ = writeln!(out, "no reference was written");
-        return taken;
-    }
-    let _ = writeln!(out, "arm: going home …");
-    let parked = mover.park(clock, out);
-    if parked.is_ok() {
-        let _ = writeln!(out, "arm: home, torque off");
-    }
-    let cap = match taken {
-        Ok(cap) => cap,
-        Err(e) => {
-            if let Err(p) = parked {
-                let _ = writeln!(out, "{p}");
-            }
-            return Err(e);
-        }
-    };
-    // The picture was taken at the present pose, still: kept even when the way home fails.
-    keep(out, &cap, file)?;
-    parked?;
-    Ok(cap)
+        |mover, clock, out| {
+            let _ = writeln!(
+                out,
+                "Taking {} frames in {:.1} s: {INSTRUCTION}",
+                opts.frames,
+                opts.settle_ms as f64 / 1000.0
+            );
+            capture_reference(&mut mover.watch(source, out), clock, opts)
+        },
+        |cap, out| Ok(keep(out, cap, file)?),
+    )
 }
 
 /// `hrc-station background`: take the reference of the empty scene.
@@ -1091,7 +1138,7 @@ pub fn cli(args: BackgroundArgs) -> anyhow::Result<ExitCode> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::station::{FrameRef, SimClock};
     use hrc_core::pose::Pose;
@@ -1454,30 +1501,30 @@ mod tests {
     use std::rc::Rc;
 
     /// Goal ticks of joints 1–4, and the servo to overload on the way there.
-    type AlertOnWay = ([i32; 4], u8);
+    pub(crate) type AlertOnWay = ([i32; 4], u8);
 
     /// The simulated bus, shared with the test's camera (which looks at the servos), able to
     /// raise an overload on a servo once the joints are on their way to a goal.
     #[derive(Clone)]
-    struct SharedBus {
+    pub(crate) struct SharedBus {
         port: Rc<RefCell<SimTimePort>>,
-        switches: FaultSwitches,
+        pub(crate) switches: FaultSwitches,
         /// (goal ticks of joints 1–4, servo): overload that servo at the first write while
         /// the joints are on their way to that goal, 50–200 ticks short of it.
-        alert_on_way_to: Rc<Cell<Option<AlertOnWay>>>,
+        pub(crate) alert_on_way_to: Rc<Cell<Option<AlertOnWay>>>,
     }
 
     impl SharedBus {
-        fn items(&self, item: &hrc_core::servo::control_table::Item) -> Vec<i32> {
+        pub(crate) fn items(&self, item: &hrc_core::servo::control_table::Item) -> Vec<i32> {
             let port = self.port.borrow();
             port.bus().servos().iter().map(|s| s.get(item)).collect()
         }
 
-        fn ticks(&self) -> Vec<i32> {
+        pub(crate) fn ticks(&self) -> Vec<i32> {
             self.items(&xm430::PRESENT_POSITION)
         }
 
-        fn torque(&self) -> Vec<bool> {
+        pub(crate) fn torque(&self) -> Vec<bool> {
             let port = self.port.borrow();
             port.bus()
                 .servos()
@@ -1486,7 +1533,7 @@ mod tests {
                 .collect()
         }
 
-        fn instructions(&self) -> u64 {
+        pub(crate) fn instructions(&self) -> u64 {
             self.port.borrow().bus().stats().instructions
         }
     }
@@ -1532,11 +1579,11 @@ mod tests {
 
     /// Where the simulated arm rests before the command: away from home and the present
     /// pose.
-    const REST: JointAngles = JointAngles([0.5, -1.2, 0.6, 0.6]);
+    pub(crate) const REST: JointAngles = JointAngles([0.5, -1.2, 0.6, 0.6]);
 
     /// The arm of `cfg` connected on a simulated bus at [`REST`] (torque off), as
     /// `background --move-arm` connects the real one.
-    fn sim_arm(cfg: &StationConfig) -> (DriverArm<SharedBus>, SharedBus, SimClock) {
+    pub(crate) fn sim_arm(cfg: &StationConfig) -> (DriverArm<SharedBus>, SharedBus, SimClock) {
         let clock = SimClock::new(Millis(0));
         let ids = ArmIds {
             joints: cfg.bus.joint_ids,
@@ -1645,25 +1692,25 @@ mod tests {
         }
     }
 
-    fn near(ticks: &[i32], goal: JointAngles, within: i32) -> bool {
+    pub(crate) fn near(ticks: &[i32], goal: JointAngles, within: i32) -> bool {
         ticks
             .iter()
             .zip(goal.to_ticks())
             .all(|(t, g)| (t - g).abs() <= within)
     }
 
-    fn defaults() -> StationConfig {
+    pub(crate) fn defaults() -> StationConfig {
         StationConfig::from_toml(Path::new("(defaults)"), "").unwrap()
     }
 
     /// The layout's home and present joints.
-    fn poses(cfg: &StationConfig) -> (JointAngles, JointAngles) {
+    pub(crate) fn poses(cfg: &StationConfig) -> (JointAngles, JointAngles) {
         let r = cfg.layout.resolve(&cfg.planner.limits).unwrap();
         (r.home, r.present)
     }
 
     /// The arrive tolerance in ticks (0.03 rad ≈ 19.6).
-    fn tolerance(cfg: &StationConfig) -> i32 {
+    pub(crate) fn tolerance(cfg: &StationConfig) -> i32 {
         (cfg.planner.arrive_tolerance_rad / (std::f32::consts::TAU / 4096.0)).ceil() as i32
     }
 

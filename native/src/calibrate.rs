@@ -7,6 +7,15 @@
 //! [`calibrate_on_palm`] reads through the station's [`FrameSource`] and [`Clock`], so the
 //! camera and wall clock of `calibrate` and the synthetic operator and simulated time of
 //! `sim --calibrate` run the same routine.
+//!
+//! The camera sits above the gripper, and against the empty-scene reference the palm is
+//! sampled where the scene changed since it: both hold only with the arm at its present
+//! pose, where the reference was taken. `calibrate --move-arm` takes it there itself
+//! ([`calibrate_at_present`]), with the sequence of `background --move-arm`
+//! ([`at_present`]): the planner's checked move, the palm waited for once the arm is there
+//! and still with the servos watched between frames, then home and torque off. A servo
+//! alert, a lost bus or Ctrl-C stop the arm where it is with a [`CalibrationError`] that
+//! says what to do; a time-out sends it home; either way nothing is written.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -14,14 +23,18 @@ use std::process::ExitCode;
 
 use hrc_core::image::skin::{ChromaGaussian, SkinModelError};
 use hrc_core::image::{ImageView, PixelFormat};
+use hrc_core::planner::{Fault, Target};
 use hrc_core::pose::Pose;
 use hrc_core::recognizer::{
     decode_calibration, CalibrationFileError, Hand, Recognizer, SavedCalibration,
 };
 
+use crate::background::{arm_stopped, at_present, interrupted, ArmMover, BackgroundError};
 use crate::config::StationConfig;
+use crate::serial::Port;
 use crate::station::{
-    make_recognizer, open_camera, CameraSource, Clock, FrameSource, StationError, WallClock,
+    make_recognizer, open_arm, open_camera, stop_on_ctrl_c, CameraSource, Clock, FrameSource,
+    StationError, WallClock,
 };
 
 /// What the operator is asked to do.
@@ -114,6 +127,35 @@ pub enum CalibrationError {
         /// The OS error.
         reason: std::io::Error,
     },
+    /// `--move-arm`: the planner stopped the arm on its way to `target` or while it held
+    /// there (Hold Position: it stays where it stopped, torque on).
+    #[error("{}", arm_stopped(*target, fault))]
+    Arm {
+        /// Where it was going or holding.
+        target: Target,
+        /// Why the planner stopped it.
+        fault: Fault,
+    },
+    /// `--move-arm`: Ctrl-C stopped the arm (Hold Position, as in a run).
+    #[error("{}", interrupted(*target, "calibrate"))]
+    Interrupted {
+        /// Where it was going or holding.
+        target: Target,
+    },
+}
+
+/// The arm's stops during `calibrate --move-arm` as this command's errors, so that the
+/// message says to run `calibrate` again; everything else as it is.
+fn arm_error(e: StationError) -> StationError {
+    match e {
+        StationError::Background(BackgroundError::Arm { target, fault }) => {
+            CalibrationError::Arm { target, fault }.into()
+        }
+        StationError::Background(BackgroundError::Interrupted { target }) => {
+            CalibrationError::Interrupted { target }.into()
+        }
+        other => other,
+    }
 }
 
 fn refusals(refused: u32) -> String {
@@ -355,6 +397,55 @@ pub fn report(out: &mut dyn Write, cal: &PalmCalibration) {
     );
 }
 
+/// Prints the calibration and writes it to `file`.
+fn keep(out: &mut dyn Write, cal: &PalmCalibration, file: &Path) -> Result<(), CalibrationError> {
+    report(out, cal);
+    save(file, &cal.model)?;
+    let _ = writeln!(out, "written to {}", file.display());
+    Ok(())
+}
+
+/// `calibrate --move-arm` on any bus, frame source and clock (the U2D2, camera and wall
+/// clock, or the simulated ones): [`at_present`] with the palm waited for and sampled there
+/// ([`calibrate_on_palm`], the servos watched between frames) and the calibration written
+/// to `file`. A time-out (no open palm) sends the arm home all the same and writes nothing,
+/// as does an arm that did not arrive or stopped (it stays where it stopped).
+///
+/// # Errors
+/// [`CalibrationError::Arm`] and [`CalibrationError::Interrupted`] (the arm stopped where
+/// it was), [`CalibrationError::TimedOut`], the source's failure, or the file.
+pub fn calibrate_at_present<F: FrameSource, P: Port, C: Clock>(
+    mover: &mut ArmMover<'_, P>,
+    source: &mut F,
+    clock: &mut C,
+    recognizer: &mut Recognizer,
+    opts: &PalmOptions,
+    file: &Path,
+    out: &mut dyn Write,
+) -> Result<PalmCalibration, StationError> {
+    at_present(
+        mover,
+        clock,
+        "skin calibration",
+        out,
+        |mover, clock, out| {
+            let _ = writeln!(out, "{}", announce(opts));
+            calibrate_on_palm(&mut mover.watch(source, out), clock, recognizer, opts)
+        },
+        |cal, out| Ok(keep(out, cal, file)?),
+    )
+    .map_err(arm_error)
+}
+
+/// What the operator is asked, and for how long.
+fn announce(opts: &PalmOptions) -> String {
+    format!(
+        "Skin calibration: {INSTRUCTION} (for {} frames in a row; giving up after {} s).",
+        opts.frames,
+        opts.timeout_ms / 1000
+    )
+}
+
 /// `hrc-station calibrate`: fit the skin model to the operator's palm.
 #[derive(Debug, clap::Args)]
 pub struct CalibrateArgs {
@@ -379,6 +470,15 @@ pub struct CalibrateArgs {
     /// the scene changed, whatever colour white balance gives it.
     #[arg(long, value_name = "FILE")]
     background: Option<PathBuf>,
+    /// Bring the arm to the layout's present pose first (on the servo bus of the config, as
+    /// `run`), wait for the palm once it is there and still, then take it home and turn its
+    /// torque off.
+    #[arg(long)]
+    move_arm: bool,
+    /// Servo bus serial port for --move-arm (default: bus.path of the config; "auto" finds
+    /// the U2D2).
+    #[arg(long, requires = "move_arm")]
+    bus: Option<PathBuf>,
     #[command(flatten)]
     model: crate::model::ModelArgs,
 }
@@ -386,7 +486,8 @@ pub struct CalibrateArgs {
 /// Runs `hrc-station calibrate`.
 ///
 /// # Errors
-/// Config, camera and model failures, a time-out, or a file that cannot be written.
+/// Config, camera, bus and model failures, the arm stopped, a time-out, or a file that
+/// cannot be written.
 pub fn cli(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     let config = StationConfig::load(&args.config)?;
     let file = args
@@ -401,6 +502,14 @@ pub fn cli(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
             .as_deref()
             .or(config.camera.background.as_deref()),
     )?;
+    // The bus before the camera, as `run`: nothing moves before both are open.
+    let mover = if args.move_arm {
+        let arm = open_arm(&config, args.bus.as_deref(), &mut stdout)?;
+        let stop = stop_on_ctrl_c(&mut stdout);
+        Some(ArmMover::new(&config, arm, Some(stop))?)
+    } else {
+        None
+    };
     let camera = open_camera(&config, args.camera.as_deref(), &mut stdout)?;
     let size = camera.negotiated();
     crate::background::use_background(
@@ -413,19 +522,24 @@ pub fn cli(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         frames: args.frames,
         timeout_ms: args.timeout.saturating_mul(1000),
     };
-    println!(
-        "Skin calibration: {INSTRUCTION} (for {} frames in a row; giving up after {} s).",
-        opts.frames, args.timeout
-    );
-    let cal = calibrate_on_palm(
-        &mut CameraSource::new(camera),
-        &mut WallClock::new(),
-        &mut recognizer,
-        &opts,
-    )?;
-    report(&mut stdout, &cal);
-    save(&file, &cal.model)?;
-    println!("written to {}", file.display());
+    let mut source = CameraSource::new(camera);
+    let mut clock = WallClock::new();
+    if let Some(mut mover) = mover {
+        println!("Skin calibration: keep clear of the arm, it moves first.");
+        calibrate_at_present(
+            &mut mover,
+            &mut source,
+            &mut clock,
+            &mut recognizer,
+            &opts,
+            &file,
+            &mut stdout,
+        )?;
+    } else {
+        println!("{}", announce(&opts));
+        let cal = calibrate_on_palm(&mut source, &mut clock, &mut recognizer, &opts)?;
+        keep(&mut stdout, &cal, &file)?;
+    }
     if config.skin.calibration.as_deref() != Some(file.as_path()) {
         // Absolute, as the config resolves a relative path from its own directory.
         let file = std::path::absolute(&file).unwrap_or(file);
@@ -745,5 +859,299 @@ mod tests {
         assert!(text.contains("skin model: operator calibration"), "{text}");
         assert!(text.contains("good.json (Cb 100.0"), "{text}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    // --move-arm on the simulated bus of background's tests and a synthetic palm, on
+    // simulated time.
+
+    use crate::background::tests::{defaults, near, poses, sim_arm, tolerance, SharedBus, REST};
+    use hrc_core::planner::Mode;
+
+    /// [`Scenes`] that notes where the servos are at its first frame and, from frame
+    /// `unplug_at` on, pulls the bus cable.
+    struct ArmCamera {
+        scenes: Scenes,
+        bus: SharedBus,
+        frames: u32,
+        at_first: Option<Vec<i32>>,
+        unplug_at: Option<u32>,
+    }
+
+    impl ArmCamera {
+        fn new(bus: &SharedBus, scenes: Scenes) -> ArmCamera {
+            ArmCamera {
+                scenes,
+                bus: bus.clone(),
+                frames: 0,
+                at_first: None,
+                unplug_at: None,
+            }
+        }
+    }
+
+    impl FrameSource for ArmCamera {
+        fn next_frame(
+            &mut self,
+            now: Millis,
+            want: bool,
+        ) -> Result<Option<FrameRef<'_>>, StationError> {
+            self.frames += 1;
+            if self.at_first.is_none() {
+                self.at_first = Some(self.bus.ticks());
+            }
+            if self.unplug_at == Some(self.frames) {
+                self.bus.switches.disconnected.set(true);
+            }
+            self.scenes.next_frame(now, want)
+        }
+
+        fn frame_interval_ms(&self) -> u64 {
+            self.scenes.frame_interval_ms()
+        }
+    }
+
+    /// What [`calibrate_at_present`] did on a fresh simulated arm (at [`REST`]).
+    struct Outcome {
+        result: Result<PalmCalibration, StationError>,
+        recognizer: Recognizer,
+        camera: ArmCamera,
+        bus: SharedBus,
+        mover_mode: Mode,
+        file: PathBuf,
+        text: String,
+    }
+
+    /// Runs `calibrate --move-arm` on `scenes`, the camera and bus set up by `prepare`,
+    /// writing into the temporary directory `name` (removed by the caller).
+    fn at_present_on(
+        name: &str,
+        scenes: Scenes,
+        opts: &PalmOptions,
+        prepare: impl FnOnce(&mut ArmCamera),
+    ) -> Outcome {
+        let cfg = defaults();
+        let (arm, bus, mut clock) = sim_arm(&cfg);
+        assert!(near(&bus.ticks()[..4], REST, 0));
+        let mut mover = ArmMover::new(&cfg, arm, None).unwrap();
+        let mut camera = ArmCamera::new(&bus, scenes);
+        prepare(&mut camera);
+        let file = temp_dir(name).join("skin.json");
+        let mut recognizer = Recognizer::default();
+        let mut out = Vec::new();
+        let result = calibrate_at_present(
+            &mut mover,
+            &mut camera,
+            &mut clock,
+            &mut recognizer,
+            opts,
+            &file,
+            &mut out,
+        );
+        Outcome {
+            result,
+            recognizer,
+            camera,
+            bus,
+            mover_mode: mover.planner().mode(),
+            file,
+            text: String::from_utf8(out).unwrap(),
+        }
+    }
+
+    fn palm_scenes() -> Scenes {
+        let spec = palm(40, None);
+        Scenes::new(spec.clone(), vec![Some(spec)])
+    }
+
+    #[test]
+    fn move_arm_waits_for_the_palm_at_the_present_pose_and_parks_the_arm_home() {
+        let cfg = defaults();
+        let (home, present) = poses(&cfg);
+        for (a, b) in [(REST, present), (REST, home), (home, present)] {
+            assert!(!near(&a.to_ticks(), b, 300), "{a:?} {b:?}");
+        }
+        let o = at_present_on("move-arm", palm_scenes(), &PalmOptions::default(), |_| {});
+        let cal = o.result.unwrap();
+        // At the first frame of the palm wait the simulated servos are at the present pose.
+        let first = o.camera.at_first.clone().unwrap();
+        assert!(
+            near(&first[..4], present, tolerance(&cfg)),
+            "{first:?} vs {:?}",
+            present.to_ticks()
+        );
+        assert_eq!(cal.frames, DEFAULT_FRAMES);
+        assert_eq!(o.camera.frames, DEFAULT_FRAMES);
+        assert_eq!(o.recognizer.calibration(), Some(cal.model));
+        // Home again, torque off, as `run` leaves the arm; the file loads back.
+        let end = o.bus.ticks();
+        assert!(near(&end[..4], home, tolerance(&cfg)), "{end:?}");
+        assert_eq!(o.bus.torque(), [false; 5]);
+        assert_eq!(o.mover_mode, Mode::Stopped);
+        assert_eq!(load(&o.file).unwrap(), cal.model);
+        for line in [
+            "arm: moving to its present pose (layout.present)",
+            "arm: at its present pose and still. Skin calibration: hold your open palm",
+            "skin model calibrated on the palm",
+            "arm: home, torque off",
+            "written to",
+        ] {
+            assert!(o.text.contains(line), "{line}: {}", o.text);
+        }
+        let _ = std::fs::remove_dir_all(o.file.parent().unwrap());
+    }
+
+    #[test]
+    fn a_servo_alert_on_the_way_to_the_present_pose_stops_the_arm_and_writes_nothing() {
+        let cfg = defaults();
+        let (home, present) = poses(&cfg);
+        let o = at_present_on("alert", palm_scenes(), &PalmOptions::default(), |cam| {
+            cam.bus.alert_on_way_to.set(Some((present.to_ticks(), 12)));
+        });
+        let Err(e) = &o.result else {
+            panic!("expected a servo alert, got {:?}", o.result);
+        };
+        let StationError::Calibration(CalibrationError::Arm {
+            target: Target::Present,
+            fault: Fault::ServoAlert { hardware_error, .. },
+        }) = e
+        else {
+            panic!("expected a servo alert on the way to Present, got {e:?}");
+        };
+        assert_eq!(hardware_error[1], 0x20, "{hardware_error:?}");
+        assert!(
+            o.bus.alert_on_way_to.get().is_none(),
+            "the alert was raised"
+        );
+        assert_eq!(o.camera.frames, 0, "no frame was read");
+        assert!(!o.file.exists());
+        assert_eq!(o.recognizer.calibration(), None);
+        // Stopped between where it was and the pose; the joints without the alert hold.
+        let end = o.bus.ticks();
+        assert!(!near(&end[..4], present, tolerance(&cfg)), "{end:?}");
+        assert!(!near(&end[..4], home, tolerance(&cfg)), "{end:?}");
+        let torque = o.bus.torque();
+        assert!(torque[0] && torque[2] && torque[3], "{torque:?}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("joint 2: hardware error 0x20 (overload)"),
+            "{msg}"
+        );
+        assert!(msg.contains("12 V supply off and on"), "{msg}");
+        assert!(
+            o.text.contains("no skin calibration was taken"),
+            "{}",
+            o.text
+        );
+        let _ = std::fs::remove_dir_all(o.file.parent().unwrap());
+    }
+
+    #[test]
+    fn a_lost_bus_during_the_palm_wait_stops_it_and_writes_nothing() {
+        let cfg = defaults();
+        let (_, present) = poses(&cfg);
+        // No palm: only the arm's fault can end the wait before its 20 s.
+        let room = Scenes::new(palm(41, None), vec![None]);
+        let o = at_present_on("unplug", room, &PalmOptions::default(), |cam| {
+            cam.unplug_at = Some(3);
+        });
+        let Err(e) = &o.result else {
+            panic!("expected a lost bus, got {:?}", o.result);
+        };
+        assert!(
+            matches!(
+                e,
+                StationError::Calibration(CalibrationError::Arm {
+                    target: Target::Present,
+                    fault: Fault::BusLost
+                })
+            ),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("U2D2's USB cable"), "{e}");
+        // Stopped within a few status polls of the cable pulled, long before the time-out.
+        assert!(o.camera.frames < 20, "{}", o.camera.frames);
+        assert!(!o.file.exists());
+        assert!(near(&o.bus.ticks()[..4], present, tolerance(&cfg)));
+        assert!(
+            o.text.contains("no skin calibration was written"),
+            "{}",
+            o.text
+        );
+        assert!(!o.text.contains("going home"), "{}", o.text);
+        let _ = std::fs::remove_dir_all(o.file.parent().unwrap());
+    }
+
+    #[test]
+    fn a_time_out_at_the_present_pose_parks_the_arm_and_writes_nothing() {
+        let cfg = defaults();
+        let (home, _) = poses(&cfg);
+        let room = Scenes::new(palm(41, None), vec![None]);
+        let opts = PalmOptions {
+            frames: 4,
+            timeout_ms: 2000,
+        };
+        let o = at_present_on("timeout", room, &opts, |_| {});
+        let Err(e) = &o.result else {
+            panic!("expected a time-out, got {:?}", o.result);
+        };
+        assert!(
+            matches!(
+                e,
+                StationError::Calibration(CalibrationError::TimedOut {
+                    needed: 4,
+                    timeout_ms: 2000,
+                    frames: 40,
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains(INSTRUCTION), "{e}");
+        assert!(!o.file.exists());
+        assert!(near(&o.bus.ticks()[..4], home, tolerance(&cfg)));
+        assert_eq!(o.bus.torque(), [false; 5]);
+        assert_eq!(o.mover_mode, Mode::Stopped);
+        assert!(o.text.contains("arm: home, torque off"), "{}", o.text);
+        assert!(!o.text.contains("written to"), "{}", o.text);
+        let _ = std::fs::remove_dir_all(o.file.parent().unwrap());
+    }
+
+    #[test]
+    fn the_arms_stops_name_calibrate() {
+        let target = Target::Present;
+        let msg = CalibrationError::Interrupted { target }.to_string();
+        assert!(msg.contains("hrc-station calibrate --move-arm"), "{msg}");
+        assert!(msg.contains("holds where it stopped"), "{msg}");
+        let e = arm_error(BackgroundError::Interrupted { target }.into());
+        assert!(
+            matches!(
+                e,
+                StationError::Calibration(CalibrationError::Interrupted {
+                    target: Target::Present
+                })
+            ),
+            "{e:?}"
+        );
+        let fault = Fault::StatusTimeout;
+        let background = BackgroundError::Arm {
+            target,
+            fault: fault.clone(),
+        }
+        .to_string();
+        let e = arm_error(
+            BackgroundError::Arm {
+                target,
+                fault: fault.clone(),
+            }
+            .into(),
+        );
+        assert!(
+            matches!(
+                &e,
+                StationError::Calibration(CalibrationError::Arm { fault: f, .. }) if *f == fault
+            ),
+            "{e:?}"
+        );
+        assert_eq!(e.to_string(), background);
     }
 }
