@@ -1817,23 +1817,33 @@ pub(crate) mod tests {
         else {
             panic!("expected a servo alert on the way to Present, got {e:?}");
         };
-        assert_eq!(hardware_error[1], 0x20, "{hardware_error:?}");
         assert_eq!(wanted, 0, "no frame was taken");
+        stopped_by_the_overload(&cfg, &bus, hardware_error, &e.to_string());
+        assert!(text.contains("no reference was taken"), "{text}");
+    }
+
+    /// After the overload of joint 2 (servo 12) on the way to the present pose: the fault's
+    /// `hardware_error` names it, the arm stopped between where it was and the pose, the
+    /// joints without the alert keep their torque, and `msg` says what to do.
+    pub(crate) fn stopped_by_the_overload(
+        cfg: &StationConfig,
+        bus: &SharedBus,
+        hardware_error: &[u8; 5],
+        msg: &str,
+    ) {
+        assert_eq!(hardware_error[1], 0x20, "{hardware_error:?}");
         assert!(bus.alert_on_way_to.get().is_none(), "the alert was raised");
-        // Stopped between home and the pose; the joints without the alert keep their torque.
-        let (home, _) = poses(&cfg);
+        let (home, present) = poses(cfg);
         let end = bus.ticks();
-        assert!(!near(&end[..4], present, tolerance(&cfg)), "{end:?}");
-        assert!(!near(&end[..4], home, tolerance(&cfg)), "{end:?}");
+        assert!(!near(&end[..4], present, tolerance(cfg)), "{end:?}");
+        assert!(!near(&end[..4], home, tolerance(cfg)), "{end:?}");
         let torque = bus.torque();
         assert!(torque[0] && torque[2] && torque[3], "{torque:?}");
-        let msg = e.to_string();
         assert!(
             msg.contains("joint 2: hardware error 0x20 (overload)"),
             "{msg}"
         );
         assert!(msg.contains("12 V supply off and on"), "{msg}");
-        assert!(text.contains("no reference was taken"), "{text}");
     }
 
     #[test]

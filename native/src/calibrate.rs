@@ -864,7 +864,9 @@ mod tests {
     // --move-arm on the simulated bus of background's tests and a synthetic palm, on
     // simulated time.
 
-    use crate::background::tests::{defaults, near, poses, sim_arm, tolerance, SharedBus, REST};
+    use crate::background::tests::{
+        defaults, near, poses, sim_arm, stopped_by_the_overload, tolerance, SharedBus, REST,
+    };
     use hrc_core::planner::Mode;
 
     /// [`Scenes`] that notes where the servos are at its first frame and, from frame
@@ -919,6 +921,16 @@ mod tests {
         mover_mode: Mode,
         file: PathBuf,
         text: String,
+    }
+
+    impl Outcome {
+        /// The error it ended with.
+        fn error(&self) -> &StationError {
+            match &self.result {
+                Err(e) => e,
+                Ok(cal) => panic!("expected an error, got {cal:?}"),
+            }
+        }
     }
 
     /// Runs `calibrate --move-arm` on `scenes`, the camera and bus set up by `prepare`,
@@ -1003,13 +1015,11 @@ mod tests {
     #[test]
     fn a_servo_alert_on_the_way_to_the_present_pose_stops_the_arm_and_writes_nothing() {
         let cfg = defaults();
-        let (home, present) = poses(&cfg);
+        let (_, present) = poses(&cfg);
         let o = at_present_on("alert", palm_scenes(), &PalmOptions::default(), |cam| {
             cam.bus.alert_on_way_to.set(Some((present.to_ticks(), 12)));
         });
-        let Err(e) = &o.result else {
-            panic!("expected a servo alert, got {:?}", o.result);
-        };
+        let e = o.error();
         let StationError::Calibration(CalibrationError::Arm {
             target: Target::Present,
             fault: Fault::ServoAlert { hardware_error, .. },
@@ -1017,26 +1027,10 @@ mod tests {
         else {
             panic!("expected a servo alert on the way to Present, got {e:?}");
         };
-        assert_eq!(hardware_error[1], 0x20, "{hardware_error:?}");
-        assert!(
-            o.bus.alert_on_way_to.get().is_none(),
-            "the alert was raised"
-        );
         assert_eq!(o.camera.frames, 0, "no frame was read");
         assert!(!o.file.exists());
         assert_eq!(o.recognizer.calibration(), None);
-        // Stopped between where it was and the pose; the joints without the alert hold.
-        let end = o.bus.ticks();
-        assert!(!near(&end[..4], present, tolerance(&cfg)), "{end:?}");
-        assert!(!near(&end[..4], home, tolerance(&cfg)), "{end:?}");
-        let torque = o.bus.torque();
-        assert!(torque[0] && torque[2] && torque[3], "{torque:?}");
-        let msg = e.to_string();
-        assert!(
-            msg.contains("joint 2: hardware error 0x20 (overload)"),
-            "{msg}"
-        );
-        assert!(msg.contains("12 V supply off and on"), "{msg}");
+        stopped_by_the_overload(&cfg, &o.bus, hardware_error, &e.to_string());
         assert!(
             o.text.contains("no skin calibration was taken"),
             "{}",
@@ -1054,9 +1048,7 @@ mod tests {
         let o = at_present_on("unplug", room, &PalmOptions::default(), |cam| {
             cam.unplug_at = Some(3);
         });
-        let Err(e) = &o.result else {
-            panic!("expected a lost bus, got {:?}", o.result);
-        };
+        let e = o.error();
         assert!(
             matches!(
                 e,
@@ -1091,9 +1083,7 @@ mod tests {
             timeout_ms: 2000,
         };
         let o = at_present_on("timeout", room, &opts, |_| {});
-        let Err(e) = &o.result else {
-            panic!("expected a time-out, got {:?}", o.result);
-        };
+        let e = o.error();
         assert!(
             matches!(
                 e,

@@ -223,18 +223,17 @@ fn a_missing_or_corrupt_background_is_named_before_any_hardware() {
     let _ = std::fs::remove_file(&corrupt);
 }
 
-/// `hrc-station background --move-arm` with a station.toml of `text` (written to a
-/// temporary file) and `args`, the camera missing: returns the output, what it printed and
-/// the file it was told to write.
-fn background_move_arm(tag: &str, text: &str, args: &[&str]) -> (Output, String, PathBuf) {
-    move_arm(&["background"], "background.png", tag, text, args)
-}
+/// The commands with `--move-arm` (with their first flags), and the file each writes.
+const MOVE_ARM: [(&[&str], &str); 2] = [
+    (&["background"], "background.png"),
+    (&["calibrate", "--no-model"], "skin-calibration.json"),
+];
 
-/// `hrc-station COMMAND --move-arm` (`command` with its first flags), told to write
-/// `file_name`, as [`background_move_arm`].
+/// `hrc-station COMMAND --move-arm` (`command` with its first flags, from [`MOVE_ARM`]) with
+/// a station.toml of `text` (written to a temporary file) and `args`, the camera missing,
+/// told to write `file_name`: returns the output, what it printed and that file.
 fn move_arm(
-    command: &[&str],
-    file_name: &str,
+    (command, file_name): (&[&str], &str),
     tag: &str,
     text: &str,
     args: &[&str],
@@ -261,110 +260,64 @@ fn move_arm(
 }
 
 #[test]
-fn background_move_arm_names_an_unusable_bus_before_the_camera_and_writes_nothing() {
-    let (out, text, file) = background_move_arm("bus", "[bus]\npath = \"/dev/ttyUSB99\"\n", &[]);
-    assert!(!out.status.success(), "{text}");
-    assert!(
-        text.contains("servo bus") && text.contains("/dev/ttyUSB99"),
-        "{text}"
-    );
-    assert!(!text.contains("/dev/video99"), "{text}");
-    assert!(!file.exists());
+fn move_arm_names_an_unusable_bus_before_the_camera_and_writes_nothing() {
+    for command in MOVE_ARM {
+        let (out, text, file) = move_arm(command, "bus", "[bus]\npath = \"/dev/ttyUSB99\"\n", &[]);
+        assert!(!out.status.success(), "{text}");
+        assert!(
+            text.contains("servo bus") && text.contains("/dev/ttyUSB99"),
+            "{text}"
+        );
+        assert!(!text.contains("/dev/video99"), "{text}");
+        assert!(!file.exists());
+        // --bus names the port over the config's.
+        let (out, text, file) = move_arm(command, "flag", "", &["--bus", "/dev/ttyUSB98"]);
+        assert!(!out.status.success(), "{text}");
+        assert!(text.contains("/dev/ttyUSB98"), "{text}");
+        assert!(!file.exists());
+    }
 }
 
 #[test]
-fn background_move_arm_refuses_an_unreachable_present_pose_before_any_hardware() {
+fn move_arm_refuses_an_unreachable_present_pose_before_any_hardware() {
     let toml = "[bus]\npath = \"/dev/ttyUSB99\"\n\n[layout.present]\nx_mm = 600.0\ny_mm = 0.0\n\
                 z_mm = 200.0\npitch_deg = 0.0\n";
-    let (out, text, file) = background_move_arm("present", toml, &[]);
-    assert!(!out.status.success(), "{text}");
-    assert!(text.contains("layout.present: unreachable"), "{text}");
-    assert!(!text.contains("ttyUSB99"), "{text}");
-    assert!(!file.exists());
+    for command in MOVE_ARM {
+        let (out, text, file) = move_arm(command, "present", toml, &[]);
+        assert!(!out.status.success(), "{text}");
+        assert!(text.contains("layout.present: unreachable"), "{text}");
+        assert!(!text.contains("ttyUSB99"), "{text}");
+        assert!(!file.exists());
+    }
 }
 
 #[test]
-fn background_bus_is_only_for_move_arm() {
-    let out = station()
-        .args(["background", "--bus", "/dev/ttyUSB99"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("--move-arm"), "{err}");
+fn bus_is_only_for_move_arm() {
+    for (command, _) in MOVE_ARM {
+        let out = station()
+            .args(command)
+            .args(["--bus", "/dev/ttyUSB99"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{command:?}: {err}");
+        assert!(err.contains("--move-arm"), "{err}");
+    }
 }
 
 #[test]
-fn background_move_arm_connects_the_servos_then_names_the_missing_camera() {
-    let peer = sim_bus("11,12,13,14,15");
-    let file = std::env::temp_dir().join(format!("hrc-move-arm-pty-{}.png", std::process::id()));
-    let link = peer.link.to_str().unwrap();
-    let text = capture_without_camera(&["background", "--move-arm", "--bus", link], &file);
-    // The servos were set up (nothing moved: the camera is opened before the first move).
-    assert!(!text.contains("servos not answering"), "{text}");
-    assert!(!text.contains("arm: moving"), "{text}");
-}
-
-/// `hrc-station calibrate --move-arm`, as [`background_move_arm`].
-fn calibrate_move_arm(tag: &str, text: &str, args: &[&str]) -> (Output, String, PathBuf) {
-    move_arm(
-        &["calibrate", "--no-model"],
-        "skin-calibration.json",
-        tag,
-        text,
-        args,
-    )
-}
-
-#[test]
-fn calibrate_move_arm_names_an_unusable_bus_before_the_camera_and_writes_nothing() {
-    let (out, text, file) = calibrate_move_arm("bus", "[bus]\npath = \"/dev/ttyUSB99\"\n", &[]);
-    assert!(!out.status.success(), "{text}");
-    assert!(
-        text.contains("servo bus") && text.contains("/dev/ttyUSB99"),
-        "{text}"
-    );
-    assert!(!text.contains("/dev/video99"), "{text}");
-    assert!(!file.exists());
-    // --bus names the port over the config's.
-    let (out, text, file) = calibrate_move_arm("flag", "", &["--bus", "/dev/ttyUSB98"]);
-    assert!(!out.status.success(), "{text}");
-    assert!(text.contains("/dev/ttyUSB98"), "{text}");
-    assert!(!file.exists());
-}
-
-#[test]
-fn calibrate_move_arm_refuses_an_unreachable_present_pose_before_any_hardware() {
-    let toml = "[bus]\npath = \"/dev/ttyUSB99\"\n\n[layout.present]\nx_mm = 600.0\ny_mm = 0.0\n\
-                z_mm = 200.0\npitch_deg = 0.0\n";
-    let (out, text, file) = calibrate_move_arm("present", toml, &[]);
-    assert!(!out.status.success(), "{text}");
-    assert!(text.contains("layout.present: unreachable"), "{text}");
-    assert!(!text.contains("ttyUSB99"), "{text}");
-    assert!(!file.exists());
-}
-
-#[test]
-fn calibrate_bus_is_only_for_move_arm() {
-    let out = station()
-        .args(["calibrate", "--bus", "/dev/ttyUSB99"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("--move-arm"), "{err}");
-}
-
-#[test]
-fn calibrate_move_arm_connects_the_servos_then_names_the_missing_camera() {
-    let peer = sim_bus("11,12,13,14,15");
-    let file = std::env::temp_dir().join(format!("hrc-move-arm-pty-{}.json", std::process::id()));
-    let link = peer.link.to_str().unwrap();
-    let text = capture_without_camera(
-        &["calibrate", "--no-model", "--move-arm", "--bus", link],
-        &file,
-    );
-    // The servos were set up (nothing moved: the camera is opened before the first move).
-    assert!(!text.contains("servos not answering"), "{text}");
-    assert!(!text.contains("arm: moving"), "{text}");
+fn move_arm_connects_the_servos_then_names_the_missing_camera() {
+    for (command, file_name) in MOVE_ARM {
+        let peer = sim_bus("11,12,13,14,15");
+        let file = std::env::temp_dir().join(format!(
+            "hrc-move-arm-pty-{}-{file_name}",
+            std::process::id()
+        ));
+        let link = peer.link.to_str().unwrap();
+        let args = [command, &["--move-arm", "--bus", link]].concat();
+        let text = capture_without_camera(&args, &file);
+        // The servos were set up (nothing moved: the camera is opened before the first move).
+        assert!(!text.contains("servos not answering"), "{text}");
+        assert!(!text.contains("arm: moving"), "{text}");
+    }
 }
