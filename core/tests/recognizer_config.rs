@@ -90,6 +90,8 @@ const FIELDS: &[(&str, Slot)] = slots![
     U16 background.min_difference,
     F32 background.max_changed_fraction,
     F32 calibrated_gate_sd,
+    F32 calibrated_colour_weight,
+    F32 calibrated_colour_max_d2,
     U32 landmarks.work_width,
     U32 landmarks.work_height,
     Usize landmarks.max_candidates,

@@ -35,6 +35,10 @@ fn process_allocates_nothing_once_warm() {
     // With a reference of the empty scene too, so the comparison with it is measured.
     let empty = vec![60u8; 640 * 480 * 3];
     rec.set_background(&ImageView::packed(&empty, 640, 480, PixelFormat::Rgb8).unwrap());
+    // And calibrated on the palm, so each region's colour is measured against it.
+    let palm = ImageView::packed(&frames[0], 640, 480, PixelFormat::Rgb8).unwrap();
+    rec.calibrate(&palm, [300, 270, 340, 300])
+        .expect("the palm is skin");
     // Warm up: every frame once, so each buffer has grown to its largest size.
     // The recogniser cycles three hand buffers, so three rounds grow them all.
     for _ in 0..3 {
@@ -61,5 +65,10 @@ fn process_allocates_nothing_once_warm() {
         rec.observation().mask.background,
         hrc_core::recognizer::BackgroundUse::Used
     );
+    assert!(rec
+        .observation()
+        .candidates
+        .iter()
+        .any(|c| c.colour_d2.is_some()));
     assert_eq!(after - before, 0, "allocations per warm frame");
 }

@@ -106,9 +106,10 @@ fn fourteen_poses_with_clutter_after_calibration() {
             ..PLAIN
         },
     );
-    // Floor just under the figure measured when it was set (71.4 %): a calibrated skin model
-    // keeps other people's skin tones and orange sleeves out of the mask.
-    assert!(acc >= 0.71, "accuracy {acc}");
+    // Floor just under the figure measured when it was set (72.6 %): a calibrated skin model
+    // keeps other people's skin tones and orange sleeves out of the mask, and of the regions
+    // left, the one nearest the operator's own tone has the most evidence.
+    assert!(acc >= 0.72, "accuracy {acc}");
 }
 
 #[test]
@@ -147,8 +148,9 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (92.9 %); what is left
+    // scene). Floor just under the figure measured when it was set (94.0 %); what is left
     // is mostly finger counts and thumbs (a third of it the pose logic's own, see a perfect
-    // mask), and other people's hands and arms chosen or merged.
-    assert!(acc >= 0.92, "accuracy {acc}");
+    // mask), and other people's hands and arms of nearly the operator's tone chosen or
+    // merged.
+    assert!(acc >= 0.935, "accuracy {acc}");
 }

@@ -169,6 +169,13 @@ pub struct RecognizerConfig {
     /// rooms (2.5 and 3 a little lower). Without a reference the fixed gates stay: lowered,
     /// they let near-neutral walls in (one simulated run went from 16 to 54 corrections).
     pub calibrated_gate_sd: f32,
+    /// With a calibration, a region's score loses this much per unit of the squared
+    /// Mahalanobis distance of its mean colour from the operator's calibrated skin (up to
+    /// `calibrated_colour_max_d2`): another person's hand or arm that the calibrated mask
+    /// still lets in is rarely exactly the operator's tone (0 = colour is no evidence).
+    pub calibrated_colour_weight: f32,
+    /// The distance at which that penalty stops growing.
+    pub calibrated_colour_max_d2: f32,
     /// The learned second stage (used when a landmark model is loaded).
     pub landmarks: super::verifier::VerifierConfig,
 }
@@ -213,6 +220,8 @@ impl Default for RecognizerConfig {
             decision: DecisionThresholds::default(),
             background: super::background::BackgroundConfig::default(),
             calibrated_gate_sd: 2.0,
+            calibrated_colour_weight: 0.5,
+            calibrated_colour_max_d2: 4.0,
             landmarks: super::verifier::VerifierConfig::default(),
         }
     }
@@ -508,6 +517,16 @@ impl RecognizerConfig {
             UNIT,
         );
         c.float("calibrated_gate_sd", self.calibrated_gate_sd, (0.0, 10.0));
+        c.float(
+            "calibrated_colour_weight",
+            self.calibrated_colour_weight,
+            RATIO,
+        );
+        c.float(
+            "calibrated_colour_max_d2",
+            self.calibrated_colour_max_d2,
+            (0.0, 100.0),
+        );
         let l = &self.landmarks;
         c.int("landmarks.work_width", l.work_width.into(), WORK_SIZE);
         c.int("landmarks.work_height", l.work_height.into(), WORK_SIZE);

@@ -76,6 +76,8 @@ pub struct Recognizer {
     runs: alloc::vec::Vec<NetRun>,
     /// (score, candidate index) scratch for ordering candidates.
     ranked: alloc::vec::Vec<(f32, usize)>,
+    /// Per analysed region (in `order`), its colour's distance from the calibration.
+    colour_d2: alloc::vec::Vec<f32>,
     /// Where the last frame's hand was, for tracking.
     track: Option<Roi>,
     /// The reference frame of the empty scene, if one was set.
@@ -126,6 +128,7 @@ impl Recognizer {
             net: None,
             runs: alloc::vec::Vec::new(),
             ranked: alloc::vec::Vec::new(),
+            colour_d2: alloc::vec::Vec::new(),
             track: None,
             background: None,
             changed: Plane::default(),
@@ -461,9 +464,25 @@ impl Recognizer {
             .sort_unstable_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
         self.obs.candidates.clear();
         let largest = self.order.first().map_or(1, |o| o.0.max(1));
+        let analysed = self.order.len().min(self.config.max_candidates);
+        // With a calibration, how far each analysed region's colour is from the operator's
+        // skin; the nearest sets the zero, so a light that drifted since the calibration
+        // moves every region alike and loses none of them.
+        self.colour_d2.clear();
+        if let (Some(own), true) = (self.calibration, self.config.calibrated_colour_weight > 0.0) {
+            for k in 0..analysed {
+                let (area, comp) = self.order[k];
+                let d2 = match self.mean_colour(comp) {
+                    Some((cb, cr)) if area >= min_area => own.mahalanobis2(cb, cr),
+                    _ => f32::MAX,
+                };
+                self.colour_d2.push(d2);
+            }
+        }
+        let nearest_colour = self.colour_d2.iter().copied().fold(f32::MAX, f32::min);
         let mut best: Option<(usize, f32)> = None;
         self.park_hand();
-        for k in 0..self.order.len().min(self.config.max_candidates) {
+        for k in 0..analysed {
             let (area, comp) = self.order[k];
             let stats = self.components.stats[comp as usize];
             let mut cand = Candidate::from_stats(&stats, self.scale);
@@ -483,6 +502,11 @@ impl Recognizer {
                 &mut cand,
             );
             cand.score += self.config.size_weight * (area as f32 / largest as f32);
+            if let Some(&d2) = self.colour_d2.get(k) {
+                cand.colour_d2 = Some(d2);
+                let excess = (d2 - nearest_colour).min(self.config.calibrated_colour_max_d2);
+                cand.score -= self.config.calibrated_colour_weight * excess;
+            }
             self.spare.scale_to_frame(self.scale);
             if cand.verdict == Verdict::Dropped && best.is_none_or(|(_, s)| cand.score > s) {
                 best = Some((self.obs.candidates.len(), cand.score));
@@ -767,6 +791,26 @@ impl Recognizer {
     }
 
     /// The chroma model of the chosen candidate's own pixels, blended toward the base.
+    /// The mean (Cb, Cr) of labelled region `comp`, or `None` for an empty one.
+    fn mean_colour(&self, comp: u32) -> Option<(f32, f32)> {
+        let w = self.ycc.width;
+        let (mut n, mut cb_sum, mut cr_sum) = (0u64, 0u64, 0u64);
+        for r in self.components.runs.iter().filter(|r| r.component == comp) {
+            let row = r.y as usize * w;
+            for px in self
+                .ycc
+                .data
+                .get(row + r.x0 as usize..row + r.x1 as usize)
+                .unwrap_or(&[])
+            {
+                n += 1;
+                cb_sum += u64::from(px[1]);
+                cr_sum += u64::from(px[2]);
+            }
+        }
+        (n > 0).then(|| (cb_sum as f32 / n as f32, cr_sum as f32 / n as f32))
+    }
+
     fn adapted_model(&self, cand: usize) -> Option<ChromaGaussian> {
         let c = self.obs.candidates.get(cand)?;
         let comp = c.component;

@@ -85,6 +85,10 @@ pub struct Candidate {
     /// The landmark net's hand-presence score for this region's crop, when it looked.
     #[serde(default)]
     pub presence: Option<f32>,
+    /// With a calibration: the squared Mahalanobis distance of the region's mean colour from
+    /// the operator's calibrated skin (0 = exactly their tone).
+    #[serde(default)]
+    pub colour_d2: Option<f32>,
     /// Index of the region in the recogniser's labelling (internal).
     #[serde(skip)]
     pub(crate) component: u32,
@@ -110,6 +114,7 @@ impl Candidate {
             score: 0.0,
             verdict: Verdict::Dropped,
             presence: None,
+            colour_d2: None,
             component: 0,
         }
     }

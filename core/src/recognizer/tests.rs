@@ -419,3 +419,55 @@ fn a_hand_cut_off_at_the_wrist_takes_its_axis_from_where_it_leaves_the_frame() {
         assert_eq!(obs.pose, Some(pose), "seed {seed}");
     }
 }
+
+/// The operator's thumbs-up (left) beside another person's open hand (right) a little
+/// lighter than the operator: both are skin to the population prior and to the calibrated
+/// model, and the open hand, with more fingers, has more evidence of being a hand. With a
+/// calibration, colour is evidence too: the region nearest the operator's own tone wins.
+#[test]
+fn with_a_calibration_the_hand_of_the_operators_own_tone_is_chosen() {
+    const OTHER: [u8; 3] = [230, 170, 150];
+    let (hw, h) = (160usize, 240usize);
+    let operator = drawn_hand_of(hw, h, &[(30.0, 2.0)]);
+    let other = drawn_hand(hw, h, &[-60.0, -20.0, 0.0, 20.0, 40.0]);
+    let w = 2 * hw;
+    let mut px = vec![0u8; w * h * 3];
+    for y in 0..h {
+        for x in 0..hw {
+            let at = (y * hw + x) * 3;
+            let left = (y * w + x) * 3;
+            px[left..left + 3].copy_from_slice(&operator[at..at + 3]);
+            let mut c = [other[at], other[at + 1], other[at + 2]];
+            if c == SKIN {
+                c = OTHER;
+            }
+            px[left + hw * 3..left + hw * 3 + 3].copy_from_slice(&c);
+        }
+    }
+    let v = ImageView::packed(&px, w as u32, h as u32, PixelFormat::Rgb8).unwrap();
+    let mut r = Recognizer::default();
+    let plain = r.process(&v).clone();
+    assert_eq!(plain.pose, Some(Pose::M5), "{:?}", plain.candidates);
+    // The operator's palm disc is at (80, 132) with radius 28.8.
+    r.calibrate(&v, [65, 118, 95, 146])
+        .expect("the palm is sampled");
+    let o = r.process(&v).clone();
+    assert_eq!(o.pose, Some(Pose::RA), "{:?}", o.candidates);
+    let d2 = |c: &Candidate| c.colour_d2.expect("measured with a calibration");
+    let chosen = o
+        .candidates
+        .iter()
+        .find(|c| c.verdict == Verdict::Chosen)
+        .unwrap();
+    assert!(o
+        .candidates
+        .iter()
+        .filter(|c| c.verdict == Verdict::Dropped)
+        .all(|c| d2(c) > d2(chosen)));
+    // Colour as no evidence: the open hand again.
+    let mut cfg = *r.config();
+    cfg.calibrated_colour_weight = 0.0;
+    let mut r0 = Recognizer::new(cfg).unwrap();
+    r0.calibrate(&v, [65, 118, 95, 146]).unwrap();
+    assert_eq!(r0.process(&v).pose, Some(Pose::M5));
+}
