@@ -27,10 +27,11 @@ if ! python3 -c 'import dynamixel_sdk' 2>/dev/null; then
 fi
 
 # The hand-landmark model (core::nn) is converted from the tflite with the reference runtime
-# beside it, which also writes the golden outputs the nn tests compare against.
-if ! python3 -c 'import ai_edge_litert, tflite' 2>/dev/null; then
-    echo "setup: installing ai-edge-litert and tflite (Python)"
-    python3 -m pip install -q ai-edge-litert tflite 2>&1 | grep -v -i 'warning' || true
+# beside it, which also writes the golden outputs the nn tests compare against. Pillow
+# crops the golden file's real hand photo and gives the browser test its real-photo camera.
+if ! python3 -c 'import ai_edge_litert, tflite, PIL' 2>/dev/null; then
+    echo "setup: installing ai-edge-litert, tflite and Pillow (Python)"
+    python3 -m pip install -q ai-edge-litert tflite pillow 2>&1 | grep -v -i 'warning' || true
 fi
 # Offline machines still build and test: the nn tests then skip with a notice.
 bash scripts/fetch-model.sh || echo "setup: NOTICE: fetch-model.sh failed; the nn tests will skip"

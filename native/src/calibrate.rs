@@ -26,7 +26,7 @@ use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::planner::{Fault, Target};
 use hrc_core::pose::Pose;
 use hrc_core::recognizer::{
-    decode_calibration, CalibrationFileError, Hand, Recognizer, SavedCalibration,
+    decode_calibration, CalibrationFileError, Hand, Observation, Recognizer, SavedCalibration,
 };
 
 use crate::background::{arm_stopped, at_present, interrupted, ArmMover, BackgroundError};
@@ -68,7 +68,7 @@ pub enum CalibrationError {
         "no open palm held for {needed} frames in a row within {:.1} s ({frames} frames read, \
          at most {longest} in a row{}): {INSTRUCTION}, in even light, and try again",
         *timeout_ms as f64 / 1000.0,
-        refusals(*refused)
+        advice(*refused, *refused_unbalanced, *against_reference)
     )]
     TimedOut {
         /// Frames in a row that were needed.
@@ -81,6 +81,10 @@ pub enum CalibrationError {
         longest: u32,
         /// Times the palm square held too few skin-like pixels.
         refused: u32,
+        /// Of those, the times the palm had been seen only with the white balance off.
+        refused_unbalanced: u32,
+        /// Whether the frames were read against a reference of the empty scene.
+        against_reference: bool,
     },
     /// The file could not be read.
     #[error("skin calibration {}: {reason}; {FIX}", path.display())]
@@ -158,11 +162,22 @@ fn arm_error(e: StationError) -> StationError {
     }
 }
 
-fn refusals(refused: u32) -> String {
-    if refused == 0 {
-        String::new()
-    } else {
-        format!("; {refused} times the palm held too few skin-coloured pixels")
+/// What the time-out message adds: the refusals, and what a reference would change.
+fn advice(refused: u32, unbalanced: u32, against_reference: bool) -> String {
+    match (refused, unbalanced) {
+        (0, _) if !against_reference => "; without a reference of the empty scene a wall, \
+             door or shirt of skin colour can hide the hand: take one with `hrc-station \
+             background` and calibrate against it (--background)"
+            .to_owned(),
+        (0, _) => String::new(),
+        (_, 0) => format!("; {refused} times the palm held too few skin-coloured pixels"),
+        _ => format!(
+            "; {refused} times the palm held too few skin-coloured pixels, {unbalanced} of \
+             them seen only with the white balance off (a room of one warm colour turns a \
+             pale hand cyan): take a reference of the empty scene first with `hrc-station \
+             background`, then calibrate against it (--background), where the palm is \
+             sampled whatever its colour"
+        ),
     }
 }
 
@@ -302,6 +317,8 @@ pub struct PalmCalibration {
     pub frames: u32,
     /// How long it took, ms.
     pub took_ms: u64,
+    /// Whether the palm was found with the white balance off (see [`calibrate_on_palm`]).
+    pub found_unbalanced: bool,
 }
 
 /// The square of side [`PALM_SQUARE_SIDE`] palm radii around the palm centre, clipped to a
@@ -325,6 +342,13 @@ pub fn palm_square(hand: &Hand, width: u32, height: u32) -> [u32; 4] {
 /// the square around that palm's centre ([`palm_square`]). Starts from the population prior,
 /// so a stale calibration cannot hide the palm; on success the recogniser keeps the new one.
 ///
+/// A frame in which no palm is read gets a second look with the white balance off: in a
+/// room of one warm colour (a terracotta wall, wood panels) balancing the frame to grey
+/// turns a pale hand cyan, where the prior cannot see it. The palm is still sampled as the
+/// station reads (balanced), so that calibration takes with a reference of the empty scene
+/// (the changed pixels, whatever their colour) and is refused without one, with a message
+/// that says to take the reference first.
+///
 /// # Errors
 /// [`CalibrationError::TimedOut`] after `opts.timeout_ms`, or the source's failure.
 pub fn calibrate_on_palm<F: FrameSource, C: Clock>(
@@ -340,6 +364,14 @@ pub fn calibrate_on_palm<F: FrameSource, C: Clock>(
     let start = clock.now();
     let deadline = start.plus(opts.timeout_ms);
     let (mut frames, mut run, mut longest, mut refused) = (0u32, 0u32, 0u32, 0u32);
+    let mut refused_unbalanced = 0u32;
+    let mut unbalanced = recognizer.config().white_balance.then(|| {
+        let mut second = recognizer.clone();
+        second.set_white_balance(false);
+        second
+    });
+    // Whether the palm of the current run was seen only with the white balance off.
+    let mut run_unbalanced = false;
     loop {
         let now = clock.now();
         if now >= deadline {
@@ -349,16 +381,28 @@ pub fn calibrate_on_palm<F: FrameSource, C: Clock>(
                 frames,
                 longest,
                 refused,
+                refused_unbalanced,
+                against_reference: recognizer.has_background(),
             }
             .into());
         }
         if let Some(f) = source.next_frame(now, true)? {
             if let Ok(view) = ImageView::packed(f.data, f.width, f.height, PixelFormat::Rgb8) {
                 frames += 1;
-                let obs = recognizer.process(&view);
-                let palm = match (obs.pose, &obs.hand) {
+                let open_palm = |obs: &Observation| match (obs.pose, &obs.hand) {
                     (Some(Pose::M5), Some(hand)) => Some(palm_square(hand, f.width, f.height)),
                     _ => None,
+                };
+                let mut palm = open_palm(recognizer.process(&view));
+                let mut seen_unbalanced = false;
+                if let (None, Some(second)) = (palm, unbalanced.as_mut()) {
+                    palm = open_palm(second.process(&view));
+                    seen_unbalanced = palm.is_some();
+                }
+                run_unbalanced = match (palm, run) {
+                    (None, _) => false,
+                    (Some(_), 0) => seen_unbalanced,
+                    (Some(_), _) => run_unbalanced || seen_unbalanced,
                 };
                 run = palm.map_or(0, |_| run + 1);
                 longest = longest.max(run);
@@ -370,9 +414,11 @@ pub fn calibrate_on_palm<F: FrameSource, C: Clock>(
                             region,
                             frames,
                             took_ms: clock.now().since(start),
+                            found_unbalanced: run_unbalanced,
                         });
                     }
                     refused += 1;
+                    refused_unbalanced += u32::from(run_unbalanced);
                     run = 0;
                 }
             }
@@ -395,6 +441,13 @@ pub fn report(out: &mut dyn Write, cal: &PalmCalibration) {
         describe(&cal.model),
         describe(&cal.prior)
     );
+    if cal.found_unbalanced {
+        let _ = writeln!(
+            out,
+            "  (the palm was found with the white balance off: the room is of one warm \
+             colour, and balanced to grey the hand is nearly neutral)"
+        );
+    }
 }
 
 /// Prints the calibration and writes it to `file`.
@@ -759,6 +812,84 @@ mod tests {
         assert_eq!(clock.now(), Millis(20_000));
         // The old calibration is gone: the routine starts from the prior.
         assert_eq!(r.calibration(), None);
+    }
+
+    /// A pale operator in a terracotta room: balanced to grey, the palm is nearly cyan and
+    /// the prior sees no hand. The second look, with the white balance off, finds the palm;
+    /// against a reference of the empty room it is sampled as the station reads it.
+    #[test]
+    fn a_pale_palm_in_a_warm_room_is_found_unbalanced_and_taken_against_a_reference() {
+        let (spec, room) = pale_palm_in(Rgb::new(160, 98, 72));
+        let room = ImageView::packed(&room, 320, 240, PixelFormat::Rgb8).unwrap();
+        let mut buf = Vec::new();
+        render(&spec, &mut buf);
+        let frame = ImageView::packed(&buf, 320, 240, PixelFormat::Rgb8).unwrap();
+        // The balanced reading alone sees no open palm in this room.
+        let mut r = Recognizer::default();
+        r.set_background(&room);
+        assert_ne!(r.process(&frame).pose, Some(Pose::M5));
+        let mut source = Scenes::new(spec.clone(), vec![Some(spec.clone())]);
+        let mut clock = SimClock::new(Millis(0));
+        let cal = calibrate_on_palm(&mut source, &mut clock, &mut r, &PalmOptions::default())
+            .expect("the palm is found unbalanced and taken");
+        assert!(cal.found_unbalanced);
+        assert!(r.config().white_balance, "the station still reads balanced");
+        // Balanced, the palm's chroma is below neutral, as the calibration says.
+        assert!(cal.model.mean_cr < 128.0, "{}", describe(&cal.model));
+        let mut text = Vec::new();
+        report(&mut text, &cal);
+        let text = String::from_utf8(text).unwrap();
+        assert!(text.contains("white balance off"), "{text}");
+        // Calibrated, it reads the palm, balanced, against the reference.
+        assert_eq!(r.process(&frame).pose, Some(Pose::M5));
+        // Without the reference the wall is skin too: a time-out that says to take one.
+        let mut r = Recognizer::default();
+        let mut clock = SimClock::new(Millis(0));
+        let result = calibrate_on_palm(&mut source, &mut clock, &mut r, &PalmOptions::default());
+        let Err(e @ StationError::Calibration(CalibrationError::TimedOut { .. })) = result else {
+            panic!("expected a time-out, got {result:?}");
+        };
+        assert!(
+            e.to_string()
+                .contains("take one with `hrc-station background`"),
+            "{e}"
+        );
+    }
+
+    /// An orange room, not skin even unbalanced: the second look finds the pale palm, but
+    /// without a reference its balanced sample holds no skin. Refused, and the message
+    /// says why and to take a reference first.
+    #[test]
+    fn a_palm_seen_only_unbalanced_without_a_reference_is_refused_with_what_to_do() {
+        let (spec, _) = pale_palm_in(Rgb::new(230, 120, 20));
+        let mut source = Scenes::new(spec.clone(), vec![Some(spec)]);
+        let (result, r) = run(&mut source, &PalmOptions::default());
+        let Err(
+            e @ StationError::Calibration(CalibrationError::TimedOut {
+                refused_unbalanced, ..
+            }),
+        ) = result
+        else {
+            panic!("expected a time-out, got {result:?}");
+        };
+        assert!(refused_unbalanced > 0, "{e}");
+        let msg = e.to_string();
+        assert!(
+            msg.contains("seen only with the white balance off"),
+            "{msg}"
+        );
+        assert!(msg.contains("hrc-station background"), "{msg}");
+        assert_eq!(r.calibration(), None);
+    }
+
+    /// A pale operator's open palm before a plain `wall`, and the empty room.
+    fn pale_palm_in(wall: Rgb) -> (SceneSpec, Vec<u8>) {
+        use hrc_core::synth::{render_background, Clutter};
+        let mut spec = palm(42, Some(Rgb::new(241, 217, 188)));
+        spec.clutter = Clutter::plain(wall);
+        let mut room = Vec::new();
+        render_background(&spec, &mut room);
+        (spec, room)
     }
 
     #[test]

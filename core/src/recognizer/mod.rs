@@ -192,6 +192,14 @@ impl Recognizer {
         &self.config
     }
 
+    /// Turns the white balance of each frame on or off, keeping the reference frame (it is
+    /// compared before white balance) and the calibration. For a second look while searching
+    /// for a palm to calibrate on: in a room of one warm colour, balancing the frame to grey
+    /// turns a pale hand cyan, and unbalanced it is still skin.
+    pub fn set_white_balance(&mut self, on: bool) {
+        self.config.white_balance = on;
+    }
+
     /// The skin model in use before adaptation: the calibration if one was taken, else
     /// the prior of the configuration.
     #[must_use]
