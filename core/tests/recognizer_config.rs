@@ -57,6 +57,7 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 adapt_max_d2,
     F32 adapt_min_var,
     F32 min_region_fraction,
+    U32 min_hand_area_px,
     Usize max_candidates,
     F32 shape.solidity.min,
     F32 shape.solidity.max,

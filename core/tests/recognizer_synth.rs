@@ -5,7 +5,7 @@
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::pose::Pose;
 use hrc_core::recognizer::Recognizer;
-use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
+use hrc_core::synth::{render, render_background, Difficulty, GroundTruth, SceneSpec};
 
 /// How each frame is read.
 #[derive(Clone, Copy, PartialEq)]
@@ -21,6 +21,18 @@ const PLAIN: Reading = Reading {
     calibrated: false,
     against_empty_room: false,
 };
+
+/// The inner part of the palm (the square of 1.2 palm radii around its centre), where the
+/// training page's calibration box samples.
+fn inner_palm(truth: &GroundTruth, (w, h): (u32, u32)) -> [u32; 4] {
+    let ((cx, cy), r) = (truth.palm_centre, truth.palm_radius * 0.6);
+    [
+        (cx - r).max(0.0) as u32,
+        (cy - r).max(0.0) as u32,
+        ((cx + r).max(0.0) as u32).min(w - 1),
+        ((cy + r).max(0.0) as u32).min(h - 1),
+    ]
+}
 
 /// Reads every frame as `reading` says.
 fn accuracy(
@@ -44,15 +56,8 @@ fn accuracy(
                 rec.set_background(&ImageView::packed(&room, w, h, PixelFormat::Rgb8).unwrap());
             }
             if reading.calibrated {
-                let ((cx, cy), r) = (truth.palm_centre, truth.palm_radius * 0.6);
-                let region = [
-                    (cx - r).max(0.0) as u32,
-                    (cy - r).max(0.0) as u32,
-                    ((cx + r).max(0.0) as u32).min(w - 1),
-                    ((cy + r).max(0.0) as u32).min(h - 1),
-                ];
                 rec.clear_calibration();
-                rec.calibrate(&v, region);
+                rec.calibrate(&v, inner_palm(&truth, (w, h)));
             }
             let obs = rec.process(&v);
             n += 1;
@@ -153,4 +158,58 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
     // mask), and other people's hands and arms of nearly the operator's tone chosen or
     // merged.
     assert!(acc >= 0.935, "accuracy {acc}");
+}
+
+/// The station's worst misread is a pose read where there is no hand: a face, a neck, a
+/// bystander's arm or hand, held still, could be taken as an answer. Each Typical room
+/// again with the operator's hand out of view (the station set up as the README says:
+/// calibrated on the operator's palm in that room, against the empty room): how often
+/// a pose is read.
+#[test]
+fn rooms_without_the_operators_hand_read_as_a_pose() {
+    let (w, h) = (320, 240);
+    let mut rec = Recognizer::default();
+    let (mut buf, mut room) = (Vec::new(), Vec::new());
+    let (mut phantoms, mut n) = (0, 0);
+    let mut read = std::collections::BTreeMap::<&str, u32>::new();
+    for (pi, pose) in Pose::ALL.iter().enumerate() {
+        for k in 0..100 {
+            let spec = SceneSpec::sample(
+                1_000_003 * pi as u64 + k,
+                Some(*pose),
+                w,
+                h,
+                Difficulty::Typical,
+            );
+            let truth = render(&spec, &mut buf);
+            let v = ImageView::packed(&buf, w, h, PixelFormat::Rgb8).unwrap();
+            render_background(&spec, &mut room);
+            rec.set_background(&ImageView::packed(&room, w, h, PixelFormat::Rgb8).unwrap());
+            rec.clear_calibration();
+            rec.calibrate(&v, inner_palm(&truth, (w, h)));
+            let mut away = spec.clone();
+            away.centre = (-10.0 * w as f32, -10.0 * h as f32);
+            render(&away, &mut buf);
+            let v = ImageView::packed(&buf, w, h, PixelFormat::Rgb8).unwrap();
+            n += 1;
+            if let Some(p) = rec.process(&v).pose {
+                phantoms += 1;
+                *read.entry(p.label()).or_default() += 1;
+            }
+        }
+    }
+    let rate = phantoms as f64 / n as f64;
+    eprintln!(
+        "synthetic Typical without the operator's hand, calibrated and against the empty \
+         room: a pose read in {phantoms}/{n} = {:.1} % ({read:?})",
+        rate * 100.0
+    );
+    // Ceiling just over the figure measured when it was set (24.1 %; 34.6 % before regions
+    // smaller than a 60 px hand were dropped; most of the rest are faces, necks and other
+    // people's hands). The target is none: until then a phantom held still can be taken
+    // as an answer, and the operator must watch the display (a fist cancels).
+    assert!(
+        rate <= 0.25,
+        "a pose read in {rate} of frames without a hand"
+    );
 }

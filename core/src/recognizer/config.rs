@@ -115,6 +115,11 @@ pub struct RecognizerConfig {
     pub adapt_min_var: f32,
     /// Regions smaller than this fraction of the working frame are ignored.
     pub min_region_fraction: f32,
+    /// … and so are regions of fewer frame pixels than this: about the area of a 60 px
+    /// hand with its wrist, the smallest the recogniser is made for. Fragments of faces,
+    /// necks and shirts are often smaller, and read as a pose in a frame without a hand
+    /// (at 320 × 240 this took a quarter of such misreads away, and no hand).
+    pub min_hand_area_px: u32,
     /// At most this many regions (largest first) are analysed as hands.
     pub max_candidates: usize,
     /// The paper's shape ranges, as soft evidence.
@@ -200,6 +205,7 @@ impl Default for RecognizerConfig {
             adapt_max_d2: 9.0,
             adapt_min_var: 9.0,
             min_region_fraction: 0.003,
+            min_hand_area_px: 900,
             max_candidates: 6,
             shape: ShapeRanges::default(),
             shape_weight: 0.5,
@@ -426,6 +432,11 @@ impl RecognizerConfig {
         // From 0.1 up a regularised model (|cov| ≤ 0.9 σ_cb σ_cr) is never degenerate.
         c.float("adapt_min_var", self.adapt_min_var, (0.1, 255.0 * 255.0));
         c.float("min_region_fraction", self.min_region_fraction, UNIT);
+        c.int(
+            "min_hand_area_px",
+            self.min_hand_area_px.into(),
+            (0, 1 << 24),
+        );
         // 0 would never analyse a region.
         c.int("max_candidates", self.max_candidates as i128, (1, 64));
         let s = &self.shape;

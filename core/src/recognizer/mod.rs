@@ -462,7 +462,10 @@ impl Recognizer {
     fn choose(&mut self) -> Option<usize> {
         self.components.label(&self.mask, Connectivity::Eight);
         let work_area = (self.mask.width * self.mask.height) as f32;
-        let min_area = (self.config.min_region_fraction * work_area).max(12.0) as u32;
+        let scale2 = (self.scale * self.scale).max(1) as f32;
+        let min_area = (self.config.min_region_fraction * work_area)
+            .max(self.config.min_hand_area_px as f32 / scale2)
+            .max(12.0) as u32;
         self.order.clear();
         for (i, s) in self.components.stats.iter().enumerate() {
             self.order.push((s.area, i as u32));
