@@ -801,30 +801,8 @@ impl Recognizer {
         self.obs.hand = Some(core::mem::replace(&mut self.spare, old));
     }
 
-    /// The chroma model of the chosen candidate's own pixels, blended toward the base.
-    /// The mean (Cb, Cr) of labelled region `comp`, or `None` for an empty one.
-    fn mean_colour(&self, comp: u32) -> Option<(f32, f32)> {
-        let w = self.ycc.width;
-        let (mut n, mut cb_sum, mut cr_sum) = (0u64, 0u64, 0u64);
-        for r in self.components.runs.iter().filter(|r| r.component == comp) {
-            let row = r.y as usize * w;
-            for px in self
-                .ycc
-                .data
-                .get(row + r.x0 as usize..row + r.x1 as usize)
-                .unwrap_or(&[])
-            {
-                n += 1;
-                cb_sum += u64::from(px[1]);
-                cr_sum += u64::from(px[2]);
-            }
-        }
-        (n > 0).then(|| (cb_sum as f32 / n as f32, cr_sum as f32 / n as f32))
-    }
-
-    fn adapted_model(&self, cand: usize) -> Option<ChromaGaussian> {
-        let c = self.obs.candidates.get(cand)?;
-        let comp = c.component;
+    /// The chroma sums of labelled region `comp`'s pixels.
+    fn region_moments(&self, comp: u32) -> ChromaMoments {
         let mut m = ChromaMoments::default();
         let w = self.ycc.width;
         for r in self.components.runs.iter().filter(|r| r.component == comp) {
@@ -834,6 +812,20 @@ impl Recognizer {
                 }
             }
         }
+        m
+    }
+
+    /// The mean (Cb, Cr) of labelled region `comp`, or `None` for an empty one.
+    fn mean_colour(&self, comp: u32) -> Option<(f32, f32)> {
+        let m = self.region_moments(comp);
+        let n = m.n as f32;
+        (m.n > 0).then(|| (m.sum_cb as f32 / n, m.sum_cr as f32 / n))
+    }
+
+    /// The chroma model of the chosen candidate's own pixels, blended toward the base.
+    fn adapted_model(&self, cand: usize) -> Option<ChromaGaussian> {
+        let c = self.obs.candidates.get(cand)?;
+        let m = self.region_moments(c.component);
         Some(ChromaGaussian::from_moments(&m, 30)?.regularised(self.config.adapt_min_var))
     }
 }
