@@ -571,6 +571,8 @@ pub struct FaultSwitches {
     pub disconnected: Rc<Cell<bool>>,
     /// A servo to give an overload at the next bus write (read by [`SimTimePort`]).
     pub alert: Rc<Cell<Option<u8>>>,
+    /// Replies to lose on the wire, one per request that gets any (read by [`SimTimePort`]).
+    pub lost_replies: Rc<Cell<u32>>,
 }
 
 /// The simulated servo bus as a [`Port`] on simulated time: writes are answered at the
@@ -619,7 +621,13 @@ impl Port for SimTimePort {
             self.bus.inject(id, HardwareError(0x20));
         }
         let now = self.now();
+        let before = self.pending.len();
         self.bus.handle(now, bytes, &mut self.pending);
+        let lose = self.switches.lost_replies.get();
+        if lose > 0 && self.pending.len() > before {
+            self.switches.lost_replies.set(lose - 1);
+            self.pending.truncate(before);
+        }
         Ok(())
     }
 

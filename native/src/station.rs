@@ -228,6 +228,45 @@ pub struct DriverArm<P: Port> {
     ids: ArmIds,
     limits: ArmLimits,
     last: ArmStatus,
+    /// Exchanges asked again after a missed or garbled reply ([`BUS_ATTEMPTS`]).
+    retries: u32,
+}
+
+/// Tries per bus exchange that expects a reply before the bus counts as lost. One missed or
+/// corrupted reply (noise on the line, a USB frame the adapter held back, a simulator the OS
+/// descheduled) is not a lost bus; three in a row are. Every exchange retried here is
+/// idempotent: a read, or a write of an absolute value.
+pub const BUS_ATTEMPTS: usize = 3;
+
+/// A reply that was missed or garbled, as opposed to a port that is gone or a servo that
+/// answered with an error: worth asking again.
+fn transient(e: &DriverError) -> bool {
+    matches!(
+        e,
+        DriverError::Timeout { .. }
+            | DriverError::Crc { .. }
+            | DriverError::BadReply { .. }
+            | DriverError::WrongId { .. }
+    )
+}
+
+/// Runs `exchange` up to [`BUS_ATTEMPTS`] times while it fails with a [`transient`] error,
+/// counting each repeat in `retries`.
+fn with_retries<P: Port, T>(
+    driver: &mut Driver<P>,
+    retries: &mut u32,
+    mut exchange: impl FnMut(&mut Driver<P>) -> Result<T, DriverError>,
+) -> Result<T, DriverError> {
+    let mut attempt = 1;
+    loop {
+        match exchange(driver) {
+            Err(e) if transient(&e) && attempt < BUS_ATTEMPTS => {
+                attempt += 1;
+                *retries = retries.saturating_add(1);
+            }
+            other => return other,
+        }
+    }
 }
 
 fn le4(v: i64) -> [u8; 4] {
@@ -244,11 +283,12 @@ impl<P: Port> DriverArm<P> {
         limits: ArmLimits,
         profile: DriveProfile,
     ) -> Result<(DriverArm<P>, Vec<String>), StationError> {
+        let mut retries = 0;
         let mut missing = Vec::new();
         let mut found = Vec::new();
         let mut wrong_model = Vec::new();
         for id in ids.all() {
-            match driver.ping(id) {
+            match with_retries(&mut driver, &mut retries, |d| d.ping(id)) {
                 Ok(info) if info.model == xm430::MODEL => {
                     found.push(format!("{id} (fw {})", info.firmware));
                 }
@@ -291,40 +331,53 @@ impl<P: Port> DriverArm<P> {
         let mut notes = Vec::new();
         let lost = |e: DriverError| StationError::Servos(format!("servo setup failed: {e}"));
         for (id, mode, drive) in wanted {
-            let have_mode = driver.read_item(id, &xm430::OPERATING_MODE).map_err(lost)?;
-            let have_drive = driver.read_item(id, &xm430::DRIVE_MODE).map_err(lost)?;
-            let have_delay = driver
-                .read_item(id, &xm430::RETURN_DELAY_TIME)
-                .map_err(lost)?;
+            let have_mode = with_retries(&mut driver, &mut retries, |d| {
+                d.read_item(id, &xm430::OPERATING_MODE)
+            })
+            .map_err(lost)?;
+            let have_drive = with_retries(&mut driver, &mut retries, |d| {
+                d.read_item(id, &xm430::DRIVE_MODE)
+            })
+            .map_err(lost)?;
+            let have_delay = with_retries(&mut driver, &mut retries, |d| {
+                d.read_item(id, &xm430::RETURN_DELAY_TIME)
+            })
+            .map_err(lost)?;
             if (have_mode, have_drive, have_delay) != (mode, drive, 0) {
                 // EEPROM items are writable only with torque off.
-                driver
-                    .write_item(id, &xm430::TORQUE_ENABLE, 0)
-                    .map_err(lost)?;
-                driver
-                    .write_item(id, &xm430::OPERATING_MODE, mode)
-                    .map_err(lost)?;
-                driver
-                    .write_item(id, &xm430::DRIVE_MODE, drive)
-                    .map_err(lost)?;
-                driver
-                    .write_item(id, &xm430::RETURN_DELAY_TIME, 0)
-                    .map_err(lost)?;
+                with_retries(&mut driver, &mut retries, |d| {
+                    d.write_item(id, &xm430::TORQUE_ENABLE, 0)
+                })
+                .map_err(lost)?;
+                with_retries(&mut driver, &mut retries, |d| {
+                    d.write_item(id, &xm430::OPERATING_MODE, mode)
+                })
+                .map_err(lost)?;
+                with_retries(&mut driver, &mut retries, |d| {
+                    d.write_item(id, &xm430::DRIVE_MODE, drive)
+                })
+                .map_err(lost)?;
+                with_retries(&mut driver, &mut retries, |d| {
+                    d.write_item(id, &xm430::RETURN_DELAY_TIME, 0)
+                })
+                .map_err(lost)?;
                 notes.push(format!(
                     "servo {id}: set Operating Mode {mode}, Drive Mode {drive}, Return Delay 0 (were {have_mode}, {have_drive}, {have_delay})"
                 ));
             }
         }
         // The gripper squeezes with ≈ 0.54 A (ROBOTIS `main`) rather than the 3.2 A limit.
-        driver
-            .write_item(ids.gripper, &xm430::GOAL_CURRENT, 200)
-            .map_err(lost)?;
+        with_retries(&mut driver, &mut retries, |d| {
+            d.write_item(ids.gripper, &xm430::GOAL_CURRENT, 200)
+        })
+        .map_err(lost)?;
         Ok((
             DriverArm {
                 driver,
                 ids,
                 limits,
                 last: ArmStatus::default(),
+                retries,
             },
             notes,
         ))
@@ -392,15 +445,16 @@ impl<P: Port> DriverArm<P> {
                     })
             }
             ArmCommand::Gripper { ticks, .. } => {
-                self.driver
-                    .write_item(self.ids.gripper, &xm430::GOAL_POSITION, *ticks)
+                let gripper = self.ids.gripper;
+                with_retries(&mut self.driver, &mut self.retries, |d| {
+                    d.write_item(gripper, &xm430::GOAL_POSITION, *ticks)
+                })
             }
             ArmCommand::HoldPosition => {
                 // Goal = where each servo is now, torque kept.
-                match self
-                    .driver
-                    .sync_read(xm430::PRESENT_POSITION.address, 4, &all)
-                {
+                match with_retries(&mut self.driver, &mut self.retries, |d| {
+                    d.sync_read(xm430::PRESENT_POSITION.address, 4, &all)
+                }) {
                     Ok(present) => {
                         let ticks: Vec<i64> = present
                             .iter()
@@ -419,15 +473,16 @@ impl<P: Port> DriverArm<P> {
 
     /// Reads positions, motion and hardware errors of all five servos.
     pub fn status(&mut self) -> Result<ArmStatus, LinkError> {
-        match self.read_status() {
-            Ok(s) => Ok(s),
-            // One retry: a single corrupted reply is not a lost bus.
-            Err(
-                DriverError::Crc { .. }
-                | DriverError::BadReply { .. }
-                | DriverError::WrongId { .. },
-            ) => self.read_status().map_err(|e| self.judge(e)),
-            Err(e) => Err(self.judge(e)),
+        let mut attempt = 1;
+        loop {
+            match self.read_status() {
+                Ok(s) => return Ok(s),
+                Err(e) if transient(&e) && attempt < BUS_ATTEMPTS => {
+                    attempt += 1;
+                    self.retries = self.retries.saturating_add(1);
+                }
+                Err(e) => return Err(self.judge(e)),
+            }
         }
     }
 
@@ -487,6 +542,11 @@ impl<P: Port> DriverArm<P> {
     /// The last status read.
     pub fn last_status(&self) -> ArmStatus {
         self.last
+    }
+
+    /// Bus exchanges asked again after a missed or garbled reply, since [`DriverArm::connect`].
+    pub fn retries(&self) -> u32 {
+        self.retries
     }
 }
 
@@ -550,6 +610,8 @@ pub struct Summary {
     pub fault: Option<(u32, Fault)>,
     /// Records written to the log in this run.
     pub logged: u32,
+    /// Bus exchanges asked again after a missed or garbled reply.
+    pub bus_retries: u32,
 }
 
 impl Summary {
@@ -625,6 +687,13 @@ impl fmt::Display for Summary {
                 f,
                 "\noperator corrections of misreads: {corrections}; filed ≠ meant: {}",
                 self.mismatches()
+            )?;
+        }
+        if self.bus_retries > 0 {
+            write!(
+                f,
+                "\nservo bus: {} replies missed or garbled and asked again (a few a day is line noise; more point to a loose cable, the bus's 12 V supply or the adapter's latency timer)",
+                self.bus_retries
             )?;
         }
         if let Some((cycle, fault)) = &self.fault {
@@ -1053,6 +1122,7 @@ pub fn run_loop<F: FrameSource, P: Port, C: Clock>(
             cycles: Vec::new(),
             fault: None,
             logged: 0,
+            bus_retries: 0,
         },
         finished: false,
         stop_sent: false,
@@ -1061,6 +1131,7 @@ pub fn run_loop<F: FrameSource, P: Port, C: Clock>(
         stale: StaleWatch::new(),
     };
     let result = runner.run_inner();
+    runner.summary.bus_retries = runner.arm.retries();
     at_end(&mut runner.arm);
     result.map(|()| runner.summary)
 }
@@ -1509,6 +1580,29 @@ mod tests {
             duration_ms: 1000,
         });
         assert!(matches!(r, Err(LinkError::Refused(_))));
+    }
+
+    #[test]
+    fn a_missed_reply_is_asked_again_and_three_in_a_row_lose_the_bus() {
+        let (mut a, _, switches) = arm(&[11, 12, 13, 14, 15]).unwrap();
+        assert_eq!(a.retries(), 0);
+        switches.lost_replies.set(1);
+        assert!(a.status().is_ok(), "one lost reply is not a lost bus");
+        assert_eq!(a.retries(), 1);
+        switches.lost_replies.set(2);
+        let r = a.execute(&ArmCommand::Gripper {
+            opening_mm: 20.0,
+            ticks: 2100,
+        });
+        assert!(r.is_ok(), "{r:?}");
+        assert_eq!(a.retries(), 3);
+        switches.lost_replies.set(BUS_ATTEMPTS as u32);
+        match a.status() {
+            Err(LinkError::Lost(DriverError::Timeout { id: 11, .. })) => {}
+            other => panic!("expected the bus lost, got {other:?}"),
+        }
+        assert_eq!(a.retries(), 3 + BUS_ATTEMPTS as u32 - 1);
+        assert!(a.status().is_ok(), "answers again once the line is clean");
     }
 
     #[test]
