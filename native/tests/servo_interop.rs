@@ -45,7 +45,9 @@ fn wait_positions(d: &mut Driver<SerialPort>, ids: &[u8], goals: &[i32]) -> Vec<
             .iter()
             .map(|b| xm430::PRESENT_POSITION.decode(b))
             .collect();
-        if got.iter().zip(goals).all(|(g, t)| (g - t).abs() <= 2) || Instant::now() > deadline {
+        // Exactly there: a servo a tick short is still moving (the simulator runs on the
+        // wall clock, and a loaded machine may read it mid-step).
+        if got == goals || Instant::now() > deadline {
             return got;
         }
         std::thread::sleep(Duration::from_millis(20));
