@@ -7,7 +7,7 @@ use hrc_core::image::distance::{deepest_point, distance_transform_into, Distance
 use hrc_core::image::skin::{ChromaGaussian, SkinTable};
 use hrc_core::image::{ImageView, PixelFormat, Plane};
 use hrc_core::pose::Pose;
-use hrc_core::recognizer::Recognizer;
+use hrc_core::recognizer::{CloserLookConfig, Recognizer, RecognizerConfig};
 use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
 
 fn frame(w: u32, h: u32, seed: u64) -> Vec<u8> {
@@ -37,6 +37,44 @@ fn pipeline(c: &mut Criterion) {
     for (w, h) in [(640u32, 480u32), (1920, 1080)] {
         let name = format!("recognizer/process {w}x{h}");
         bench_process(c, &name, Recognizer::default(), (w, h));
+    }
+}
+
+/// A hand 60 px long in 640×480 and 160 px in 1080p, read with the closer look at small hands
+/// and without, side by side: the closer look's cost on the frames that need it.
+fn small_hands(c: &mut Criterion) {
+    for ((w, h), len) in [((640u32, 480u32), 60.0f32), ((1920, 1080), 160.0)] {
+        let frames: Vec<Vec<u8>> = (0..4)
+            .map(|s| {
+                let mut spec = SceneSpec::sample(s, Some(Pose::M5), w, h, Difficulty::Typical);
+                spec.hand_len_px = len;
+                let mut buf = Vec::new();
+                render(&spec, &mut buf);
+                buf
+            })
+            .collect();
+        let off = RecognizerConfig {
+            closer_look: CloserLookConfig {
+                max_palm_px: 0.0,
+                ..CloserLookConfig::default()
+            },
+            ..RecognizerConfig::default()
+        };
+        for (label, config) in [
+            ("closer look", RecognizerConfig::default()),
+            ("without", off),
+        ] {
+            let mut rec = Recognizer::new(config).unwrap();
+            let mut i = 0;
+            c.bench_function(&format!("small hand/{w}x{h} {len} px {label}"), |b| {
+                b.iter(|| {
+                    let f = &frames[i % frames.len()];
+                    i += 1;
+                    let v = ImageView::packed(f, w, h, PixelFormat::Rgb8).unwrap();
+                    black_box(rec.process(&v).pose)
+                })
+            });
+        }
     }
 }
 
@@ -182,6 +220,7 @@ fn learned(c: &mut Criterion) {
 criterion_group!(
     benches,
     pipeline,
+    small_hands,
     against_the_room,
     proposal,
     stages,

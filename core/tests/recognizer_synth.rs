@@ -4,7 +4,7 @@
 
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::pose::Pose;
-use hrc_core::recognizer::Recognizer;
+use hrc_core::recognizer::{CloserLookConfig, Recognizer, RecognizerConfig};
 use hrc_core::synth::{render, render_background, Difficulty, GroundTruth, SceneSpec};
 
 /// How each frame is read.
@@ -212,4 +212,62 @@ fn rooms_without_the_operators_hand_read_as_a_pose() {
         rate <= 0.25,
         "a pose read in {rate} of frames without a hand"
     );
+}
+
+/// Plain-background poses with the hand `len` px long in a `w × h` frame: (read right, of).
+fn small_hands(
+    config: RecognizerConfig,
+    (w, h): (u32, u32),
+    len: f32,
+    per_pose: u64,
+) -> (u32, u32) {
+    let mut rec = Recognizer::new(config).expect("valid config");
+    let mut buf = Vec::new();
+    let (mut right, mut n) = (0, 0);
+    for (pi, pose) in Pose::ALL.iter().enumerate() {
+        for k in 0..per_pose {
+            let seed = 1_000_003 * pi as u64 + k;
+            let mut spec = SceneSpec::sample(seed, Some(*pose), w, h, Difficulty::Clean);
+            spec.hand_len_px = len;
+            render(&spec, &mut buf);
+            let frame = ImageView::packed(&buf, w, h, PixelFormat::Rgb8).expect("frame");
+            let obs = rec.process(&frame);
+            n += 1;
+            right += u32::from(obs.pose == Some(*pose));
+            if let (Some(look), Some(hand)) = (obs.closer_look, obs.hand.as_ref()) {
+                // The closer look's hand is reported in whole-frame pixels, inside its crop.
+                let [x0, y0, x1, y1] = look.crop;
+                let [px, py] = hand.palm_centre;
+                assert!(
+                    px >= x0 as f32 && px <= x1 as f32 && py >= y0 as f32 && py <= y1 as f32,
+                    "palm {px},{py} outside the crop {:?}",
+                    look.crop
+                );
+                assert!(
+                    look.scale < obs.scale,
+                    "{look:?} at frame scale {}",
+                    obs.scale
+                );
+            }
+        }
+    }
+    (right, n)
+}
+
+#[test]
+fn a_hand_of_60_px_in_a_640_by_480_frame_is_read_by_a_closer_look() {
+    let off = RecognizerConfig {
+        closer_look: CloserLookConfig {
+            max_palm_px: 0.0,
+            ..CloserLookConfig::default()
+        },
+        ..RecognizerConfig::default()
+    };
+    let (without, n) = small_hands(off, (640, 480), 60.0, 3);
+    let (with, _) = small_hands(RecognizerConfig::default(), (640, 480), 60.0, 3);
+    println!("60 px hands at 640×480: {with}/{n} with the closer look, {without}/{n} without");
+    // 140 frames measured 86 % with it and 31 % without (the fingers, a third of the palm
+    // radius wide, fall below a working pixel).
+    assert!(f64::from(with) >= 0.7 * f64::from(n), "{with}/{n}");
+    assert!(with >= without + n / 4, "{with} vs {without} of {n}");
 }

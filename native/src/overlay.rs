@@ -45,7 +45,8 @@ impl Canvas<'_> {
     }
 }
 
-/// Tints skin pixels and draws candidates, contour, palm, wrist and segments into `rgb`.
+/// Tints skin pixels and draws candidates, the closer look's crop, contour, palm, wrist and
+/// segments into `rgb`.
 pub fn draw(
     rgb: &mut [u8],
     w: u32,
@@ -81,6 +82,11 @@ pub fn draw(
     }
     if let Some(b) = truth_box {
         c.rect(b, [255, 255, 255]);
+    }
+    // The crop of the closer look at a small hand (its candidates are the ones drawn; the
+    // tinted mask is the whole frame's, coarser).
+    if let Some(look) = obs.closer_look {
+        c.rect(look.crop, [0, 160, 255]);
     }
     if let Some(hand) = &obs.hand {
         for p in hand.contour.windows(2) {

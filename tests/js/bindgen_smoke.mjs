@@ -76,6 +76,10 @@ assert.equal(same.mask.background, "used");
 assert.equal(same.mask.changed_fraction, 0);
 assert.deepEqual(referenceWords(same), { state: "used", changed: "0 %", text: "Empty scene: picture in use — only what changed since it can be your hand." });
 assert.match(describe(same), /^Nothing skin-coloured has changed since the picture of the empty scene/);
+// A hand read on the closer look at small hands: the sentence says so and what to do.
+const small = { candidates: [], hand: { segments: [{}, {}], thumb: false, theta_max_deg: 20 }, threshold_deg: 30, pose: "M2", closer_look: { crop: [10, 10, 120, 160], scale: 1 } };
+assert.match(describe(small), /^I see 2 fingers without the thumb.* → M2 \(the hand is small in the picture: read on a closer look; come nearer the camera\)$/);
+assert.doesNotMatch(describe({ ...small, closer_look: null }), /closer look/);
 assert.throws(() => bg.set_background_rgba(scene.subarray(1), w, h), /truncated|bytes/);
 assert.throws(() => bg.set_background_rgb(scene, w, 2 * h), /truncated|bytes/);
 assert.equal(JSON.parse(bg.process_rgba(scene, w, h)).mask.background, "used");

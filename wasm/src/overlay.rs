@@ -61,6 +61,8 @@ pub mod colors {
     pub const CIRCLE: &str = "rgba(0,229,255,0.55)";
     /// Wrist line.
     pub const WRIST: &str = "#ff6d00";
+    /// The crop of the closer look at a small hand.
+    pub const CLOSER_LOOK: &str = "rgba(0,160,255,0.8)";
     /// Finger segments.
     pub const FINGER: &str = "#76ff03";
     /// The thumb's segment.
@@ -324,6 +326,14 @@ pub mod canvas {
         }
         let lw = line_width(obs.width);
         ctx.set_line_width(lw);
+        // A small hand was read on a crop at a finer reduction than the mask shown.
+        if let (Some(look), true) = (obs.closer_look, opts.contour) {
+            let [x0, y0, x1, y1] = look.crop.map(f64::from);
+            dash(ctx, &[4.0, 4.0])?;
+            ctx.set_stroke_style_str(colors::CLOSER_LOOK);
+            ctx.stroke_rect(x0, y0, x1 - x0 + 1.0, y1 - y0 + 1.0);
+            dash(ctx, &[])?;
+        }
         if let Some(h) = &obs.hand {
             if opts.contour && h.contour.len() > 2 {
                 ctx.set_stroke_style_str(colors::CONTOUR);

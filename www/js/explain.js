@@ -106,6 +106,8 @@ export function describe(obs) {
     if (obs.threshold_deg != null) s += ` (threshold ${deg(obs.threshold_deg)})`;
   }
   if (obs.pose) s += ` → ${obs.pose}`;
+  // The hand was too small for the working resolution and was read on a closer look.
+  if (obs.closer_look) s += ' (the hand is small in the picture: read on a closer look; come nearer the camera)';
   return s;
 }
 

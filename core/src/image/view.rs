@@ -157,6 +157,31 @@ impl<'a> ImageView<'a> {
         Self::new(data, width, height, stride, format)
     }
 
+    /// The part `[x0, y0, x1, y1]` (inclusive, clamped to the frame) as a view of the same
+    /// buffer, or `None` when it is empty. A YUYV crop starts and ends on pixel pairs.
+    #[must_use]
+    pub fn crop(&self, rect: [u32; 4]) -> Option<ImageView<'a>> {
+        let [mut x0, y0, x1, y1] = rect;
+        let mut x1 = x1.min(self.width - 1);
+        let y1 = y1.min(self.height - 1);
+        if self.format == PixelFormat::Yuyv {
+            x0 &= !1;
+            x1 |= 1;
+            x1 = x1.min(self.width - 1);
+        }
+        if x0 > x1 || y0 > y1 {
+            return None;
+        }
+        let (w, h) = (x1 - x0 + 1, y1 - y0 + 1);
+        if self.format == PixelFormat::Yuyv && w % 2 == 1 {
+            return None;
+        }
+        let bpp = self.format.bytes_per_pixel() as usize;
+        let start = self.stride * y0 as usize + x0 as usize * bpp;
+        let data = self.data.get(start..)?;
+        ImageView::new(data, w, h, self.stride, self.format).ok()
+    }
+
     /// Width in pixels.
     #[must_use]
     pub fn width(&self) -> u32 {
@@ -232,7 +257,34 @@ pub fn yuv_to_rgb(y: u8, u: u8, v: u8) -> [u8; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use alloc::vec::Vec;
     use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn a_crop_shows_the_frames_pixels_at_its_offset(
+            w in 1u32..24, h in 1u32..24, pad in 0usize..5, fmt in 0usize..4,
+            rect in proptest::array::uniform4(0u32..30), seed in any::<u64>(),
+        ) {
+            let format = [PixelFormat::Rgb8, PixelFormat::Rgba8, PixelFormat::Bgra8, PixelFormat::Yuyv][fmt];
+            let w = if format == PixelFormat::Yuyv { (w + 1) & !1 } else { w };
+            let stride = w as usize * format.bytes_per_pixel() as usize + pad;
+            let buf: Vec<u8> = (0..stride * h as usize)
+                .map(|i| (seed.wrapping_mul(i as u64 + 1) >> 7) as u8)
+                .collect();
+            let frame = ImageView::new(&buf, w, h, stride, format).unwrap();
+            let Some(c) = frame.crop(rect) else {
+                return Ok(());
+            };
+            let x0 = if format == PixelFormat::Yuyv { rect[0] & !1 } else { rect[0] };
+            prop_assert!(c.width() >= 1 && x0 + c.width() <= w && rect[1] + c.height() <= h);
+            for y in 0..c.height() {
+                for x in 0..c.width() {
+                    prop_assert_eq!(c.rgb(x, y), frame.rgb(x0 + x, rect[1] + y));
+                }
+            }
+        }
+    }
 
     #[test]
     fn rejects_bad_sizes_with_typed_errors() {

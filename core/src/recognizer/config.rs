@@ -181,8 +181,39 @@ pub struct RecognizerConfig {
     pub calibrated_colour_weight: f32,
     /// The distance at which that penalty stops growing.
     pub calibrated_colour_max_d2: f32,
+    /// The finer second look at a hand too small to read at the working resolution.
+    pub closer_look: CloserLookConfig,
     /// The learned second stage (used when a landmark model is loaded).
     pub landmarks: super::verifier::VerifierConfig,
+}
+
+/// A hand far from the camera is a few working pixels across once a large frame is reduced
+/// to the working size: its fingers, half a palm radius wide, fall below a pixel. The
+/// classical stage then looks again at a crop of the frame around the chosen region,
+/// reduced only as much as the hand needs (the learned stage reads its own crops at full
+/// resolution and does not need this).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CloserLookConfig {
+    /// A chosen hand whose palm radius is below this many working pixels is looked at
+    /// again (0 = never). A 90 px hand in a 640 × 480 frame has about 6.
+    pub max_palm_px: f32,
+    /// The crop is reduced so that the palm radius is about this many working pixels (a
+    /// hand the size of the working frame's sharpest readings), never below 1:1.
+    pub palm_px: f32,
+    /// The crop reaches this far beyond the chosen region, × its palm radius (fingers too
+    /// thin for the coarse mask lie outside the region).
+    pub margin_ratio: f32,
+}
+
+impl Default for CloserLookConfig {
+    fn default() -> Self {
+        CloserLookConfig {
+            max_palm_px: 7.0,
+            palm_px: 10.0,
+            margin_ratio: 2.0,
+        }
+    }
 }
 
 impl Default for RecognizerConfig {
@@ -228,6 +259,7 @@ impl Default for RecognizerConfig {
             calibrated_gate_sd: 2.0,
             calibrated_colour_weight: 0.5,
             calibrated_colour_max_d2: 4.0,
+            closer_look: CloserLookConfig::default(),
             landmarks: super::verifier::VerifierConfig::default(),
         }
     }
@@ -538,6 +570,11 @@ impl RecognizerConfig {
             self.calibrated_colour_max_d2,
             (0.0, 100.0),
         );
+        let cl = &self.closer_look;
+        c.float("closer_look.max_palm_px", cl.max_palm_px, (0.0, 1000.0));
+        // Below 1 working pixel a palm has no fingers to read.
+        c.float("closer_look.palm_px", cl.palm_px, (1.0, 1000.0));
+        c.float("closer_look.margin_ratio", cl.margin_ratio, RATIO);
         let l = &self.landmarks;
         c.int("landmarks.work_width", l.work_width.into(), WORK_SIZE);
         c.int("landmarks.work_height", l.work_height.into(), WORK_SIZE);

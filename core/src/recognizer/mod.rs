@@ -33,9 +33,9 @@ pub use background::{BackgroundConfig, BackgroundUse};
 pub use calibration::{
     decode_calibration, CalibrationFileError, SavedCalibration, CALIBRATION_VERSION,
 };
-pub use config::{work_scale, ConfigError, RecognizerConfig, ShapeRanges};
+pub use config::{work_scale, CloserLookConfig, ConfigError, RecognizerConfig, ShapeRanges};
 pub use observation::{
-    Candidate, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,
+    Candidate, CloserLook, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,
 };
 pub use verifier::{LandmarkNet, LandmarkNetError, VerifierConfig};
 
@@ -88,6 +88,9 @@ pub struct Recognizer {
     background_use: BackgroundUse,
     /// Working pixels that changed since the reference, this frame.
     changed_pixels: u32,
+    /// The recogniser of the closer look at small hands (its own buffers, so this one's
+    /// mask and regions stay those of the whole frame); `None` inside it.
+    closer: Option<alloc::boxed::Box<Recognizer>>,
 }
 
 impl Default for Recognizer {
@@ -109,6 +112,13 @@ impl Recognizer {
 
     /// A recogniser with a `config` already validated.
     fn with_valid(config: RecognizerConfig) -> Self {
+        let mut top = Recognizer::pass(config);
+        top.closer = Some(alloc::boxed::Box::new(Recognizer::pass(config)));
+        top
+    }
+
+    /// A recogniser without a closer look of its own.
+    fn pass(config: RecognizerConfig) -> Self {
         Recognizer {
             config,
             calibration: None,
@@ -134,6 +144,7 @@ impl Recognizer {
             changed: Plane::default(),
             background_use: BackgroundUse::None,
             changed_pixels: 0,
+            closer: None,
         }
     }
 
@@ -560,6 +571,30 @@ impl Recognizer {
             background: self.background_use,
             changed_fraction: self.changed_pixels as f32 / work_area,
         };
+        let mut chosen = self.choose_adapting(work_area);
+        if let (Some(i), false) = (chosen, self.uses_landmarks()) {
+            if self.closer_look(frame, i, gains) {
+                chosen = self
+                    .obs
+                    .candidates
+                    .iter()
+                    .position(|c| c.verdict == Verdict::Chosen);
+            }
+        }
+        if chosen.is_none() {
+            self.park_hand();
+        }
+        if self.uses_landmarks() {
+            self.verify(frame, skin, chosen);
+        } else {
+            self.obs.decide(chosen.is_some(), skin, &self.config);
+        }
+        &self.obs
+    }
+
+    /// Chooses the hand on the current mask, then again on a mask of the chosen hand's own
+    /// colour when that keeps a hand (`adapt`).
+    fn choose_adapting(&mut self, work_area: f32) -> Option<usize> {
         let mut chosen = self.choose();
         if let (Some(i), true) = (chosen, self.config.adapt) {
             if let Some(model) = self.adapted_model(i) {
@@ -579,15 +614,121 @@ impl Recognizer {
                 }
             }
         }
-        if chosen.is_none() {
-            self.park_hand();
+        chosen
+    }
+
+    /// When the chosen hand (`obs.candidates[chosen]`) is too small to read at the working
+    /// resolution, looks again at a crop of `frame` around it, reduced less; on a hand
+    /// there, that reading replaces the candidates and the hand. Returns whether it did.
+    fn closer_look(&mut self, frame: &ImageView<'_>, chosen: usize, gains: [f32; 3]) -> bool {
+        let cfg = self.config.closer_look;
+        let (Some(hand), Some(cand)) = (self.obs.hand.as_ref(), self.obs.candidates.get(chosen))
+        else {
+            return false;
+        };
+        let scale = self.scale as f32;
+        let palm_work = hand.palm_radius / scale;
+        if self.scale < 2 || cfg.max_palm_px <= 0.0 || palm_work >= cfg.max_palm_px {
+            return false;
         }
-        if self.uses_landmarks() {
-            self.verify(frame, skin, chosen);
-        } else {
-            self.obs.decide(chosen.is_some(), skin, &self.config);
+        let margin = (cfg.margin_ratio * hand.palm_radius) as u32;
+        let [x0, y0, x1, y1] = cand.bbox;
+        let rect = [
+            x0.saturating_sub(margin),
+            y0.saturating_sub(margin),
+            x1.saturating_add(margin),
+            y1.saturating_add(margin),
+        ];
+        let Some(crop) = frame.crop(rect) else {
+            return false;
+        };
+        // Fine enough to make the palm `palm_px` working pixels, no finer; and no more
+        // working pixels than the frame's own pass had.
+        let (cw, ch) = (crop.width(), crop.height());
+        let budget = (self.ycc.width * self.ycc.height).max(1) as f32;
+        let by_palm = libm::floorf(scale * palm_work / cfg.palm_px).max(1.0);
+        let by_budget = libm::ceilf(libm::sqrtf((cw * ch) as f32 / budget)).max(1.0);
+        let fine = by_palm.max(by_budget) as u32;
+        if fine >= self.scale {
+            return false;
         }
-        &self.obs
+        let origin = (crop_origin(frame, rect).0, rect[1]);
+        let Some(sub) = self.closer.as_mut() else {
+            return false;
+        };
+        sub.calibration = self.calibration;
+        let gate =
+            (self.background_use == BackgroundUse::Used).then_some((&self.changed, self.scale));
+        if !sub.read_crop(&crop, fine, gains, origin, gate) {
+            return false;
+        }
+        // Take the closer look's candidates and hand, in whole-frame pixels; copied into
+        // this pass's buffers (each pass keeps its own, grown to their largest once warm).
+        // The frame's pass chose a hand and the closer look found one: both are there.
+        let (Some(mine), Some(theirs)) = (self.obs.hand.as_mut(), sub.obs.hand.as_ref()) else {
+            return false;
+        };
+        mine.copy_from(theirs);
+        mine.translate(origin);
+        self.obs.candidates.clone_from(&sub.obs.candidates);
+        for c in self.obs.candidates.iter_mut() {
+            c.bbox = [
+                c.bbox[0] + origin.0,
+                c.bbox[1] + origin.1,
+                c.bbox[2] + origin.0,
+                c.bbox[3] + origin.1,
+            ];
+        }
+        let [_, _, cx1, cy1] = [origin.0, origin.1, origin.0 + cw - 1, origin.1 + ch - 1];
+        self.obs.closer_look = Some(CloserLook {
+            crop: [origin.0, origin.1, cx1, cy1],
+            scale: sub.scale,
+        });
+        true
+    }
+
+    /// The closer look's pass (on the recogniser inside [`Recognizer::closer_look`]): reads
+    /// `crop` (at `origin` in the frame) at reduction `scale`, white-balanced with the
+    /// frame's `gains`, and, when the frame is compared with a reference, only where the
+    /// frame's pass (`gate`: its changed plane and reduction) saw a change. Returns whether
+    /// it found a hand.
+    fn read_crop(
+        &mut self,
+        crop: &ImageView<'_>,
+        scale: u32,
+        gains: [f32; 3],
+        origin: (u32, u32),
+        gate: Option<(&Plane<u8>, u32)>,
+    ) -> bool {
+        let work = (
+            (crop.width() / scale).max(1),
+            (crop.height() / scale).max(1),
+        );
+        self.reduce_frame(crop, work);
+        GainedYcc::new(gains).apply_all(&mut self.ycc.data);
+        let (ww, wh) = (self.ycc.width, self.ycc.height);
+        self.background_use = BackgroundUse::None;
+        if let Some((changed, frame_scale)) = gate {
+            let s = self.scale;
+            let fs = frame_scale.max(1);
+            self.changed.reset(ww, wh, 0);
+            for y in 0..wh {
+                let fy = ((origin.1 + y as u32 * s + s / 2) / fs) as usize;
+                for x in 0..ww {
+                    let fx = ((origin.0 + x as u32 * s + s / 2) / fs) as usize;
+                    let c = changed.data.get(fy * changed.width + fx).copied();
+                    self.changed.data[y * ww + x] = c.unwrap_or(0);
+                }
+            }
+            self.background_use = BackgroundUse::Used;
+        }
+        let base = self.base_skin_model();
+        self.table.build(&base, self.config.skin_max_d2);
+        self.threshold(false);
+        self.park_hand();
+        self.obs.reset(crop.width(), crop.height(), self.scale);
+        let work_area = (ww * wh).max(1) as f32;
+        self.choose_adapting(work_area).is_some()
     }
 
     /// The learned second stage: find the candidate the net calls a hand and read it.
@@ -828,6 +969,16 @@ impl Recognizer {
         let m = self.region_moments(c.component);
         Some(ChromaGaussian::from_moments(&m, 30)?.regularised(self.config.adapt_min_var))
     }
+}
+
+/// The left edge of `frame.crop(rect)`: YUYV crops start on a pixel pair.
+fn crop_origin(frame: &ImageView<'_>, rect: [u32; 4]) -> (u32, u32) {
+    let x = if frame.format() == PixelFormat::Yuyv {
+        rect[0] & !1
+    } else {
+        rect[0]
+    };
+    (x, rect[1])
 }
 
 /// `n` working pixels as frame pixels at `scale`; saturating, so a frame of more than 2³²

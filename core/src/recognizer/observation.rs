@@ -194,6 +194,60 @@ impl Hand {
         }
     }
 
+    /// Becomes a copy of `other` in its own buffers (no allocation once they are large
+    /// enough; the derived `clone_from` would allocate).
+    pub(crate) fn copy_from(&mut self, other: &Hand) {
+        // Destructured, so a new field cannot be forgotten here.
+        let Hand {
+            bbox,
+            contour,
+            palm_centre,
+            palm_radius,
+            circle_radius,
+            axis_deg,
+            forearm,
+            wrist,
+            segments,
+            thumb,
+            theta_max_deg,
+        } = other;
+        self.bbox = *bbox;
+        self.contour.clear();
+        self.contour.extend_from_slice(contour);
+        self.palm_centre = *palm_centre;
+        self.palm_radius = *palm_radius;
+        self.circle_radius = *circle_radius;
+        self.axis_deg = *axis_deg;
+        self.forearm = *forearm;
+        self.wrist = *wrist;
+        self.segments.clear();
+        self.segments.extend_from_slice(segments);
+        self.thumb = *thumb;
+        self.theta_max_deg = *theta_max_deg;
+    }
+
+    /// Moves every coordinate by `(dx, dy)` frame pixels: from a crop's frame to the whole
+    /// frame's.
+    pub(crate) fn translate(&mut self, (dx, dy): (u32, u32)) {
+        let (fx, fy) = (dx as f32, dy as f32);
+        let p = |q: [f32; 2]| [q[0] + fx, q[1] + fy];
+        self.bbox = [
+            self.bbox[0] + dx,
+            self.bbox[1] + dy,
+            self.bbox[2] + dx,
+            self.bbox[3] + dy,
+        ];
+        for c in self.contour.iter_mut() {
+            *c = p(*c);
+        }
+        self.palm_centre = p(self.palm_centre);
+        self.wrist = [p(self.wrist[0]), p(self.wrist[1])];
+        for seg in self.segments.iter_mut() {
+            seg.tip = p(seg.tip);
+            seg.base = p(seg.base);
+        }
+    }
+
     /// Number of fingers (a split group counts each of its fingers).
     #[must_use]
     pub fn finger_count(&self) -> usize {
@@ -241,6 +295,19 @@ pub struct Observation {
     /// What the learned second stage saw, when it ran and found a hand.
     #[serde(default)]
     pub landmarks: Option<Landmarks>,
+    /// When the hand was too small to read at the working resolution: the finer second
+    /// look that read it. `candidates` and `hand` are then that look's.
+    #[serde(default)]
+    pub closer_look: Option<CloserLook>,
+}
+
+/// A second look at a small hand: a crop of the frame around it at a finer reduction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CloserLook {
+    /// The crop, `[xmin, ymin, xmax, ymax]`, frame pixels, inclusive.
+    pub crop: [u32; 4],
+    /// Its reduction factor (the frame's is [`Observation::scale`]).
+    pub scale: u32,
 }
 
 /// The landmark net's reading of the operator's hand (see [`super::verifier`]).
@@ -276,6 +343,7 @@ impl Observation {
         self.no_pose = None;
         self.confidence = 0.0;
         self.landmarks = None;
+        self.closer_look = None;
     }
 
     pub(crate) fn decide(&mut self, found: bool, skin_pixels: u32, config: &RecognizerConfig) {
