@@ -214,22 +214,34 @@ fn rooms_without_the_operators_hand_read_as_a_pose() {
     );
 }
 
-/// Plain-background poses with the hand `len` px long in a `w × h` frame: (read right, of).
+/// Poses with the hand `len` px long in a `w × h` frame, on plain backgrounds, or in Typical
+/// rooms read against the empty room: (read right, of).
 fn small_hands(
     config: RecognizerConfig,
     (w, h): (u32, u32),
     len: f32,
     per_pose: u64,
+    in_rooms: bool,
 ) -> (u32, u32) {
     let mut rec = Recognizer::new(config).expect("valid config");
-    let mut buf = Vec::new();
+    let (mut buf, mut room) = (Vec::new(), Vec::new());
     let (mut right, mut n) = (0, 0);
+    let difficulty = if in_rooms {
+        Difficulty::Typical
+    } else {
+        Difficulty::Clean
+    };
     for (pi, pose) in Pose::ALL.iter().enumerate() {
         for k in 0..per_pose {
             let seed = 1_000_003 * pi as u64 + k;
-            let mut spec = SceneSpec::sample(seed, Some(*pose), w, h, Difficulty::Clean);
+            let mut spec = SceneSpec::sample(seed, Some(*pose), w, h, difficulty);
             spec.hand_len_px = len;
             render(&spec, &mut buf);
+            if in_rooms {
+                render_background(&spec, &mut room);
+                let empty = ImageView::packed(&room, w, h, PixelFormat::Rgb8).expect("room");
+                rec.set_background(&empty);
+            }
             let frame = ImageView::packed(&buf, w, h, PixelFormat::Rgb8).expect("frame");
             let obs = rec.process(&frame);
             n += 1;
@@ -254,20 +266,36 @@ fn small_hands(
     (right, n)
 }
 
-#[test]
-fn a_hand_of_60_px_in_a_640_by_480_frame_is_read_by_a_closer_look() {
-    let off = RecognizerConfig {
+fn without_closer_look() -> RecognizerConfig {
+    RecognizerConfig {
         closer_look: CloserLookConfig {
             max_palm_px: 0.0,
             ..CloserLookConfig::default()
         },
         ..RecognizerConfig::default()
-    };
-    let (without, n) = small_hands(off, (640, 480), 60.0, 3);
-    let (with, _) = small_hands(RecognizerConfig::default(), (640, 480), 60.0, 3);
+    }
+}
+
+#[test]
+fn a_hand_of_60_px_in_a_640_by_480_frame_is_read_by_a_closer_look() {
+    let (without, n) = small_hands(without_closer_look(), (640, 480), 60.0, 3, false);
+    let (with, _) = small_hands(RecognizerConfig::default(), (640, 480), 60.0, 3, false);
     println!("60 px hands at 640×480: {with}/{n} with the closer look, {without}/{n} without");
     // 140 frames measured 86 % with it and 31 % without (the fingers, a third of the palm
     // radius wide, fall below a working pixel).
     assert!(f64::from(with) >= 0.7 * f64::from(n), "{with}/{n}");
     assert!(with >= without + n / 4, "{with} vs {without} of {n}");
+}
+
+#[test]
+fn the_closer_look_keeps_to_what_changed_since_the_empty_room() {
+    // The crop is gated by the frame's comparison with the reference: in Typical rooms
+    // 140 frames of 60 px hands measured 40 % with the closer look and 22 % without; these
+    // 70 read 30 with it, 17 without, and 25 with an ungated crop.
+    let (without, n) = small_hands(without_closer_look(), (640, 480), 60.0, 5, true);
+    let (with, _) = small_hands(RecognizerConfig::default(), (640, 480), 60.0, 5, true);
+    println!(
+        "60 px hands in rooms at 640×480: {with}/{n} with the closer look, {without}/{n} without"
+    );
+    assert!(with >= without + n / 6, "{with} vs {without} of {n}");
 }

@@ -712,10 +712,13 @@ impl Recognizer {
             let s = self.scale;
             let fs = frame_scale.max(1);
             self.changed.reset(ww, wh, 0);
+            // The frame's working grid may stop short of its right and bottom edges (640 by
+            // 3 is 213): pixels there take the last cell's verdict.
+            let (last_x, last_y) = (changed.width.max(1) - 1, changed.height.max(1) - 1);
             for y in 0..wh {
-                let fy = ((origin.1 + y as u32 * s + s / 2) / fs) as usize;
+                let fy = (((origin.1 + y as u32 * s + s / 2) / fs) as usize).min(last_y);
                 for x in 0..ww {
-                    let fx = ((origin.0 + x as u32 * s + s / 2) / fs) as usize;
+                    let fx = (((origin.0 + x as u32 * s + s / 2) / fs) as usize).min(last_x);
                     let c = changed.data.get(fy * changed.width + fx).copied();
                     self.changed.data[y * ww + x] = c.unwrap_or(0);
                 }
