@@ -73,6 +73,8 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 convex_solidity,
     F32 min_hand_score,
     F32 palm_circle_ratio,
+    F32 palm_exit_ratio,
+    F32 palm_plateau,
     F32 finger_min_length_ratio,
     F32 finger_min_tip_ratio,
     F32 finger_width_ratio,

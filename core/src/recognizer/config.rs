@@ -135,6 +135,14 @@ pub struct RecognizerConfig {
     pub min_hand_score: f32,
     /// Radius of the circle that separates fingers from the palm, × the palm radius.
     pub palm_circle_ratio: f32,
+    /// When the region's deepest point lies within this many of its radii of where the
+    /// region leaves the frame, it may be the far end of a forearm that widens toward the
+    /// elbow rather than the palm …
+    pub palm_exit_ratio: f32,
+    /// … and the palm is then the deepest point of the part of the region at least this
+    /// deep (× the deepest) that lies farthest from the frame's edge (0 = always the deepest
+    /// point).
+    pub palm_plateau: f32,
     /// A finger reaches at least this far beyond the circle, × the palm radius.
     pub finger_min_length_ratio: f32,
     /// A finger's tip lies above this line, × the palm radius along the axis below the palm
@@ -244,6 +252,8 @@ impl Default for RecognizerConfig {
             convex_solidity: 0.9,
             min_hand_score: 0.5,
             palm_circle_ratio: 1.35,
+            palm_exit_ratio: 1.5,
+            palm_plateau: 0.75,
             finger_min_length_ratio: 0.45,
             finger_min_tip_ratio: 0.9,
             finger_width_ratio: 0.45,
@@ -502,6 +512,8 @@ impl RecognizerConfig {
         c.float("min_hand_score", self.min_hand_score, SIGNED_RATIO);
         // Below 1 the palm itself would count as protrusions.
         c.float("palm_circle_ratio", self.palm_circle_ratio, (1.0, 10.0));
+        c.float("palm_exit_ratio", self.palm_exit_ratio, RATIO);
+        c.float("palm_plateau", self.palm_plateau, UNIT);
         c.float(
             "finger_min_length_ratio",
             self.finger_min_length_ratio,

@@ -4,7 +4,7 @@
 use super::{Candidate, Hand, RecognizerConfig, Segment, Verdict};
 use crate::image::components::{ComponentStats, Components, Connectivity};
 use crate::image::contour::{closed_length, trace_outer_into};
-use crate::image::distance::{deepest_point, DistanceScratch};
+use crate::image::distance::{deepest_point, distance_transform_into, DistanceScratch};
 use crate::image::hull::{convex_hull_into, polygon_area};
 use crate::image::Plane;
 use alloc::vec::Vec;
@@ -27,6 +27,8 @@ pub(crate) struct HandScratch {
     /// Angles (from the protrusion's direction, degrees) where one finger ends and the
     /// next begins, on the circle that crosses the most fingers.
     cuts: Vec<f32>,
+    /// Squared distance field of the region, when the palm is sought away from the arm.
+    field: Plane<f32>,
 }
 
 /// Summary of one part of the region outside the palm circle.
@@ -123,6 +125,75 @@ fn widest_exit(
     best.map(|(_, p)| p)
 }
 
+/// A forearm widens toward the elbow, and where the whole arm is in view its far end, at the
+/// frame's edge, may be deeper than the palm. When the deepest point `deepest` lies within
+/// `palm_exit_ratio` radii of where the region leaves the frame, the palm is the deepest
+/// point of the part of the region at least `palm_plateau` as deep (squared: its square)
+/// that lies farthest from there. `None`: keep `deepest`.
+fn palm_away_from_the_arm(
+    s: &mut HandScratch,
+    (ox, oy): (f32, f32),
+    frame: (u32, u32),
+    (deepest, depth2): (usize, f32),
+    cfg: &RecognizerConfig,
+) -> Option<(usize, f32)> {
+    let (pw, ph) = (s.filled.width, s.filled.height);
+    let (fw, fh) = (frame.0 as f32, frame.1 as f32);
+    // Where the region leaves the frame: the mean of its pixels on the frame's edge.
+    let (mut sx, mut sy, mut n) = (0.0f32, 0.0f32, 0u32);
+    for y in 0..ph {
+        for x in 0..pw {
+            if s.filled.data[y * pw + x] == 0 {
+                continue;
+            }
+            let (wx, wy) = (x as f32 + ox, y as f32 + oy);
+            if wx <= 0.0 || wy <= 0.0 || wx >= fw - 1.0 || wy >= fh - 1.0 {
+                (sx, sy, n) = (sx + x as f32, sy + y as f32, n + 1);
+            }
+        }
+    }
+    if n == 0 {
+        return None;
+    }
+    let exit = (sx / n as f32, sy / n as f32);
+    let far2 = |i: usize| {
+        let (dx, dy) = ((i % pw) as f32 - exit.0, (i / pw) as f32 - exit.1);
+        dx * dx + dy * dy
+    };
+    let reach = cfg.palm_exit_ratio * cfg.palm_exit_ratio * depth2;
+    if far2(deepest) > reach {
+        return None;
+    }
+    distance_transform_into(&s.filled, &mut s.field, &mut s.dt);
+    let floor = cfg.palm_plateau * cfg.palm_plateau * depth2;
+    s.protrusion.reset(pw, ph, 0);
+    for (m, &d2) in s.protrusion.data.iter_mut().zip(&s.field.data) {
+        *m = u8::from(d2 >= floor);
+    }
+    s.pcomp.label(&s.protrusion, Connectivity::Eight);
+    // Each deep part's deepest pixel; the part whose deepest pixel is farthest from the exit.
+    let mut best: Option<(usize, f32, f32)> = None;
+    for comp in 0..s.pcomp.stats.len() as u32 {
+        let mut top: Option<(usize, f32)> = None;
+        for r in s.pcomp.runs.iter().filter(|r| r.component == comp) {
+            for x in r.x0..r.x1 {
+                let i = r.y as usize * pw + x as usize;
+                let d2 = s.field.data[i];
+                if top.is_none_or(|(_, t)| d2 > t) {
+                    top = Some((i, d2));
+                }
+            }
+        }
+        if let Some((i, d2)) = top {
+            let f = far2(i);
+            if best.is_none_or(|(_, _, bf)| f > bf) {
+                best = Some((i, d2, f));
+            }
+        }
+    }
+    best.map(|(i, d2, _)| (i, d2))
+}
+
 /// Analyses region `comp` of `comps`; fills `cand`'s measures and verdict and, when the
 /// region has a palm, `hand` (working-resolution coordinates).
 pub(crate) fn analyse(
@@ -191,7 +262,12 @@ pub(crate) fn analyse(
         / 3.0;
 
     // Palm: the deepest point of the filled region. Ties go to the first in raster order.
-    let (deepest, depth2) = deepest_point(&s.filled, &mut s.dt);
+    let (mut deepest, mut depth2) = deepest_point(&s.filled, &mut s.dt);
+    if cfg.palm_plateau > 0.0 {
+        if let Some(p) = palm_away_from_the_arm(s, (ox, oy), frame, (deepest, depth2), cfg) {
+            (deepest, depth2) = p;
+        }
+    }
     let r = libm::sqrtf(depth2);
     if r < 2.0 {
         cand.verdict = Verdict::NoPalm;

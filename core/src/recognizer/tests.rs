@@ -471,3 +471,57 @@ fn with_a_calibration_the_hand_of_the_operators_own_tone_is_chosen() {
     r0.calibrate(&v, [65, 118, 95, 146]).unwrap();
     assert_eq!(r0.process(&v).pose, Some(Pose::M5));
 }
+
+/// A small open hand far up a long arm that widens toward the elbow, cut by the frame's
+/// bottom edge wider than the palm: the arm's end is the deepest point of the region, and the
+/// palm is still found on the hand.
+#[test]
+fn an_arm_wider_than_the_palm_at_the_frames_edge_does_not_take_the_palm() {
+    let (w, h) = (320usize, 240usize);
+    let (cx, cy, r) = (160.0f32, 60.0f32, 14.0f32);
+    let mut px = vec![0u8; w * h * 3];
+    for y in 0..h {
+        for x in 0..w {
+            let (fx, fy) = (x as f32 - cx, y as f32 - cy);
+            // Forearm: 0.8 r half-width at the wrist, 1.2 r at the frame's bottom edge.
+            let half = r * (0.8 + 0.4 * ((fy - r) / (h as f32 - cy - r)).clamp(0.0, 1.0));
+            let mut on = fx * fx + fy * fy <= r * r || (fy > 0.0 && fx.abs() < half);
+            for deg in [-80.0f32, -30.0, -10.0, 10.0, 30.0] {
+                let a = deg.to_radians();
+                let (ux, uy) = (a.sin(), -a.cos());
+                let along = fx * ux + fy * uy;
+                on |= along > 0.0 && along < r * 2.6 && (fx * uy - fy * ux).abs() < r * 0.2;
+            }
+            // A grey wall: a small hand on the blue one is white-balanced out of skin.
+            let c = if on { SKIN } else { [90, 90, 90] };
+            px[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
+        }
+    }
+    let deepest_only = RecognizerConfig {
+        palm_plateau: 0.0,
+        ..RecognizerConfig::default()
+    };
+    let mut plain = Recognizer::new(deepest_only).unwrap();
+    let v = ImageView::packed(&px, w as u32, h as u32, PixelFormat::Rgb8).unwrap();
+    let deepest = plain.process(&v);
+    // The arm's end is deepest: the palm put there reads no pose, or not this one.
+    assert!(
+        deepest.pose != Some(Pose::M5)
+            && deepest
+                .hand
+                .as_ref()
+                .is_none_or(|h| h.palm_centre[1] > 180.0),
+        "{:?} {:?}",
+        deepest.pose,
+        deepest.hand.as_ref().map(|h| h.palm_centre)
+    );
+    let o = run(&px, w as u32, h as u32);
+    let hand = o.hand.as_ref().expect("a hand");
+    let [px_, py] = hand.palm_centre;
+    assert!(
+        (px_ - cx).abs() <= 3.0 && (py - cy).abs() <= 3.0,
+        "palm {:?}",
+        hand.palm_centre
+    );
+    assert_eq!(o.pose, Some(Pose::M5), "{:?}", hand.segments);
+}
