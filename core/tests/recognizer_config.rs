@@ -74,6 +74,7 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 min_hand_score,
     F32 palm_circle_ratio,
     F32 palm_exit_ratio,
+    F32 palm_reach_ratio,
     F32 palm_plateau,
     F32 finger_min_length_ratio,
     F32 finger_min_tip_ratio,

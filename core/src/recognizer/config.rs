@@ -139,6 +139,9 @@ pub struct RecognizerConfig {
     /// region leaves the frame, it may be the far end of a forearm that widens toward the
     /// elbow rather than the palm …
     pub palm_exit_ratio: f32,
+    /// … when the region also reaches this many radii from there (an arm with its hand; a
+    /// torso or a face at the frame's edge does not) …
+    pub palm_reach_ratio: f32,
     /// … and the palm is then the deepest point of the part of the region at least this
     /// deep (× the deepest) that lies farthest from the frame's edge (0 = always the deepest
     /// point).
@@ -253,6 +256,7 @@ impl Default for RecognizerConfig {
             min_hand_score: 0.5,
             palm_circle_ratio: 1.35,
             palm_exit_ratio: 1.5,
+            palm_reach_ratio: 4.5,
             palm_plateau: 0.75,
             finger_min_length_ratio: 0.45,
             finger_min_tip_ratio: 0.9,
@@ -513,6 +517,7 @@ impl RecognizerConfig {
         // Below 1 the palm itself would count as protrusions.
         c.float("palm_circle_ratio", self.palm_circle_ratio, (1.0, 10.0));
         c.float("palm_exit_ratio", self.palm_exit_ratio, RATIO);
+        c.float("palm_reach_ratio", self.palm_reach_ratio, (0.0, 100.0));
         c.float("palm_plateau", self.palm_plateau, UNIT);
         c.float(
             "finger_min_length_ratio",

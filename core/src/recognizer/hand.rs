@@ -29,6 +29,8 @@ pub(crate) struct HandScratch {
     cuts: Vec<f32>,
     /// Squared distance field of the region, when the palm is sought away from the arm.
     field: Plane<f32>,
+    /// Per deep part of the region: its deepest pixel (index, squared depth).
+    tops: Vec<(usize, f32)>,
 }
 
 /// Summary of one part of the region outside the palm circle.
@@ -127,9 +129,10 @@ fn widest_exit(
 
 /// A forearm widens toward the elbow, and where the whole arm is in view its far end, at the
 /// frame's edge, may be deeper than the palm. When the deepest point `deepest` lies within
-/// `palm_exit_ratio` radii of where the region leaves the frame, the palm is the deepest
-/// point of the part of the region at least `palm_plateau` as deep (squared: its square)
-/// that lies farthest from there. `None`: keep `deepest`.
+/// `palm_exit_ratio` radii of where the region leaves the frame and the region reaches
+/// `palm_reach_ratio` radii from there, the palm is the deepest point of the part of the
+/// region at least `palm_plateau` as deep that lies farthest from there. `None`: keep
+/// `deepest`.
 fn palm_away_from_the_arm(
     s: &mut HandScratch,
     (ox, oy): (f32, f32),
@@ -138,57 +141,74 @@ fn palm_away_from_the_arm(
     cfg: &RecognizerConfig,
 ) -> Option<(usize, f32)> {
     let (pw, ph) = (s.filled.width, s.filled.height);
-    let (fw, fh) = (frame.0 as f32, frame.1 as f32);
-    // Where the region leaves the frame: the mean of its pixels on the frame's edge.
+    // Where the region leaves the frame: the mean of its pixels on the frame's edges, the
+    // plane's lines that lie on them (each edge's plane line, if the plane reaches it).
     let (mut sx, mut sy, mut n) = (0.0f32, 0.0f32, 0u32);
-    for y in 0..ph {
-        for x in 0..pw {
-            if s.filled.data[y * pw + x] == 0 {
-                continue;
-            }
-            let (wx, wy) = (x as f32 + ox, y as f32 + oy);
-            if wx <= 0.0 || wy <= 0.0 || wx >= fw - 1.0 || wy >= fh - 1.0 {
-                (sx, sy, n) = (sx + x as f32, sy + y as f32, n + 1);
-            }
+    let line = |edge: f32, origin: f32, len: usize| {
+        let at = edge - origin;
+        (at >= 0.0 && (at as usize) < len).then_some(at as usize)
+    };
+    let (right, bottom) = (frame.0 as f32 - 1.0, frame.1 as f32 - 1.0);
+    let columns = [line(0.0, ox, pw), line(right, ox, pw)]
+        .into_iter()
+        .flatten()
+        .flat_map(|x| (0..ph).map(move |y| (x, y)));
+    let rows = [line(0.0, oy, ph), line(bottom, oy, ph)]
+        .into_iter()
+        .flatten()
+        .flat_map(|y| (0..pw).map(move |x| (x, y)));
+    for (x, y) in columns.chain(rows) {
+        if s.filled.data[y * pw + x] != 0 {
+            (sx, sy, n) = (sx + x as f32, sy + y as f32, n + 1);
         }
     }
     if n == 0 {
         return None;
     }
     let exit = (sx / n as f32, sy / n as f32);
-    let far2 = |i: usize| {
-        let (dx, dy) = ((i % pw) as f32 - exit.0, (i / pw) as f32 - exit.1);
-        dx * dx + dy * dy
-    };
-    let reach = cfg.palm_exit_ratio * cfg.palm_exit_ratio * depth2;
-    if far2(deepest) > reach {
+    let far2 = |x: f32, y: f32| (x - exit.0) * (x - exit.0) + (y - exit.1) * (y - exit.1);
+    let at = |i: usize| far2((i % pw) as f32, (i / pw) as f32);
+    // Only an arm reaches far from where it leaves the frame: its hand is at least
+    // `palm_reach_ratio` radii away (the farthest corner of the region's box bounds it).
+    let corners = [
+        (0.0, 0.0),
+        (pw as f32, 0.0),
+        (0.0, ph as f32),
+        (pw as f32, ph as f32),
+    ];
+    let reach = corners.iter().map(|&(x, y)| far2(x, y)).fold(0.0, f32::max);
+    let ratio2 = |k: f32| k * k * depth2;
+    if at(deepest) > ratio2(cfg.palm_exit_ratio) || reach < ratio2(cfg.palm_reach_ratio) {
         return None;
     }
     distance_transform_into(&s.filled, &mut s.field, &mut s.dt);
-    let floor = cfg.palm_plateau * cfg.palm_plateau * depth2;
+    let floor = ratio2(cfg.palm_plateau);
     s.protrusion.reset(pw, ph, 0);
     for (m, &d2) in s.protrusion.data.iter_mut().zip(&s.field.data) {
         *m = u8::from(d2 >= floor);
     }
     s.pcomp.label(&s.protrusion, Connectivity::Eight);
-    // Each deep part's deepest pixel; the part whose deepest pixel is farthest from the exit.
-    let mut best: Option<(usize, f32, f32)> = None;
-    for comp in 0..s.pcomp.stats.len() as u32 {
-        let mut top: Option<(usize, f32)> = None;
-        for r in s.pcomp.runs.iter().filter(|r| r.component == comp) {
-            for x in r.x0..r.x1 {
-                let i = r.y as usize * pw + x as usize;
-                let d2 = s.field.data[i];
-                if top.is_none_or(|(_, t)| d2 > t) {
-                    top = Some((i, d2));
-                }
+    // Each deep part's deepest pixel (one pass over the runs); then the part whose deepest
+    // pixel is farthest from the exit.
+    s.tops.clear();
+    s.tops.resize(s.pcomp.stats.len(), (0, -1.0));
+    for r in &s.pcomp.runs {
+        let Some(top) = s.tops.get_mut(r.component as usize) else {
+            continue;
+        };
+        for x in r.x0..r.x1 {
+            let i = r.y as usize * pw + x as usize;
+            let d2 = s.field.data[i];
+            if d2 > top.1 {
+                *top = (i, d2);
             }
         }
-        if let Some((i, d2)) = top {
-            let f = far2(i);
-            if best.is_none_or(|(_, _, bf)| f > bf) {
-                best = Some((i, d2, f));
-            }
+    }
+    let mut best: Option<(usize, f32, f32)> = None;
+    for &(i, d2) in s.tops.iter().filter(|t| t.1 >= 0.0) {
+        let f = at(i);
+        if best.is_none_or(|(_, _, bf)| f > bf) {
+            best = Some((i, d2, f));
         }
     }
     best.map(|(i, d2, _)| (i, d2))
