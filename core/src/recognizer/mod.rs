@@ -652,7 +652,7 @@ impl Recognizer {
         if fine >= self.scale {
             return false;
         }
-        let origin = (crop_origin(frame, rect).0, rect[1]);
+        let origin = (crop_left(frame, rect[0]), rect[1]);
         let Some(sub) = self.closer.as_mut() else {
             return false;
         };
@@ -679,9 +679,8 @@ impl Recognizer {
                 c.bbox[3] + origin.1,
             ];
         }
-        let [_, _, cx1, cy1] = [origin.0, origin.1, origin.0 + cw - 1, origin.1 + ch - 1];
         self.obs.closer_look = Some(CloserLook {
-            crop: [origin.0, origin.1, cx1, cy1],
+            crop: [origin.0, origin.1, origin.0 + cw - 1, origin.1 + ch - 1],
             scale: sub.scale,
         });
         true
@@ -974,14 +973,14 @@ impl Recognizer {
     }
 }
 
-/// The left edge of `frame.crop(rect)`: YUYV crops start on a pixel pair.
-fn crop_origin(frame: &ImageView<'_>, rect: [u32; 4]) -> (u32, u32) {
-    let x = if frame.format() == PixelFormat::Yuyv {
-        rect[0] & !1
+/// The left edge of a crop of `frame` asked to start at `x0`: YUYV crops start on a pixel
+/// pair ([`ImageView::crop`]).
+fn crop_left(frame: &ImageView<'_>, x0: u32) -> u32 {
+    if frame.format() == PixelFormat::Yuyv {
+        x0 & !1
     } else {
-        rect[0]
-    };
-    (x, rect[1])
+        x0
+    }
 }
 
 /// `n` working pixels as frame pixels at `scale`; saturating, so a frame of more than 2³²

@@ -525,3 +525,43 @@ fn an_arm_wider_than_the_palm_at_the_frames_edge_does_not_take_the_palm() {
     );
     assert_eq!(o.pose, Some(Pose::M5), "{:?}", hand.segments);
 }
+
+/// A 60 px hand in 640 × 480, in every pixel format the shells deliver: the closer look runs
+/// on each (a YUYV crop starts on a pixel pair), and the packed RGB layouts read alike.
+#[test]
+fn the_closer_look_reads_every_pixel_format() {
+    use crate::synth::{render, Difficulty, SceneSpec};
+    let (w, h) = (640u32, 480u32);
+    let mut spec = SceneSpec::sample(7, Some(Pose::M5), w, h, Difficulty::Clean);
+    spec.hand_len_px = 60.0;
+    let mut px = Vec::new();
+    render(&spec, &mut px);
+    let rgb = run(&px, w, h);
+    assert!(rgb.closer_look.is_some(), "{:?}", rgb.closer_look);
+    assert_eq!(rgb.pose, Some(Pose::M5));
+    let rgba: Vec<u8> = px.chunks(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
+    let bgra: Vec<u8> = px.chunks(3).flat_map(|p| [p[2], p[1], p[0], 255]).collect();
+    for (data, format) in [(&rgba, PixelFormat::Rgba8), (&bgra, PixelFormat::Bgra8)] {
+        let mut r = Recognizer::default();
+        let v = ImageView::packed(data, w, h, format).unwrap();
+        assert_eq!(r.process(&v), &rgb, "{format:?}");
+    }
+    // YUYV (BT.601, chroma of each pair's mean): the same hand, seen closer.
+    let mut yuyv = Vec::with_capacity(px.len() / 3 * 2);
+    for pair in px.chunks(6) {
+        let luma =
+            |p: &[u8]| 0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2]);
+        let (y0, y1) = (luma(&pair[..3]), luma(&pair[3..]));
+        let mean = |c: usize| (f32::from(pair[c]) + f32::from(pair[3 + c])) * 0.5;
+        let ym = (y0 + y1) * 0.5;
+        let u = 128.0 + 0.564 * (mean(2) - ym);
+        let v = 128.0 + 0.713 * (mean(0) - ym);
+        yuyv.extend([y0, u, y1, v].map(|c| c.round().clamp(0.0, 255.0) as u8));
+    }
+    let mut r = Recognizer::default();
+    let v = ImageView::packed(&yuyv, w, h, PixelFormat::Yuyv).unwrap();
+    let o = r.process(&v);
+    let look = o.closer_look.expect("a closer look on YUYV too");
+    assert_eq!(look.crop[0] % 2, 0, "{look:?}");
+    assert_eq!(o.pose, Some(Pose::M5));
+}
