@@ -269,6 +269,27 @@ fn with_retries<P: Port, T>(
     }
 }
 
+/// Positions, motion and hardware errors of the arm's servos, in one try.
+fn read_status<P: Port>(driver: &mut Driver<P>, ids: ArmIds) -> Result<ArmStatus, DriverError> {
+    let all = ids.all();
+    let pos = driver.sync_read(xm430::PRESENT_POSITION.address, 4, &all)?;
+    let moving = driver.sync_read(xm430::MOVING.address, 1, &ids.joints)?;
+    let hw = driver.sync_read(xm430::HARDWARE_ERROR_STATUS.address, 1, &all)?;
+    let mut s = ArmStatus::default();
+    for (i, b) in pos.iter().enumerate() {
+        let t = xm430::PRESENT_POSITION.decode(b);
+        match s.present_ticks.get_mut(i) {
+            Some(slot) => *slot = t,
+            None => s.gripper_ticks = t,
+        }
+    }
+    s.moving = moving.iter().any(|b| b.first().copied().unwrap_or(0) != 0);
+    for (slot, b) in s.hardware_error.iter_mut().zip(&hw) {
+        *slot = b.first().copied().unwrap_or(0);
+    }
+    Ok(s)
+}
+
 fn le4(v: i64) -> [u8; 4] {
     // Two's complement of the low 32 bits, as the control table stores signed items.
     (v as i32).to_le_bytes()
@@ -473,16 +494,13 @@ impl<P: Port> DriverArm<P> {
 
     /// Reads positions, motion and hardware errors of all five servos.
     pub fn status(&mut self) -> Result<ArmStatus, LinkError> {
-        let mut attempt = 1;
-        loop {
-            match self.read_status() {
-                Ok(s) => return Ok(s),
-                Err(e) if transient(&e) && attempt < BUS_ATTEMPTS => {
-                    attempt += 1;
-                    self.retries = self.retries.saturating_add(1);
-                }
-                Err(e) => return Err(self.judge(e)),
+        let ids = self.ids;
+        match with_retries(&mut self.driver, &mut self.retries, |d| read_status(d, ids)) {
+            Ok(s) => {
+                self.last = s;
+                Ok(s)
             }
+            Err(e) => Err(self.judge(e)),
         }
     }
 
@@ -510,33 +528,6 @@ impl<P: Port> DriverArm<P> {
             ));
         }
         LinkError::Lost(e)
-    }
-
-    fn read_status(&mut self) -> Result<ArmStatus, DriverError> {
-        let all = self.ids.all();
-        let pos = self
-            .driver
-            .sync_read(xm430::PRESENT_POSITION.address, 4, &all)?;
-        let moving = self
-            .driver
-            .sync_read(xm430::MOVING.address, 1, &self.ids.joints)?;
-        let hw = self
-            .driver
-            .sync_read(xm430::HARDWARE_ERROR_STATUS.address, 1, &all)?;
-        let mut s = ArmStatus::default();
-        for (i, b) in pos.iter().enumerate() {
-            let t = xm430::PRESENT_POSITION.decode(b);
-            match s.present_ticks.get_mut(i) {
-                Some(slot) => *slot = t,
-                None => s.gripper_ticks = t,
-            }
-        }
-        s.moving = moving.iter().any(|b| b.first().copied().unwrap_or(0) != 0);
-        for (slot, b) in s.hardware_error.iter_mut().zip(&hw) {
-            *slot = b.first().copied().unwrap_or(0);
-        }
-        self.last = s;
-        Ok(s)
     }
 
     /// The last status read.

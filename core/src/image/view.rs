@@ -165,17 +165,14 @@ impl<'a> ImageView<'a> {
         let mut x1 = x1.min(self.width - 1);
         let y1 = y1.min(self.height - 1);
         if self.format == PixelFormat::Yuyv {
+            // The width is even, so the last column is odd: the pair's end stays inside.
             x0 &= !1;
             x1 |= 1;
-            x1 = x1.min(self.width - 1);
         }
         if x0 > x1 || y0 > y1 {
             return None;
         }
         let (w, h) = (x1 - x0 + 1, y1 - y0 + 1);
-        if self.format == PixelFormat::Yuyv && w % 2 == 1 {
-            return None;
-        }
         let bpp = self.format.bytes_per_pixel() as usize;
         let start = self.stride * y0 as usize + x0 as usize * bpp;
         let data = self.data.get(start..)?;

@@ -672,12 +672,7 @@ impl Recognizer {
         mine.translate(origin);
         self.obs.candidates.clone_from(&sub.obs.candidates);
         for c in self.obs.candidates.iter_mut() {
-            c.bbox = [
-                c.bbox[0] + origin.0,
-                c.bbox[1] + origin.1,
-                c.bbox[2] + origin.0,
-                c.bbox[3] + origin.1,
-            ];
+            c.bbox = observation::translate_box(c.bbox, origin);
         }
         self.obs.closer_look = Some(CloserLook {
             crop: [origin.0, origin.1, origin.0 + cw - 1, origin.1 + ch - 1],

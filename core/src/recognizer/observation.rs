@@ -231,12 +231,7 @@ impl Hand {
     pub(crate) fn translate(&mut self, (dx, dy): (u32, u32)) {
         let (fx, fy) = (dx as f32, dy as f32);
         let p = |q: [f32; 2]| [q[0] + fx, q[1] + fy];
-        self.bbox = [
-            self.bbox[0] + dx,
-            self.bbox[1] + dy,
-            self.bbox[2] + dx,
-            self.bbox[3] + dy,
-        ];
+        self.bbox = translate_box(self.bbox, (dx, dy));
         for c in self.contour.iter_mut() {
             *c = p(*c);
         }
@@ -299,6 +294,11 @@ pub struct Observation {
     /// look that read it. `candidates` and `hand` are then that look's.
     #[serde(default)]
     pub closer_look: Option<CloserLook>,
+}
+
+/// `[xmin, ymin, xmax, ymax]` moved by `(dx, dy)`.
+pub(crate) fn translate_box(b: [u32; 4], (dx, dy): (u32, u32)) -> [u32; 4] {
+    [b[0] + dx, b[1] + dy, b[2] + dx, b[3] + dy]
 }
 
 /// A second look at a small hand: a crop of the frame around it at a finer reduction.
