@@ -80,6 +80,8 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 finger_min_tip_ratio,
     F32 finger_width_ratio,
     F32 forearm_min_width_ratio,
+    F32 forearm_stub_min_base_ratio,
+    F32 forearm_stub_max_tilt_deg,
     F32 thumb_min_angle_deg,
     F32 thumb_min_gap_deg,
     F32 thumb_max_base_ratio,

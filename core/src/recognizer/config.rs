@@ -157,6 +157,13 @@ pub struct RecognizerConfig {
     pub finger_width_ratio: f32,
     /// A protrusion at least this wide (× palm radius) and not a finger group is a forearm.
     pub forearm_min_width_ratio: f32,
+    /// Failing a long forearm, a stub (the arm cut by a sleeve or the frame just beyond the
+    /// palm circle) is a protrusion at least this wide where it leaves the palm circle,
+    /// × the palm radius …
+    pub forearm_stub_min_base_ratio: f32,
+    /// … that leaves it within this angle of image down (degrees): a spread thumb is as wide
+    /// at its root, but leaves sideways.
+    pub forearm_stub_max_tilt_deg: f32,
     /// The thumb points at least this far from the hand's axis (degrees).
     pub thumb_min_angle_deg: f32,
     /// … and is separated from its neighbour by at least this angle (degrees).
@@ -262,6 +269,8 @@ impl Default for RecognizerConfig {
             finger_min_tip_ratio: 0.9,
             finger_width_ratio: 0.45,
             forearm_min_width_ratio: 0.95,
+            forearm_stub_min_base_ratio: 0.8,
+            forearm_stub_max_tilt_deg: 45.0,
             thumb_min_angle_deg: 40.0,
             thumb_min_gap_deg: 28.0,
             thumb_max_base_ratio: 0.75,
@@ -534,6 +543,16 @@ impl RecognizerConfig {
             "forearm_min_width_ratio",
             self.forearm_min_width_ratio,
             RATIO,
+        );
+        c.float(
+            "forearm_stub_min_base_ratio",
+            self.forearm_stub_min_base_ratio,
+            RATIO,
+        );
+        c.float(
+            "forearm_stub_max_tilt_deg",
+            self.forearm_stub_max_tilt_deg,
+            ANGLE,
         );
         c.float("thumb_min_angle_deg", self.thumb_min_angle_deg, ANGLE);
         c.float("thumb_min_gap_deg", self.thumb_min_gap_deg, ANGLE);

@@ -356,17 +356,25 @@ pub(crate) fn analyse(
 
     // Forearm: a wide protrusion pointing down-ish that is long or leaves the frame; failing
     // that, a wide stub below the palm (a sleeve hides the rest of the arm).
-    let wide_and_down = |p: &Protrusion| {
+    // A stub is judged by where it leaves the palm circle: only a crescent of it lies
+    // outside, so its area over its length says little. `base_n` counts the pixels of a
+    // band 1.5 px wide there.
+    let wide_and_down = |p: &Protrusion, stub: bool| {
         let len = libm::sqrtf(p.tip_d2) - rho;
         let width = p.area as f32 / len.max(1.0);
         let b = p.base();
-        let down = angle_from((0.0, 1.0), (b.0 - cx, b.1 - cy)).abs() <= 100.0;
-        (width >= cfg.forearm_min_width_ratio * r && down).then_some(len)
+        let tilt = angle_from((0.0, 1.0), (b.0 - cx, b.1 - cy)).abs();
+        let chord = p.base_n as f32 / 1.5;
+        let wide = width >= cfg.forearm_min_width_ratio * r
+            || (stub
+                && chord >= cfg.forearm_stub_min_base_ratio * r
+                && tilt <= cfg.forearm_stub_max_tilt_deg);
+        (wide && tilt <= 100.0).then_some(len)
     };
     let largest = |long_only: bool| {
         let mut best: Option<usize> = None;
         for (i, p) in s.prot.iter().enumerate() {
-            let Some(len) = wide_and_down(p) else {
+            let Some(len) = wide_and_down(p, !long_only) else {
                 continue;
             };
             if long_only && !(p.touches_border || len >= r) {
@@ -382,12 +390,16 @@ pub(crate) fn analyse(
         best
     };
     let forearm = largest(true).or_else(|| largest(false));
+    // A thumb spread low beside the palm can join the forearm outside the palm circle (the
+    // palm's corner links them): split it off, so it is a finger and not a bend of the arm.
+    let lobe = forearm.and_then(|i| finger_off_the_arm(s, i, (cx, cy), (rho, r), cfg));
     // The hand's up direction: from the forearm's base to the palm centre; without one,
     // from where the region leaves the frame below the palm (the arm cut by the frame
     // inside the palm circle); else image up.
-    let arm_end = match forearm.and_then(|i| s.prot.get(i)) {
-        Some(p) => Some(p.base()),
-        None => widest_exit(&s.filled, (ox, oy), frame, (cx, cy)),
+    let arm_end = match (forearm.and_then(|i| s.prot.get(i)), &lobe) {
+        (Some(_), Some(l)) => Some(l.arm_base),
+        (Some(p), None) => Some(p.base()),
+        (None, _) => widest_exit(&s.filled, (ox, oy), frame, (cx, cy)),
     };
     let axis = arm_end
         .and_then(|(bx, by)| {
@@ -488,6 +500,20 @@ pub(crate) fn analyse(
             }
         }
     }
+    if let Some(l) = &lobe {
+        let (tx, ty) = (l.tip.0 - cx, l.tip.1 - cy);
+        if tx * axis.0 + ty * axis.1 >= -cfg.finger_min_tip_ratio * r {
+            hand.segments.push(Segment {
+                tip: [l.tip.0, l.tip.1],
+                base: [l.base.0, l.base.1],
+                angle_deg: angle_from(axis, (tx, ty)),
+                length: l.length,
+                width: l.width,
+                thumb: false,
+                group: 1,
+            });
+        }
+    }
     hand.segments
         .sort_unstable_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
     hand.segments.truncate(6);
@@ -548,7 +574,9 @@ pub(crate) fn analyse(
         for run in s.pcomp.runs.iter().filter(|q| q.component as usize == fi) {
             let y = run.y as usize;
             for x in run.x0 as usize..run.x1 as usize {
-                s.protrusion.data[y * pw + x] = 2;
+                if lobe.is_none_or(|l| !l.holds((cx, cy), (x as f32, y as f32))) {
+                    s.protrusion.data[y * pw + x] = 2;
+                }
             }
         }
     }
@@ -612,6 +640,141 @@ pub(crate) fn analyse(
     }
 }
 
+/// A finger found joined to the forearm's protrusion, and the arm without it.
+#[derive(Debug, Clone, Copy)]
+struct ArmLobe {
+    tip: (f32, f32),
+    base: (f32, f32),
+    length: f32,
+    width: f32,
+    /// The sector it was cut from: degrees from the direction to the arm's base.
+    dir: (f32, f32),
+    sector: (f32, f32),
+    /// Where the arm without the lobe leaves the palm circle.
+    arm_base: (f32, f32),
+}
+
+impl ArmLobe {
+    fn holds(&self, c: (f32, f32), p: (f32, f32)) -> bool {
+        let a = angle_from(self.dir, (p.0 - c.0, p.1 - c.1));
+        a >= self.sector.0 && a <= self.sector.1
+    }
+}
+
+/// A finger (in practice the thumb, spread low beside a folded index) joined to the
+/// forearm's protrusion outside the palm circle. Circles a little beyond the palm circle
+/// cross the arm once, widely; a finger joined to it is a second, narrow run there. It
+/// must be seen on two neighbouring circles (one can graze a notch) and reach
+/// `finger_min_length_ratio` beyond the palm circle. Its tip is the farthest pixel of the
+/// protrusion in its sector within 3 palm radii of the circle.
+fn finger_off_the_arm(
+    s: &HandScratch,
+    arm: usize,
+    c: (f32, f32),
+    (rho, r): (f32, f32),
+    cfg: &RecognizerConfig,
+) -> Option<ArmLobe> {
+    let p = s.prot.get(arm)?;
+    let label = u8::try_from(arm + 1).ok().filter(|&l| l < 255)?;
+    let b = p.base();
+    let n0 = libm::sqrtf((b.0 - c.0) * (b.0 - c.0) + (b.1 - c.1) * (b.1 - c.1));
+    if n0 < 1e-3 {
+        return None;
+    }
+    let dir = ((b.0 - c.0) / n0, (b.1 - c.1) / n0);
+    let finger_w = cfg.finger_width_ratio * r;
+    let min_run = (0.3 * finger_w).max(1.5);
+    // A run at most this wide (arc length) may be a finger; the arm is wider.
+    let max_finger = 2.0 * finger_w;
+    // The narrow run (its ends, degrees from `dir`) seen on the previous circle.
+    let mut prev: Option<(f32, f32, f32, f32)> = None;
+    let mut found: Option<(f32, f32, f32, f32)> = None;
+    for k in 0..6 {
+        let radius = rho + r * (0.15 + 0.2 * k as f32);
+        let mut runs = [(0.0f32, 0.0f32); 8];
+        let nruns = circle_runs(
+            &s.plabel,
+            label,
+            c,
+            Bearing {
+                dir,
+                sweep: FULL_SWEEP,
+            },
+            (radius, min_run),
+            &mut runs,
+        );
+        let arc = |q: (f32, f32)| (q.1 - q.0) / RAD2DEG * radius;
+        // Exactly the arm and one narrow run beside it.
+        let narrow = if nruns == 2 {
+            let (i, j) = if arc(runs[0]) <= arc(runs[1]) {
+                (0, 1)
+            } else {
+                (1, 0)
+            };
+            (arc(runs[i]) <= max_finger && arc(runs[j]) > max_finger)
+                .then(|| (runs[i].0, runs[i].1, 0.5 * (runs[j].0 + runs[j].1), radius))
+        } else {
+            None
+        };
+        match (prev, narrow) {
+            (Some(a), Some(bn)) if a.0 <= bn.1 && bn.0 <= a.1 => {
+                found = Some(bn);
+                break;
+            }
+            _ => prev = narrow,
+        }
+    }
+    let (a0, a1, arm_mid, radius) = found?;
+    // The sector: the run widened by its own width either side (a finger is straight,
+    // its tip within a few degrees of its crossing) — never past ±180.
+    let pad = (a1 - a0).max(4.0);
+    let sector = ((a0 - pad).max(-180.0), (a1 + pad).min(180.0));
+    // The arm's own direction: the middle of its run on that circle. The mean of its pixels
+    // at the palm circle would lean toward the finger, through the web that joins them.
+    let (sa, ca) = (libm::sinf(arm_mid / RAD2DEG), libm::cosf(arm_mid / RAD2DEG));
+    let arm_dir = (ca * dir.0 - sa * dir.1, sa * dir.0 + ca * dir.1);
+    let mut lobe = ArmLobe {
+        tip: (0.0, 0.0),
+        base: (0.0, 0.0),
+        length: 0.0,
+        width: 0.0,
+        dir,
+        sector,
+        arm_base: (c.0 + radius * arm_dir.0, c.1 + radius * arm_dir.1),
+    };
+    let reach2 = (rho + 3.0 * r) * (rho + 3.0 * r);
+    let band2 = (rho + 1.5) * (rho + 1.5);
+    let (mut tip_d2, mut area) = (0.0f32, 0u32);
+    let (mut lobe_sum, mut lobe_n) = ((0.0f32, 0.0f32), 0u32);
+    for run in s.pcomp.runs.iter().filter(|q| q.component as usize == arm) {
+        let y = run.y as f32;
+        for x in run.x0..run.x1 {
+            let xf = x as f32;
+            let (dx, dy) = (xf - c.0, y - c.1);
+            let d2 = dx * dx + dy * dy;
+            let inside = lobe.holds(c, (xf, y));
+            if inside && d2 <= reach2 {
+                area += 1;
+                if d2 > tip_d2 {
+                    tip_d2 = d2;
+                    lobe.tip = (xf, y);
+                }
+            }
+            if inside && d2 <= band2 {
+                lobe_sum = (lobe_sum.0 + xf, lobe_sum.1 + y);
+                lobe_n += 1;
+            }
+        }
+    }
+    lobe.length = libm::sqrtf(tip_d2) - rho;
+    if lobe.length < cfg.finger_min_length_ratio * r || lobe_n == 0 {
+        return None;
+    }
+    lobe.width = area as f32 / lobe.length.max(1.0);
+    lobe.base = (lobe_sum.0 / lobe_n as f32, lobe_sum.1 / lobe_n as f32);
+    Some(lobe)
+}
+
 /// Where a protrusion lies, seen from the palm centre.
 #[derive(Debug, Clone, Copy)]
 struct Bearing {
@@ -644,6 +807,59 @@ fn angular_extent(b: &ComponentStats, c: (f32, f32), dir: (f32, f32)) -> (f32, f
     (lo - 1.0, hi + 1.0)
 }
 
+/// The runs of `label` pixels that the circle of `radius` around `c` crosses, walking
+/// clockwise from opposite `dir` (so a run around `dir` is never cut in two), sampling only
+/// the bearing's sweep. Runs shorter than `min_run` (arc length, pixels) are dropped. Writes
+/// each run's (start, end) angle, degrees from `dir`, ascending, and returns how many.
+fn circle_runs(
+    plabel: &Plane<u8>,
+    label: u8,
+    c: (f32, f32),
+    Bearing {
+        dir,
+        sweep: (sweep_lo, sweep_hi),
+    }: Bearing,
+    (radius, min_run): (f32, f32),
+    runs: &mut [(f32, f32); 8],
+) -> usize {
+    let n = libm::ceilf(2.0 * core::f32::consts::PI * radius).max(8.0) as usize;
+    let step = 2.0 * core::f32::consts::PI / n as f32;
+    let (cs, sn) = (libm::cosf(step), libm::sinf(step));
+    // Start opposite the protrusion so no finger straddles the start.
+    let (mut ux, mut uy) = (-dir.0, -dir.1);
+    let mut nruns = 0usize;
+    let mut open: Option<usize> = None;
+    for j in 0..=n {
+        // Degrees from `dir`: the walk starts at −180.
+        let a = -180.0 + j as f32 * step * RAD2DEG;
+        // Outside the protrusion's sweep no sample can land on it: only the rotation,
+        // which every later sample builds on, is kept.
+        let on = j < n && a >= sweep_lo && a <= sweep_hi && {
+            let x = round_half_away(c.0 + radius * ux);
+            let y = round_half_away(c.1 + radius * uy);
+            x >= 0.0 && y >= 0.0 && plabel.get(x as isize, y as isize) == Some(label)
+        };
+        match (on, open) {
+            (true, None) => open = Some(j),
+            (false, Some(j0)) => {
+                open = None;
+                let arc = (j - j0) as f32 * step * radius;
+                if arc >= min_run {
+                    if let Some(q) = runs.get_mut(nruns) {
+                        *q = (-180.0 + j0 as f32 * step * RAD2DEG, a);
+                        nruns += 1;
+                    }
+                }
+            }
+            _ => {}
+        }
+        let nx = ux * cs - uy * sn;
+        uy = ux * sn + uy * cs;
+        ux = nx;
+    }
+    nruns
+}
+
 /// Counts the fingers of one protrusion (pixels of `plabel` equal to `label`) on circles
 /// around the palm centre `c` between the palm circle and the protrusion's tip (`radii` =
 /// (palm circle radius, tip distance)): fingers joined below the palm circle separate
@@ -655,10 +871,7 @@ fn finger_crossings(
     plabel: &Plane<u8>,
     label: u8,
     c: (f32, f32),
-    Bearing {
-        dir,
-        sweep: (sweep_lo, sweep_hi),
-    }: Bearing,
+    bearing: Bearing,
     (rho, tip_d): (f32, f32),
     finger_w: f32,
     cuts: &mut Vec<f32>,
@@ -678,42 +891,8 @@ fn finger_crossings(
     let mut prev = (0u32, rho, [(0.0f32, 0.0f32); 8]);
     for k in 1..steps {
         let radius = rho + len * (0.1 + 0.75 * k as f32 / steps as f32);
-        let n = libm::ceilf(2.0 * core::f32::consts::PI * radius).max(8.0) as usize;
-        let step = 2.0 * core::f32::consts::PI / n as f32;
-        let (cs, sn) = (libm::cosf(step), libm::sinf(step));
-        // Start opposite the protrusion so no finger straddles the start.
-        let (mut ux, mut uy) = (-dir.0, -dir.1);
         let mut runs = [(0.0f32, 0.0f32); 8];
-        let mut nruns = 0usize;
-        let mut open: Option<usize> = None;
-        for j in 0..=n {
-            // Degrees from `dir`: the walk starts at −180.
-            let a = -180.0 + j as f32 * step * RAD2DEG;
-            // Outside the protrusion's sweep no sample can land on it: only the rotation,
-            // which every later sample builds on, is kept.
-            let on = j < n && a >= sweep_lo && a <= sweep_hi && {
-                let x = round_half_away(c.0 + radius * ux);
-                let y = round_half_away(c.1 + radius * uy);
-                x >= 0.0 && y >= 0.0 && plabel.get(x as isize, y as isize) == Some(label)
-            };
-            match (on, open) {
-                (true, None) => open = Some(j),
-                (false, Some(j0)) => {
-                    open = None;
-                    let arc = (j - j0) as f32 * step * radius;
-                    if arc >= min_run {
-                        if let Some(r) = runs.get_mut(nruns) {
-                            *r = (-180.0 + j0 as f32 * step * RAD2DEG, a);
-                            nruns += 1;
-                        }
-                    }
-                }
-                _ => {}
-            }
-            let nx = ux * cs - uy * sn;
-            uy = ux * sn + uy * cs;
-            ux = nx;
-        }
+        let nruns = circle_runs(plabel, label, c, bearing, (radius, min_run), &mut runs);
         // A count must hold on two neighbouring circles: one circle can graze a notch.
         // The circle of the two with fewer runs defines the fingers.
         let count = nruns as u32;

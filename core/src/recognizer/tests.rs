@@ -565,3 +565,103 @@ fn the_closer_look_reads_every_pixel_format() {
     assert_eq!(look.crop[0] % 2, 0, "{look:?}");
     assert_eq!(o.pose, Some(Pose::M5));
 }
+
+/// Paints `on(along_axis, across_axis)` (hand frame, palm radii from the palm centre; the
+/// axis points up the fingers, across points to the image's right when upright) into a
+/// 320 × 240 frame, the palm centre at (160, 110) with radius 16 px, the hand turned
+/// `tilt_deg` clockwise. Grey wall elsewhere.
+fn painted_hand(tilt_deg: f32, on: impl Fn(f32, f32) -> bool) -> Vec<u8> {
+    let (w, h) = (320usize, 240usize);
+    let (cx, cy, r) = (160.0f32, 110.0f32, 16.0f32);
+    let t = tilt_deg.to_radians();
+    let (up, right) = ((t.sin(), -t.cos()), (t.cos(), t.sin()));
+    let mut px = vec![0u8; w * h * 3];
+    for y in 0..h {
+        for x in 0..w {
+            let (fx, fy) = ((x as f32 - cx) / r, (y as f32 - cy) / r);
+            let along = fx * up.0 + fy * up.1;
+            let across = fx * right.0 + fy * right.1;
+            let c = if on(along, across) {
+                SKIN
+            } else {
+                [90, 90, 90]
+            };
+            px[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
+        }
+    }
+    px
+}
+
+/// A finger bar in the hand frame: from the palm centre at `deg` clockwise from the axis,
+/// `reach` palm radii long, 0.4 palm radii wide.
+fn bar(along: f32, across: f32, deg: f32, reach: f32) -> bool {
+    let a = deg.to_radians();
+    let (ux, uy) = (a.sin(), a.cos());
+    let l = across * ux + along * uy;
+    l > 0.0 && l < reach && (across * uy - along * ux).abs() < 0.2
+}
+
+/// A sleeve cuts the forearm just below the palm circle: the stub is the hand's only
+/// sign of its axis. Without the stub rule the axis falls back to image up and a hand
+/// turned 35° reads its raised index as a leaning thumb.
+#[test]
+fn a_forearm_stub_cut_by_a_sleeve_gives_the_axis_of_a_tilted_hand() {
+    let tilt = 35.0;
+    let px = painted_hand(tilt, |along, across| {
+        let palm = along * along + across * across <= 1.0;
+        // The sleeve's edge is oblique: the stub's far corner is its tip.
+        let stub = along < 0.0 && along > -1.6 - 0.5 * across && across.abs() < 0.8;
+        palm || stub
+            || [(-4.0f32, 2.6f32), (14.0, 2.4)]
+                .iter()
+                .any(|&(d, k)| bar(along, across, d, k))
+    });
+    let o = run(&px, 320, 240);
+    let hand = o.hand.as_ref().expect("a hand");
+    assert!(hand.forearm, "{hand:?}");
+    assert!(
+        (hand.axis_deg - tilt).abs() <= 8.0,
+        "axis {}",
+        hand.axis_deg
+    );
+    assert_eq!(o.pose, Some(Pose::M2), "{:?}", hand.segments);
+    let no_stub = RecognizerConfig {
+        forearm_stub_min_base_ratio: 9.0,
+        ..RecognizerConfig::default()
+    };
+    let mut plain = Recognizer::new(no_stub).unwrap();
+    let v = ImageView::packed(&px, 320, 240, PixelFormat::Rgb8).unwrap();
+    let without = plain.process(&v);
+    let axis = without.hand.as_ref().map(|h| h.axis_deg);
+    assert!(axis.is_some_and(|a| (a - tilt).abs() > 20.0), "{axis:?}");
+}
+
+/// RE: the index folded and the thumb spread low, joined to the forearm by the palm's
+/// corner outside the palm circle. The thumb is split off the arm and counted.
+#[test]
+fn a_spread_thumb_joined_to_the_forearm_is_a_finger() {
+    let px = painted_hand(0.0, |along, across| {
+        let d2 = along * along + across * across;
+        let palm = d2 <= 1.0;
+        let arm = along < 0.0 && across.abs() < 0.8;
+        // The thenar web: the palm's corner between the thumb's root and the wrist.
+        let a = libm::atan2f(across, along).to_degrees();
+        let web = d2 <= 1.6 * 1.6 && (110.0..=180.0).contains(&a);
+        let fingers = [(-30.0f32, 2.5f32), (-12.0, 2.7), (5.0, 2.8), (110.0, 2.3)];
+        palm || arm || web || fingers.iter().any(|&(d, k)| bar(along, across, d, k))
+    });
+    let o = run(&px, 320, 240);
+    let hand = o.hand.as_ref().expect("a hand");
+    assert!(hand.forearm, "{hand:?}");
+    assert_eq!(
+        hand.segments.len(),
+        4,
+        "{:?} {:?} {} {}",
+        hand.segments,
+        hand.palm_centre,
+        hand.palm_radius,
+        hand.axis_deg
+    );
+    assert!(hand.thumb, "{:?}", hand.segments);
+    assert_eq!(o.pose, Some(Pose::RE), "{:?}", hand.segments);
+}
