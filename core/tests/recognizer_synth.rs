@@ -95,10 +95,10 @@ fn measured(what: &str, difficulty: Difficulty, reading: Reading) -> f64 {
 #[test]
 fn fourteen_poses_with_clutter() {
     let acc = measured("Typical", Difficulty::Typical, PLAIN);
-    // Regression floor just under the figure measured when it was set (56.7 %): about a
+    // Regression floor just under the figure measured when it was set (58.0 %): about a
     // third of these frames lose the hand to a skin-coloured door or wall it merges with.
     // The target is 99 %.
-    assert!(acc >= 0.56, "accuracy {acc}");
+    assert!(acc >= 0.57, "accuracy {acc}");
 }
 
 #[test]
@@ -135,11 +135,11 @@ fn fourteen_poses_with_clutter_against_the_empty_room() {
             ..PLAIN
         },
     );
-    // Floor just under the figure measured when it was set (77.9 %): the room's doors,
+    // Floor just under the figure measured when it was set (79.9 %): the room's doors,
     // wood and bricks no longer merge with the hand, but its people (faces, arms, other
     // hands) are still in the frame, and a hand the colour of what is behind it loses
     // pixels to the comparison.
-    assert!(acc >= 0.77, "accuracy {acc}");
+    assert!(acc >= 0.79, "accuracy {acc}");
 }
 
 #[test]
@@ -153,11 +153,11 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (94.0 %); what is left
-    // is mostly finger counts and thumbs (a third of it the pose logic's own, see a perfect
-    // mask), and other people's hands and arms of nearly the operator's tone chosen or
-    // merged.
-    assert!(acc >= 0.935, "accuracy {acc}");
+    // scene). Floor just under the figure measured when it was set (94.9 %); what is left
+    // is mostly finger counts and thumbs (read from a perfect mask, the pose logic alone
+    // gets 1389 of 1400), and other people's hands and arms of nearly the operator's tone
+    // chosen or merged.
+    assert!(acc >= 0.945, "accuracy {acc}");
 }
 
 /// The station's worst misread is a pose read where there is no hand: a face, a neck, a

@@ -183,10 +183,10 @@ fn webcam_scenes_floors_classical() {
         loc * 100.0,
         f * 100.0
     );
-    // Measured when set: located 62.9 %, finger 55.0 % (fingers counted on circles, 640×480
-    // worked at a third).
-    assert!(loc >= 0.60, "located {loc}");
-    assert!(f >= 0.52, "finger count {f}");
+    // Measured when set: located 67.6 %, finger 57.9 % (fingers counted on circles, 640×480
+    // worked at a third; sleeve-cut forearm stubs and thumbs joined to the arm).
+    assert!(loc >= 0.65, "located {loc}");
+    assert!(f >= 0.55, "finger count {f}");
 }
 
 /// With the landmark model (measured when set: finger 98.6 %, thumb 99.5 %).
