@@ -95,7 +95,7 @@ fn measured(what: &str, difficulty: Difficulty, reading: Reading) -> f64 {
 #[test]
 fn fourteen_poses_with_clutter() {
     let acc = measured("Typical", Difficulty::Typical, PLAIN);
-    // Regression floor just under the figure measured when it was set (58.0 %): about a
+    // Regression floor just under the figure measured when it was set (57.8 %): about a
     // third of these frames lose the hand to a skin-coloured door or wall it merges with.
     // The target is 99 %.
     assert!(acc >= 0.57, "accuracy {acc}");
@@ -135,7 +135,7 @@ fn fourteen_poses_with_clutter_against_the_empty_room() {
             ..PLAIN
         },
     );
-    // Floor just under the figure measured when it was set (79.9 %): the room's doors,
+    // Floor just under the figure measured when it was set (80.0 %): the room's doors,
     // wood and bricks no longer merge with the hand, but its people (faces, arms, other
     // hands) are still in the frame, and a hand the colour of what is behind it loses
     // pixels to the comparison.
@@ -153,11 +153,11 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (94.9 %); what is left
+    // scene). Floor just under the figure measured when it was set (95.4 %); what is left
     // is mostly finger counts and thumbs (read from a perfect mask, the pose logic alone
-    // gets 1389 of 1400), and other people's hands and arms of nearly the operator's tone
+    // gets 1392 of 1400), and other people's hands and arms of nearly the operator's tone
     // chosen or merged.
-    assert!(acc >= 0.945, "accuracy {acc}");
+    assert!(acc >= 0.95, "accuracy {acc}");
 }
 
 /// The station's worst misread is a pose read where there is no hand: a face, a neck, a

@@ -183,7 +183,7 @@ fn webcam_scenes_floors_classical() {
         loc * 100.0,
         f * 100.0
     );
-    // Measured when set: located 67.6 %, finger 57.9 % (fingers counted on circles, 640×480
+    // Measured when set: located 67.6 %, finger 57.6 % (fingers counted on circles, 640×480
     // worked at a third; sleeve-cut forearm stubs and thumbs joined to the arm).
     assert!(loc >= 0.65, "located {loc}");
     assert!(f >= 0.55, "finger count {f}");

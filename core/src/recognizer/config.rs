@@ -150,8 +150,10 @@ pub struct RecognizerConfig {
     pub finger_min_length_ratio: f32,
     /// A finger's tip lies above this line, × the palm radius along the axis below the palm
     /// centre (a spread thumb may point downward, beside a folded index most of all; the
-    /// wrist is at about −1).
+    /// wrist is at about −1), unless it is a [`SpreadThumbConfig`] one.
     pub finger_min_tip_ratio: f32,
+    /// A thumb spread sideways and down, whose tip lies below that line.
+    pub spread_thumb: SpreadThumbConfig,
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
@@ -203,6 +205,37 @@ pub struct RecognizerConfig {
     pub closer_look: CloserLookConfig,
     /// The learned second stage (used when a landmark model is loaded).
     pub landmarks: super::verifier::VerifierConfig,
+}
+
+/// With the index folded (RE), the thumb is spread so far from the other fingers that its
+/// tip can lie below the wrist line of [`RecognizerConfig::finger_min_tip_ratio`]. Such a
+/// protrusion is still a finger when it leaves the palm circle at the side, not at the
+/// bottom where the arm does, and is shaped like a finger rather than a part of the arm
+/// or sleeve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SpreadThumbConfig {
+    /// It leaves the palm circle no lower than this, × the palm radius along the axis below
+    /// the palm centre (the circle's bottom is at about −1.35).
+    pub max_base_drop_ratio: f32,
+    /// It is at most this wide (area over length, × the palm radius).
+    pub max_width_ratio: f32,
+    /// It reaches at least this far beyond the palm circle, × the palm radius.
+    pub min_length_ratio: f32,
+    /// Its tip lies within this angle of the hand's axis (degrees): a wrist or a sleeve's
+    /// edge points further down. 0 turns the rule off (a tip on the axis is above the line).
+    pub max_angle_deg: f32,
+}
+
+impl Default for SpreadThumbConfig {
+    fn default() -> Self {
+        SpreadThumbConfig {
+            max_base_drop_ratio: 0.8,
+            max_width_ratio: 0.7,
+            min_length_ratio: 1.0,
+            max_angle_deg: 120.0,
+        }
+    }
 }
 
 /// A hand far from the camera is a few working pixels across once a large frame is reduced
@@ -267,6 +300,7 @@ impl Default for RecognizerConfig {
             palm_plateau: 0.75,
             finger_min_length_ratio: 0.45,
             finger_min_tip_ratio: 0.9,
+            spread_thumb: SpreadThumbConfig::default(),
             finger_width_ratio: 0.45,
             forearm_min_width_ratio: 0.95,
             forearm_stub_min_base_ratio: 0.8,
@@ -544,16 +578,21 @@ impl RecognizerConfig {
             self.forearm_min_width_ratio,
             RATIO,
         );
-        c.float(
-            "forearm_stub_min_base_ratio",
-            self.forearm_stub_min_base_ratio,
-            RATIO,
-        );
-        c.float(
-            "forearm_stub_max_tilt_deg",
-            self.forearm_stub_max_tilt_deg,
-            ANGLE,
-        );
+        let stub = [
+            (
+                "forearm_stub_min_base_ratio",
+                self.forearm_stub_min_base_ratio,
+                RATIO,
+            ),
+            (
+                "forearm_stub_max_tilt_deg",
+                self.forearm_stub_max_tilt_deg,
+                ANGLE,
+            ),
+        ];
+        for (name, value, range) in stub {
+            c.float(name, value, range);
+        }
         c.float("thumb_min_angle_deg", self.thumb_min_angle_deg, ANGLE);
         c.float("thumb_min_gap_deg", self.thumb_min_gap_deg, ANGLE);
         c.float(
@@ -606,6 +645,20 @@ impl RecognizerConfig {
             self.calibrated_colour_max_d2,
             (0.0, 100.0),
         );
+        let st = &self.spread_thumb;
+        let spread = [
+            (
+                "spread_thumb.max_base_drop_ratio",
+                st.max_base_drop_ratio,
+                RATIO,
+            ),
+            ("spread_thumb.max_width_ratio", st.max_width_ratio, RATIO),
+            ("spread_thumb.min_length_ratio", st.min_length_ratio, RATIO),
+            ("spread_thumb.max_angle_deg", st.max_angle_deg, ANGLE),
+        ];
+        for (name, value, range) in spread {
+            c.float(name, value, range);
+        }
         let cl = &self.closer_look;
         c.float("closer_look.max_palm_px", cl.max_palm_px, (0.0, 1000.0));
         // Below 1 working pixel a palm has no fingers to read.

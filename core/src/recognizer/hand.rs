@@ -421,12 +421,20 @@ pub(crate) fn analyse(
             continue;
         }
         let (tx, ty) = (p.tip.0 - cx, p.tip.1 - cy);
-        // Below the wrist line: part of the arm, not a finger.
+        let b = p.base();
+        // Below the wrist line: part of the arm, not a finger, unless a spread thumb.
         if tx * axis.0 + ty * axis.1 < -cfg.finger_min_tip_ratio * r {
-            continue;
+            let st = &cfg.spread_thumb;
+            let base_along = (b.0 - cx) * axis.0 + (b.1 - cy) * axis.1;
+            let thumb_like = base_along >= -st.max_base_drop_ratio * r
+                && p.area as f32 / len.max(1.0) <= st.max_width_ratio * r
+                && len >= st.min_length_ratio * r
+                && angle_from(axis, (tx, ty)).abs() <= st.max_angle_deg;
+            if !thumb_like {
+                continue;
+            }
         }
         let width = p.area as f32 / len.max(1.0);
-        let b = p.base();
         let tip_d = libm::sqrtf(p.tip_d2);
         let dir = (tx / tip_d.max(1e-3), ty / tip_d.max(1e-3));
         let label = (i + 1).min(255) as u8;

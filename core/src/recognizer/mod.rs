@@ -33,7 +33,9 @@ pub use background::{BackgroundConfig, BackgroundUse};
 pub use calibration::{
     decode_calibration, CalibrationFileError, SavedCalibration, CALIBRATION_VERSION,
 };
-pub use config::{work_scale, CloserLookConfig, ConfigError, RecognizerConfig, ShapeRanges};
+pub use config::{
+    work_scale, CloserLookConfig, ConfigError, RecognizerConfig, ShapeRanges, SpreadThumbConfig,
+};
 pub use observation::{
     Candidate, CloserLook, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,
 };

@@ -665,3 +665,33 @@ fn a_spread_thumb_joined_to_the_forearm_is_a_finger() {
     assert!(hand.thumb, "{:?}", hand.segments);
     assert_eq!(o.pose, Some(Pose::RE), "{:?}", hand.segments);
 }
+
+/// RE with the thumb spread so far that its tip lies below the wrist line: it leaves the
+/// palm circle at the side, slim and long, so it is still the thumb.
+#[test]
+fn a_thumb_spread_below_the_wrist_line_still_counts() {
+    let px = painted_hand(0.0, |along, across| {
+        let palm = along * along + across * across <= 1.0;
+        let arm = along < 0.0 && across.abs() < 0.8;
+        let fingers = [(-30.0f32, 2.5f32), (-12.0, 2.7), (5.0, 2.8), (115.0, 2.6)];
+        palm || arm || fingers.iter().any(|&(d, k)| bar(along, across, d, k))
+    });
+    let o = run(&px, 320, 240);
+    let hand = o.hand.as_ref().expect("a hand");
+    let thumb = hand.segments.iter().find(|s| s.thumb).expect("a thumb");
+    let r = hand.palm_radius;
+    let below = (thumb.tip[1] - hand.palm_centre[1]) / r;
+    let line = Recognizer::default().config().finger_min_tip_ratio;
+    assert!(below > line, "tip {below} palm radii below the centre");
+    assert_eq!(o.pose, Some(Pose::RE), "{:?}", hand.segments);
+    let off = RecognizerConfig {
+        spread_thumb: SpreadThumbConfig {
+            max_angle_deg: 0.0,
+            ..SpreadThumbConfig::default()
+        },
+        ..RecognizerConfig::default()
+    };
+    let mut plain = Recognizer::new(off).unwrap();
+    let v = ImageView::packed(&px, 320, 240, PixelFormat::Rgb8).unwrap();
+    assert_eq!(plain.process(&v).pose, Some(Pose::M3));
+}
