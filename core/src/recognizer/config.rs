@@ -148,6 +148,16 @@ pub struct RecognizerConfig {
     pub palm_plateau: f32,
     /// A finger reaches at least this far beyond the circle, × the palm radius.
     pub finger_min_length_ratio: f32,
+    /// A protrusion other than the forearm reaching further than this beyond the circle,
+    /// × the palm radius, is not a finger but a hand at the end of an arm that was deeper
+    /// than its palm (the whole arm in view of a far camera): the palm is sought again near
+    /// its tip (0 = never).
+    pub finger_max_length_ratio: f32,
+    /// … as the deepest pixel no farther from that tip than this × its own depth …
+    pub palm_tip_reach_ratio: f32,
+    /// … at least this deep, × the first palm's radius (a hand at the end of an arm is
+    /// nearly as deep as the arm; a noisy mask's fingers are not).
+    pub palm_tip_min_depth: f32,
     /// A finger's tip lies above this line, × the palm radius along the axis below the palm
     /// centre (a spread thumb may point downward, beside a folded index most of all; the
     /// wrist is at about −1), unless it is a [`SpreadThumbConfig`] one.
@@ -299,6 +309,9 @@ impl Default for RecognizerConfig {
             palm_reach_ratio: 4.5,
             palm_plateau: 0.75,
             finger_min_length_ratio: 0.45,
+            finger_max_length_ratio: 4.0,
+            palm_tip_reach_ratio: 4.0,
+            palm_tip_min_depth: 0.5,
             finger_min_tip_ratio: 0.9,
             spread_thumb: SpreadThumbConfig::default(),
             finger_width_ratio: 0.45,
@@ -578,6 +591,18 @@ impl RecognizerConfig {
             self.forearm_min_width_ratio,
             RATIO,
         );
+        let long = [
+            (
+                "finger_max_length_ratio",
+                self.finger_max_length_ratio,
+                (0.0, 100.0),
+            ),
+            ("palm_tip_reach_ratio", self.palm_tip_reach_ratio, RATIO),
+            ("palm_tip_min_depth", self.palm_tip_min_depth, UNIT),
+        ];
+        for (name, value, range) in long {
+            c.float(name, value, range);
+        }
         let stub = [
             (
                 "forearm_stub_min_base_ratio",

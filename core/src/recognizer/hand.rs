@@ -288,108 +288,121 @@ pub(crate) fn analyse(
             (deepest, depth2) = p;
         }
     }
-    let r = libm::sqrtf(depth2);
-    if r < 2.0 {
-        cand.verdict = Verdict::NoPalm;
-        return;
-    }
-    let (cx, cy) = ((deepest % pw) as f32, (deepest / pw) as f32);
-    let rho = cfg.palm_circle_ratio * r;
-    let rho2 = rho * rho;
+    // A finger is a few palm radii long at most: a "finger" far longer is the hand at the
+    // end of an arm whose far part (an upper arm, wider than the wrist) was deeper than the
+    // palm. The palm is then sought once more, near that protrusion's tip.
+    let mut second_look = cfg.finger_max_length_ratio > 0.0;
+    let (r, cx, cy, rho, forearm) = loop {
+        let r = libm::sqrtf(depth2);
+        if r < 2.0 {
+            cand.verdict = Verdict::NoPalm;
+            return;
+        }
+        let (cx, cy) = ((deepest % pw) as f32, (deepest / pw) as f32);
+        let rho = cfg.palm_circle_ratio * r;
+        let rho2 = rho * rho;
 
-    // Protrusions: the region outside the palm circle.
-    s.protrusion.reset(pw, ph, 0);
-    let (fw, fh) = (frame.0 as f32, frame.1 as f32);
-    let on_border = |x: f32, y: f32| {
-        let (wx, wy) = (x + ox, y + oy);
-        wx <= 0.0 || wy <= 0.0 || wx >= fw - 1.0 || wy >= fh - 1.0
-    };
-    for y in 0..ph {
-        for x in 0..pw {
-            let i = y * pw + x;
-            let (dx, dy) = (x as f32 - cx, y as f32 - cy);
-            if s.filled.data[i] != 0 && dx * dx + dy * dy > rho2 {
-                s.protrusion.data[i] = 1;
-            }
-        }
-    }
-    s.pcomp.label(&s.protrusion, Connectivity::Eight);
-    s.plabel.reset(pw, ph, 0);
-    for run in &s.pcomp.runs {
-        let v = (run.component + 1).min(255) as u8;
-        let y = run.y as usize;
-        if let Some(row) = s
-            .plabel
-            .data
-            .get_mut(y * pw + run.x0 as usize..y * pw + run.x1 as usize)
-        {
-            row.fill(v);
-        }
-    }
-    s.prot.clear();
-    s.prot.resize(s.pcomp.stats.len(), Protrusion::default());
-    let band2 = (rho + 1.5) * (rho + 1.5);
-    for run in &s.pcomp.runs {
-        let Some(p) = s.prot.get_mut(run.component as usize) else {
-            continue;
+        // Protrusions: the region outside the palm circle.
+        s.protrusion.reset(pw, ph, 0);
+        let (fw, fh) = (frame.0 as f32, frame.1 as f32);
+        let on_border = |x: f32, y: f32| {
+            let (wx, wy) = (x + ox, y + oy);
+            wx <= 0.0 || wy <= 0.0 || wx >= fw - 1.0 || wy >= fh - 1.0
         };
-        let y = run.y as f32;
-        for x in run.x0..run.x1 {
-            let xf = x as f32;
-            let (dx, dy) = (xf - cx, y - cy);
-            let d2 = dx * dx + dy * dy;
-            p.area += 1;
-            if d2 > p.tip_d2 {
-                p.tip_d2 = d2;
-                p.tip = (xf, y);
-            }
-            if d2 <= band2 {
-                p.base_sum.0 += xf;
-                p.base_sum.1 += y;
-                p.base_n += 1;
-            }
-            if on_border(xf, y) {
-                p.touches_border = true;
+        for y in 0..ph {
+            for x in 0..pw {
+                let i = y * pw + x;
+                let (dx, dy) = (x as f32 - cx, y as f32 - cy);
+                if s.filled.data[i] != 0 && dx * dx + dy * dy > rho2 {
+                    s.protrusion.data[i] = 1;
+                }
             }
         }
-    }
-
-    // Forearm: a wide protrusion pointing down-ish that is long or leaves the frame; failing
-    // that, a wide stub below the palm (a sleeve hides the rest of the arm).
-    // A stub is judged by where it leaves the palm circle: only a crescent of it lies
-    // outside, so its area over its length says little. `base_n` counts the pixels of a
-    // band 1.5 px wide there.
-    let wide_and_down = |p: &Protrusion, stub: bool| {
-        let len = libm::sqrtf(p.tip_d2) - rho;
-        let width = p.area as f32 / len.max(1.0);
-        let b = p.base();
-        let tilt = angle_from((0.0, 1.0), (b.0 - cx, b.1 - cy)).abs();
-        let chord = p.base_n as f32 / 1.5;
-        let wide = width >= cfg.forearm_min_width_ratio * r
-            || (stub
-                && chord >= cfg.forearm_stub_min_base_ratio * r
-                && tilt <= cfg.forearm_stub_max_tilt_deg);
-        (wide && tilt <= 100.0).then_some(len)
-    };
-    let largest = |long_only: bool| {
-        let mut best: Option<usize> = None;
-        for (i, p) in s.prot.iter().enumerate() {
-            let Some(len) = wide_and_down(p, !long_only) else {
+        s.pcomp.label(&s.protrusion, Connectivity::Eight);
+        s.plabel.reset(pw, ph, 0);
+        for run in &s.pcomp.runs {
+            let v = (run.component + 1).min(255) as u8;
+            let y = run.y as usize;
+            if let Some(row) = s
+                .plabel
+                .data
+                .get_mut(y * pw + run.x0 as usize..y * pw + run.x1 as usize)
+            {
+                row.fill(v);
+            }
+        }
+        s.prot.clear();
+        s.prot.resize(s.pcomp.stats.len(), Protrusion::default());
+        let band2 = (rho + 1.5) * (rho + 1.5);
+        for run in &s.pcomp.runs {
+            let Some(p) = s.prot.get_mut(run.component as usize) else {
                 continue;
             };
-            if long_only && !(p.touches_border || len >= r) {
-                continue;
-            }
-            if best
-                .and_then(|j| s.prot.get(j))
-                .is_none_or(|q| p.area > q.area)
-            {
-                best = Some(i);
+            let y = run.y as f32;
+            for x in run.x0..run.x1 {
+                let xf = x as f32;
+                let (dx, dy) = (xf - cx, y - cy);
+                let d2 = dx * dx + dy * dy;
+                p.area += 1;
+                if d2 > p.tip_d2 {
+                    p.tip_d2 = d2;
+                    p.tip = (xf, y);
+                }
+                if d2 <= band2 {
+                    p.base_sum.0 += xf;
+                    p.base_sum.1 += y;
+                    p.base_n += 1;
+                }
+                if on_border(xf, y) {
+                    p.touches_border = true;
+                }
             }
         }
-        best
+
+        // Forearm: a wide protrusion pointing down-ish that is long or leaves the frame; failing
+        // that, a wide stub below the palm (a sleeve hides the rest of the arm).
+        // A stub is judged by where it leaves the palm circle: only a crescent of it lies
+        // outside, so its area over its length says little. `base_n` counts the pixels of a
+        // band 1.5 px wide there.
+        let wide_and_down = |p: &Protrusion, stub: bool| {
+            let len = libm::sqrtf(p.tip_d2) - rho;
+            let width = p.area as f32 / len.max(1.0);
+            let b = p.base();
+            let tilt = angle_from((0.0, 1.0), (b.0 - cx, b.1 - cy)).abs();
+            let chord = p.base_n as f32 / 1.5;
+            let wide = width >= cfg.forearm_min_width_ratio * r
+                || (stub
+                    && chord >= cfg.forearm_stub_min_base_ratio * r
+                    && tilt <= cfg.forearm_stub_max_tilt_deg);
+            (wide && tilt <= 100.0).then_some(len)
+        };
+        let largest = |long_only: bool| {
+            let mut best: Option<usize> = None;
+            for (i, p) in s.prot.iter().enumerate() {
+                let Some(len) = wide_and_down(p, !long_only) else {
+                    continue;
+                };
+                if long_only && !(p.touches_border || len >= r) {
+                    continue;
+                }
+                if best
+                    .and_then(|j| s.prot.get(j))
+                    .is_none_or(|q| p.area > q.area)
+                {
+                    best = Some(i);
+                }
+            }
+            best
+        };
+        let forearm = largest(true).or_else(|| largest(false));
+        if core::mem::take(&mut second_look) {
+            if let Some(p) = palm_near_a_long_finger(s, forearm, (cx, cy), (rho, r), cfg) {
+                (deepest, depth2) = p;
+                continue;
+            }
+        }
+        break (r, cx, cy, rho, forearm);
     };
-    let forearm = largest(true).or_else(|| largest(false));
     // A thumb spread low beside the palm can join the forearm outside the palm circle (the
     // palm's corner links them): split it off, so it is a finger and not a bend of the arm.
     let lobe = forearm.and_then(|i| finger_off_the_arm(s, i, (cx, cy), (rho, r), cfg));
@@ -646,6 +659,49 @@ pub(crate) fn analyse(
     } else {
         cand.verdict = Verdict::Dropped;
     }
+}
+
+/// The palm of a hand found as one long protrusion (see `finger_max_length_ratio`): the
+/// deepest pixel of the region that lies within `palm_tip_reach_ratio` of its own depth from
+/// the protrusion's tip (a palm centre is about 3 of its radii from the farthest fingertip;
+/// the arm behind it is far deeper than it is near). `None` when no protrusion other than
+/// the forearm is that long, or the pixel found is the palm already.
+fn palm_near_a_long_finger(
+    s: &mut HandScratch,
+    forearm: Option<usize>,
+    c: (f32, f32),
+    (rho, r): (f32, f32),
+    cfg: &RecognizerConfig,
+) -> Option<(usize, f32)> {
+    let longest = s
+        .prot
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| Some(i) != forearm)
+        .map(|(_, p)| p)
+        .max_by(|a, b| a.tip_d2.total_cmp(&b.tip_d2))?;
+    if libm::sqrtf(longest.tip_d2) - rho <= cfg.finger_max_length_ratio * r {
+        return None;
+    }
+    let tip = longest.tip;
+    let pw = s.filled.width;
+    distance_transform_into(&s.filled, &mut s.field, &mut s.dt);
+    let k2 = cfg.palm_tip_reach_ratio * cfg.palm_tip_reach_ratio;
+    let mut best: Option<(usize, f32)> = None;
+    for (i, &d2) in s.field.data.iter().enumerate() {
+        if d2 <= best.map_or(0.0, |b| b.1) {
+            continue;
+        }
+        let (dx, dy) = ((i % pw) as f32 - tip.0, (i / pw) as f32 - tip.1);
+        if dx * dx + dy * dy <= k2 * d2 {
+            best = Some((i, d2));
+        }
+    }
+    let (i, d2) =
+        best.filter(|b| b.1 >= cfg.palm_tip_min_depth * cfg.palm_tip_min_depth * r * r)?;
+    let (x, y) = ((i % pw) as f32, (i / pw) as f32);
+    // The same palm (or next to it): nothing to look at again.
+    ((x - c.0) * (x - c.0) + (y - c.1) * (y - c.1) > r * r).then_some((i, d2))
 }
 
 /// A finger found joined to the forearm's protrusion, and the arm without it.

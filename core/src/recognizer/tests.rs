@@ -36,6 +36,13 @@ fn drawn_hand_of(w: usize, h: usize, fingers: &[(f32, f32)]) -> Vec<u8> {
     px
 }
 
+/// A 320 × 240 frame read with `config`.
+fn run_with(px: &[u8], config: RecognizerConfig) -> Observation {
+    let mut r = Recognizer::new(config).unwrap();
+    let v = ImageView::packed(px, 320, 240, PixelFormat::Rgb8).unwrap();
+    r.process(&v).clone()
+}
+
 fn run(px: &[u8], w: u32, h: u32) -> Observation {
     let mut r = Recognizer::default();
     let v = ImageView::packed(px, w, h, PixelFormat::Rgb8).unwrap();
@@ -499,6 +506,7 @@ fn an_arm_wider_than_the_palm_at_the_frames_edge_does_not_take_the_palm() {
     }
     let deepest_only = RecognizerConfig {
         palm_plateau: 0.0,
+        finger_max_length_ratio: 0.0,
         ..RecognizerConfig::default()
     };
     let mut plain = Recognizer::new(deepest_only).unwrap();
@@ -629,9 +637,7 @@ fn a_forearm_stub_cut_by_a_sleeve_gives_the_axis_of_a_tilted_hand() {
         forearm_stub_min_base_ratio: 9.0,
         ..RecognizerConfig::default()
     };
-    let mut plain = Recognizer::new(no_stub).unwrap();
-    let v = ImageView::packed(&px, 320, 240, PixelFormat::Rgb8).unwrap();
-    let without = plain.process(&v);
+    let without = run_with(&px, no_stub);
     let axis = without.hand.as_ref().map(|h| h.axis_deg);
     assert!(axis.is_some_and(|a| (a - tilt).abs() > 20.0), "{axis:?}");
 }
@@ -691,7 +697,38 @@ fn a_thumb_spread_below_the_wrist_line_still_counts() {
         },
         ..RecognizerConfig::default()
     };
-    let mut plain = Recognizer::new(off).unwrap();
-    let v = ImageView::packed(&px, 320, 240, PixelFormat::Rgb8).unwrap();
-    assert_eq!(plain.process(&v).pose, Some(Pose::M3));
+    assert_eq!(run_with(&px, off).pose, Some(Pose::M3));
+}
+
+/// A far camera sees the whole arm: its far part, wider than the palm, is the region's
+/// deepest point, and the hand is one protrusion many palm radii long. The palm is found
+/// again near that protrusion's tip.
+#[test]
+fn a_hand_at_the_end_of_an_arm_deeper_than_its_palm_is_read_at_the_hand() {
+    let px = painted_hand(0.0, |along, across| {
+        let palm = along * along + across * across <= 1.0;
+        // The arm widens from 0.8 palm radii to 1.4 and ends inside the frame.
+        let half = if along > -4.0 { 0.8 } else { 1.4 };
+        let arm = (-7.5..0.0).contains(&along) && across.abs() < half;
+        palm || arm
+            || [(-12.0f32, 2.7f32), (12.0, 2.7)]
+                .iter()
+                .any(|&(d, k)| bar(along, across, d, k))
+    });
+    let o = run(&px, 320, 240);
+    let hand = o.hand.as_ref().expect("a hand");
+    let [x, y] = hand.palm_centre;
+    assert!(
+        (x - 160.0).abs() <= 3.0 && (y - 110.0).abs() <= 3.0,
+        "palm {:?}",
+        hand.palm_centre
+    );
+    assert_eq!(o.pose, Some(Pose::M2), "{:?}", hand.segments);
+    let never = RecognizerConfig {
+        finger_max_length_ratio: 0.0,
+        ..RecognizerConfig::default()
+    };
+    let deepest = run_with(&px, never);
+    let at = deepest.hand.as_ref().map(|h| h.palm_centre);
+    assert!(at.is_some_and(|p| p[1] > 150.0), "{at:?}");
 }
