@@ -95,7 +95,7 @@ fn measured(what: &str, difficulty: Difficulty, reading: Reading) -> f64 {
 #[test]
 fn fourteen_poses_with_clutter() {
     let acc = measured("Typical", Difficulty::Typical, PLAIN);
-    // Regression floor just under the figure measured when it was set (57.8 %): about a
+    // Regression floor just under the figure measured when it was set (58.1 %): about a
     // third of these frames lose the hand to a skin-coloured door or wall it merges with.
     // The target is 99 %.
     assert!(acc >= 0.57, "accuracy {acc}");
@@ -111,10 +111,10 @@ fn fourteen_poses_with_clutter_after_calibration() {
             ..PLAIN
         },
     );
-    // Floor just under the figure measured when it was set (72.6 %): a calibrated skin model
+    // Floor just under the figure measured when it was set (73.6 %): a calibrated skin model
     // keeps other people's skin tones and orange sleeves out of the mask, and of the regions
     // left, the one nearest the operator's own tone has the most evidence.
-    assert!(acc >= 0.72, "accuracy {acc}");
+    assert!(acc >= 0.73, "accuracy {acc}");
 }
 
 #[test]
@@ -135,11 +135,11 @@ fn fourteen_poses_with_clutter_against_the_empty_room() {
             ..PLAIN
         },
     );
-    // Floor just under the figure measured when it was set (80.0 %): the room's doors,
+    // Floor just under the figure measured when it was set (80.6 %): the room's doors,
     // wood and bricks no longer merge with the hand, but its people (faces, arms, other
     // hands) are still in the frame, and a hand the colour of what is behind it loses
     // pixels to the comparison.
-    assert!(acc >= 0.79, "accuracy {acc}");
+    assert!(acc >= 0.80, "accuracy {acc}");
 }
 
 #[test]
@@ -153,11 +153,11 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (95.4 %); what is left
+    // scene). Floor just under the figure measured when it was set (95.7 %); what is left
     // is mostly finger counts and thumbs (read from a perfect mask, the pose logic alone
     // gets 1392 of 1400), and other people's hands and arms of nearly the operator's tone
     // chosen or merged.
-    assert!(acc >= 0.95, "accuracy {acc}");
+    assert!(acc >= 0.955, "accuracy {acc}");
 }
 
 /// The station's worst misread is a pose read where there is no hand: a face, a neck, a
@@ -281,7 +281,7 @@ fn a_hand_of_60_px_in_a_640_by_480_frame_is_read_by_a_closer_look() {
     let (without, n) = small_hands(without_closer_look(), (640, 480), 60.0, 3, false);
     let (with, _) = small_hands(RecognizerConfig::default(), (640, 480), 60.0, 3, false);
     println!("60 px hands at 640×480: {with}/{n} with the closer look, {without}/{n} without");
-    // 140 frames measured 86 % with it and 31 % without (the fingers, a third of the palm
+    // 140 frames measured 96 % with it and 44 % without (the fingers, a third of the palm
     // radius wide, fall below a working pixel).
     assert!(f64::from(with) >= 0.7 * f64::from(n), "{with}/{n}");
     assert!(with >= without + n / 4, "{with} vs {without} of {n}");
@@ -290,8 +290,8 @@ fn a_hand_of_60_px_in_a_640_by_480_frame_is_read_by_a_closer_look() {
 #[test]
 fn the_closer_look_keeps_to_what_changed_since_the_empty_room() {
     // The crop is gated by the frame's comparison with the reference: in Typical rooms
-    // 140 frames of 60 px hands measured 40 % with the closer look and 22 % without; these
-    // 70 read 30 with it, 17 without, and 25 with an ungated crop.
+    // 140 frames of 60 px hands measured 48 % with the closer look and 25 % without; these
+    // 70 read 35 with it and 18 without (30, 17 and 25 with an ungated crop when set).
     let (without, n) = small_hands(without_closer_look(), (640, 480), 60.0, 5, true);
     let (with, _) = small_hands(RecognizerConfig::default(), (640, 480), 60.0, 5, true);
     println!(

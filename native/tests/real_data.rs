@@ -183,10 +183,11 @@ fn webcam_scenes_floors_classical() {
         loc * 100.0,
         f * 100.0
     );
-    // Measured when set: located 67.6 %, finger 57.6 % (fingers counted on circles, 640×480
-    // worked at a third; sleeve-cut forearm stubs and thumbs joined to the arm).
-    assert!(loc >= 0.65, "located {loc}");
-    assert!(f >= 0.55, "finger count {f}");
+    // Measured when set: located 69.1 %, finger 58.5 % (fingers counted on circles, 640×480
+    // worked at a third; sleeve-cut forearm stubs, thumbs joined to the arm, the palm sought
+    // again near a long protrusion's tip).
+    assert!(loc >= 0.66, "located {loc}");
+    assert!(f >= 0.56, "finger count {f}");
 }
 
 /// With the landmark model (measured when set: finger 98.6 %, thumb 99.5 %).
