@@ -360,8 +360,7 @@ pub(crate) fn analyse(
         }
 
         // Forearm: a wide protrusion pointing down-ish that is long or leaves the frame; failing
-        // that, a wide stub below the palm (a sleeve hides the rest of the arm).
-        // A stub is judged by where it leaves the palm circle: only a crescent of it lies
+        // that, a wide stub below the palm (a sleeve hides the rest of the arm). A stub is judged by where it leaves the palm circle: only a crescent of it lies
         // outside, so its area over its length says little. `base_n` counts the pixels of a
         // band 1.5 px wide there.
         let wide_and_down = |p: &Protrusion, stub: bool| {
@@ -662,10 +661,11 @@ pub(crate) fn analyse(
 }
 
 /// The palm of a hand found as one long protrusion (see `finger_max_length_ratio`): the
-/// deepest pixel of the region that lies within `palm_tip_reach_ratio` of its own depth from
-/// the protrusion's tip (a palm centre is about 3 of its radii from the farthest fingertip;
-/// the arm behind it is far deeper than it is near). `None` when no protrusion other than
-/// the forearm is that long, or the pixel found is the palm already.
+/// deepest pixel of the region no farther from the protrusion's tip than
+/// `palm_tip_reach_ratio` × its own depth (a palm centre is about 3 of its radii from the
+/// farthest fingertip; the arm's pixels, however deep, are many of their depths away), and
+/// at least `palm_tip_min_depth` × the first palm's radius deep. `None` when no protrusion
+/// other than the forearm is that long, no pixel qualifies, or it is the palm already.
 fn palm_near_a_long_finger(
     s: &mut HandScratch,
     forearm: Option<usize>,
@@ -711,8 +711,9 @@ struct ArmLobe {
     base: (f32, f32),
     length: f32,
     width: f32,
-    /// The sector it was cut from: degrees from the direction to the arm's base.
+    /// Unit vector from the palm centre to the arm's base: the zero of `sector`.
     dir: (f32, f32),
+    /// The sector it was cut from, degrees from `dir` (low, high).
     sector: (f32, f32),
     /// Where the arm without the lobe leaves the palm circle.
     arm_base: (f32, f32),
@@ -750,7 +751,8 @@ fn finger_off_the_arm(
     let min_run = (0.3 * finger_w).max(1.5);
     // A run at most this wide (arc length) may be a finger; the arm is wider.
     let max_finger = 2.0 * finger_w;
-    // The narrow run (its ends, degrees from `dir`) seen on the previous circle.
+    // The narrow run seen on the previous circle: its ends and the middle of the arm's run
+    // (degrees from `dir`), and the circle's radius.
     let mut prev: Option<(f32, f32, f32, f32)> = None;
     let mut found: Option<(f32, f32, f32, f32)> = None;
     for k in 0..6 {
