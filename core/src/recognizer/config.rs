@@ -415,6 +415,13 @@ impl ConfigError {
 struct Checker(Vec<ConfigError>);
 
 impl Checker {
+    /// [`Checker::float`] for each `(field, value, range)`.
+    fn floats(&mut self, fields: &[(&'static str, f32, (f32, f32))]) {
+        for &(field, value, range) in fields {
+            self.float(field, value, range);
+        }
+    }
+
     /// `value` must be finite and within `min ..= max`.
     fn float(&mut self, field: &'static str, value: f32, (min, max): (f32, f32)) {
         if !value.is_finite() {
@@ -591,7 +598,7 @@ impl RecognizerConfig {
             self.forearm_min_width_ratio,
             RATIO,
         );
-        let long = [
+        c.floats(&[
             (
                 "finger_max_length_ratio",
                 self.finger_max_length_ratio,
@@ -599,11 +606,6 @@ impl RecognizerConfig {
             ),
             ("palm_tip_reach_ratio", self.palm_tip_reach_ratio, RATIO),
             ("palm_tip_min_depth", self.palm_tip_min_depth, UNIT),
-        ];
-        for (name, value, range) in long {
-            c.float(name, value, range);
-        }
-        let stub = [
             (
                 "forearm_stub_min_base_ratio",
                 self.forearm_stub_min_base_ratio,
@@ -614,10 +616,7 @@ impl RecognizerConfig {
                 self.forearm_stub_max_tilt_deg,
                 ANGLE,
             ),
-        ];
-        for (name, value, range) in stub {
-            c.float(name, value, range);
-        }
+        ]);
         c.float("thumb_min_angle_deg", self.thumb_min_angle_deg, ANGLE);
         c.float("thumb_min_gap_deg", self.thumb_min_gap_deg, ANGLE);
         c.float(
@@ -671,7 +670,7 @@ impl RecognizerConfig {
             (0.0, 100.0),
         );
         let st = &self.spread_thumb;
-        let spread = [
+        c.floats(&[
             (
                 "spread_thumb.max_base_drop_ratio",
                 st.max_base_drop_ratio,
@@ -680,10 +679,7 @@ impl RecognizerConfig {
             ("spread_thumb.max_width_ratio", st.max_width_ratio, RATIO),
             ("spread_thumb.min_length_ratio", st.min_length_ratio, RATIO),
             ("spread_thumb.max_angle_deg", st.max_angle_deg, ANGLE),
-        ];
-        for (name, value, range) in spread {
-            c.float(name, value, range);
-        }
+        ]);
         let cl = &self.closer_look;
         c.float("closer_look.max_palm_px", cl.max_palm_px, (0.0, 1000.0));
         // Below 1 working pixel a palm has no fingers to read.

@@ -27,8 +27,11 @@ pub(crate) struct HandScratch {
     /// Angles (from the protrusion's direction, degrees) where one finger ends and the
     /// next begins, on the circle that crosses the most fingers.
     cuts: Vec<f32>,
-    /// Squared distance field of the region, when the palm is sought away from the arm.
+    /// Squared distance field of the filled region, when a palm rule needs it: see
+    /// [`filled_field`].
     field: Plane<f32>,
+    /// Whether `field` is that of the region now in `filled`.
+    field_ready: bool,
     /// Per deep part of the region: its deepest pixel (index, squared depth).
     tops: Vec<(usize, f32)>,
 }
@@ -127,6 +130,15 @@ fn widest_exit(
     best.map(|(_, p)| p)
 }
 
+/// Fills `s.field` with the squared distance field of `s.filled`, once per region: both palm
+/// rules (away from the arm, near a long protrusion's tip) may need it on the same region.
+fn filled_field(s: &mut HandScratch) {
+    if !s.field_ready {
+        distance_transform_into(&s.filled, &mut s.field, &mut s.dt);
+        s.field_ready = true;
+    }
+}
+
 /// A forearm widens toward the elbow, and where the whole arm is in view its far end, at the
 /// frame's edge, may be deeper than the palm. When the deepest point `deepest` lies within
 /// `palm_exit_ratio` radii of where the region leaves the frame and the region reaches
@@ -181,7 +193,7 @@ fn palm_away_from_the_arm(
     if at(deepest) > ratio2(cfg.palm_exit_ratio) || reach < ratio2(cfg.palm_reach_ratio) {
         return None;
     }
-    distance_transform_into(&s.filled, &mut s.field, &mut s.dt);
+    filled_field(s);
     let floor = ratio2(cfg.palm_plateau);
     s.protrusion.reset(pw, ph, 0);
     for (m, &d2) in s.protrusion.data.iter_mut().zip(&s.field.data) {
@@ -234,6 +246,7 @@ pub(crate) fn analyse(
     let (ox, oy) = (stats.x_min as f32 - 1.0, stats.y_min as f32 - 1.0);
     let (pw, ph) = (bw + 2, bh + 2);
     s.filled.reset(pw, ph, 0);
+    s.field_ready = false;
     for r in comps.runs.iter().filter(|r| r.component == comp) {
         let y = (r.y - stats.y_min + 1) as usize;
         let x0 = (r.x0 - stats.x_min + 1) as usize;
@@ -685,7 +698,7 @@ fn palm_near_a_long_finger(
     }
     let tip = longest.tip;
     let pw = s.filled.width;
-    distance_transform_into(&s.filled, &mut s.field, &mut s.dt);
+    filled_field(s);
     let k2 = cfg.palm_tip_reach_ratio * cfg.palm_tip_reach_ratio;
     let mut best: Option<(usize, f32)> = None;
     for (i, &d2) in s.field.data.iter().enumerate() {
