@@ -139,7 +139,7 @@ fn fourteen_poses_with_clutter_against_the_empty_room() {
     // wood and bricks no longer merge with the hand, but its people (faces, arms, other
     // hands) are still in the frame, and a hand the colour of what is behind it loses
     // pixels to the comparison.
-    assert!(acc >= 0.80, "accuracy {acc}");
+    assert!(acc >= 0.805, "accuracy {acc}");
 }
 
 #[test]
@@ -157,7 +157,7 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
     // is mostly finger counts and thumbs (read from a perfect mask, the pose logic alone
     // gets 1392 of 1400), and other people's hands and arms of nearly the operator's tone
     // chosen or merged.
-    assert!(acc >= 0.955, "accuracy {acc}");
+    assert!(acc >= 0.96, "accuracy {acc}");
 }
 
 /// The station's worst misread is a pose read where there is no hand: a face, a neck, a

@@ -86,6 +86,8 @@ pub struct Recognizer {
     background: Option<Background>,
     /// This frame against the reference: 1 = changed (may be skin).
     changed: Plane<u8>,
+    /// Scratch of the smoothed comparison with the reference.
+    diff_scratch: background::SmoothScratch,
     /// How this frame used the reference.
     background_use: BackgroundUse,
     /// Working pixels that changed since the reference, this frame.
@@ -144,6 +146,7 @@ impl Recognizer {
             track: None,
             background: None,
             changed: Plane::default(),
+            diff_scratch: background::SmoothScratch::default(),
             background_use: BackgroundUse::None,
             changed_pixels: 0,
             closer: None,
@@ -332,12 +335,22 @@ impl Recognizer {
             Some(Some(reference)) => {
                 let cfg = self.config.background;
                 self.changed.reset(work.0, work.1, 0);
-                self.changed_pixels = background::changed_into(
-                    &reference.data,
-                    &self.ycc.data,
-                    cfg.min_difference,
-                    &mut self.changed.data,
-                );
+                self.changed_pixels = if cfg.smoothed {
+                    background::changed_smoothed_into(
+                        reference,
+                        &self.ycc,
+                        cfg.min_difference,
+                        &mut self.diff_scratch,
+                        &mut self.changed.data,
+                    )
+                } else {
+                    background::changed_into(
+                        &reference.data,
+                        &self.ycc.data,
+                        cfg.min_difference,
+                        &mut self.changed.data,
+                    )
+                };
                 let area = self.ycc.data.len().max(1) as f32;
                 if self.changed_pixels as f32 > cfg.max_changed_fraction * area {
                     BackgroundUse::Stale
