@@ -86,6 +86,7 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 spread_thumb.min_length_ratio,
     F32 spread_thumb.max_angle_deg,
     F32 finger_width_ratio,
+    F32 finger_valley_contrast,
     F32 forearm_min_width_ratio,
     F32 forearm_stub_min_base_ratio,
     F32 forearm_stub_max_tilt_deg,

@@ -167,6 +167,13 @@ pub struct RecognizerConfig {
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
+    /// Against a reference of the empty room, a run of a protrusion on a counting circle is
+    /// split where its luma dips by at least this fraction below the brighter parts either
+    /// side: the dark seam between two touching fingers, which the blurred mask joins
+    /// (0 = never split by shading). Only then: without the reference the mask lets in
+    /// skin-coloured walls and wood, whose edges with a finger are such dips too (on the
+    /// synthetic rooms read as they come, it cost 2 points). 0.06–0.12 read alike there.
+    pub finger_valley_contrast: f32,
     /// A protrusion at least this wide (× palm radius) and not a finger group is a forearm.
     pub forearm_min_width_ratio: f32,
     /// Failing a long forearm, a stub (the arm cut by a sleeve or the frame just beyond the
@@ -315,6 +322,7 @@ impl Default for RecognizerConfig {
             finger_min_tip_ratio: 0.9,
             spread_thumb: SpreadThumbConfig::default(),
             finger_width_ratio: 0.45,
+            finger_valley_contrast: 0.08,
             forearm_min_width_ratio: 0.95,
             forearm_stub_min_base_ratio: 0.8,
             forearm_stub_max_tilt_deg: 45.0,
@@ -593,6 +601,11 @@ impl RecognizerConfig {
             SIGNED_RATIO,
         );
         c.float("finger_width_ratio", self.finger_width_ratio, RATIO);
+        c.float(
+            "finger_valley_contrast",
+            self.finger_valley_contrast,
+            (0.0, 1.0),
+        );
         c.float(
             "forearm_min_width_ratio",
             self.forearm_min_width_ratio,

@@ -36,6 +36,16 @@ pub(crate) struct HandScratch {
     tops: Vec<(usize, f32)>,
 }
 
+/// The working frame a region lies in.
+#[derive(Clone, Copy)]
+pub(crate) struct WorkFrame<'a> {
+    /// Y, Cb, Cr at the working resolution (its size is the frame's).
+    pub(crate) ycc: &'a Plane<[u8; 3]>,
+    /// Whether the mask holds only what changed since the empty room, so the shading
+    /// inside a region is the hand's (see `RecognizerConfig::finger_valley_contrast`).
+    pub(crate) walls_kept_out: bool,
+}
+
 /// Summary of one part of the region outside the palm circle.
 #[derive(Debug, Clone, Copy, Default)]
 struct Protrusion {
@@ -231,13 +241,14 @@ fn palm_away_from_the_arm(
 pub(crate) fn analyse(
     comps: &Components,
     comp: u32,
-    frame: (u32, u32),
+    work: WorkFrame<'_>,
     cfg: &RecognizerConfig,
     s: &mut HandScratch,
     hand: &mut Hand,
     cand: &mut Candidate,
 ) {
     cand.component = comp;
+    let frame = (work.ycc.width as u32, work.ycc.height as u32);
     let Some(stats) = comps.stats.get(comp as usize).copied() else {
         return;
     };
@@ -437,6 +448,9 @@ pub(crate) fn analyse(
 
     // Fingers.
     hand.segments.clear();
+    // Fingers that only the shading told apart: not evidence that this is a hand (a
+    // textured wall's patches would be fingers), though they are read as fingers.
+    let mut told_by_shading = 0usize;
     for (i, p) in s.prot.iter().enumerate() {
         if Some(i) == forearm {
             continue;
@@ -468,15 +482,28 @@ pub(crate) fn analyse(
             .stats
             .get(i)
             .map_or(FULL_SWEEP, |st| angular_extent(st, (cx, cy), dir));
-        let (count, at) = finger_crossings(
-            &s.plabel,
+        let target = Target {
+            plabel: &s.plabel,
             label,
+            shade: (work.walls_kept_out && cfg.finger_valley_contrast > 0.0).then_some(Shade {
+                ycc: work.ycc,
+                origin: (ox as isize, oy as isize),
+                min_contrast: cfg.finger_valley_contrast,
+            }),
+        };
+        let Crossings {
+            fingers: count,
+            radius: at,
+            by_shading,
+        } = finger_crossings(
+            target,
             (cx, cy),
             Bearing { dir, sweep },
             (rho, tip_d),
             cfg.finger_width_ratio * r,
             &mut s.cuts,
         );
+        told_by_shading += usize::from(by_shading);
         if count <= 1 {
             hand.segments.push(Segment {
                 tip: [p.tip.0, p.tip.1],
@@ -653,7 +680,8 @@ pub(crate) fn analyse(
     cand.fingers = n as u8;
     cand.forearm = forearm.is_some();
     let fist_evidence = 0.35;
-    let finger_evidence = match n {
+    let seen = n.saturating_sub(told_by_shading).max(n.min(1));
+    let finger_evidence = match seen {
         // Extended fingers leave deep valleys between them and the palm: on a nearly convex
         // region (a box, a wall patch, a face) the "fingers" are corners.
         1..=5 if cand.solidity >= cfg.convex_solidity => fist_evidence,
@@ -771,9 +799,12 @@ fn finger_off_the_arm(
     for k in 0..6 {
         let radius = rho + r * (0.15 + 0.2 * k as f32);
         let mut runs = [(0.0f32, 0.0f32); 8];
-        let nruns = circle_runs(
-            &s.plabel,
-            label,
+        let (nruns, _) = circle_runs(
+            Target {
+                plabel: &s.plabel,
+                label,
+                shade: None,
+            },
             c,
             Bearing {
                 dir,
@@ -886,13 +917,38 @@ fn angular_extent(b: &ComponentStats, c: (f32, f32), dir: (f32, f32)) -> (f32, f
     (lo - 1.0, hi + 1.0)
 }
 
-/// The runs of `label` pixels that the circle of `radius` around `c` crosses, walking
-/// clockwise from opposite `dir` (so a run around `dir` is never cut in two), sampling only
-/// the bearing's sweep. Runs shorter than `min_run` (arc length, pixels) are dropped. Writes
-/// each run's (start, end) angle, degrees from `dir`, ascending, and returns how many.
-fn circle_runs(
-    plabel: &Plane<u8>,
+/// The pixels of one protrusion (those of `plabel` equal to `label`), and the shading
+/// that may split its runs.
+#[derive(Clone, Copy)]
+struct Target<'a> {
+    plabel: &'a Plane<u8>,
     label: u8,
+    shade: Option<Shade<'a>>,
+}
+
+/// The working frame's luma, by which a run that holds two touching fingers is split at
+/// the dark line between them (the mask, blurred, joins them; the shading does not).
+#[derive(Clone, Copy)]
+struct Shade<'a> {
+    /// The working frame in Y, Cb, Cr.
+    ycc: &'a Plane<[u8; 3]>,
+    /// Where the protrusion plane's (0, 0) lies in it.
+    origin: (isize, isize),
+    /// See [`RecognizerConfig::finger_valley_contrast`].
+    min_contrast: f32,
+}
+
+/// Samples of one run's luma, at most this many (longer runs are not split).
+const MAX_RUN_SAMPLES: usize = 192;
+
+/// The runs of the target's pixels that the circle of `radius` around `c` crosses, walking
+/// clockwise from opposite `dir` (so a run around `dir` is never cut in two), sampling only
+/// the bearing's sweep. With a shade, a run is split at each dark valley of its luma (see
+/// [`valleys`]). Runs shorter than `min_run` (arc length, pixels) are dropped. Writes
+/// each run's (start, end) angle, degrees from `dir`, ascending, and returns how many, and
+/// how many of them the shading split off.
+fn circle_runs(
+    target: Target<'_>,
     c: (f32, f32),
     Bearing {
         dir,
@@ -900,35 +956,65 @@ fn circle_runs(
     }: Bearing,
     (radius, min_run): (f32, f32),
     runs: &mut [(f32, f32); 8],
-) -> usize {
+) -> (usize, usize) {
     let n = libm::ceilf(2.0 * core::f32::consts::PI * radius).max(8.0) as usize;
     let step = 2.0 * core::f32::consts::PI / n as f32;
     let (cs, sn) = (libm::cosf(step), libm::sinf(step));
     // Start opposite the protrusion so no finger straddles the start.
     let (mut ux, mut uy) = (-dir.0, -dir.1);
     let mut nruns = 0usize;
+    let mut splits = 0usize;
     let mut open: Option<usize> = None;
+    let mut luma = [0u8; MAX_RUN_SAMPLES];
+    let angle = |j: usize| -180.0 + j as f32 * step * RAD2DEG;
+    // Each part of a split run is at least 0.75 of a typical finger's width (`min_run` is
+    // 0.3 of it, see `finger_crossings`): 0.6 split more wide fingers in two, 1.05 fewer
+    // touching ones.
+    let min_samples = libm::ceilf(2.5 * min_run / (step * radius)).max(1.0) as usize;
     for j in 0..=n {
         // Degrees from `dir`: the walk starts at −180.
-        let a = -180.0 + j as f32 * step * RAD2DEG;
+        let a = angle(j);
         // Outside the protrusion's sweep no sample can land on it: only the rotation,
         // which every later sample builds on, is kept.
+        let mut at = None;
         let on = j < n && a >= sweep_lo && a <= sweep_hi && {
             let x = round_half_away(c.0 + radius * ux);
             let y = round_half_away(c.1 + radius * uy);
-            x >= 0.0 && y >= 0.0 && plabel.get(x as isize, y as isize) == Some(label)
+            at = Some((x as isize, y as isize));
+            x >= 0.0 && y >= 0.0 && target.plabel.get(x as isize, y as isize) == Some(target.label)
         };
+        if let (true, Some(shade), Some((x, y))) = (on, target.shade, at) {
+            let k = j - open.unwrap_or(j);
+            if let Some(l) = luma.get_mut(k) {
+                let p = shade.ycc.get(x + shade.origin.0, y + shade.origin.1);
+                *l = p.map_or(0, |p| p[0]);
+            }
+        }
         match (on, open) {
             (true, None) => open = Some(j),
             (false, Some(j0)) => {
                 open = None;
-                let arc = (j - j0) as f32 * step * radius;
-                if arc >= min_run {
-                    if let Some(q) = runs.get_mut(nruns) {
-                        *q = (-180.0 + j0 as f32 * step * RAD2DEG, a);
-                        nruns += 1;
+                let mut push = |from: usize, to: usize| {
+                    let arc = (to - from) as f32 * step * radius;
+                    if arc >= min_run {
+                        if let Some(q) = runs.get_mut(nruns) {
+                            *q = (angle(from), angle(to));
+                            nruns += 1;
+                        }
                     }
+                };
+                let len = j - j0;
+                let mut from = j0;
+                if let (Some(shade), true) = (target.shade, len <= MAX_RUN_SAMPLES) {
+                    let mut cuts = [0usize; 4];
+                    let k = valleys(&luma[..len], min_samples, shade.min_contrast, &mut cuts);
+                    for &v in &cuts[..k] {
+                        push(from, j0 + v);
+                        from = j0 + v + 1;
+                    }
+                    splits += k;
                 }
+                push(from, j);
             }
             _ => {}
         }
@@ -936,7 +1022,37 @@ fn circle_runs(
         uy = ux * sn + uy * cs;
         ux = nx;
     }
-    nruns
+    (nruns, splits.min(nruns.saturating_sub(1)))
+}
+
+/// The dark valleys of one run's luma profile that split it into fingers: local minima
+/// darker than the brightest sample on either side (within `min_len` samples, back to the
+/// last valley) by at least `min_contrast` of the dimmer of those two, with at least
+/// `min_len` samples on each side. Fingers are shaded as cylinders, brightest along their
+/// middle, so one finger has no such valley; two touching fingers have one at their seam.
+/// Writes the valleys' sample indices, ascending, into `cuts`; returns how many.
+fn valleys(luma: &[u8], min_len: usize, min_contrast: f32, cuts: &mut [usize; 4]) -> usize {
+    let n = luma.len();
+    let mut k = 0usize;
+    let mut start = 0usize;
+    let mut i = start + min_len;
+    while i + min_len < n && k < cuts.len() {
+        let here = luma[i];
+        let left = luma[i.saturating_sub(min_len).max(start)..i].iter().max();
+        let right = luma[i + 1..(i + 1 + min_len).min(n)].iter().max();
+        // The deepest sample of a flat-bottomed valley: the first of its lowest run.
+        let is_min = luma[i - 1] > here && luma[i + 1] >= here;
+        let peak = f32::from(*left.min(right).unwrap_or(&0));
+        if is_min && peak - f32::from(here) >= min_contrast * peak {
+            cuts[k] = i;
+            k += 1;
+            start = i + 1;
+            i = start + min_len;
+        } else {
+            i += 1;
+        }
+    }
+    k
 }
 
 /// Counts the fingers of one protrusion (pixels of `plabel` equal to `label`) on circles
@@ -944,51 +1060,55 @@ fn circle_runs(
 /// (palm circle radius, tip distance)): fingers joined below the palm circle separate
 /// farther out, so the circle that crosses the most runs (at least 0.3 `finger_w` wide) on
 /// two neighbouring radii counts them. Only the angles of the bearing's sweep are sampled.
-/// Returns the count (1..=5) and that circle's radius, and leaves in `cuts` the angles
-/// (degrees from `dir`, ascending) that separate the fingers.
+/// Returns the count, that circle's radius and how many the shading split, and leaves in
+/// `cuts` the angles (degrees from `dir`, ascending) that separate the fingers.
 fn finger_crossings(
-    plabel: &Plane<u8>,
-    label: u8,
+    target: Target<'_>,
     c: (f32, f32),
     bearing: Bearing,
     (rho, tip_d): (f32, f32),
     finger_w: f32,
     cuts: &mut Vec<f32>,
-) -> (u8, f32) {
+) -> Crossings {
     cuts.clear();
+    let one = Crossings {
+        fingers: 1,
+        radius: rho,
+        by_shading: 0,
+    };
     let len = tip_d - rho;
     if len < 2.0 || finger_w <= 0.0 {
-        return (1, rho);
+        return one;
     }
     // Runs shorter than this are contour noise, not fingers.
     let min_run = (0.3 * finger_w).max(1.5);
     let steps = 10usize;
-    // (runs counted, radius) of the best circle so far.
-    let mut best = (0u32, rho);
+    // (runs counted, radius, runs split off by shading) of the best circle so far.
+    let mut best = (0u32, rho, 0u32);
     // (start angle, end angle) of each run on the best circle, degrees from `dir`.
     let mut runs_best = [(0.0f32, 0.0f32); 8];
-    let mut prev = (0u32, rho, [(0.0f32, 0.0f32); 8]);
+    let mut prev = (0u32, rho, 0u32, [(0.0f32, 0.0f32); 8]);
     for k in 1..steps {
         let radius = rho + len * (0.1 + 0.75 * k as f32 / steps as f32);
         let mut runs = [(0.0f32, 0.0f32); 8];
-        let nruns = circle_runs(plabel, label, c, bearing, (radius, min_run), &mut runs);
+        let (nruns, split) = circle_runs(target, c, bearing, (radius, min_run), &mut runs);
         // A count must hold on two neighbouring circles: one circle can graze a notch.
         // The circle of the two with fewer runs defines the fingers.
-        let count = nruns as u32;
+        let (count, split) = (nruns as u32, split as u32);
         if count.min(prev.0) > best.0 {
             best = if count <= prev.0 {
                 runs_best = runs;
-                (count, radius)
+                (count, radius, split)
             } else {
-                runs_best = prev.2;
-                (prev.0, prev.1)
+                runs_best = prev.3;
+                (prev.0, prev.1, prev.2)
             };
         }
-        prev = (count, radius, runs);
+        prev = (count, radius, split, runs);
     }
-    let (runs, radius) = best;
+    let (runs, radius, split) = best;
     if runs <= 1 {
-        return (1, rho);
+        return one;
     }
     let count = runs.min(5);
     // Cuts: the middle of each gap between consecutive runs.
@@ -1000,7 +1120,22 @@ fn finger_crossings(
         prev_end = Some(a1);
     }
     cuts.truncate(count as usize - 1);
-    (count as u8, radius)
+    Crossings {
+        fingers: count as u8,
+        radius,
+        by_shading: split.min(count - 1) as u8,
+    }
+}
+
+/// What [`finger_crossings`] found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Crossings {
+    /// Fingers counted (1..=5).
+    fingers: u8,
+    /// The radius of the circle that counted them.
+    radius: f32,
+    /// How many of them only the shading told apart (the mask joins them).
+    by_shading: u8,
 }
 
 #[cfg(test)]
@@ -1073,9 +1208,22 @@ mod tests {
     /// `finger_crossings` of the fan's geometry: palm centre (50, 60), pointing up, palm
     /// circle 14, tips at 45, fingers 6 wide.
     fn count(p: &Plane<u8>, label: u8, cuts: &mut Vec<f32>) -> (u8, f32) {
+        let c = count_shaded(p, label, None, cuts);
+        (c.fingers, c.radius)
+    }
+
+    fn count_shaded(
+        p: &Plane<u8>,
+        label: u8,
+        shade: Option<Shade<'_>>,
+        cuts: &mut Vec<f32>,
+    ) -> Crossings {
         finger_crossings(
-            p,
-            label,
+            Target {
+                plabel: p,
+                label,
+                shade,
+            },
             (50.0, 60.0),
             Bearing {
                 dir: (0.0, -1.0),
@@ -1119,9 +1267,9 @@ mod tests {
             let tip_d = libm::sqrtf(tip_d2).max(1e-3);
             let dir = ((tip.0 - c.0) / tip_d, (tip.1 - c.1) / tip_d);
             let (mut full_cuts, mut swept_cuts) = (Vec::new(), Vec::new());
-            let full = finger_crossings(&p, 7, c, Bearing { dir, sweep: FULL_SWEEP }, (rho, tip_d), 4.0, &mut full_cuts);
+            let full = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep: FULL_SWEEP }, (rho, tip_d), 4.0, &mut full_cuts);
             let sweep = angular_extent(&b, c, dir);
-            let swept = finger_crossings(&p, 7, c, Bearing { dir, sweep }, (rho, tip_d), 4.0, &mut swept_cuts);
+            let swept = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep }, (rho, tip_d), 4.0, &mut swept_cuts);
             proptest::prop_assert_eq!(full, swept);
             proptest::prop_assert_eq!(full_cuts, swept_cuts);
             // The invariant behind it: every point that rounds to a blob pixel is in the sweep.
@@ -1160,5 +1308,80 @@ mod tests {
         // Another label is not counted.
         let (n, _) = count(&fan(&[-30.0, 0.0, 30.0], 6.0), 4, &mut cuts);
         assert_eq!(n, 1);
+    }
+
+    /// A finger's luma across it: a cylinder lit from the front, `width` samples wide.
+    fn cylinder(width: usize, peak: f32) -> impl Iterator<Item = u8> {
+        (0..width).map(move |i| {
+            let t = (i as f32 + 0.5) / width as f32 * 2.0 - 1.0;
+            (peak * (0.7 + 0.3 * libm::sqrtf(1.0 - t * t))) as u8
+        })
+    }
+
+    #[test]
+    fn valleys_split_touching_fingers_and_not_one_finger() {
+        let mut cuts = [0usize; 4];
+        let one: Vec<u8> = cylinder(12, 180.0).collect();
+        assert_eq!(valleys(&one, 4, 0.08, &mut cuts), 0, "{one:?}");
+        let two: Vec<u8> = cylinder(10, 180.0).chain(cylinder(10, 170.0)).collect();
+        assert_eq!(valleys(&two, 4, 0.08, &mut cuts), 1, "{two:?}");
+        assert!((9..=10).contains(&cuts[0]), "cut at {}", cuts[0]);
+        let three: Vec<u8> = cylinder(8, 150.0)
+            .chain(cylinder(8, 160.0))
+            .chain(cylinder(8, 150.0))
+            .collect();
+        assert_eq!(valleys(&three, 3, 0.08, &mut cuts), 2, "{three:?}");
+        // A seam too faint, or a part too narrow to be a finger, splits nothing.
+        assert_eq!(valleys(&two, 4, 0.3, &mut cuts), 0);
+        assert_eq!(valleys(&two, 11, 0.08, &mut cuts), 0);
+        // Too short a run, and a flat one.
+        assert_eq!(valleys(&[], 1, 0.08, &mut cuts), 0);
+        assert_eq!(valleys(&[100; 30], 2, 0.08, &mut cuts), 0);
+    }
+
+    /// Two fingers that the mask joins into one wedge, the seam between them darker: the
+    /// shading tells them apart; the mask alone sees one.
+    #[test]
+    fn the_seam_between_touching_fingers_splits_them() {
+        let mut p = Plane::default();
+        p.reset(100, 100, 0);
+        let mut ycc = Plane::default();
+        ycc.reset(100, 100, [0u8, 128, 150]);
+        for y in 0..100 {
+            for x in 0..100 {
+                let (dx, dy) = (x as f32 - 50.0, y as f32 - 60.0);
+                let d = libm::sqrtf(dx * dx + dy * dy);
+                let a = libm::atan2f(dx, -dy) * RAD2DEG;
+                if (14.0..45.0).contains(&d) && a.abs() < 14.0 {
+                    p.set(x, y, 3);
+                    // Each finger brightest along its middle (±7°), darkest at the seam (0°).
+                    let t = ((a.abs() - 7.0) / 7.0).abs();
+                    let luma = 120.0 + 60.0 * libm::sqrtf((1.0 - t * t).max(0.0));
+                    ycc.set(x + 5, y + 5, [luma as u8, 128, 150]);
+                }
+            }
+        }
+        let mut cuts = Vec::new();
+        let plain = count_shaded(&p, 3, None, &mut cuts);
+        assert_eq!((plain.fingers, plain.by_shading), (1, 0));
+        let shade = Shade {
+            ycc: &ycc,
+            origin: (5, 5),
+            min_contrast: 0.08,
+        };
+        let shaded = count_shaded(&p, 3, Some(shade), &mut cuts);
+        assert_eq!((shaded.fingers, shaded.by_shading), (2, 1));
+        assert!(cuts[0].abs() < 3.0, "cut at {}°", cuts[0]);
+        // Shading looked up at the wrong place (the plane's origin ignored) is flat there.
+        let off = count_shaded(
+            &p,
+            3,
+            Some(Shade {
+                origin: (0, 0),
+                ..shade
+            }),
+            &mut cuts,
+        );
+        assert_eq!(off.fingers, 1);
     }
 }

@@ -528,11 +528,13 @@ impl Recognizer {
                 self.obs.candidates.push(cand);
                 continue;
             }
-            let frame_size = (self.mask.width as u32, self.mask.height as u32);
             hand::analyse(
                 &self.components,
                 comp,
-                frame_size,
+                hand::WorkFrame {
+                    ycc: &self.ycc,
+                    walls_kept_out: self.background_use == BackgroundUse::Used,
+                },
                 &self.config,
                 &mut self.hand,
                 &mut self.spare,
@@ -936,11 +938,13 @@ impl Recognizer {
             return;
         }
         let mut scratch = c;
-        let frame_size = (self.mask.width as u32, self.mask.height as u32);
         hand::analyse(
             &self.components,
             c.component,
-            frame_size,
+            hand::WorkFrame {
+                ycc: &self.ycc,
+                walls_kept_out: self.background_use == BackgroundUse::Used,
+            },
             &self.config,
             &mut self.hand,
             &mut self.spare,
