@@ -99,25 +99,50 @@ assert.equal(bg.has_background(), false);
 assert.equal(JSON.parse(bg.process_rgba(scene, w, h)).mask.background, "none");
 
 // The page's arithmetic for the picture: the mean of the frames, and how much moved.
-// Its change threshold is the recogniser's own background.min_difference.
-const { meanFrame, minDifference, movedFraction } = await import(new URL("../../www/js/reference.js", import.meta.url));
+// It counts a change by the recogniser's own background.min_difference and .smoothed.
+const { meanFrame, changeRule, movedFraction } = await import(new URL("../../www/js/reference.js", import.meta.url));
 assert.deepEqual(Array.from(meanFrame([new Uint8Array([0, 10, 255, 255]), new Uint8Array([1, 20, 255, 255]), new Uint8Array([1, 30, 254, 255])])), [1, 20, 255, 255]);
 const config = JSON.parse(rec.config_json());
-assert.equal(config.background.min_difference, 20);
+assert.equal(config.background.min_difference, 10);
+assert.equal(config.background.smoothed, true);
 assert.equal(config.work_width, 240);
-assert.equal(minDifference(rec), 20);
-const coarse = new m.WasmRecognizer('{"background": {"min_difference": 31}}');
-assert.equal(minDifference(coarse), 31);
-assert.equal(JSON.parse(coarse.config_json()).background.max_changed_fraction, 0.6);
+assert.deepEqual(changeRule(rec), { minDifference: 10, smoothed: true });
+const coarse = new m.WasmRecognizer('{"background": {"min_difference": 31, "smoothed": false}}');
+assert.deepEqual(changeRule(coarse), { minDifference: 31, smoothed: false });
+assert.equal(JSON.parse(coarse.config_json()).background.max_changed_fraction, 0.8);
+// 10 × 10 frames: a 4 × 4 patch changed by 30 levels in red; a lone pixel changed by 40.
 const still = new Uint8ClampedArray(400).fill(100);
 const walked = still.slice();
-walked.set([130, 100, 100, 255, 110, 105, 104, 255], 0); // one pixel changed by 30, one by 19
-assert.equal(movedFraction(still, still, minDifference(rec)), 0);
-assert.equal(movedFraction(still, walked, minDifference(rec)), 1 / 100);
-assert.equal(movedFraction(still, walked, minDifference(coarse)), 0);
-assert.equal(movedFraction(new Uint8Array(0), new Uint8Array(0), 20), 0);
-assert.throws(() => movedFraction(still, walked), /change threshold/);
-assert.throws(() => minDifference({ config_json: () => "{}" }), /min_difference is undefined/);
+for (let y = 2; y < 6; y++) for (let x = 2; x < 6; x++) walked[(y * 10 + x) * 4] = 130;
+walked[(8 * 10 + 8) * 4 + 1] = 140;
+assert.equal(movedFraction(still, still, 10, 10, changeRule(rec)), 0);
+// Smoothed at 10: the patch and the ring of pixels whose window holds enough of it (a
+// window over 3 of its pixels sums 90 = 9 × 10); the lone pixel's windows sum 40 < 90.
+const ring = [];
+for (let y = 0; y < 10; y++) for (let x = 0; x < 10; x++) {
+  let s = 0;
+  for (let dy = -1; dy <= 1; dy++) for (let dx = -1; dx <= 1; dx++) {
+    const [yy, xx] = [Math.min(Math.max(y + dy, 0), 9), Math.min(Math.max(x + dx, 0), 9)];
+    s += (yy >= 2 && yy < 6 && xx >= 2 && xx < 6) ? 30 : 0;
+  }
+  if (s >= 90) ring.push([x, y]);
+}
+assert.equal(movedFraction(still, walked, 10, 10, changeRule(rec)), ring.length / 100);
+assert.ok(ring.length >= 16 && ring.length < 36, `${ring.length}`);
+// Pixel by pixel at 31: only the lone pixel (its 40 reaches 31, the patch's 30 does not).
+assert.equal(movedFraction(still, walked, 10, 10, changeRule(coarse)), 1 / 100);
+// And the core, comparing the same frames with its reference, counts the same.
+for (const r of [rec, coarse]) {
+  r.set_background_rgba(still, 10, 10);
+  const seen = JSON.parse(r.process_rgba(walked, 10, 10)).mask.changed_fraction;
+  assert.ok(Math.abs(seen - movedFraction(still, walked, 10, 10, changeRule(r))) < 1e-6, `${seen}`);
+  r.clear_background();
+}
+assert.equal(movedFraction(new Uint8Array(0), new Uint8Array(0), 0, 0, changeRule(rec)), 0);
+assert.throws(() => movedFraction(still, walked, 10, 10), /change rule/);
+assert.throws(() => movedFraction(still, walked, undefined, 10, changeRule(rec)), /frame size/);
+assert.throws(() => changeRule({ config_json: () => "{}" }), /min_difference is undefined/);
+assert.throws(() => changeRule({ config_json: () => '{"background": {"min_difference": 10}}' }), /smoothed is undefined/);
 // A configuration out of range is refused, naming the field and its range.
 assert.throws(() => new m.WasmRecognizer('{"background": {"min_difference": 0}}'), /background\.min_difference is 0, expected 1 \.\.= 765/);
 assert.throws(() => new m.WasmRecognizer('{"wb_max_gain": 0.5}'), /wb_max_gain is 0\.5, expected 1 \.\.= 255/);

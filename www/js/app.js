@@ -4,7 +4,7 @@
 // canvas, the practice session (hold-to-confirm, next target, scores) is the core's
 // TrainingSession, and explanations use the recogniser's own decision table.
 import { parseY4m, i420ToRgba } from './y4m.js';
-import { meanFrame, minDifference, movedFraction } from './reference.js';
+import { changeRule, meanFrame, movedFraction } from './reference.js';
 import { describe, why, fingerNames, listWords, useDecisionTable, referenceWords } from './explain.js';
 
 const $ = (id) => document.getElementById(id);
@@ -448,7 +448,7 @@ function collectReference(data, w, h) {
 function finishReference() {
   const { frames, w, h } = st.ref;
   st.ref = null;
-  const moved = movedFraction(frames[0], frames[frames.length - 1], minDifference(st.rec));
+  const moved = movedFraction(frames[0], frames[frames.length - 1], w, h, changeRule(st.rec));
   if (moved > REF_MOVED_MAX) {
     $('reference-status').textContent = `Something moved while the picture was taken (${Math.round(100 * moved)} % of the scene): step fully out of view and take it again. ${st.rec.has_background() ? 'The previous picture is still used.' : ''}`.trim();
     return;

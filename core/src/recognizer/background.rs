@@ -25,7 +25,10 @@ pub struct BackgroundConfig {
     /// similar walls).
     pub min_difference: u16,
     /// When more than this fraction of the frame changed, the reference no longer matches
-    /// the scene and is not used for that frame.
+    /// the scene (the light changed, the camera moved) and is not used for that frame. An
+    /// operator close to the camera, face, body and arm, changes 60–70 % of it: at 0.6 such
+    /// frames lost the reference and their skin-coloured walls merged with the hand (on
+    /// the synthetic rooms 0.8 and 0.9 read alike, 4 frames in 1400 more than 0.6).
     pub max_changed_fraction: f32,
     /// Compare each pixel's 3×3 average with the reference's rather than the pixel alone:
     /// sensor noise averages out, so a lower `min_difference` keeps a hand a little
@@ -39,7 +42,7 @@ impl Default for BackgroundConfig {
     fn default() -> Self {
         BackgroundConfig {
             min_difference: 10,
-            max_changed_fraction: 0.6,
+            max_changed_fraction: 0.8,
             smoothed: true,
         }
     }

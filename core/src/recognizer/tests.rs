@@ -211,6 +211,44 @@ fn a_reference_of_the_empty_room_keeps_a_skin_coloured_door_out_of_the_hand() {
     assert_eq!(r.process(&view(&scene)).clone(), merged);
 }
 
+/// An operator close to the camera changes most of the frame (their shirt fills its sides)
+/// and the reference still holds for the rest: it is used, and the skin-coloured door stays
+/// out of the hand. At the old limit (60 % changed) the frame lost its reference.
+#[test]
+fn a_person_filling_most_of_the_frame_keeps_the_reference() {
+    let (w, h) = (320usize, 240usize);
+    let room = with_door(WALL.repeat(w * h), w, h, 212);
+    let mut scene = with_door(
+        drawn_hand(w, h, &[-40.0, -15.0, 5.0, 25.0, 55.0]),
+        w,
+        h,
+        212,
+    );
+    const SHIRT: [u8; 3] = [40, 60, 120];
+    for y in 0..h {
+        for x in (0..96).chain(236..w) {
+            scene[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&SHIRT);
+        }
+    }
+    fn view(px: &[u8]) -> ImageView<'_> {
+        ImageView::packed(px, 320, 240, PixelFormat::Rgb8).unwrap()
+    }
+    let mut r = Recognizer::default();
+    r.set_background(&view(&room));
+    let o = r.process(&view(&scene)).clone();
+    assert!(o.mask.changed_fraction > 0.6, "{}", o.mask.changed_fraction);
+    assert_eq!(o.mask.background, BackgroundUse::Used);
+    assert_eq!(o.pose, Some(Pose::M5), "{:?}", o.no_pose);
+    let mut old = RecognizerConfig::default();
+    old.background.max_changed_fraction = 0.6;
+    let mut r = Recognizer::new(old).unwrap();
+    r.set_background(&view(&room));
+    assert_eq!(
+        r.process(&view(&scene)).mask.background,
+        BackgroundUse::Stale
+    );
+}
+
 /// A reference that no longer matches (most of the frame changed), or was taken at another
 /// size, is not used: the reading is the plain one, and the observation says why.
 #[test]
