@@ -33,7 +33,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::planner::{Fault, Input, Mode, Output, Planner, PlannerEvent, Target, NO_DEADLINE};
-use hrc_core::recognizer::{BackgroundConfig, BackgroundUse, Recognizer};
+use hrc_core::recognizer::{BackgroundUse, Recognizer};
 use hrc_core::servo::HardwareError;
 use hrc_core::time::Millis;
 
@@ -71,6 +71,13 @@ pub const STILL_BLOCK: u32 = 4;
 /// The largest share of blocks, %, in which one frame may differ from the average (by the
 /// recogniser's own "changed" threshold) before the scene counts as having moved.
 pub const DEFAULT_MAX_MOVING_PERCENT: f32 = 1.0;
+
+/// What counts as a change in a block's mean in the stillness check, |ΔR| + |ΔG| + |ΔB|.
+/// Its own figure, not the recogniser's `background.min_difference` (10 on each pixel's 3×3
+/// average, where the mask's majority filter and the skin test follow): a person or hand
+/// moving through changes a block's mean by far more than 20, while at 10 the noisiest
+/// synthetic rooms (sensor noise σ ≈ 10) failed the check with nothing moving.
+pub const STILL_MIN_DIFFERENCE: u16 = 20;
 
 /// Frames in a row that read as stale before [`StaleWatch`] warns, and how long they must
 /// span, ms: a hand close to the lens can cover most of a frame for a moment.
@@ -332,8 +339,8 @@ pub struct CaptureOptions {
     pub timeout_ms: u64,
     /// The largest share of blocks, %, in which a frame may differ from the average.
     pub max_moving_percent: f32,
-    /// What counts as a change in a block's mean, |ΔR| + |ΔG| + |ΔB|: the recogniser's own
-    /// [`BackgroundConfig::min_difference`], so the check and the reading agree.
+    /// What counts as a change in a block's mean, |ΔR| + |ΔG| + |ΔB|
+    /// ([`STILL_MIN_DIFFERENCE`]).
     pub min_difference: u16,
 }
 
@@ -344,7 +351,7 @@ impl Default for CaptureOptions {
             settle_ms: DEFAULT_SETTLE_MS,
             timeout_ms: DEFAULT_TIMEOUT_MS,
             max_moving_percent: DEFAULT_MAX_MOVING_PERCENT,
-            min_difference: BackgroundConfig::default().min_difference,
+            min_difference: STILL_MIN_DIFFERENCE,
         }
     }
 }
@@ -1100,7 +1107,6 @@ pub fn cli(args: BackgroundArgs) -> anyhow::Result<ExitCode> {
         frames: args.frames,
         settle_ms: settle,
         max_moving_percent: args.max_moving,
-        min_difference: config.recognizer.background.min_difference,
         ..CaptureOptions::default()
     };
     let mut source = CameraSource::new(camera);
@@ -1714,13 +1720,6 @@ pub(crate) mod tests {
         (cfg.planner.arrive_tolerance_rad / (std::f32::consts::TAU / 4096.0)).ceil() as i32
     }
 
-    fn move_arm_opts(cfg: &StationConfig) -> CaptureOptions {
-        CaptureOptions {
-            min_difference: cfg.recognizer.background.min_difference,
-            ..CaptureOptions::default()
-        }
-    }
-
     #[test]
     fn move_arm_takes_the_picture_at_the_present_pose_and_parks_the_arm_home() {
         let cfg = defaults();
@@ -1737,7 +1736,7 @@ pub(crate) mod tests {
         let dir = temp_dir("move-arm");
         let file = dir.join("empty.png");
         let mut out = Vec::new();
-        let opts = move_arm_opts(&cfg);
+        let opts = CaptureOptions::default();
         let cap = capture_at_present(&mut mover, &mut camera, &mut clock, &opts, &file, &mut out)
             .unwrap();
         let text = String::from_utf8(out).unwrap();
@@ -1793,7 +1792,7 @@ pub(crate) mod tests {
         let dir = temp_dir(name);
         let file = dir.join("empty.png");
         let mut out = Vec::new();
-        let opts = move_arm_opts(&cfg);
+        let opts = CaptureOptions::default();
         let e = capture_at_present(&mut mover, &mut camera, &mut clock, &opts, &file, &mut out)
             .unwrap_err();
         assert!(!file.exists(), "{name}: a file was written");
@@ -1896,7 +1895,7 @@ pub(crate) mod tests {
         let dir = temp_dir("way-home");
         let file = dir.join("empty.png");
         let mut out = Vec::new();
-        let opts = move_arm_opts(&cfg);
+        let opts = CaptureOptions::default();
         let e = capture_at_present(&mut mover, &mut camera, &mut clock, &opts, &file, &mut out)
             .unwrap_err();
         assert!(

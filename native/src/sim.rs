@@ -1124,10 +1124,7 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         let _ = writeln!(out, "warning: {w}");
     }
     let background = if opts.background == SimBackground::Capture {
-        let capture = CaptureOptions {
-            min_difference: cfg.recognizer.background.min_difference,
-            ..CaptureOptions::default()
-        };
+        let capture = CaptureOptions::default();
         let cap = match &mut arm {
             Arm::Sim(_, clock) => background_in_sim(&mut source, clock, &capture, out),
             Arm::Serial(_, clock) => background_in_sim(&mut source, clock, &capture, out),
