@@ -170,13 +170,15 @@ pub struct RecognizerConfig {
     /// Against a reference of the empty room, a run of a protrusion on a counting circle is
     /// split where its luma dips by at least this fraction below the brighter parts either
     /// side: the dark seam between two touching fingers, which the blurred mask joins
-    /// (0 = never split by shading, the default). Only then: without the reference the mask
-    /// lets in skin-coloured walls and wood, whose edges with a finger are such dips too
-    /// (on the synthetic rooms read as they come, 0.08 cost 2 points). Off by default: at
-    /// 0.08 the synthetic rooms read calibrated and against the empty room 97.4 % instead of
-    /// 96.9 %, but faces and other people's hands that read as one finger (RA or 1) then
-    /// read as 2 or 3, which the material phase accepts, and the simulation filed 2 wrong
-    /// results in 260 cycles (none without). Measure both before turning it on.
+    /// (0 = never split by shading). Only then, and only on a region whose mask alone
+    /// already shows two fingers. Without the reference the mask lets in skin-coloured
+    /// walls and wood, whose edges with a finger are such dips too (on the synthetic rooms
+    /// read as they come, it cost 2 points). On any region, faces and other people's hands
+    /// read as one finger (RA or 1, which the material phase refuses) read as 2 or 3, which
+    /// it accepts: the simulation filed 2 wrong results in 260 cycles more. With both
+    /// limits, the synthetic rooms read calibrated and against the empty room 97.4 %
+    /// instead of 96.9 %, and the simulation files as many wrong results as without
+    /// (seeds 1–25); 0.06–0.12 read alike.
     pub finger_valley_contrast: f32,
     /// A protrusion at least this wide (× palm radius) and not a finger group is a forearm.
     pub forearm_min_width_ratio: f32,
@@ -326,7 +328,7 @@ impl Default for RecognizerConfig {
             finger_min_tip_ratio: 0.9,
             spread_thumb: SpreadThumbConfig::default(),
             finger_width_ratio: 0.45,
-            finger_valley_contrast: 0.0,
+            finger_valley_contrast: 0.08,
             forearm_min_width_ratio: 0.95,
             forearm_stub_min_base_ratio: 0.8,
             forearm_stub_max_tilt_deg: 45.0,

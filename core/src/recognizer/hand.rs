@@ -447,116 +447,127 @@ pub(crate) fn analyse(
     let perp = (-axis.1, axis.0);
 
     // Fingers.
-    hand.segments.clear();
     // Fingers that only the shading told apart: not evidence that this is a hand (a
     // textured wall's patches would be fingers), though they are read as fingers.
     let mut told_by_shading = 0usize;
-    for (i, p) in s.prot.iter().enumerate() {
-        if Some(i) == forearm {
-            continue;
+    // The shading splits touching fingers only of a hand that the mask alone already shows
+    // two fingers of: a face or an arm read as one finger stays one (RA or 1, which the
+    // material phase refuses, rather than 2 or 3, which it accepts).
+    let can_shade = work.walls_kept_out && cfg.finger_valley_contrast > 0.0;
+    for shading in [false, true] {
+        if shading && !(can_shade && hand.segments.len() >= 2) {
+            break;
         }
-        let len = libm::sqrtf(p.tip_d2) - rho;
-        if len < cfg.finger_min_length_ratio * r {
-            continue;
-        }
-        let (tx, ty) = (p.tip.0 - cx, p.tip.1 - cy);
-        let b = p.base();
-        // Below the wrist line: part of the arm, not a finger, unless a spread thumb.
-        if tx * axis.0 + ty * axis.1 < -cfg.finger_min_tip_ratio * r {
-            let st = &cfg.spread_thumb;
-            let base_along = (b.0 - cx) * axis.0 + (b.1 - cy) * axis.1;
-            let thumb_like = base_along >= -st.max_base_drop_ratio * r
-                && p.area as f32 / len.max(1.0) <= st.max_width_ratio * r
-                && len >= st.min_length_ratio * r
-                && angle_from(axis, (tx, ty)).abs() <= st.max_angle_deg;
-            if !thumb_like {
+        hand.segments.clear();
+        told_by_shading = 0;
+        for (i, p) in s.prot.iter().enumerate() {
+            if Some(i) == forearm {
                 continue;
             }
-        }
-        let width = p.area as f32 / len.max(1.0);
-        let tip_d = libm::sqrtf(p.tip_d2);
-        let dir = (tx / tip_d.max(1e-3), ty / tip_d.max(1e-3));
-        let label = (i + 1).min(255) as u8;
-        let sweep = s
-            .pcomp
-            .stats
-            .get(i)
-            .map_or(FULL_SWEEP, |st| angular_extent(st, (cx, cy), dir));
-        let target = Target {
-            plabel: &s.plabel,
-            label,
-            shade: (work.walls_kept_out && cfg.finger_valley_contrast > 0.0).then_some(Shade {
-                ycc: work.ycc,
-                origin: (ox as isize, oy as isize),
-                min_contrast: cfg.finger_valley_contrast,
-            }),
-        };
-        let Crossings {
-            fingers: count,
-            radius: at,
-            by_shading,
-        } = finger_crossings(
-            target,
-            (cx, cy),
-            Bearing { dir, sweep },
-            (rho, tip_d),
-            cfg.finger_width_ratio * r,
-            &mut s.cuts,
-        );
-        told_by_shading += usize::from(by_shading);
-        if count <= 1 {
-            hand.segments.push(Segment {
-                tip: [p.tip.0, p.tip.1],
-                base: [b.0, b.1],
-                angle_deg: angle_from(axis, (tx, ty)),
-                length: len,
-                width,
-                thumb: false,
-                group: 1,
-            });
-            continue;
-        }
-        // Several fingers in one protrusion (joined below the circle, or touching): the
-        // cuts split it into angular sectors; each sector's farthest pixel beyond the
-        // counting circle is a fingertip.
-        let group = count;
-        let inner2 = at * at;
-        let first = hand.segments.len();
-        for _ in 0..group {
-            hand.segments.push(Segment {
-                base: [b.0, b.1],
-                width: width / f32::from(group),
-                group,
-                ..Segment::default()
-            });
-        }
-        let mut far = [0.0f32; 5];
-        for run in s.pcomp.runs.iter().filter(|q| q.component as usize == i) {
-            for x in run.x0..run.x1 {
-                let (dx, dy) = (x as f32 - cx, run.y as f32 - cy);
-                let d2 = dx * dx + dy * dy;
-                if d2 < inner2 {
+            let len = libm::sqrtf(p.tip_d2) - rho;
+            if len < cfg.finger_min_length_ratio * r {
+                continue;
+            }
+            let (tx, ty) = (p.tip.0 - cx, p.tip.1 - cy);
+            let b = p.base();
+            // Below the wrist line: part of the arm, not a finger, unless a spread thumb.
+            if tx * axis.0 + ty * axis.1 < -cfg.finger_min_tip_ratio * r {
+                let st = &cfg.spread_thumb;
+                let base_along = (b.0 - cx) * axis.0 + (b.1 - cy) * axis.1;
+                let thumb_like = base_along >= -st.max_base_drop_ratio * r
+                    && p.area as f32 / len.max(1.0) <= st.max_width_ratio * r
+                    && len >= st.min_length_ratio * r
+                    && angle_from(axis, (tx, ty)).abs() <= st.max_angle_deg;
+                if !thumb_like {
                     continue;
                 }
-                let a = angle_from(dir, (dx, dy));
-                let k = s.cuts.iter().filter(|&&c| a > c).count();
-                if let (Some(f), Some(seg)) = (far.get_mut(k), hand.segments.get_mut(first + k)) {
-                    if d2 > *f {
-                        *f = d2;
-                        seg.tip = [x as f32, run.y as f32];
-                        seg.angle_deg = angle_from(axis, (dx, dy));
-                        seg.length = libm::sqrtf(d2) - rho;
+            }
+            let width = p.area as f32 / len.max(1.0);
+            let tip_d = libm::sqrtf(p.tip_d2);
+            let dir = (tx / tip_d.max(1e-3), ty / tip_d.max(1e-3));
+            let label = (i + 1).min(255) as u8;
+            let sweep = s
+                .pcomp
+                .stats
+                .get(i)
+                .map_or(FULL_SWEEP, |st| angular_extent(st, (cx, cy), dir));
+            let target = Target {
+                plabel: &s.plabel,
+                label,
+                shade: shading.then_some(Shade {
+                    ycc: work.ycc,
+                    origin: (ox as isize, oy as isize),
+                    min_contrast: cfg.finger_valley_contrast,
+                }),
+            };
+            let Crossings {
+                fingers: count,
+                radius: at,
+                by_shading,
+            } = finger_crossings(
+                target,
+                (cx, cy),
+                Bearing { dir, sweep },
+                (rho, tip_d),
+                cfg.finger_width_ratio * r,
+                &mut s.cuts,
+            );
+            told_by_shading += usize::from(by_shading);
+            if count <= 1 {
+                hand.segments.push(Segment {
+                    tip: [p.tip.0, p.tip.1],
+                    base: [b.0, b.1],
+                    angle_deg: angle_from(axis, (tx, ty)),
+                    length: len,
+                    width,
+                    thumb: false,
+                    group: 1,
+                });
+                continue;
+            }
+            // Several fingers in one protrusion (joined below the circle, or touching): the
+            // cuts split it into angular sectors; each sector's farthest pixel beyond the
+            // counting circle is a fingertip.
+            let group = count;
+            let inner2 = at * at;
+            let first = hand.segments.len();
+            for _ in 0..group {
+                hand.segments.push(Segment {
+                    base: [b.0, b.1],
+                    width: width / f32::from(group),
+                    group,
+                    ..Segment::default()
+                });
+            }
+            let mut far = [0.0f32; 5];
+            for run in s.pcomp.runs.iter().filter(|q| q.component as usize == i) {
+                for x in run.x0..run.x1 {
+                    let (dx, dy) = (x as f32 - cx, run.y as f32 - cy);
+                    let d2 = dx * dx + dy * dy;
+                    if d2 < inner2 {
+                        continue;
+                    }
+                    let a = angle_from(dir, (dx, dy));
+                    let k = s.cuts.iter().filter(|&&c| a > c).count();
+                    if let (Some(f), Some(seg)) = (far.get_mut(k), hand.segments.get_mut(first + k))
+                    {
+                        if d2 > *f {
+                            *f = d2;
+                            seg.tip = [x as f32, run.y as f32];
+                            seg.angle_deg = angle_from(axis, (dx, dy));
+                            seg.length = libm::sqrtf(d2) - rho;
+                        }
                     }
                 }
             }
-        }
-        // A sector that found no pixel (cannot normally happen) is dropped.
-        let mut k = first;
-        while k < hand.segments.len() {
-            if hand.segments[k].length <= 0.0 {
-                hand.segments.remove(k);
-            } else {
-                k += 1;
+            // A sector that found no pixel (cannot normally happen) is dropped.
+            let mut k = first;
+            while k < hand.segments.len() {
+                if hand.segments[k].length <= 0.0 {
+                    hand.segments.remove(k);
+                } else {
+                    k += 1;
+                }
             }
         }
     }

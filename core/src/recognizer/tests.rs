@@ -770,3 +770,56 @@ fn a_hand_at_the_end_of_an_arm_deeper_than_its_palm_is_read_at_the_hand() {
     let at = deepest.hand.as_ref().map(|h| h.palm_centre);
     assert!(at.is_some_and(|p| p[1] > 150.0), "{at:?}");
 }
+
+/// Against the empty room, two fingers that the mask joins into one wide finger are told
+/// apart by the darker seam between them, but only on a hand whose mask already shows two
+/// fingers: one wide "finger" alone (a face, an arm) stays one.
+#[test]
+fn touching_fingers_are_split_at_their_seam_only_beside_another_finger() {
+    let (w, h) = (320usize, 240usize);
+    let (cx, cy, r) = (w as f32 * 0.5, h as f32 * 0.55, h as f32 * 0.12);
+    // A bar twice a finger's width at +12°, a one-pixel seam down its middle 15 % darker.
+    let paint_pair = |mut px: Vec<u8>| {
+        let a = 12f32.to_radians();
+        let (ux, uy) = (a.sin(), -a.cos());
+        for y in 0..h {
+            for x in 0..w {
+                let (fx, fy) = (x as f32 - cx, y as f32 - cy);
+                let (along, across) = (fx * ux + fy * uy, fx * uy - fy * ux);
+                if along > 0.0 && along < r * 2.6 && across.abs() < r * 0.4 {
+                    let c = if along > r * 1.2 && across.abs() < 0.8 {
+                        SKIN.map(|v| (f32::from(v) * 0.85) as u8)
+                    } else {
+                        SKIN
+                    };
+                    px[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
+                }
+            }
+        }
+        px
+    };
+    let room = WALL.repeat(w * h);
+    let read = |px: &[u8], contrast: f32| {
+        let cfg = RecognizerConfig {
+            finger_valley_contrast: contrast,
+            ..RecognizerConfig::default()
+        };
+        let mut rec = Recognizer::new(cfg).unwrap();
+        rec.set_background(&ImageView::packed(&room, 320, 240, PixelFormat::Rgb8).unwrap());
+        let o = rec
+            .process(&ImageView::packed(px, 320, 240, PixelFormat::Rgb8).unwrap())
+            .clone();
+        assert_eq!(o.mask.background, BackgroundUse::Used);
+        o.hand.map_or(0, |h| h.finger_count())
+    };
+    let beside = paint_pair(drawn_hand_of(w, h, &[(-40.0, 2.6)]));
+    assert_eq!(
+        read(&beside, 0.0),
+        2,
+        "the mask alone: one finger and one wide one"
+    );
+    assert_eq!(read(&beside, 0.08), 3, "the seam splits the wide one");
+    let alone = paint_pair(drawn_hand_of(w, h, &[]));
+    assert_eq!(read(&alone, 0.0), 1);
+    assert_eq!(read(&alone, 0.08), 1, "a lone wide finger is not split");
+}
