@@ -174,8 +174,9 @@ pub struct RecognizerConfig {
     /// already shows two fingers. Without the reference the mask lets in skin-coloured
     /// walls and wood, whose edges with a finger are such dips too (on the synthetic rooms
     /// read as they come, it cost 2 points). On any region, faces and other people's hands
-    /// read as one finger (RA or 1, which the material phase refuses) read as 2 or 3, which
-    /// it accepts: the simulation filed 2 wrong results in 260 cycles more. With both
+    /// read as one finger became two or three: a thumbs-up (RA, which the material phase
+    /// refuses as a rank) became a material, which it accepts, and the no-hand frames read
+    /// as 2 or 3 doubled; the simulation filed 2 wrong results in 260 cycles more. With both
     /// limits, the synthetic rooms read calibrated and against the empty room 97.4 %
     /// instead of 96.9 %, and the simulation files as many wrong results as without
     /// (seeds 1–25); 0.06–0.12 read alike.

@@ -451,8 +451,8 @@ pub(crate) fn analyse(
     // textured wall's patches would be fingers), though they are read as fingers.
     let mut told_by_shading = 0usize;
     // The shading splits touching fingers only of a hand that the mask alone already shows
-    // two fingers of: a face or an arm read as one finger stays one (RA or 1, which the
-    // material phase refuses, rather than 2 or 3, which it accepts).
+    // two fingers of: a face or an arm read as one finger stays one (a phantom RA stays a
+    // rank, which the material phase refuses, rather than a material, which it accepts).
     let can_shade = work.walls_kept_out && cfg.finger_valley_contrast > 0.0;
     for shading in [false, true] {
         if shading && !(can_shade && hand.segments.len() >= 2) {
