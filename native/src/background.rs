@@ -337,11 +337,9 @@ pub struct CaptureOptions {
     pub settle_ms: u64,
     /// Give up when the frames have not come within this long after the settle, ms.
     pub timeout_ms: u64,
-    /// The largest share of blocks, %, in which a frame may differ from the average.
+    /// The largest share of blocks, %, in which a frame may differ from the average (by
+    /// [`STILL_MIN_DIFFERENCE`]).
     pub max_moving_percent: f32,
-    /// What counts as a change in a block's mean, |ΔR| + |ΔG| + |ΔB|
-    /// ([`STILL_MIN_DIFFERENCE`]).
-    pub min_difference: u16,
 }
 
 impl Default for CaptureOptions {
@@ -351,7 +349,6 @@ impl Default for CaptureOptions {
             settle_ms: DEFAULT_SETTLE_MS,
             timeout_ms: DEFAULT_TIMEOUT_MS,
             max_moving_percent: DEFAULT_MAX_MOVING_PERCENT,
-            min_difference: STILL_MIN_DIFFERENCE,
         }
     }
 }
@@ -405,15 +402,10 @@ fn block_sums(rgb: &[u8], w: u32, h: u32) -> Vec<[u32; 3]> {
 }
 
 /// Share of blocks, %, in which each of `frames` differs from `mean` by at least
-/// `min_difference` (|ΔR| + |ΔG| + |ΔB| of the block means).
-fn moving_percent(
-    frames: &[Vec<u8>],
-    mean: &[[u32; 3]],
-    (w, h): (u32, u32),
-    min_difference: u16,
-) -> Vec<f32> {
+/// [`STILL_MIN_DIFFERENCE`] (|ΔR| + |ΔG| + |ΔB| of the block means).
+fn moving_percent(frames: &[Vec<u8>], mean: &[[u32; 3]], (w, h): (u32, u32)) -> Vec<f32> {
     let px = STILL_BLOCK * STILL_BLOCK;
-    let min = u32::from(min_difference) * px;
+    let min = u32::from(STILL_MIN_DIFFERENCE) * px;
     frames
         .iter()
         .map(|f| {
@@ -482,7 +474,7 @@ pub fn capture_reference<F: FrameSource, C: Clock>(
     let (width, height) = size.unwrap_or((0, 0));
     let rgb = average(&frames);
     let mean = block_sums(&rgb, width, height);
-    let moving = moving_percent(&frames, &mean, (width, height), opts.min_difference);
+    let moving = moving_percent(&frames, &mean, (width, height));
     let (worst, percent) = moving
         .iter()
         .copied()

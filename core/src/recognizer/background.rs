@@ -109,8 +109,8 @@ pub(crate) fn changed_into(
 /// Scratch of [`changed_smoothed_into`], one plane per channel so the sums vectorise.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct SmoothScratch {
-    /// Each pixel's signed difference.
-    diff: [Vec<i16>; 3],
+    /// Each pixel's signed difference in the channel being summed.
+    diff: Vec<i16>,
     /// … summed over its row's 3-pixel window.
     rows: [Vec<i16>; 3],
     /// One row's sum of the three channels' absolute 3×3 sums.
@@ -134,9 +134,9 @@ pub(crate) fn changed_smoothed_into(
         return 0;
     }
     let SmoothScratch { diff, rows, total } = scratch;
-    for (k, (d, r)) in diff.iter_mut().zip(rows.iter_mut()).enumerate() {
-        d.clear();
-        d.extend(
+    for (k, r) in rows.iter_mut().enumerate() {
+        diff.clear();
+        diff.extend(
             reference
                 .data
                 .iter()
@@ -145,7 +145,7 @@ pub(crate) fn changed_smoothed_into(
         );
         r.clear();
         r.resize(n, 0);
-        for (src, out) in d.chunks_exact(w).zip(r.chunks_exact_mut(w)) {
+        for (src, out) in diff.chunks_exact(w).zip(r.chunks_exact_mut(w)) {
             for (o, win) in out[1..].iter_mut().zip(src.windows(3)) {
                 *o = win[0] + win[1] + win[2];
             }

@@ -384,9 +384,10 @@ pub(crate) fn analyse(
         }
 
         // Forearm: a wide protrusion pointing down-ish that is long or leaves the frame; failing
-        // that, a wide stub below the palm (a sleeve hides the rest of the arm). A stub is judged by where it leaves the palm circle: only a crescent of it lies
-        // outside, so its area over its length says little. `base_n` counts the pixels of a
-        // band 1.5 px wide there.
+        // that, a wide stub below the palm (a sleeve hides the rest of the arm). A stub is
+        // judged by where it leaves the palm circle: only a crescent of it lies outside, so
+        // its area over its length says little. `base_n` counts the pixels of a band 1.5 px
+        // wide there.
         let wide_and_down = |p: &Protrusion, stub: bool| {
             let len = libm::sqrtf(p.tip_d2) - rho;
             let width = p.area as f32 / len.max(1.0);
