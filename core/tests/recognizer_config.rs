@@ -85,6 +85,8 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 spread_thumb.max_width_ratio,
     F32 spread_thumb.min_length_ratio,
     F32 spread_thumb.max_angle_deg,
+    U32 other_palms.max_tried,
+    F32 other_palms.min_depth_ratio,
     F32 finger_width_ratio,
     F32 finger_valley_contrast,
     F32 forearm_min_width_ratio,

@@ -164,6 +164,8 @@ pub struct RecognizerConfig {
     pub finger_min_tip_ratio: f32,
     /// A thumb spread sideways and down, whose tip lies below that line.
     pub spread_thumb: SpreadThumbConfig,
+    /// A hand merged with the operator's face or body: the region's other deep parts.
+    pub other_palms: OtherPalmsConfig,
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
@@ -262,6 +264,35 @@ impl Default for SpreadThumbConfig {
     }
 }
 
+/// A hand held in front of the operator's face, chest or bare arm (or a shirt of skin
+/// colour) is one region with them, and the region's deepest point is the face or the chest:
+/// read from there, the region shows one "finger" (the neck, the hair) or none. When the
+/// first reading shows at most one finger, the region's other deep parts are read as palms
+/// too; one that shows at least two fingers by the mask alone, with a forearm, none of them
+/// longer than [`RecognizerConfig::finger_max_length_ratio`], is the hand (the most fingers
+/// win, then the deepest). Only against a reference of the empty room, where a region is
+/// what changed (the operator): without one, a hand's region merges with walls and doors,
+/// whose deep parts read as junk hands (on the real webcam photos, 6 of 340 finger counts
+/// lost).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct OtherPalmsConfig {
+    /// How many other deep parts are read, the deepest first (0 turns the rule off).
+    pub max_tried: u32,
+    /// A deep part is at least this deep, × the first palm's radius (a hand's palm is about
+    /// half as deep as a face held beside it; a forearm a third).
+    pub min_depth_ratio: f32,
+}
+
+impl Default for OtherPalmsConfig {
+    fn default() -> Self {
+        OtherPalmsConfig {
+            max_tried: 2,
+            min_depth_ratio: 0.4,
+        }
+    }
+}
+
 /// A hand far from the camera is a few working pixels across once a large frame is reduced
 /// to the working size: its fingers, half a palm radius wide, fall below a pixel. The
 /// classical stage then looks again at a crop of the frame around the chosen region,
@@ -328,6 +359,7 @@ impl Default for RecognizerConfig {
             palm_tip_min_depth: 0.5,
             finger_min_tip_ratio: 0.9,
             spread_thumb: SpreadThumbConfig::default(),
+            other_palms: OtherPalmsConfig::default(),
             finger_width_ratio: 0.45,
             finger_valley_contrast: 0.08,
             forearm_min_width_ratio: 0.95,
@@ -700,6 +732,9 @@ impl RecognizerConfig {
             ("spread_thumb.min_length_ratio", st.min_length_ratio, RATIO),
             ("spread_thumb.max_angle_deg", st.max_angle_deg, ANGLE),
         ]);
+        let op = &self.other_palms;
+        c.int("other_palms.max_tried", op.max_tried.into(), (0, 16));
+        c.float("other_palms.min_depth_ratio", op.min_depth_ratio, UNIT);
         let cl = &self.closer_look;
         c.float("closer_look.max_palm_px", cl.max_palm_px, (0.0, 1000.0));
         // Below 1 working pixel a palm has no fingers to read.

@@ -34,6 +34,10 @@ pub(crate) struct HandScratch {
     field_ready: bool,
     /// Per deep part of the region: its deepest pixel (index, squared depth).
     tops: Vec<(usize, f32)>,
+    /// The local maxima of `field` deep enough to be another palm (index, squared depth).
+    peaks: Vec<(usize, f32)>,
+    /// A second reading of the region, from another palm ([`read_other_palms`]).
+    other: Hand,
 }
 
 /// The working frame a region lies in.
@@ -312,15 +316,144 @@ pub(crate) fn analyse(
             (deepest, depth2) = p;
         }
     }
+    let region = Region {
+        work,
+        origin: (ox, oy),
+        frame,
+        shape_evidence,
+    };
+    read_from_palm(s, region, (deepest, depth2), true, cfg, hand, cand);
+    // Only against the empty room: there the region is the operator (a hand merged with
+    // its own face or chest); without it, a region's other deep parts are mostly walls.
+    if work.walls_kept_out && cfg.other_palms.max_tried > 0 && hand.segments.len() <= 1 {
+        read_other_palms(s, region, (deepest, depth2), cfg, hand, cand);
+    }
+}
+
+/// The region `analyse` reads: the working frame, where the region's plane lies in it,
+/// the frame's size and the region's shape evidence (the paper's three measures).
+#[derive(Clone, Copy)]
+struct Region<'a> {
+    work: WorkFrame<'a>,
+    origin: (f32, f32),
+    frame: (u32, u32),
+    shape_evidence: f32,
+}
+
+/// Reads the region again from its other deep parts (see
+/// [`crate::recognizer::OtherPalmsConfig`]): the local maxima of its distance field at least
+/// `min_depth_ratio` as deep as the `first` palm, whose inscribed circles overlap neither
+/// its circle nor a deeper one's, the deepest `max_tried` of them. A reading that shows at
+/// least two fingers by the mask alone, with a forearm, replaces `hand` and `cand` (the
+/// most fingers, then the deepest).
+fn read_other_palms(
+    s: &mut HandScratch,
+    region: Region<'_>,
+    first: (usize, f32),
+    cfg: &RecognizerConfig,
+    hand: &mut Hand,
+    cand: &mut Candidate,
+) {
+    const MOST: usize = 16;
+    let op = cfg.other_palms;
+    filled_field(s);
+    let (pw, ph) = (s.filled.width, s.filled.height);
+    let floor = op.min_depth_ratio * op.min_depth_ratio * first.1;
+    s.peaks.clear();
+    let f = &s.field.data;
+    // The plane has a ring of background: every region pixel has its 8 neighbours.
+    for y in 1..ph.saturating_sub(1) {
+        for x in 1..pw.saturating_sub(1) {
+            let i = y * pw + x;
+            let d = f[i];
+            if d < floor || d <= 0.0 {
+                continue;
+            }
+            let around = [
+                i - pw - 1,
+                i - pw,
+                i - pw + 1,
+                i - 1,
+                i + 1,
+                i + pw - 1,
+                i + pw,
+                i + pw + 1,
+            ];
+            if around.iter().all(|&j| f.get(j).is_none_or(|&e| e <= d)) {
+                s.peaks.push((i, d));
+            }
+        }
+    }
+    // Deepest first; ties in raster order, so every target agrees.
+    s.peaks
+        .sort_unstable_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    let mut kept = [(0usize, 0.0f32); MOST];
+    kept[0] = first;
+    let mut n = 1;
+    let wanted = (op.max_tried as usize).min(MOST - 1) + 1;
+    let at = |i: usize| ((i % pw) as f32, (i / pw) as f32);
+    for &(i, d) in &s.peaks {
+        if n >= wanted {
+            break;
+        }
+        let (x, y) = at(i);
+        let r = libm::sqrtf(d);
+        let clear = kept[..n].iter().all(|&(j, e)| {
+            let (u, v) = at(j);
+            let reach = r + libm::sqrtf(e);
+            (x - u) * (x - u) + (y - v) * (y - v) > reach * reach
+        });
+        if clear {
+            kept[n] = (i, d);
+            n += 1;
+        }
+    }
+    let mut other = core::mem::take(&mut s.other);
+    let mut best_seen = 1;
+    for &palm in &kept[1..n] {
+        let mut reading = *cand;
+        let seen = read_from_palm(s, region, palm, false, cfg, &mut other, &mut reading);
+        // From a wrist or a chest, the hand and the face are "fingers" many palms long.
+        let max_len = cfg.finger_max_length_ratio * other.palm_radius;
+        let finger_sized = max_len <= 0.0 || other.segments.iter().all(|g| g.length <= max_len);
+        if seen > best_seen && reading.forearm && finger_sized {
+            best_seen = seen;
+            core::mem::swap(hand, &mut other);
+            *cand = reading;
+        }
+    }
+    s.other = other;
+}
+
+/// Reads the region in `s.filled` as a hand whose palm is centred on plane pixel `deepest`
+/// (squared depth `depth2`): fingers, thumb, θmax, box and score into `hand` and `cand`.
+/// Returns how many of its fingers the mask alone shows (not those the shading split).
+/// With `look_again`, a "finger" too long to be one moves the palm to its tip first.
+fn read_from_palm(
+    s: &mut HandScratch,
+    region: Region<'_>,
+    (mut deepest, mut depth2): (usize, f32),
+    look_again: bool,
+    cfg: &RecognizerConfig,
+    hand: &mut Hand,
+    cand: &mut Candidate,
+) -> usize {
+    let Region {
+        work,
+        origin: (ox, oy),
+        frame,
+        shape_evidence,
+    } = region;
+    let (pw, ph) = (s.filled.width, s.filled.height);
     // A finger is a few palm radii long at most: a "finger" far longer is the hand at the
     // end of an arm whose far part (an upper arm, wider than the wrist) was deeper than the
     // palm. The palm is then sought once more, near that protrusion's tip.
-    let mut second_look = cfg.finger_max_length_ratio > 0.0;
+    let mut second_look = look_again && cfg.finger_max_length_ratio > 0.0;
     let (r, cx, cy, rho, forearm) = loop {
         let r = libm::sqrtf(depth2);
         if r < 2.0 {
             cand.verdict = Verdict::NoPalm;
-            return;
+            return 0;
         }
         let (cx, cy) = ((deepest % pw) as f32, (deepest / pw) as f32);
         let rho = cfg.palm_circle_ratio * r;
@@ -711,6 +844,7 @@ pub(crate) fn analyse(
     } else {
         cand.verdict = Verdict::Dropped;
     }
+    seen
 }
 
 /// The palm of a hand found as one long protrusion (see `finger_max_length_ratio`): the

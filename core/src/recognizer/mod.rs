@@ -34,7 +34,8 @@ pub use calibration::{
     decode_calibration, CalibrationFileError, SavedCalibration, CALIBRATION_VERSION,
 };
 pub use config::{
-    work_scale, CloserLookConfig, ConfigError, RecognizerConfig, ShapeRanges, SpreadThumbConfig,
+    work_scale, CloserLookConfig, ConfigError, OtherPalmsConfig, RecognizerConfig, ShapeRanges,
+    SpreadThumbConfig,
 };
 pub use observation::{
     Candidate, CloserLook, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,

@@ -545,7 +545,7 @@ fn an_arm_wider_than_the_palm_at_the_frames_edge_does_not_take_the_palm() {
     let deepest_only = RecognizerConfig {
         palm_plateau: 0.0,
         finger_max_length_ratio: 0.0,
-        ..RecognizerConfig::default()
+        ..without_other_palms()
     };
     let mut plain = Recognizer::new(deepest_only).unwrap();
     let v = ImageView::packed(&px, w as u32, h as u32, PixelFormat::Rgb8).unwrap();
@@ -738,6 +738,30 @@ fn a_thumb_spread_below_the_wrist_line_still_counts() {
     assert_eq!(run_with(&px, off).pose, Some(Pose::M3));
 }
 
+/// The default configuration without [`OtherPalmsConfig`]'s second readings, to show what
+/// a palm rule does alone.
+fn without_other_palms() -> RecognizerConfig {
+    RecognizerConfig {
+        other_palms: OtherPalmsConfig {
+            max_tried: 0,
+            ..OtherPalmsConfig::default()
+        },
+        ..RecognizerConfig::default()
+    }
+}
+
+/// Checks that `o` read `pose` from a palm centred where [`painted_hand`] paints it.
+fn assert_read_at_the_painted_palm(o: &Observation, pose: Pose) {
+    let hand = o.hand.as_ref().expect("a hand");
+    let [x, y] = hand.palm_centre;
+    assert!(
+        (x - 160.0).abs() <= 3.0 && (y - 110.0).abs() <= 3.0,
+        "palm {:?}",
+        hand.palm_centre
+    );
+    assert_eq!(o.pose, Some(pose), "{:?}", hand.segments);
+}
+
 /// A far camera sees the whole arm: its far part, wider than the palm, is the region's
 /// deepest point, and the hand is one protrusion many palm radii long. The palm is found
 /// again near that protrusion's tip.
@@ -753,22 +777,54 @@ fn a_hand_at_the_end_of_an_arm_deeper_than_its_palm_is_read_at_the_hand() {
                 .iter()
                 .any(|&(d, k)| bar(along, across, d, k))
     });
-    let o = run(&px, 320, 240);
-    let hand = o.hand.as_ref().expect("a hand");
-    let [x, y] = hand.palm_centre;
-    assert!(
-        (x - 160.0).abs() <= 3.0 && (y - 110.0).abs() <= 3.0,
-        "palm {:?}",
-        hand.palm_centre
-    );
-    assert_eq!(o.pose, Some(Pose::M2), "{:?}", hand.segments);
+    assert_read_at_the_painted_palm(&run(&px, 320, 240), Pose::M2);
     let never = RecognizerConfig {
         finger_max_length_ratio: 0.0,
-        ..RecognizerConfig::default()
+        ..without_other_palms()
     };
     let deepest = run_with(&px, never);
     let at = deepest.hand.as_ref().map(|h| h.palm_centre);
     assert!(at.is_some_and(|p| p[1] > 150.0), "{at:?}");
+}
+
+/// A hand held up in front of the operator's chest (a shirt of skin colour), against the
+/// empty room: the chest, twice as deep as the palm, is the region's deepest point, and
+/// from there the arm and the hand are one "finger". The region's other deep part, the
+/// palm, reads the hand. Without the reference the rule is off (the region could be a wall).
+#[test]
+fn a_hand_joined_to_the_chest_below_it_is_read_from_its_own_palm() {
+    let px = painted_hand(0.0, |along, across| {
+        let palm = along * along + across * across <= 1.0;
+        let arm = (-5.0..0.0).contains(&along) && across.abs() < 0.7;
+        let (ca, cx) = (along + 6.0, across - 0.5);
+        let chest = ca * ca + cx * cx <= 2.0 * 2.0;
+        palm || arm
+            || chest
+            || [(-20.0f32, 2.6f32), (0.0, 2.8), (20.0, 2.6)]
+                .iter()
+                .any(|&(d, k)| bar(along, across, d, k))
+    });
+    let room = painted_hand(0.0, |_, _| false);
+    fn view(px: &[u8]) -> ImageView<'_> {
+        ImageView::packed(px, 320, 240, PixelFormat::Rgb8).unwrap()
+    }
+    let read = |config: RecognizerConfig, reference: bool| {
+        let mut r = Recognizer::new(config).unwrap();
+        if reference {
+            r.set_background(&view(&room));
+        }
+        r.process(&view(&px)).clone()
+    };
+    assert_read_at_the_painted_palm(&read(RecognizerConfig::default(), true), Pose::M3);
+    for (config, reference) in [
+        (without_other_palms(), true),
+        (RecognizerConfig::default(), false),
+    ] {
+        let deepest = read(config, reference);
+        let at = deepest.hand.as_ref().map(|h| h.palm_centre);
+        assert!(at.is_some_and(|p| p[1] > 180.0), "{at:?}");
+        assert_ne!(deepest.pose, Some(Pose::M3));
+    }
 }
 
 /// Against the empty room, two fingers that the mask joins into one wide finger are told
