@@ -135,11 +135,11 @@ fn fourteen_poses_with_clutter_against_the_empty_room() {
             ..PLAIN
         },
     );
-    // Floor just under the figure measured when it was set (81.9 %): the room's doors,
+    // Floor just under the figure measured when it was set (82.3 %): the room's doors,
     // wood and bricks no longer merge with the hand, but its people (faces, arms, other
     // hands) are still in the frame, and a hand the colour of what is behind it loses
     // pixels to the comparison.
-    assert!(acc >= 0.815, "accuracy {acc}");
+    assert!(acc >= 0.82, "accuracy {acc}");
 }
 
 #[test]
@@ -153,11 +153,11 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (97.7 %); what is left
+    // scene). Floor just under the figure measured when it was set (97.9 %); what is left
     // is mostly finger counts and thumbs (read from a perfect mask, the pose logic alone
     // gets 1392 of 1400), thumbs-up read as a raised index, and other people's hands and
     // arms of nearly the operator's tone chosen or merged.
-    assert!(acc >= 0.975, "accuracy {acc}");
+    assert!(acc >= 0.978, "accuracy {acc}");
 }
 
 /// The station's worst misread is a pose read where there is no hand: a face, a neck, a

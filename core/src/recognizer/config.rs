@@ -166,6 +166,8 @@ pub struct RecognizerConfig {
     pub spread_thumb: SpreadThumbConfig,
     /// A hand merged with the operator's face or body: the region's other deep parts.
     pub other_palms: OtherPalmsConfig,
+    /// A thumb too short to count as a finger beside three or four fingers.
+    pub short_thumb: ShortThumbConfig,
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
@@ -260,6 +262,41 @@ impl Default for SpreadThumbConfig {
             max_width_ratio: 0.7,
             min_length_ratio: 1.0,
             max_angle_deg: 120.0,
+        }
+    }
+}
+
+/// Seen from the front, a spread thumb is foreshortened: on an open hand (5) or on 9 it can
+/// reach less than [`RecognizerConfig::finger_min_length_ratio`] beyond the palm circle.
+/// When a hand shows three or four fingers and none of them is the thumb, the longest such
+/// short protrusion that leaves the palm low and at the side, apart from the fingers (by
+/// [`RecognizerConfig::thumb_min_gap_deg`]), is counted as the thumb.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ShortThumbConfig {
+    /// It reaches at least this far beyond the palm circle, × the palm radius (0 turns the
+    /// rule off).
+    pub min_length_ratio: f32,
+    /// Its tip points at least this far from the hand's axis (degrees) …
+    pub min_angle_deg: f32,
+    /// … and at most this far: a folded thumb's knuckle or the wrist's edge points down.
+    pub max_angle_deg: f32,
+    /// It leaves the palm circle at least this high, × the palm radius along the axis from
+    /// the palm centre (at most [`RecognizerConfig::thumb_max_base_ratio`]): the bumps of
+    /// a fist and a wrist leave it lower.
+    pub min_base_ratio: f32,
+    /// It is at most this wide (area over length, × the palm radius).
+    pub max_width_ratio: f32,
+}
+
+impl Default for ShortThumbConfig {
+    fn default() -> Self {
+        ShortThumbConfig {
+            min_length_ratio: 0.2,
+            min_angle_deg: 50.0,
+            max_angle_deg: 110.0,
+            min_base_ratio: 0.0,
+            max_width_ratio: 0.8,
         }
     }
 }
@@ -360,6 +397,7 @@ impl Default for RecognizerConfig {
             finger_min_tip_ratio: 0.9,
             spread_thumb: SpreadThumbConfig::default(),
             other_palms: OtherPalmsConfig::default(),
+            short_thumb: ShortThumbConfig::default(),
             finger_width_ratio: 0.45,
             finger_valley_contrast: 0.08,
             forearm_min_width_ratio: 0.95,
@@ -735,6 +773,14 @@ impl RecognizerConfig {
         let op = &self.other_palms;
         c.int("other_palms.max_tried", op.max_tried.into(), (0, 16));
         c.float("other_palms.min_depth_ratio", op.min_depth_ratio, UNIT);
+        let sh = &self.short_thumb;
+        c.floats(&[
+            ("short_thumb.min_length_ratio", sh.min_length_ratio, RATIO),
+            ("short_thumb.min_angle_deg", sh.min_angle_deg, ANGLE),
+            ("short_thumb.max_angle_deg", sh.max_angle_deg, ANGLE),
+            ("short_thumb.min_base_ratio", sh.min_base_ratio, RATIO),
+            ("short_thumb.max_width_ratio", sh.max_width_ratio, RATIO),
+        ]);
         let cl = &self.closer_look;
         c.float("closer_look.max_palm_px", cl.max_palm_px, (0.0, 1000.0));
         // Below 1 working pixel a palm has no fingers to read.

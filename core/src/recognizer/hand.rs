@@ -584,6 +584,8 @@ fn read_from_palm(
     // Fingers that only the shading told apart: not evidence that this is a hand (a
     // textured wall's patches would be fingers), though they are read as fingers.
     let mut told_by_shading = 0usize;
+    // The longest protrusion too short to be a finger that could be a foreshortened thumb.
+    let mut short_thumb: Option<Segment> = None;
     // The shading splits touching fingers only of a hand that the mask alone already shows
     // two fingers of: a face or an arm read as one finger stays one (a phantom RA stays a
     // rank, which the material phase refuses, rather than a material, which it accepts).
@@ -594,16 +596,36 @@ fn read_from_palm(
         }
         hand.segments.clear();
         told_by_shading = 0;
+        short_thumb = None;
         for (i, p) in s.prot.iter().enumerate() {
             if Some(i) == forearm {
                 continue;
             }
             let len = libm::sqrtf(p.tip_d2) - rho;
-            if len < cfg.finger_min_length_ratio * r {
-                continue;
-            }
             let (tx, ty) = (p.tip.0 - cx, p.tip.1 - cy);
             let b = p.base();
+            if len < cfg.finger_min_length_ratio * r {
+                let st = &cfg.short_thumb;
+                let angle = angle_from(axis, (tx, ty));
+                let base_along = ((b.0 - cx) * axis.0 + (b.1 - cy) * axis.1) / r;
+                let stub = len >= st.min_length_ratio * r
+                    && st.min_length_ratio > 0.0
+                    && (st.min_angle_deg..=st.max_angle_deg).contains(&angle.abs())
+                    && (st.min_base_ratio..=cfg.thumb_max_base_ratio).contains(&base_along)
+                    && p.area as f32 / len.max(1.0) <= st.max_width_ratio * r;
+                if stub && short_thumb.is_none_or(|t: Segment| len > t.length) {
+                    short_thumb = Some(Segment {
+                        tip: [p.tip.0, p.tip.1],
+                        base: [b.0, b.1],
+                        angle_deg: angle,
+                        length: len,
+                        width: p.area as f32 / len.max(1.0),
+                        thumb: false,
+                        group: 1,
+                    });
+                }
+                continue;
+            }
             // Below the wrist line: part of the arm, not a finger, unless a spread thumb.
             if tx * axis.0 + ty * axis.1 < -cfg.finger_min_tip_ratio * r {
                 let st = &cfg.spread_thumb;
@@ -723,53 +745,27 @@ fn read_from_palm(
         .sort_unstable_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
     hand.segments.truncate(6);
 
-    // θmax and the thumb.
-    let n = hand.segments.len();
-    hand.theta_max_deg = match (hand.segments.first(), hand.segments.last()) {
-        (Some(a), Some(b)) if n >= 2 => {
-            (b.angle_deg - a.angle_deg).min(360.0 - (b.angle_deg - a.angle_deg))
-        }
-        _ => 0.0,
-    };
-    hand.thumb = false;
-    if n >= 1 {
-        let gap = |i: usize, j: usize| -> f32 {
-            match (hand.segments.get(i), hand.segments.get(j)) {
-                (Some(a), Some(b)) => (a.angle_deg - b.angle_deg).abs(),
-                _ => 0.0,
-            }
+    mark_thumb(hand, (cx, cy), axis, r, cfg);
+    // A thumb too short to be counted as a finger, spread at the side of a hand that shows
+    // three or four fingers and no thumb: the thumb of 9 or 5 foreshortened.
+    if let (Some(stub), false, 3..=4) = (short_thumb, hand.thumb, hand.segments.len()) {
+        let (lo, hi) = match (hand.segments.first(), hand.segments.last()) {
+            (Some(a), Some(b)) => (a.angle_deg, b.angle_deg),
+            _ => (0.0, 0.0),
         };
-        let ends = [
-            (0usize, gap(0, 1)),
-            (n - 1, if n >= 2 { gap(n - 1, n - 2) } else { 0.0 }),
-        ];
-        let mut best: Option<(usize, f32)> = None;
-        for &(i, g) in ends.iter().take(if n == 1 { 1 } else { 2 }) {
-            let seg = &hand.segments[i];
-            let a = seg.angle_deg.abs();
-            // The thumb leaves the palm low, beside the palm centre; fingers leave above it.
-            let base = ((seg.base[0] - cx) * axis.0 + (seg.base[1] - cy) * axis.1) / r;
-            let low = base <= cfg.thumb_max_base_ratio;
-            let lateral = a >= cfg.thumb_min_angle_deg;
-            let separated = n == 1 || g >= cfg.thumb_min_gap_deg;
-            // A thumbs-up has its thumb on top of the fist: short and leaning, unlike a
-            // raised index, which is long and nearly along the axis.
-            let tip = ((seg.tip[0] - cx) * axis.0 + (seg.tip[1] - cy) * axis.1) / r;
-            let thumbs_up = n == 1
-                && ((seg.length <= cfg.single_thumb_max_length_ratio * r
-                    && a >= cfg.single_thumb_min_angle_deg)
-                    || tip <= cfg.single_thumb_max_tip_ratio);
-            let score = (a - cfg.thumb_min_angle_deg)
-                + (g - cfg.thumb_min_gap_deg)
-                + 40.0 * (cfg.thumb_max_base_ratio - base);
-            let thumb = (lateral && separated && low) || thumbs_up || n == 5;
-            if thumb && best.is_none_or(|(_, s)| score > s) {
-                best = Some((i, score));
+        let gap = cfg.thumb_min_gap_deg;
+        if stub.angle_deg <= lo - gap || stub.angle_deg >= hi + gap {
+            hand.segments.push(stub);
+            hand.segments
+                .sort_unstable_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
+            mark_thumb(hand, (cx, cy), axis, r, cfg);
+            if !hand.thumb {
+                // Not a thumb after all: drop it again.
+                if let Some(i) = hand.segments.iter().position(|g| *g == stub) {
+                    hand.segments.remove(i);
+                }
+                mark_thumb(hand, (cx, cy), axis, r, cfg);
             }
-        }
-        if let Some((i, _)) = best {
-            hand.segments[i].thumb = true;
-            hand.thumb = true;
         }
     }
 
@@ -822,6 +818,7 @@ fn read_from_palm(
     }
 
     // Evidence of being the operator's hand.
+    let n = hand.segments.len();
     cand.fingers = n as u8;
     cand.forearm = forearm.is_some();
     let fist_evidence = 0.35;
@@ -845,6 +842,69 @@ fn read_from_palm(
         cand.verdict = Verdict::Dropped;
     }
     seen
+}
+
+/// θmax of `hand`'s segments (sorted by angle) and its thumb: the end segment that leaves
+/// the palm (centre `c`, radius `r`, `axis` up the hand) low and at the side, apart from
+/// the others; a lone short or leaning one (a thumbs-up); or one of five.
+fn mark_thumb(
+    hand: &mut Hand,
+    (cx, cy): (f32, f32),
+    axis: (f32, f32),
+    r: f32,
+    cfg: &RecognizerConfig,
+) {
+    for seg in hand.segments.iter_mut() {
+        seg.thumb = false;
+    }
+    let n = hand.segments.len();
+    hand.theta_max_deg = match (hand.segments.first(), hand.segments.last()) {
+        (Some(a), Some(b)) if n >= 2 => {
+            (b.angle_deg - a.angle_deg).min(360.0 - (b.angle_deg - a.angle_deg))
+        }
+        _ => 0.0,
+    };
+    hand.thumb = false;
+    if n >= 1 {
+        let gap = |i: usize, j: usize| -> f32 {
+            match (hand.segments.get(i), hand.segments.get(j)) {
+                (Some(a), Some(b)) => (a.angle_deg - b.angle_deg).abs(),
+                _ => 0.0,
+            }
+        };
+        let ends = [
+            (0usize, gap(0, 1)),
+            (n - 1, if n >= 2 { gap(n - 1, n - 2) } else { 0.0 }),
+        ];
+        let mut best: Option<(usize, f32)> = None;
+        for &(i, g) in ends.iter().take(if n == 1 { 1 } else { 2 }) {
+            let seg = &hand.segments[i];
+            let a = seg.angle_deg.abs();
+            // The thumb leaves the palm low, beside the palm centre; fingers leave above it.
+            let base = ((seg.base[0] - cx) * axis.0 + (seg.base[1] - cy) * axis.1) / r;
+            let low = base <= cfg.thumb_max_base_ratio;
+            let lateral = a >= cfg.thumb_min_angle_deg;
+            let separated = n == 1 || g >= cfg.thumb_min_gap_deg;
+            // A thumbs-up has its thumb on top of the fist: short and leaning, unlike a
+            // raised index, which is long and nearly along the axis.
+            let tip = ((seg.tip[0] - cx) * axis.0 + (seg.tip[1] - cy) * axis.1) / r;
+            let thumbs_up = n == 1
+                && ((seg.length <= cfg.single_thumb_max_length_ratio * r
+                    && a >= cfg.single_thumb_min_angle_deg)
+                    || tip <= cfg.single_thumb_max_tip_ratio);
+            let score = (a - cfg.thumb_min_angle_deg)
+                + (g - cfg.thumb_min_gap_deg)
+                + 40.0 * (cfg.thumb_max_base_ratio - base);
+            let thumb = (lateral && separated && low) || thumbs_up || n == 5;
+            if thumb && best.is_none_or(|(_, s)| score > s) {
+                best = Some((i, score));
+            }
+        }
+        if let Some((i, _)) = best {
+            hand.segments[i].thumb = true;
+            hand.thumb = true;
+        }
+    }
 }
 
 /// The palm of a hand found as one long protrusion (see `finger_max_length_ratio`): the

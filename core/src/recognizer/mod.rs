@@ -35,7 +35,7 @@ pub use calibration::{
 };
 pub use config::{
     work_scale, CloserLookConfig, ConfigError, OtherPalmsConfig, RecognizerConfig, ShapeRanges,
-    SpreadThumbConfig,
+    ShortThumbConfig, SpreadThumbConfig,
 };
 pub use observation::{
     Candidate, CloserLook, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,

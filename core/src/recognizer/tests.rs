@@ -762,6 +762,40 @@ fn assert_read_at_the_painted_palm(o: &Observation, pose: Pose) {
     assert_eq!(o.pose, Some(pose), "{:?}", hand.segments);
 }
 
+/// An open hand whose thumb, foreshortened, reaches only a third of a palm radius beyond
+/// the palm circle: too short for a finger, but low at the side beside four fingers, so the
+/// thumb (5, not 4). A bump as short pointing down beside the wrist is not a thumb.
+#[test]
+fn a_short_thumb_at_the_side_of_four_fingers_is_the_thumb() {
+    let paint = |thumb_deg: f32| {
+        painted_hand(0.0, move |along, across| {
+            let palm = along * along + across * across <= 1.0;
+            let arm = along < 0.0 && across.abs() < 0.8;
+            let fingers = [(-36.0f32, 2.5f32), (-12.0, 2.8), (12.0, 2.8), (36.0, 2.5)];
+            palm || arm
+                || fingers.iter().any(|&(d, k)| bar(along, across, d, k))
+                || bar(along, across, thumb_deg, 1.75)
+        })
+    };
+    let o = run(&paint(70.0), 320, 240);
+    let hand = o.hand.as_ref().expect("a hand");
+    let thumb = hand.segments.iter().find(|g| g.thumb).expect("a thumb");
+    assert!(
+        thumb.length < Recognizer::default().config().finger_min_length_ratio * hand.palm_radius,
+        "{thumb:?}"
+    );
+    assert_eq!(o.pose, Some(Pose::M5), "{:?}", hand.segments);
+    let off = RecognizerConfig {
+        short_thumb: ShortThumbConfig {
+            min_length_ratio: 0.0,
+            ..ShortThumbConfig::default()
+        },
+        ..RecognizerConfig::default()
+    };
+    assert_eq!(run_with(&paint(70.0), off).pose, Some(Pose::M4));
+    assert_eq!(run(&paint(-140.0), 320, 240).pose, Some(Pose::M4));
+}
+
 /// A far camera sees the whole arm: its far part, wider than the palm, is the region's
 /// deepest point, and the hand is one protrusion many palm radii long. The palm is found
 /// again near that protrusion's tip.
