@@ -223,12 +223,18 @@ pub struct RecognizerConfig {
     /// they let near-neutral walls in (one simulated run went from 16 to 54 corrections).
     pub calibrated_gate_sd: f32,
     /// With a calibration, a region's score loses this much per unit of the squared
-    /// Mahalanobis distance of its mean colour from the operator's calibrated skin (up to
-    /// `calibrated_colour_max_d2`): another person's hand or arm that the calibrated mask
-    /// still lets in is rarely exactly the operator's tone (0 = colour is no evidence).
+    /// Mahalanobis distance of its colour from the operator's calibrated skin (up to
+    /// `calibrated_colour_max_d2`, from the nearest region's): another person's hand or arm
+    /// that the calibrated mask still lets in is rarely exactly the operator's tone (0 =
+    /// colour is no evidence).
     pub calibrated_colour_weight: f32,
     /// The distance at which that penalty stops growing.
     pub calibrated_colour_max_d2: f32,
+    /// A region's colour is its palm's, as the calibration sampled the operator's palm
+    /// (else its mean, which mixes in its forearm, a sleeve's edge and its shading: the
+    /// operator's own hand with a redder forearm then loses to a bystander's). A region
+    /// without a palm is always measured by its mean.
+    pub calibrated_colour_of_palm: bool,
     /// The finer second look at a hand too small to read at the working resolution.
     pub closer_look: CloserLookConfig,
     /// The learned second stage (used when a landmark model is loaded).
@@ -414,6 +420,7 @@ impl Default for RecognizerConfig {
             calibrated_gate_sd: 2.0,
             calibrated_colour_weight: 0.5,
             calibrated_colour_max_d2: 4.0,
+            calibrated_colour_of_palm: true,
             closer_look: CloserLookConfig::default(),
             landmarks: super::verifier::VerifierConfig::default(),
         }

@@ -71,6 +71,9 @@ pub struct Recognizer {
     order: alloc::vec::Vec<(u32, u32)>,
     obs: Observation,
     spare: Hand,
+    /// One hand per analysed region of the current mask, so the chosen one need not be
+    /// read again once the colour evidence of all of them is known.
+    readings: alloc::vec::Vec<Hand>,
     /// A hand taken out of the observation, kept so its buffers are reused.
     parked: Hand,
     /// The learned second stage, when a model is loaded.
@@ -139,6 +142,7 @@ impl Recognizer {
             order: alloc::vec::Vec::new(),
             obs: Observation::default(),
             spare: Hand::default(),
+            readings: alloc::vec::Vec::new(),
             parked: Hand::default(),
             net: None,
             runs: alloc::vec::Vec::new(),
@@ -504,22 +508,17 @@ impl Recognizer {
         let largest = self.order.first().map_or(1, |o| o.0.max(1));
         let analysed = self.order.len().min(self.config.max_candidates);
         // With a calibration, how far each analysed region's colour is from the operator's
-        // skin; the nearest sets the zero, so a light that drifted since the calibration
-        // moves every region alike and loses none of them.
+        // skin (its palm's or its mean, see `calibrated_colour_of_palm`). The nearest sets
+        // the zero, so a light that drifted since the calibration moves every region alike
+        // and loses none of them.
+        let own = self
+            .calibration
+            .filter(|_| self.config.calibrated_colour_weight > 0.0);
         self.colour_d2.clear();
-        if let (Some(own), true) = (self.calibration, self.config.calibrated_colour_weight > 0.0) {
-            for k in 0..analysed {
-                let (area, comp) = self.order[k];
-                let d2 = match self.mean_colour(comp) {
-                    Some((cb, cr)) if area >= min_area => own.mahalanobis2(cb, cr),
-                    _ => f32::MAX,
-                };
-                self.colour_d2.push(d2);
-            }
-        }
-        let nearest_colour = self.colour_d2.iter().copied().fold(f32::MAX, f32::min);
-        let mut best: Option<(usize, f32)> = None;
         self.park_hand();
+        if self.readings.len() < analysed {
+            self.readings.resize_with(analysed, Hand::default);
+        }
         for k in 0..analysed {
             let (area, comp) = self.order[k];
             let stats = self.components.stats[comp as usize];
@@ -527,6 +526,7 @@ impl Recognizer {
             if area < min_area {
                 cand.verdict = Verdict::TooSmall;
                 self.obs.candidates.push(cand);
+                self.colour_d2.push(f32::MAX);
                 continue;
             }
             hand::analyse(
@@ -538,26 +538,42 @@ impl Recognizer {
                 },
                 &self.config,
                 &mut self.hand,
-                &mut self.spare,
+                &mut self.readings[k],
                 &mut cand,
             );
             cand.score += self.config.size_weight * (area as f32 / largest as f32);
-            if let Some(&d2) = self.colour_d2.get(k) {
+            let mut d2 = f32::MAX;
+            if let Some(own) = own {
+                let of_palm = self.config.calibrated_colour_of_palm;
+                let palm = (of_palm && cand.verdict != Verdict::NoPalm)
+                    .then(|| palm_colour(&self.ycc, &self.mask, &self.readings[k]))
+                    .flatten();
+                if let Some((cb, cr)) = palm.or_else(|| self.mean_colour(comp)) {
+                    d2 = own.mahalanobis2(cb, cr);
+                }
+            }
+            self.colour_d2.push(d2);
+            self.obs.candidates.push(cand);
+        }
+        let nearest_colour = self.colour_d2.iter().copied().fold(f32::MAX, f32::min);
+        let mut best: Option<(usize, f32)> = None;
+        for (i, cand) in self.obs.candidates.iter_mut().enumerate() {
+            let weighed = own.is_some() && cand.verdict != Verdict::TooSmall;
+            if let (Some(&d2), true) = (self.colour_d2.get(i), weighed) {
                 cand.colour_d2 = Some(d2);
                 let excess = (d2 - nearest_colour).min(self.config.calibrated_colour_max_d2);
                 cand.score -= self.config.calibrated_colour_weight * excess;
             }
-            self.spare.scale_to_frame(self.scale);
             if cand.verdict == Verdict::Dropped && best.is_none_or(|(_, s)| cand.score > s) {
-                best = Some((self.obs.candidates.len(), cand.score));
-                // Keep this hand: swap it into the observation, reuse the old one.
-                let old = match self.obs.hand.take() {
-                    Some(h) => h,
-                    None => core::mem::take(&mut self.parked),
-                };
-                self.obs.hand = Some(core::mem::replace(&mut self.spare, old));
+                best = Some((i, cand.score));
             }
-            self.obs.candidates.push(cand);
+        }
+        // The chosen region's hand into the observation; its place keeps the old one's
+        // buffers.
+        if let Some(reading) = best.and_then(|(i, _)| self.readings.get_mut(i)) {
+            reading.scale_to_frame(self.scale);
+            let old = core::mem::take(&mut self.parked);
+            self.obs.hand = Some(core::mem::replace(reading, old));
         }
         let (i, score) = best?;
         if score < self.config.min_hand_score {
@@ -986,6 +1002,38 @@ impl Recognizer {
         let m = self.region_moments(c.component);
         Some(ChromaGaussian::from_moments(&m, 30)?.regularised(self.config.adapt_min_var))
     }
+}
+
+/// How far from the palm centre a palm's colour is sampled, × its radius: within the square
+/// that `hrc-station calibrate` samples (1.2 palm radii wide), off the fingers' gaps.
+const PALM_COLOUR_RATIO: f32 = 0.6;
+
+/// The mean (Cb, Cr) of the mask's pixels within [`PALM_COLOUR_RATIO`] palm radii of
+/// `hand`'s palm centre (working coordinates), or `None` when there are none.
+fn palm_colour(ycc: &Plane<[u8; 3]>, mask: &Plane<u8>, hand: &Hand) -> Option<(f32, f32)> {
+    let r = PALM_COLOUR_RATIO * hand.palm_radius;
+    let [cx, cy] = hand.palm_centre;
+    let (w, h) = (ycc.width as i64, ycc.height as i64);
+    let (x0, x1) = (((cx - r) as i64).max(0), ((cx + r) as i64 + 1).min(w));
+    let (y0, y1) = (((cy - r) as i64).max(0), ((cy + r) as i64 + 1).min(h));
+    let (mut n, mut scb, mut scr) = (0u32, 0u64, 0u64);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let (dx, dy) = (x as f32 - cx, y as f32 - cy);
+            if dx * dx + dy * dy > r * r {
+                continue;
+            }
+            let i = (y * w + x) as usize;
+            if mask.data.get(i).is_some_and(|&m| m != 0) {
+                if let Some(&[_, cb, cr]) = ycc.data.get(i) {
+                    n += 1;
+                    scb += u64::from(cb);
+                    scr += u64::from(cr);
+                }
+            }
+        }
+    }
+    (n > 0).then(|| (scb as f32 / n as f32, scr as f32 / n as f32))
 }
 
 /// The left edge of a crop of `frame` asked to start at `x0`: YUYV crops start on a pixel

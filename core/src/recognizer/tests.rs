@@ -517,6 +517,48 @@ fn with_a_calibration_the_hand_of_the_operators_own_tone_is_chosen() {
     assert_eq!(r0.process(&v).pose, Some(Pose::M5));
 }
 
+/// With a calibration, the operator's hand whose forearm is redder than its palm (sun, a
+/// warm light from below) beside a bystander's hand of the same shape a little off the
+/// palm's tone: by the regions' mean colours the bystander's is nearer, by their palms' the
+/// operator's.
+#[test]
+fn with_a_calibration_palms_are_compared_not_whole_regions() {
+    const ARM: [u8; 3] = [220, 154, 118];
+    const OTHER: [u8; 3] = [222, 166, 140];
+    let (hw, h) = (160usize, 240usize);
+    let hand = drawn_hand_of(hw, h, &[(-15.0, 2.6), (15.0, 2.6)]);
+    let w = 2 * hw;
+    let mut px = vec![0u8; w * h * 3];
+    for y in 0..h {
+        for x in 0..hw {
+            let at = (y * hw + x) * 3;
+            let c = [hand[at], hand[at + 1], hand[at + 2]];
+            // The palm disc ends 28.8 px below its centre at (80, 132).
+            let operator = if c == SKIN && y > 132 + 29 { ARM } else { c };
+            let other = if c == SKIN { OTHER } else { c };
+            let left = (y * w + x) * 3;
+            px[left..left + 3].copy_from_slice(&operator);
+            px[left + hw * 3..left + hw * 3 + 3].copy_from_slice(&other);
+        }
+    }
+    let v = ImageView::packed(&px, w as u32, h as u32, PixelFormat::Rgb8).unwrap();
+    let chosen_left = |of_palm: bool| {
+        let mut r = Recognizer::new(RecognizerConfig {
+            calibrated_colour_of_palm: of_palm,
+            ..RecognizerConfig::default()
+        })
+        .unwrap();
+        r.calibrate(&v, [65, 118, 95, 146])
+            .expect("the palm is sampled");
+        let o = r.process(&v);
+        assert_eq!(o.pose, Some(Pose::M2), "{:?}", o.candidates);
+        let chosen = o.candidates.iter().find(|c| c.verdict == Verdict::Chosen);
+        chosen.expect("a hand").bbox[2] < hw as u32
+    };
+    assert!(chosen_left(true), "the operator's hand");
+    assert!(!chosen_left(false), "the bystander's hand");
+}
+
 /// A small open hand far up a long arm that widens toward the elbow, cut by the frame's
 /// bottom edge wider than the palm: the arm's end is the deepest point of the region, and the
 /// palm is still found on the hand.
