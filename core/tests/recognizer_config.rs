@@ -92,6 +92,7 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 short_thumb.max_angle_deg,
     F32 short_thumb.min_base_ratio,
     F32 short_thumb.max_width_ratio,
+    F32 finger_min_width_ratio,
     F32 finger_width_ratio,
     F32 finger_valley_contrast,
     F32 forearm_min_width_ratio,

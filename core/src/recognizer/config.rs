@@ -168,6 +168,11 @@ pub struct RecognizerConfig {
     pub other_palms: OtherPalmsConfig,
     /// A thumb too short to count as a finger beside three or four fingers.
     pub short_thumb: ShortThumbConfig,
+    /// A protrusion read as one finger is at least this wide on average (area over length,
+    /// × the palm radius): a thinner one is the mask leaking along an edge beside the hand.
+    /// Real fingers measure 0.3–0.6, a little finger seen edge-on about 0.2 (0.2 loses
+    /// many of them; 0 turns the rule off).
+    pub finger_min_width_ratio: f32,
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
@@ -404,6 +409,7 @@ impl Default for RecognizerConfig {
             spread_thumb: SpreadThumbConfig::default(),
             other_palms: OtherPalmsConfig::default(),
             short_thumb: ShortThumbConfig::default(),
+            finger_min_width_ratio: 0.12,
             finger_width_ratio: 0.45,
             finger_valley_contrast: 0.08,
             forearm_min_width_ratio: 0.95,
@@ -671,6 +677,7 @@ impl RecognizerConfig {
         c.float("min_hand_score", self.min_hand_score, SIGNED_RATIO);
         // Below 1 the palm itself would count as protrusions.
         c.float("palm_circle_ratio", self.palm_circle_ratio, (1.0, 10.0));
+        c.float("finger_min_width_ratio", self.finger_min_width_ratio, RATIO);
         c.float("palm_exit_ratio", self.palm_exit_ratio, RATIO);
         c.float("palm_reach_ratio", self.palm_reach_ratio, (0.0, 100.0));
         c.float("palm_plateau", self.palm_plateau, UNIT);

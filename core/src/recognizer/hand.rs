@@ -669,6 +669,11 @@ fn read_from_palm(
                 &mut s.cuts,
             );
             told_by_shading += usize::from(by_shading);
+            // Far thinner than a finger: the mask leaking along an edge (a sleeve's, a
+            // shirt's, a door's) beside the hand.
+            if count <= 1 && width < cfg.finger_min_width_ratio * r {
+                continue;
+            }
             if count <= 1 {
                 hand.segments.push(Segment {
                     tip: [p.tip.0, p.tip.1],

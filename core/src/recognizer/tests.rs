@@ -659,8 +659,13 @@ fn the_closer_look_reads_every_pixel_format() {
 /// 320 × 240 frame, the palm centre at (160, 110) with radius 16 px, the hand turned
 /// `tilt_deg` clockwise. Grey wall elsewhere.
 fn painted_hand(tilt_deg: f32, on: impl Fn(f32, f32) -> bool) -> Vec<u8> {
+    painted_hand_of_radius(16.0, tilt_deg, on)
+}
+
+/// [`painted_hand`] with a palm radius of `r` px.
+fn painted_hand_of_radius(r: f32, tilt_deg: f32, on: impl Fn(f32, f32) -> bool) -> Vec<u8> {
     let (w, h) = (320usize, 240usize);
-    let (cx, cy, r) = (160.0f32, 110.0f32, 16.0f32);
+    let (cx, cy) = (160.0f32, 110.0f32);
     let t = tilt_deg.to_radians();
     let (up, right) = ((t.sin(), -t.cos()), (t.cos(), t.sin()));
     let mut px = vec![0u8; w * h * 3];
@@ -836,6 +841,36 @@ fn a_short_thumb_at_the_side_of_four_fingers_is_the_thumb() {
     };
     assert_eq!(run_with(&paint(70.0), off).pose, Some(Pose::M4));
     assert_eq!(run(&paint(-140.0), 320, 240).pose, Some(Pose::M4));
+}
+
+/// The mask leaking along an edge beside the hand (a sleeve's, a door's) is a protrusion as
+/// long as a finger but a tenth as wide: not a finger.
+#[test]
+fn a_thin_leak_beside_the_hand_is_not_a_finger() {
+    // A palm of 30 px: the leak, 2 px wide, outlives the mask's clean-up.
+    let px = painted_hand_of_radius(30.0, 0.0, |along, across| {
+        let palm = along * along + across * across <= 1.0;
+        let arm = along < 0.0 && across.abs() < 0.8;
+        let a = 75.0f32.to_radians();
+        let (l, off) = (
+            across * a.sin() + along * a.cos(),
+            across * a.cos() - along * a.sin(),
+        );
+        let leak = l > 0.0 && l < 2.6 && off.abs() < 0.035;
+        palm || arm
+            || leak
+            || [(-12.0f32, 2.7f32), (12.0, 2.7)]
+                .iter()
+                .any(|&(d, k)| bar(along, across, d, k))
+    });
+    assert_eq!(run(&px, 320, 240).pose, Some(Pose::M2));
+    let off = RecognizerConfig {
+        finger_min_width_ratio: 0.0,
+        ..RecognizerConfig::default()
+    };
+    let o = run_with(&px, off);
+    let segments = o.hand.as_ref().map_or(0, |h| h.segments.len());
+    assert_eq!(segments, 3, "{:?}", o.hand);
 }
 
 /// A far camera sees the whole arm: its far part, wider than the palm, is the region's
