@@ -1152,6 +1152,11 @@ struct Shade<'a> {
 /// Samples of one run's luma, at most this many (longer runs are not split).
 const MAX_RUN_SAMPLES: usize = 192;
 
+/// Samples at each end of a run that are not a finger's bright middle: a blurred edge mixes
+/// in the brighter wall behind, so a wide thumb, darker across than at its rims, looked
+/// like two fingers with a seam between them.
+const RUN_EDGE_SAMPLES: usize = 2;
+
 /// The runs of the target's pixels that the circle of `radius` around `c` crosses, walking
 /// clockwise from opposite `dir` (so a run around `dir` is never cut in two), sampling only
 /// the bearing's sweep. With a shade, a run is split at each dark valley of its luma (see
@@ -1244,13 +1249,24 @@ fn circle_runs(
 /// Writes the valleys' sample indices, ascending, into `cuts`; returns how many.
 fn valleys(luma: &[u8], min_len: usize, min_contrast: f32, cuts: &mut [usize; 4]) -> usize {
     let n = luma.len();
+    // A valley has a sample on each side, however short `min_len`.
+    let min_len = min_len.max(1);
     let mut k = 0usize;
     let mut start = 0usize;
     let mut i = start + min_len;
     while i + min_len < n && k < cuts.len() {
         let here = luma[i];
-        let left = luma[i.saturating_sub(min_len).max(start)..i].iter().max();
-        let right = luma[i + 1..(i + 1 + min_len).min(n)].iter().max();
+        // The brightest samples on either side, off the run's blurred rims.
+        let lo = i
+            .saturating_sub(min_len)
+            .max(start)
+            .max(RUN_EDGE_SAMPLES)
+            .min(i);
+        let hi = (i + 1 + min_len)
+            .min(n.saturating_sub(RUN_EDGE_SAMPLES))
+            .max(i + 1);
+        let left = luma[lo..i].iter().max();
+        let right = luma[i + 1..hi].iter().max();
         // The deepest sample of a flat-bottomed valley: the first of its lowest run.
         let is_min = luma[i - 1] > here && luma[i + 1] >= here;
         let peak = f32::from(*left.min(right).unwrap_or(&0));
@@ -1548,6 +1564,25 @@ mod tests {
         // Too short a run, and a flat one.
         assert_eq!(valleys(&[], 1, 0.08, &mut cuts), 0);
         assert_eq!(valleys(&[100; 30], 2, 0.08, &mut cuts), 0);
+        // A wide thumb darker across than at its rims, where the blur mixes in a brighter
+        // wall: no seam (the rims are not a finger's bright middle).
+        let rims = [112, 109, 100, 91, 86, 83, 84, 83, 83, 86, 105, 124];
+        assert_eq!(valleys(&rims, 5, 0.08, &mut cuts), 0);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn valleys_cut_inside_the_run_in_order(luma in proptest::collection::vec(proptest::num::u8::ANY, 0..80), min_len in 0usize..12, contrast in 0.0f32..0.5) {
+            let mut cuts = [0usize; 4];
+            let k = valleys(&luma, min_len, contrast, &mut cuts);
+            proptest::prop_assert!(k <= 4);
+            for w in cuts[..k].windows(2) {
+                proptest::prop_assert!(w[0] + min_len < w[1]);
+            }
+            for &c in &cuts[..k] {
+                proptest::prop_assert!(c >= min_len.max(1) && c + min_len < luma.len());
+            }
+        }
     }
 
     /// Two fingers that the mask joins into one wedge, the seam between them darker: the
