@@ -92,6 +92,8 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 short_thumb.max_angle_deg,
     F32 short_thumb.min_base_ratio,
     F32 short_thumb.max_width_ratio,
+    F32 apart_thumb.max_length_ratio,
+    F32 apart_thumb.min_gap_ratio,
     F32 finger_min_width_ratio,
     F32 finger_width_ratio,
     F32 finger_valley_contrast,

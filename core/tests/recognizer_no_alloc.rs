@@ -26,8 +26,8 @@ fn frame_with_hand(w: usize, h: usize, k: usize, size: f32) -> Vec<u8> {
             let palm = fx * fx + fy * fy < (size * 0.15).powi(2);
             let finger = fy < 0.0
                 && fy > -size * 0.4
-                && ((fx + (k as f32 * 3.0)) % (size * 0.05).max(12.0)).abs()
-                    < (size * 0.01).max(2.5)
+                && ((fx + (k as f32 * 3.0)) % (size * 0.1).max(12.0)).abs()
+                    < (size * 0.02).max(2.5)
                 && fx.abs() < size * 0.2;
             let arm = fy > 0.0 && fx.abs() < size * 0.1;
             if palm || finger || arm {

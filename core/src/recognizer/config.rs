@@ -168,6 +168,8 @@ pub struct RecognizerConfig {
     pub other_palms: OtherPalmsConfig,
     /// A thumb too short to count as a finger beside three or four fingers.
     pub short_thumb: ShortThumbConfig,
+    /// A thumb held up beside three fingers, short and far apart from them.
+    pub apart_thumb: ApartThumbConfig,
     /// A protrusion read as one finger is at least this wide on average (area over length,
     /// × the palm radius): a thinner one is the mask leaking along an edge beside the hand.
     /// Real fingers measure 0.3–0.6, a little finger seen edge-on about 0.2 (0.2 loses
@@ -312,6 +314,31 @@ impl Default for ShortThumbConfig {
     }
 }
 
+/// 9 (T I M R) with its thumb held nearly upright: none of its four segments is lateral
+/// enough for [`RecognizerConfig::thumb_min_angle_deg`], and it would read as 4 (I M R L).
+/// An end segment of such a hand that is short beside the others and set far apart from
+/// them (by [`RecognizerConfig::thumb_min_gap_deg`] and a multiple of the widest gap between
+/// the others) is the thumb: a little finger is longer, and beside the ring finger. Only on
+/// four segments: on three, I M L (RD) has its little finger set apart too.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ApartThumbConfig {
+    /// It is at most this long, × the longest of the other segments (0 turns the rule off).
+    pub max_length_ratio: f32,
+    /// Its gap to its neighbour is at least this many times the widest gap between the
+    /// other segments.
+    pub min_gap_ratio: f32,
+}
+
+impl Default for ApartThumbConfig {
+    fn default() -> Self {
+        ApartThumbConfig {
+            max_length_ratio: 0.5,
+            min_gap_ratio: 2.2,
+        }
+    }
+}
+
 /// A hand held in front of the operator's face, chest or bare arm (or a shirt of skin
 /// colour) is one region with them, and the region's deepest point is the face or the chest:
 /// read from there, the region shows one "finger" (the neck, the hair) or none. When the
@@ -409,6 +436,7 @@ impl Default for RecognizerConfig {
             spread_thumb: SpreadThumbConfig::default(),
             other_palms: OtherPalmsConfig::default(),
             short_thumb: ShortThumbConfig::default(),
+            apart_thumb: ApartThumbConfig::default(),
             finger_min_width_ratio: 0.12,
             finger_width_ratio: 0.45,
             finger_valley_contrast: 0.08,
@@ -794,6 +822,11 @@ impl RecognizerConfig {
             ("short_thumb.max_angle_deg", sh.max_angle_deg, ANGLE),
             ("short_thumb.min_base_ratio", sh.min_base_ratio, RATIO),
             ("short_thumb.max_width_ratio", sh.max_width_ratio, RATIO),
+        ]);
+        let at = &self.apart_thumb;
+        c.floats(&[
+            ("apart_thumb.max_length_ratio", at.max_length_ratio, UNIT),
+            ("apart_thumb.min_gap_ratio", at.min_gap_ratio, RATIO),
         ]);
         let cl = &self.closer_look;
         c.float("closer_look.max_palm_px", cl.max_palm_px, (0.0, 1000.0));

@@ -751,6 +751,10 @@ fn read_from_palm(
     hand.segments.truncate(6);
 
     mark_thumb(hand, (cx, cy), axis, r, cfg);
+    // Four segments and none the thumb: 4 (I M R L) or 9 (T I M R) with its thumb held up.
+    if !hand.thumb && hand.segments.len() == 4 {
+        mark_apart_thumb(hand, cfg);
+    }
     // A thumb too short to be counted as a finger, spread at the side of a hand that shows
     // three or four fingers and no thumb: the thumb of 9 or 5 foreshortened.
     if let (Some(stub), false, 3..=4) = (short_thumb, hand.thumb, hand.segments.len()) {
@@ -908,6 +912,49 @@ fn mark_thumb(
         if let Some((i, _)) = best {
             hand.segments[i].thumb = true;
             hand.thumb = true;
+        }
+    }
+}
+
+/// Marks as the thumb an end segment of `hand` (segments sorted by angle) that is short
+/// beside the others and set well apart from them ([`crate::recognizer::ApartThumbConfig`]).
+fn mark_apart_thumb(hand: &mut Hand, cfg: &RecognizerConfig) {
+    let at = &cfg.apart_thumb;
+    let n = hand.segments.len();
+    if n < 3 || at.max_length_ratio <= 0.0 {
+        return;
+    }
+    // (end, its gap to its neighbour, the widest gap between the other segments, the
+    // longest other segment)
+    let mut ends = [(0usize, 0.0f32, 0.0f32, 0.0f32); 2];
+    {
+        let segs = &hand.segments;
+        let gap = |i: usize| match (segs.get(i), segs.get(i + 1)) {
+            (Some(a), Some(b)) => b.angle_deg - a.angle_deg,
+            _ => 0.0,
+        };
+        let longest_but = |end: usize| {
+            segs.iter()
+                .enumerate()
+                .filter(|&(i, _)| i != end)
+                .map(|(_, s)| s.length)
+                .fold(0.0f32, f32::max)
+        };
+        let widest = |r: core::ops::Range<usize>| r.map(gap).fold(0.0f32, f32::max);
+        ends[0] = (0, gap(0), widest(1..n - 1), longest_but(0));
+        ends[1] = (n - 1, gap(n - 2), widest(0..n - 2), longest_but(n - 1));
+    }
+    for (end, apart, widest, longest) in ends {
+        let Some(seg) = hand.segments.get_mut(end) else {
+            continue;
+        };
+        if seg.length <= at.max_length_ratio * longest
+            && apart >= cfg.thumb_min_gap_deg
+            && apart >= at.min_gap_ratio * widest
+        {
+            seg.thumb = true;
+            hand.thumb = true;
+            return;
         }
     }
 }

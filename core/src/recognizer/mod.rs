@@ -34,8 +34,8 @@ pub use calibration::{
     decode_calibration, CalibrationFileError, SavedCalibration, CALIBRATION_VERSION,
 };
 pub use config::{
-    work_scale, CloserLookConfig, ConfigError, OtherPalmsConfig, RecognizerConfig, ShapeRanges,
-    ShortThumbConfig, SpreadThumbConfig,
+    work_scale, ApartThumbConfig, CloserLookConfig, ConfigError, OtherPalmsConfig,
+    RecognizerConfig, ShapeRanges, ShortThumbConfig, SpreadThumbConfig,
 };
 pub use observation::{
     Candidate, CloserLook, Hand, Landmarks, MaskStats, NoPose, Observation, Segment, Verdict,

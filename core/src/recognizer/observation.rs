@@ -85,8 +85,9 @@ pub struct Candidate {
     /// The landmark net's hand-presence score for this region's crop, when it looked.
     #[serde(default)]
     pub presence: Option<f32>,
-    /// With a calibration: the squared Mahalanobis distance of the region's mean colour from
-    /// the operator's calibrated skin (0 = exactly their tone).
+    /// With a calibration: the squared Mahalanobis distance of the region's colour (its
+    /// palm's, see `RecognizerConfig::calibrated_colour_of_palm`) from the operator's
+    /// calibrated skin (0 = exactly their tone).
     #[serde(default)]
     pub colour_d2: Option<f32>,
     /// Index of the region in the recogniser's labelling (internal).

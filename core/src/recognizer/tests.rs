@@ -843,6 +843,32 @@ fn a_short_thumb_at_the_side_of_four_fingers_is_the_thumb() {
     assert_eq!(run(&paint(-140.0), 320, 240).pose, Some(Pose::M4));
 }
 
+/// 9 with its thumb held nearly upright: not lateral enough for the thumb rule, but half as
+/// long as the fingers and set twice as far from them as they are from each other.
+#[test]
+fn a_short_thumb_set_apart_from_three_fingers_is_the_thumb_of_nine() {
+    let px = painted_hand(0.0, |along, across| {
+        let palm = along * along + across * across <= 1.0;
+        let arm = along < 0.0 && across.abs() < 0.8;
+        let fingers = [(-50.0f32, 2.7f32), (-30.0, 2.8), (-10.0, 2.7), (36.0, 2.0)];
+        palm || arm || fingers.iter().any(|&(d, k)| bar(along, across, d, k))
+    });
+    let o = run(&px, 320, 240);
+    let hand = o.hand.as_ref().expect("a hand");
+    let thumb = hand.segments.iter().find(|g| g.thumb).expect("a thumb");
+    let lateral = Recognizer::default().config().thumb_min_angle_deg;
+    assert!(thumb.angle_deg.abs() < lateral, "{thumb:?}");
+    assert_eq!(o.pose, Some(Pose::M9), "{:?}", hand.segments);
+    let off = RecognizerConfig {
+        apart_thumb: ApartThumbConfig {
+            max_length_ratio: 0.0,
+            ..ApartThumbConfig::default()
+        },
+        ..RecognizerConfig::default()
+    };
+    assert_eq!(run_with(&px, off).pose, Some(Pose::M4));
+}
+
 /// The mask leaking along an edge beside the hand (a sleeve's, a door's) is a protrusion as
 /// long as a finger but a tenth as wide: not a finger.
 #[test]
