@@ -604,6 +604,7 @@ fn read_from_palm(
             let len = libm::sqrtf(p.tip_d2) - rho;
             let (tx, ty) = (p.tip.0 - cx, p.tip.1 - cy);
             let b = p.base();
+            let width = p.area as f32 / len.max(1.0);
             if len < cfg.finger_min_length_ratio * r {
                 let st = &cfg.short_thumb;
                 let angle = angle_from(axis, (tx, ty));
@@ -612,14 +613,14 @@ fn read_from_palm(
                     && st.min_length_ratio > 0.0
                     && (st.min_angle_deg..=st.max_angle_deg).contains(&angle.abs())
                     && (st.min_base_ratio..=cfg.thumb_max_base_ratio).contains(&base_along)
-                    && p.area as f32 / len.max(1.0) <= st.max_width_ratio * r;
+                    && width <= st.max_width_ratio * r;
                 if stub && short_thumb.is_none_or(|t: Segment| len > t.length) {
                     short_thumb = Some(Segment {
                         tip: [p.tip.0, p.tip.1],
                         base: [b.0, b.1],
                         angle_deg: angle,
                         length: len,
-                        width: p.area as f32 / len.max(1.0),
+                        width,
                         thumb: false,
                         group: 1,
                     });
@@ -631,14 +632,13 @@ fn read_from_palm(
                 let st = &cfg.spread_thumb;
                 let base_along = (b.0 - cx) * axis.0 + (b.1 - cy) * axis.1;
                 let thumb_like = base_along >= -st.max_base_drop_ratio * r
-                    && p.area as f32 / len.max(1.0) <= st.max_width_ratio * r
+                    && width <= st.max_width_ratio * r
                     && len >= st.min_length_ratio * r
                     && angle_from(axis, (tx, ty)).abs() <= st.max_angle_deg;
                 if !thumb_like {
                     continue;
                 }
             }
-            let width = p.area as f32 / len.max(1.0);
             let tip_d = libm::sqrtf(p.tip_d2);
             let dir = (tx / tip_d.max(1e-3), ty / tip_d.max(1e-3));
             let label = (i + 1).min(255) as u8;
@@ -763,16 +763,18 @@ fn read_from_palm(
             _ => (0.0, 0.0),
         };
         let gap = cfg.thumb_min_gap_deg;
-        if stub.angle_deg <= lo - gap || stub.angle_deg >= hi + gap {
-            hand.segments.push(stub);
-            hand.segments
-                .sort_unstable_by(|a, b| a.angle_deg.total_cmp(&b.angle_deg));
+        // Beyond either end of the fingers, so it goes first or last in angle order.
+        let at = if stub.angle_deg <= lo - gap {
+            Some(0)
+        } else {
+            (stub.angle_deg >= hi + gap).then_some(hand.segments.len())
+        };
+        if let Some(at) = at {
+            hand.segments.insert(at, stub);
             mark_thumb(hand, (cx, cy), axis, r, cfg);
             if !hand.thumb {
                 // Not a thumb after all: drop it again.
-                if let Some(i) = hand.segments.iter().position(|g| *g == stub) {
-                    hand.segments.remove(i);
-                }
+                hand.segments.remove(at);
                 mark_thumb(hand, (cx, cy), axis, r, cfg);
             }
         }
