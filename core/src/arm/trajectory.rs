@@ -10,8 +10,10 @@
 //! the planned motion to the millisecond. The velocity-based values are per-joint upper bounds.
 //!
 //! Speed cap: scaling time by `f` scales the tool speed at every point of the (unchanged) path
-//! by `1/f`, so the plan samples the tool speed along the path, and if any sample in (or next to)
-//! the zone exceeds 95 % of the cap, stretches the whole move by the ratio. Rounding the times up
+//! by `1/f`, so the plan samples the tool speed along the path, and if any sample whose stretch
+//! of path could reach the zone exceeds 95 % of the cap, stretches the whole move by the ratio.
+//! "Could reach" is judged by distance, not containment: a fast sweep may cut a corner of the
+//! zone between two samples neither of which is inside. Rounding the times up
 //! to whole milliseconds only lowers speeds (the trapezoid's speed at every path point is
 //! monotone in its peak speed and acceleration).
 
@@ -59,6 +61,17 @@ impl OperatorZone {
     #[must_use]
     pub fn contains(&self, p: [f32; 3]) -> bool {
         (0..3).all(|k| p[k] >= self.min_mm[k] && p[k] <= self.max_mm[k])
+    }
+
+    /// Distance from the point `[x, y, z]` (mm) to the zone, mm: 0 inside.
+    #[must_use]
+    pub fn distance_mm(&self, p: [f32; 3]) -> f32 {
+        let mut sum = 0.0;
+        for ((lo, hi), x) in self.min_mm.iter().zip(&self.max_mm).zip(&p) {
+            let out = (lo - x).max(x - hi).max(0.0);
+            sum += out * out;
+        }
+        libm::sqrtf(sum)
     }
 }
 
@@ -120,6 +133,31 @@ pub struct Trajectory {
     goal: JointAngles,
     duration_ms: u32,
     accel_ms: u32,
+}
+
+/// One of the plan's samples along the path, for the speed cap.
+#[derive(Clone, Copy)]
+struct PathSample {
+    /// Tool point, mm.
+    point: [f32; 3],
+    /// Distance from the tool point to the operator zone, mm (0 inside).
+    zone_distance: f32,
+    /// Tool speed per unit path fraction, mm.
+    path_speed: f32,
+    /// Tool speed on the planned profile, mm/s.
+    speed: f32,
+}
+
+/// An upper bound on the length of the tool's path between two neighbouring samples, mm: the
+/// larger of the chord and the faster sample's speed over the step, with a quarter to spare
+/// for the path's curvature and the speed's change between the samples.
+fn arc_bound_mm(a: &PathSample, b: &PathSample) -> f32 {
+    let mut chord2 = 0.0;
+    for (pa, pb) in a.point.iter().zip(&b.point) {
+        chord2 += (pb - pa) * (pb - pa);
+    }
+    let by_speed = a.path_speed.max(b.path_speed) / PATH_SAMPLES as f32;
+    1.25 * libm::sqrtf(chord2).max(by_speed)
 }
 
 /// Normalised trapezoid: position and speed (per ms) at `t` ms, total `t_total`, ramp `ta`.
@@ -211,7 +249,7 @@ impl Trajectory {
         if t_total > 0.0 {
             // Cap: the fastest in-zone sample sets the stretch factor.
             let mut worst = 0.0f32;
-            let mut prev: Option<(bool, f32)> = None;
+            let mut prev: Option<PathSample> = None;
             let mut lowest = f32::INFINITY;
             let z_start = forward(start).z_mm;
             let d = traj.delta();
@@ -221,19 +259,22 @@ impl Trajectory {
                 let p = forward(&q);
                 lowest = lowest.min(p.z_mm);
                 let dp = tool_velocity_mm(&q, &d); // mm per unit s
-                let speed = libm::sqrtf(dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2])
-                    * speed_at_fraction(s, t_total, ta)
-                    * 1000.0; // mm/s
-                let inside = zone.contains([p.x_mm, p.y_mm, p.z_mm]);
-                // A sample counts if it or its neighbour is inside: covers zone boundaries.
-                if let Some((prev_inside, prev_speed)) = prev {
-                    if inside || prev_inside {
-                        worst = worst.max(speed).max(prev_speed);
+                let path_speed = libm::sqrtf(dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2]);
+                let here = PathSample {
+                    point: [p.x_mm, p.y_mm, p.z_mm],
+                    zone_distance: zone.distance_mm([p.x_mm, p.y_mm, p.z_mm]),
+                    path_speed,
+                    speed: path_speed * speed_at_fraction(s, t_total, ta) * 1000.0, // mm/s
+                };
+                // The path between two samples can cross a corner of the zone with neither
+                // sample inside, so both samples count whenever the arc between them could
+                // reach the zone: the two distances to it together are no more than the arc.
+                if let Some(before) = prev {
+                    if before.zone_distance + here.zone_distance <= arc_bound_mm(&before, &here) {
+                        worst = worst.max(before.speed).max(here.speed);
                     }
-                } else if inside {
-                    worst = worst.max(speed);
                 }
-                prev = Some((inside, speed));
+                prev = Some(here);
             }
             if lowest < limits.min_tool_z_mm && lowest < z_start - 0.5 {
                 return Err(TrajectoryError::BelowFloor {
@@ -506,6 +547,33 @@ mod tests {
             Trajectory::plan(&a, &c, &l, &OperatorZone::default()),
             Err(TrajectoryError::BelowFloor { .. })
         ));
+    }
+
+    /// Found by `random_moves_respect_limits_and_cap` in CI: a fast sweep that cuts the
+    /// zone's lower front edge (x = 180, z = −100) for under 1 ms, between two path samples
+    /// neither of which is inside. It was planned at 933 mm/s there.
+    #[test]
+    fn a_path_cutting_a_corner_of_the_zone_between_samples_is_capped() {
+        let l = ArmLimits {
+            min_tool_z_mm: -1e9,
+            ..fast_limits()
+        };
+        let zone = OperatorZone::default();
+        let a = JointAngles([-1.877_531_8, 0.495_222_27, 0.442_181_32, 0.993_009_6]);
+        let b = JointAngles([1.085_470_4, 1.397_085_2, -0.230_965_85, -0.080_437_265]);
+        let t = Trajectory::plan(&a, &b, &l, &zone).unwrap();
+        let worst = max_in_zone_speed(&t, &zone);
+        assert!(worst > 0.0, "the path must still touch the zone");
+        assert!(worst <= zone.max_tool_speed_mm_s, "{worst}");
+    }
+
+    #[test]
+    fn distance_to_the_zone_is_zero_inside_and_euclidean_outside() {
+        let zone = OperatorZone::default();
+        assert_eq!(zone.distance_mm([300.0, 0.0, 100.0]), 0.0);
+        assert_eq!(zone.distance_mm([170.0, 0.0, 100.0]), 10.0);
+        let corner = zone.distance_mm([177.0, 0.0, -104.0]);
+        assert!((corner - 5.0).abs() < 1e-4, "{corner}");
     }
 
     proptest! {
