@@ -95,6 +95,7 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 apart_thumb.max_length_ratio,
     F32 apart_thumb.min_gap_ratio,
     F32 finger_min_width_ratio,
+    F32 finger_max_border_ratio,
     F32 finger_width_ratio,
     F32 finger_valley_contrast,
     F32 forearm_min_width_ratio,

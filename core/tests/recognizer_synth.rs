@@ -135,11 +135,11 @@ fn fourteen_poses_with_clutter_against_the_empty_room() {
             ..PLAIN
         },
     );
-    // Floor just under the figure measured when it was set (82.3 %): the room's doors,
+    // Floor just under the figure measured when it was set (82.8 %): the room's doors,
     // wood and bricks no longer merge with the hand, but its people (faces, arms, other
     // hands) are still in the frame, and a hand the colour of what is behind it loses
     // pixels to the comparison.
-    assert!(acc >= 0.82, "accuracy {acc}");
+    assert!(acc >= 0.825, "accuracy {acc}");
 }
 
 #[test]
@@ -153,11 +153,11 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (98.4 %); what is left
+    // scene). Floor just under the figure measured when it was set (98.6 %); what is left
     // is mostly finger counts and thumbs (read from a perfect mask, the pose logic alone
     // gets 1392 of 1400), thumbs-up read as a raised index, and other people's hands and
     // arms of nearly the operator's tone chosen or merged.
-    assert!(acc >= 0.983, "accuracy {acc}");
+    assert!(acc >= 0.985, "accuracy {acc}");
 }
 
 /// The station's worst misread is a pose read where there is no hand: a face, a neck, a
@@ -204,12 +204,13 @@ fn rooms_without_the_operators_hand_read_as_a_pose() {
          room: a pose read in {phantoms}/{n} = {:.1} % ({read:?})",
         rate * 100.0
     );
-    // Ceiling just over the figure measured when it was set (24.1 %; 34.6 % before regions
-    // smaller than a 60 px hand were dropped; most of the rest are faces, necks and other
-    // people's hands). The target is none: until then a phantom held still can be taken
+    // Ceiling just over the figure measured when it was set (22.1 %; 34.6 % before regions
+    // smaller than a 60 px hand were dropped, 23.7 % before the sides of a head cut by the
+    // frame stopped being fingers; most of the rest are faces, necks and other people's
+    // hands). The target is none: until then a phantom held still can be taken
     // as an answer, and the operator must watch the display (a fist cancels).
     assert!(
-        rate <= 0.25,
+        rate <= 0.23,
         "a pose read in {rate} of frames without a hand"
     );
 }

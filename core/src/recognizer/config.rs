@@ -175,6 +175,16 @@ pub struct RecognizerConfig {
     /// Real fingers measure 0.3–0.6, a little finger seen edge-on about 0.2 (0.2 loses
     /// many of them; 0 turns the rule off).
     pub finger_min_width_ratio: f32,
+    /// A protrusion read as one finger lies along an edge of the frame ahead of the palm
+    /// (one the hand's axis points at) for at most this many of its mean widths: one that
+    /// lies along it further is a region cut by the frame beside its palm (a face at the
+    /// top edge, its two sides read as fingers), not a finger leaving the frame, which
+    /// crosses the edge about as wide as it is (0 = no limit). The edge behind the palm,
+    /// where the arm leaves, is exempt: a thumb spread beside the wrist lies along it.
+    /// 1.2 measured best: on the synthetic rooms calibrated and against the empty room
+    /// 98.4 → 98.6 %, with no hand in view 332 → 309 poses read of 1400; 1.5 and 2 keep
+    /// more of those phantoms.
+    pub finger_max_border_ratio: f32,
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
@@ -438,6 +448,7 @@ impl Default for RecognizerConfig {
             short_thumb: ShortThumbConfig::default(),
             apart_thumb: ApartThumbConfig::default(),
             finger_min_width_ratio: 0.12,
+            finger_max_border_ratio: 1.2,
             finger_width_ratio: 0.45,
             finger_valley_contrast: 0.08,
             forearm_min_width_ratio: 0.95,
@@ -706,6 +717,11 @@ impl RecognizerConfig {
         // Below 1 the palm itself would count as protrusions.
         c.float("palm_circle_ratio", self.palm_circle_ratio, (1.0, 10.0));
         c.float("finger_min_width_ratio", self.finger_min_width_ratio, RATIO);
+        c.float(
+            "finger_max_border_ratio",
+            self.finger_max_border_ratio,
+            RATIO,
+        );
         c.float("palm_exit_ratio", self.palm_exit_ratio, RATIO);
         c.float("palm_reach_ratio", self.palm_reach_ratio, (0.0, 100.0));
         c.float("palm_plateau", self.palm_plateau, UNIT);

@@ -59,6 +59,10 @@ struct Protrusion {
     base_sum: (f32, f32),
     base_n: u32,
     touches_border: bool,
+    /// Its pixels on the frame's edge …
+    border_pixels: u32,
+    /// … and the sum of that edge's outward normals over them.
+    border_normal: (f32, f32),
 }
 
 impl Protrusion {
@@ -462,9 +466,12 @@ fn read_from_palm(
         // Protrusions: the region outside the palm circle.
         s.protrusion.reset(pw, ph, 0);
         let (fw, fh) = (frame.0 as f32, frame.1 as f32);
+        // The outward normal of the frame's edge at a pixel on it (the sum of two at a
+        // corner), or `None` inside.
+        let outward = |v: f32, last: f32| f32::from(i8::from(v >= last) - i8::from(v <= 0.0));
         let on_border = |x: f32, y: f32| {
-            let (wx, wy) = (x + ox, y + oy);
-            wx <= 0.0 || wy <= 0.0 || wx >= fw - 1.0 || wy >= fh - 1.0
+            let (nx, ny) = (outward(x + ox, fw - 1.0), outward(y + oy, fh - 1.0));
+            (nx != 0.0 || ny != 0.0).then_some((nx, ny))
         };
         for y in 0..ph {
             for x in 0..pw {
@@ -510,8 +517,11 @@ fn read_from_palm(
                     p.base_sum.1 += y;
                     p.base_n += 1;
                 }
-                if on_border(xf, y) {
+                if let Some((nx, ny)) = on_border(xf, y) {
                     p.touches_border = true;
+                    p.border_pixels += 1;
+                    p.border_normal.0 += nx;
+                    p.border_normal.1 += ny;
                 }
             }
         }
@@ -672,6 +682,19 @@ fn read_from_palm(
             // Far thinner than a finger: the mask leaking along an edge (a sleeve's, a
             // shirt's, a door's) beside the hand.
             if count <= 1 && width < cfg.finger_min_width_ratio * r {
+                continue;
+            }
+            // Lying along an edge of the frame ahead of the palm: the region goes on beyond
+            // the frame there, so this is the part of it beside the palm that the frame cut
+            // off, not a finger. Along the edge behind the palm, where the arm leaves the
+            // frame, it is a thumb spread beside the wrist.
+            let max_border = cfg.finger_max_border_ratio;
+            let ahead = p.border_normal.0 * axis.0 + p.border_normal.1 * axis.1 > 0.0;
+            if count <= 1
+                && max_border > 0.0
+                && ahead
+                && p.border_pixels as f32 > max_border * width
+            {
                 continue;
             }
             if count <= 1 {

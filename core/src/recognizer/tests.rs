@@ -1016,3 +1016,33 @@ fn touching_fingers_are_split_at_their_seam_only_beside_another_finger() {
     assert_eq!(read(&alone, 0.0), 1);
     assert_eq!(read(&alone, 0.08), 1, "a lone wide finger is not split");
 }
+
+/// A head cut by the frame's top edge: its deepest point lies a palm radius below the edge,
+/// and the palm circle crosses the edge, so the two sides of the head left between the
+/// circle and the edge are protrusions as long as short fingers, read as a 6 without the
+/// rule. Each lies along the edge for more than its width, as a finger leaving the frame
+/// does only when it meets the edge at a glancing angle.
+#[test]
+fn the_sides_of_a_head_cut_by_the_frame_are_not_fingers() {
+    let (w, h) = (320usize, 240usize);
+    let mut px = vec![0u8; w * h * 3];
+    for y in 0..h {
+        for x in 0..w {
+            let (fx, fy) = (x as f32 - 160.0, y as f32);
+            let head = (fx / 70.0).powi(2) + (fy / 50.0).powi(2) <= 1.0;
+            let neck = fx.abs() < 18.0;
+            let c = if head || neck { SKIN } else { [90, 90, 90] };
+            px[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
+        }
+    }
+    let off = RecognizerConfig {
+        finger_max_border_ratio: 0.0,
+        ..RecognizerConfig::default()
+    };
+    let without = run_with(&px, off);
+    let sides = without.hand.as_ref().map(|h| h.segments.clone());
+    assert_eq!(without.pose, Some(Pose::M6), "{sides:?}");
+    let with = run(&px, 320, 240);
+    assert_eq!(with.pose, None, "{:?}", with.hand);
+    assert_eq!(with.hand.as_ref().map(|h| h.segments.len()), Some(0));
+}
