@@ -182,8 +182,9 @@ pub struct RecognizerConfig {
     /// crosses the edge about as wide as it is (0 = no limit). The edge behind the palm,
     /// where the arm leaves, is exempt: a thumb spread beside the wrist lies along it.
     /// 1.2 measured best: on the synthetic rooms calibrated and against the empty room
-    /// 98.4 → 98.6 %, with no hand in view 332 → 309 poses read of 1400; 1.5 and 2 keep
-    /// more of those phantoms.
+    /// 98.4 → 98.6 %, with no hand in view 332 → 309 poses read of 1400. Before the
+    /// exemption, 1.5 kept more of those phantoms (308 against 302) and 2 gained a frame
+    /// less.
     pub finger_max_border_ratio: f32,
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
