@@ -247,7 +247,8 @@ impl Trajectory {
             accel_ms: 0,
         };
         if t_total > 0.0 {
-            // Cap: the fastest in-zone sample sets the stretch factor.
+            // Cap: the fastest sample whose stretch of path could reach the zone sets the stretch
+            // factor.
             let mut worst = 0.0f32;
             let mut prev: Option<PathSample> = None;
             let mut lowest = f32::INFINITY;
@@ -260,9 +261,10 @@ impl Trajectory {
                 lowest = lowest.min(p.z_mm);
                 let dp = tool_velocity_mm(&q, &d); // mm per unit s
                 let path_speed = libm::sqrtf(dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2]);
+                let point = [p.x_mm, p.y_mm, p.z_mm];
                 let here = PathSample {
-                    point: [p.x_mm, p.y_mm, p.z_mm],
-                    zone_distance: zone.distance_mm([p.x_mm, p.y_mm, p.z_mm]),
+                    point,
+                    zone_distance: zone.distance_mm(point),
                     path_speed,
                     speed: path_speed * speed_at_fraction(s, t_total, ta) * 1000.0, // mm/s
                 };

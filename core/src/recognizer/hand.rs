@@ -58,7 +58,6 @@ struct Protrusion {
     tip_d2: f32,
     base_sum: (f32, f32),
     base_n: u32,
-    touches_border: bool,
     /// Its pixels on the frame's edge …
     border_pixels: u32,
     /// … and the sum of that edge's outward normals over them.
@@ -518,7 +517,6 @@ fn read_from_palm(
                     p.base_n += 1;
                 }
                 if let Some((nx, ny)) = on_border(xf, y) {
-                    p.touches_border = true;
                     p.border_pixels += 1;
                     p.border_normal.0 += nx;
                     p.border_normal.1 += ny;
@@ -549,7 +547,7 @@ fn read_from_palm(
                 let Some(len) = wide_and_down(p, !long_only) else {
                     continue;
                 };
-                if long_only && !(p.touches_border || len >= r) {
+                if long_only && !(p.border_pixels > 0 || len >= r) {
                     continue;
                 }
                 if best
