@@ -168,8 +168,8 @@ fn asl_digits_floors_classical() {
         f * 100.0,
         t * 100.0
     );
-    // Measured when set: finger 87.9 %, thumb 94.2 % (fingers counted on circles).
-    assert!(f >= 0.86, "finger count {f}");
+    // Measured when set: finger 91.2 %, thumb 94.6 % (a run as wide as two fingers counts two).
+    assert!(f >= 0.89, "finger count {f}");
     assert!(t >= 0.92, "thumb flag {t}");
 }
 

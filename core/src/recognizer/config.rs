@@ -189,6 +189,22 @@ pub struct RecognizerConfig {
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
+    /// A run on the counting circle at least this wide, × the palm radius, and as wide on
+    /// the next circle out, is two touching fingers (0 = never split so): the seam the
+    /// blurred mask and the shading both missed, in a group that has other fingers beside
+    /// it. 0.8 is a little under two of [`RecognizerConfig::finger_width_ratio`]. Against
+    /// 0 (measured on this change, with the bound below): synthetic calibrated and against
+    /// the empty room 1380 → 1383 of 1400, with no hand in view 309 → 304 poses read; real
+    /// ASL classical finger count 87.9 → 91.2 %; webcam classical finger count 59.1 → 58.5
+    /// %, located 69.4 → 68.8 %, the frames lost mostly regions that are not the hand; the
+    /// learned check's figures unchanged. 0.7 loses synthetic frames, 0.9 half the ASL
+    /// gain.
+    pub finger_pair_min_run_ratio: f32,
+    /// … and at most this wide: a run wider than three fingers is a wall or a body joined
+    /// to the hand. Without the bound a terracotta wall read as skin, with a pale palm in
+    /// it, read as an open hand (the calibration took it for the operator's palm); 1.35
+    /// (three of [`RecognizerConfig::finger_width_ratio`]) keeps every gain above.
+    pub finger_pair_max_run_ratio: f32,
     /// Against a reference of the empty room, a run of a protrusion on a counting circle is
     /// split where its luma dips by at least this fraction below the brighter parts either
     /// side: the dark seam between two touching fingers, which the blurred mask joins
@@ -451,6 +467,8 @@ impl Default for RecognizerConfig {
             finger_min_width_ratio: 0.12,
             finger_max_border_ratio: 1.2,
             finger_width_ratio: 0.45,
+            finger_pair_min_run_ratio: 0.8,
+            finger_pair_max_run_ratio: 1.35,
             finger_valley_contrast: 0.08,
             forearm_min_width_ratio: 0.95,
             forearm_stub_min_base_ratio: 0.8,
@@ -737,6 +755,20 @@ impl RecognizerConfig {
             SIGNED_RATIO,
         );
         c.float("finger_width_ratio", self.finger_width_ratio, RATIO);
+        c.float(
+            "finger_pair_min_run_ratio",
+            self.finger_pair_min_run_ratio,
+            RATIO,
+        );
+        c.float(
+            "finger_pair_max_run_ratio",
+            self.finger_pair_max_run_ratio,
+            RATIO,
+        );
+        c.ordered(
+            ("finger_pair_min_run_ratio", self.finger_pair_min_run_ratio),
+            ("finger_pair_max_run_ratio", self.finger_pair_max_run_ratio),
+        );
         c.float(
             "finger_valley_contrast",
             self.finger_valley_contrast,
@@ -1057,6 +1089,12 @@ mod tests {
             })
         );
         assert_eq!(check(|c| (c.luma_min, c.luma_max) = (100, 100)), Ok(()));
+        let e = check(|c| c.finger_pair_min_run_ratio = 1.5).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "finger_pair_min_run_ratio is 1.5, above finger_pair_max_run_ratio (1.35)"
+        );
+        assert_eq!(check(|c| c.finger_pair_min_run_ratio = 0.0), Ok(()));
         let e = check(|c| c.shape.extent.min = 0.7).unwrap_err();
         assert_eq!(
             e.to_string(),

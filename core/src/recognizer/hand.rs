@@ -673,7 +673,11 @@ fn read_from_palm(
                 (cx, cy),
                 Bearing { dir, sweep },
                 (rho, tip_d),
-                cfg.finger_width_ratio * r,
+                (
+                    cfg.finger_width_ratio * r,
+                    cfg.finger_pair_min_run_ratio * r,
+                    cfg.finger_pair_max_run_ratio * r,
+                ),
                 &mut s.cuts,
             );
             told_by_shading += usize::from(by_shading);
@@ -1364,7 +1368,7 @@ fn finger_crossings(
     c: (f32, f32),
     bearing: Bearing,
     (rho, tip_d): (f32, f32),
-    finger_w: f32,
+    (finger_w, min_pair, max_pair): (f32, f32, f32),
     cuts: &mut Vec<f32>,
 ) -> Crossings {
     cuts.clear();
@@ -1404,15 +1408,27 @@ fn finger_crossings(
         prev = (count, radius, split, runs);
     }
     let (runs, radius, split) = best;
-    if runs <= 1 {
+    let wide = wide_run(
+        target,
+        c,
+        bearing,
+        (radius, len * 0.75 / steps as f32),
+        (min_run, min_pair, max_pair),
+        &runs_best[..(runs as usize).min(runs_best.len())],
+    );
+    let fingers = runs + u32::from(wide.is_some());
+    if fingers <= 1 {
         return one;
     }
-    let count = runs.min(5);
-    // Cuts: the middle of each gap between consecutive runs.
+    let count = fingers.min(5);
+    // Cuts: the middle of each gap between consecutive runs, and of the wide run.
     let mut prev_end: Option<f32> = None;
-    for &(a0, a1) in runs_best.iter().take(runs as usize) {
+    for (i, &(a0, a1)) in runs_best.iter().take(runs as usize).enumerate() {
         if let Some(e) = prev_end {
             cuts.push(0.5 * (e + a0));
+        }
+        if wide == Some(i) {
+            cuts.push(0.5 * (a0 + a1));
         }
         prev_end = Some(a1);
     }
@@ -1422,6 +1438,42 @@ fn finger_crossings(
         radius,
         by_shading: split.min(count - 1) as u8,
     }
+}
+
+/// Which of a protrusion's `runs` on the counting circle (`radius`; `step` to the next one
+/// out) is two touching fingers that neither the mask nor the shading told apart: the
+/// widest run, between `min_pair` and `max_pair` wide (arc length, pixels; `min_pair` 0 =
+/// never), at least `min_pair` wide again on the next circle out. Knuckles just beyond the
+/// palm circle widen a finger's run near its base only; a run wider than `max_pair` is a
+/// wall or a body joined to the hand, not fingers; and a lone run is left whole: one wide
+/// finger is more common than two touching with none beside them.
+fn wide_run(
+    target: Target<'_>,
+    c: (f32, f32),
+    bearing: Bearing,
+    (radius, step): (f32, f32),
+    (min_run, min_pair, max_pair): (f32, f32, f32),
+    runs: &[(f32, f32)],
+) -> Option<usize> {
+    if min_pair <= 0.0 || runs.len() < 2 || runs.len() >= 5 {
+        return None;
+    }
+    let arc = |&(a0, a1): &(f32, f32), radius: f32| (a1 - a0) / RAD2DEG * radius;
+    let (i, widest) = runs
+        .iter()
+        .enumerate()
+        .max_by(|a, b| arc(a.1, radius).total_cmp(&arc(b.1, radius)))?;
+    if !(min_pair..=max_pair).contains(&arc(widest, radius)) {
+        return None;
+    }
+    let mid = 0.5 * (widest.0 + widest.1);
+    let outer = radius + step;
+    let mut out = [(0.0f32, 0.0f32); 8];
+    let (n, _) = circle_runs(target, c, bearing, (outer, min_run), &mut out);
+    out.iter()
+        .take(n)
+        .any(|q| q.0 <= mid && mid <= q.1 && arc(q, outer) >= min_pair)
+        .then_some(i)
 }
 
 /// What [`finger_crossings`] found.
@@ -1485,21 +1537,32 @@ mod tests {
             for x in 0..100 {
                 let (dx, dy) = (x as f32 - 50.0, y as f32 - 60.0);
                 let d = libm::sqrtf(dx * dx + dy * dy);
-                let up = -dy;
-                let mut on = (14.0..20.0).contains(&d) && up > 0.0 && dx.abs() < 14.0;
-                for &deg in fingers {
-                    let a = deg * core::f32::consts::PI / 180.0;
-                    let (ux, uy) = (libm::sinf(a), -libm::cosf(a));
-                    let along = dx * ux + dy * uy;
-                    let across = (dx * uy - dy * ux).abs();
-                    on |= (14.0..45.0).contains(&along) && across < width * 0.5;
-                }
-                if on {
+                if (14.0..20.0).contains(&d) && -dy > 0.0 && dx.abs() < 14.0 {
                     p.set(x, y, 3);
                 }
             }
         }
+        for &deg in fingers {
+            bar(&mut p, deg, width, 45.0);
+        }
         p
+    }
+
+    /// Adds to `p` a bar of label 3 from (50, 60) at `deg` from straight up, `width` wide,
+    /// from 14 px out to `to`.
+    fn bar(p: &mut Plane<u8>, deg: f32, width: f32, to: f32) {
+        let a = deg * core::f32::consts::PI / 180.0;
+        let (ux, uy) = (libm::sinf(a), -libm::cosf(a));
+        for y in 0..100 {
+            for x in 0..100 {
+                let (dx, dy) = (x as f32 - 50.0, y as f32 - 60.0);
+                let along = dx * ux + dy * uy;
+                let across = (dx * uy - dy * ux).abs();
+                if (14.0..to).contains(&along) && across < width * 0.5 {
+                    p.set(x, y, 3);
+                }
+            }
+        }
     }
 
     /// `finger_crossings` of the fan's geometry: palm centre (50, 60), pointing up, palm
@@ -1527,7 +1590,7 @@ mod tests {
                 sweep: FULL_SWEEP,
             },
             (14.0, 45.0),
-            6.0,
+            (6.0, 0.0, 0.0),
             cuts,
         )
     }
@@ -1564,9 +1627,9 @@ mod tests {
             let tip_d = libm::sqrtf(tip_d2).max(1e-3);
             let dir = ((tip.0 - c.0) / tip_d, (tip.1 - c.1) / tip_d);
             let (mut full_cuts, mut swept_cuts) = (Vec::new(), Vec::new());
-            let full = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep: FULL_SWEEP }, (rho, tip_d), 4.0, &mut full_cuts);
+            let full = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep: FULL_SWEEP }, (rho, tip_d), (4.0, 0.0, 0.0), &mut full_cuts);
             let sweep = angular_extent(&b, c, dir);
-            let swept = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep }, (rho, tip_d), 4.0, &mut swept_cuts);
+            let swept = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep }, (rho, tip_d), (4.0, 0.0, 0.0), &mut swept_cuts);
             proptest::prop_assert_eq!(full, swept);
             proptest::prop_assert_eq!(full_cuts, swept_cuts);
             // The invariant behind it: every point that rounds to a blob pixel is in the sweep.
@@ -1605,6 +1668,66 @@ mod tests {
         // Another label is not counted.
         let (n, _) = count(&fan(&[-30.0, 0.0, 30.0], 6.0), 4, &mut cuts);
         assert_eq!(n, 1);
+    }
+
+    /// `finger_crossings` of the fan's geometry, with runs 10 to 16 px wide (fingers are 6)
+    /// split when `split`.
+    fn count_wide(p: &Plane<u8>, split: bool, cuts: &mut Vec<f32>) -> u8 {
+        let min_pair = if split { 10.0 } else { 0.0 };
+        let target = Target {
+            plabel: p,
+            label: 3,
+            shade: None,
+        };
+        let up = Bearing {
+            dir: (0.0, -1.0),
+            sweep: FULL_SWEEP,
+        };
+        finger_crossings(
+            target,
+            (50.0, 60.0),
+            up,
+            (14.0, 45.0),
+            (6.0, min_pair, 16.0),
+            cuts,
+        )
+        .fingers
+    }
+
+    #[test]
+    fn a_run_as_wide_as_two_fingers_along_their_length_counts_two() {
+        let mut cuts = Vec::new();
+        // Two fingers touching along their whole length (one bar 13 wide at 20°) beside
+        // a lone one at −30°.
+        let mut touching = fan(&[-30.0], 6.0);
+        bar(&mut touching, 20.0, 13.0, 45.0);
+        assert_eq!(count_wide(&touching, false, &mut cuts), 2, "never split");
+        assert_eq!(count_wide(&touching, true, &mut cuts), 3);
+        assert!(cuts[0] > -30.0 && cuts[0] < 10.0, "{cuts:?}");
+        assert!((cuts[1] - 20.0).abs() < 6.0, "{cuts:?}");
+        // A finger as wide only near its base, where the knuckles lie beyond the palm
+        // circle: one finger.
+        let mut knuckle = fan(&[-30.0, 20.0], 6.0);
+        bar(&mut knuckle, 20.0, 13.0, 26.0);
+        assert_eq!(count_wide(&knuckle, true, &mut cuts), 2, "{cuts:?}");
+        // Wider than three fingers: a wall joined to the hand.
+        let mut wall = fan(&[-30.0], 6.0);
+        bar(&mut wall, 25.0, 22.0, 45.0);
+        assert_eq!(count_wide(&wall, true, &mut cuts), 2, "{cuts:?}");
+        // A wide run with no finger beside it stays one finger.
+        let mut lone = fan(&[], 6.0);
+        bar(&mut lone, 0.0, 13.0, 45.0);
+        assert_eq!(count_wide(&lone, true, &mut cuts), 1);
+        // A wide run among four makes an open hand of five; among five, five is still
+        // the most a hand has.
+        let mut four = fan(&[-45.0, -20.0, 5.0], 6.0);
+        bar(&mut four, 35.0, 13.0, 45.0);
+        assert_eq!(count_wide(&four, true, &mut cuts), 5, "{cuts:?}");
+        let mut five = fan(&[-60.0, -38.0, -16.0, 6.0], 6.0);
+        bar(&mut five, 35.0, 13.0, 45.0);
+        assert_eq!(count_wide(&five, false, &mut cuts), 5, "{cuts:?}");
+        assert_eq!(count_wide(&five, true, &mut cuts), 5, "{cuts:?}");
+        assert_eq!(cuts.len(), 4);
     }
 
     /// A finger's luma across it: a cylinder lit from the front, `width` samples wide.
