@@ -153,7 +153,7 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (98.8 %); what is left
+    // scene). Floor just under the figure measured when it was set (98.9 %); what is left
     // is mostly finger counts and thumbs (read from a perfect mask, the pose logic alone
     // gets 1392 of 1400), thumbs-up read as a raised index, and other people's hands and
     // arms of nearly the operator's tone chosen or merged.

@@ -681,9 +681,10 @@ fn read_from_palm(
                 &mut s.cuts,
             );
             told_by_shading += usize::from(by_shading);
-            // Far thinner than a finger: the mask leaking along an edge (a sleeve's, a
-            // shirt's, a door's) beside the hand.
-            if count <= 1 && width < cfg.finger_min_width_ratio * r {
+            // Far thinner than a finger, on the whole (its area over its length) or all
+            // along its length (no run on the counting circles): the mask leaking along an
+            // edge (a sleeve's, a shirt's, a door's) beside the hand.
+            if count == 0 || (count <= 1 && width < cfg.finger_min_width_ratio * r) {
                 continue;
             }
             // Lying along an edge of the frame ahead of the palm: the region goes on beyond
@@ -1360,9 +1361,12 @@ fn valleys(luma: &[u8], min_len: usize, min_contrast: f32, cuts: &mut [usize; 4]
 /// around the palm centre `c` between the palm circle and the protrusion's tip (`radii` =
 /// (palm circle radius, tip distance)): fingers joined below the palm circle separate
 /// farther out, so the circle that crosses the most runs (at least 0.3 `finger_w` wide) on
-/// two neighbouring radii counts them. Only the angles of the bearing's sweep are sampled.
-/// Returns the count, that circle's radius and how many the shading split, and leaves in
-/// `cuts` the angles (degrees from `dir`, ascending) that separate the fingers.
+/// two neighbouring radii counts them (0 when no two neighbouring circles cross a run: too
+/// thin for a finger all along; a protrusion too short to sample counts 1); a run as wide
+/// as two fingers counts two ([`wide_run`], from `min_pair` to `max_pair` wide). Only the
+/// angles of the bearing's sweep are sampled. Returns the count, that circle's radius and
+/// how many the shading split, and leaves in `cuts` the angles (degrees from `dir`,
+/// ascending) that separate the fingers.
 fn finger_crossings(
     target: Target<'_>,
     c: (f32, f32),
@@ -1417,6 +1421,11 @@ fn finger_crossings(
         &runs_best[..(runs as usize).min(runs_best.len())],
     );
     let fingers = runs + u32::from(wide.is_some());
+    // No two neighbouring circles cross it as wide as a run: thinner than a finger all
+    // along its length (a crease or an edge of the mask leaking out of the hand).
+    if fingers == 0 {
+        return Crossings { fingers: 0, ..one };
+    }
     if fingers <= 1 {
         return one;
     }
@@ -1479,7 +1488,7 @@ fn wide_run(
 /// What [`finger_crossings`] found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Crossings {
-    /// Fingers counted (1..=5).
+    /// Fingers counted (0..=5).
     fingers: u8,
     /// The radius of the circle that counted them.
     radius: f32,
@@ -1665,9 +1674,10 @@ mod tests {
                 assert!(*c > pair[0] && *c < pair[1], "cut {c} not in {pair:?}");
             }
         }
-        // Another label is not counted.
+        // Another label is not counted: no run crosses the circles (`a_thin_leak…` has
+        // one too thin to).
         let (n, _) = count(&fan(&[-30.0, 0.0, 30.0], 6.0), 4, &mut cuts);
-        assert_eq!(n, 1);
+        assert_eq!(n, 0);
     }
 
     /// `finger_crossings` of the fan's geometry, with runs 10 to 16 px wide (fingers are 6)

@@ -870,33 +870,48 @@ fn a_short_thumb_set_apart_from_three_fingers_is_the_thumb_of_nine() {
 }
 
 /// The mask leaking along an edge beside the hand (a sleeve's, a door's) is a protrusion as
-/// long as a finger but a tenth as wide: not a finger.
+/// long as a finger but a tenth as wide: not a finger. No counting circle crosses it as wide
+/// as a run; one that bulges over a few circles has runs there, but its area over its length
+/// is still far under a finger's (`finger_min_width_ratio`).
 #[test]
 fn a_thin_leak_beside_the_hand_is_not_a_finger() {
-    // A palm of 30 px: the leak, 2 px wide, outlives the mask's clean-up.
-    let px = painted_hand_of_radius(30.0, 0.0, |along, across| {
-        let palm = along * along + across * across <= 1.0;
-        let arm = along < 0.0 && across.abs() < 0.8;
-        let a = 75.0f32.to_radians();
-        let (l, off) = (
-            across * a.sin() + along * a.cos(),
-            across * a.cos() - along * a.sin(),
-        );
-        let leak = l > 0.0 && l < 2.6 && off.abs() < 0.035;
-        palm || arm
-            || leak
-            || [(-12.0f32, 2.7f32), (12.0, 2.7)]
-                .iter()
-                .any(|&(d, k)| bar(along, across, d, k))
-    });
-    assert_eq!(run(&px, 320, 240).pose, Some(Pose::M2));
+    // A palm of 30 px: the leak, 2 px wide, outlives the mask's clean-up; `bulge` widens it
+    // to 5 px from 1.5 to 1.8 palm radii out, across three of the counting circles.
+    let leaking = |bulge: bool| {
+        painted_hand_of_radius(30.0, 0.0, move |along, across| {
+            let palm = along * along + across * across <= 1.0;
+            let arm = along < 0.0 && across.abs() < 0.8;
+            let a = 75.0f32.to_radians();
+            let (l, off) = (
+                across * a.sin() + along * a.cos(),
+                across * a.cos() - along * a.sin(),
+            );
+            let half = if bulge && (1.5..1.8).contains(&l) {
+                0.09
+            } else {
+                0.035
+            };
+            let leak = l > 0.0 && l < 2.6 && off.abs() < half;
+            palm || arm
+                || leak
+                || [(-12.0f32, 2.7f32), (12.0, 2.7)]
+                    .iter()
+                    .any(|&(d, k)| bar(along, across, d, k))
+        })
+    };
     let off = RecognizerConfig {
         finger_min_width_ratio: 0.0,
         ..RecognizerConfig::default()
     };
-    let o = run_with(&px, off);
-    let segments = o.hand.as_ref().map_or(0, |h| h.segments.len());
-    assert_eq!(segments, 3, "{:?}", o.hand);
+    let segments = |o: &Observation| o.hand.as_ref().map_or(0, |h| h.segments.len());
+    let thin = leaking(false);
+    assert_eq!(run(&thin, 320, 240).pose, Some(Pose::M2));
+    let o = run_with(&thin, off);
+    assert_eq!(segments(&o), 2, "{:?}", o.hand);
+    let bulging = leaking(true);
+    assert_eq!(run(&bulging, 320, 240).pose, Some(Pose::M2));
+    let o = run_with(&bulging, off);
+    assert_eq!(segments(&o), 3, "{:?}", o.hand);
 }
 
 /// A far camera sees the whole arm: its far part, wider than the palm, is the region's
