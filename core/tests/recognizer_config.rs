@@ -97,6 +97,7 @@ const FIELDS: &[(&str, Slot)] = slots![
     F32 finger_min_width_ratio,
     F32 finger_max_border_ratio,
     F32 finger_width_ratio,
+    F32 finger_crack_max_span_ratio,
     F32 finger_pair_min_run_ratio,
     F32 finger_pair_max_run_ratio,
     F32 finger_valley_contrast,

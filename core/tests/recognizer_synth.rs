@@ -153,11 +153,12 @@ fn fourteen_poses_with_clutter_calibrated_and_against_the_empty_room() {
         },
     );
     // The station set up as the README says (skin calibration, reference of the empty
-    // scene). Floor just under the figure measured when it was set (98.9 %); what is left
-    // is mostly finger counts and thumbs (read from a perfect mask, the pose logic alone
-    // gets 1392 of 1400), thumbs-up read as a raised index, and other people's hands and
-    // arms of nearly the operator's tone chosen or merged.
-    assert!(acc >= 0.987, "accuracy {acc}");
+    // scene): the target, 99 % (1386 of 1400 when it was first met; 1386 / 1400 and
+    // 0.99 round to the same f64). What is left is mostly thumbs-up read as a raised index
+    // (read from a perfect mask, the pose logic alone gets 1393 of 1400), other people's
+    // hands and arms of nearly the operator's tone chosen or merged, and a hand over a door
+    // of its own colour.
+    assert!(acc >= 0.99, "accuracy {acc}");
 }
 
 /// The station's worst misread is a pose read where there is no hand: a face, a neck, a

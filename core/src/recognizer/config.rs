@@ -189,6 +189,15 @@ pub struct RecognizerConfig {
     /// Width of one finger, × the palm radius: fingers crossing a counting circle are
     /// runs at least 0.3 of it wide.
     pub finger_width_ratio: f32,
+    /// Neighbouring runs on a counting circle that together span no more than this, × the
+    /// palm radius (the gap between them included), are one finger the mask cracked along
+    /// its length: a crease, or against the empty room a finger over a door or a bar of its
+    /// own colour (0 = never joined). Two fingers side by side span more than one and a half
+    /// of [`RecognizerConfig::finger_width_ratio`]; 0.55 is about 1.2 of it. Measured on
+    /// this change against 0: synthetic calibrated and against the empty room 1384 → 1386
+    /// of 1400 (from 1.2 to 1.8 finger widths alike; 1.1 gains one, 1.0 none); real ASL
+    /// classical finger count 91.2 → 91.7 %, webcam unchanged (at 1.5 widths it lost 2).
+    pub finger_crack_max_span_ratio: f32,
     /// A run on the counting circle at least this wide, × the palm radius, and as wide on
     /// the next circle out, is two touching fingers (0 = never split so): the seam the
     /// blurred mask and the shading both missed, in a group that has other fingers beside
@@ -467,6 +476,7 @@ impl Default for RecognizerConfig {
             finger_min_width_ratio: 0.12,
             finger_max_border_ratio: 1.2,
             finger_width_ratio: 0.45,
+            finger_crack_max_span_ratio: 0.55,
             finger_pair_min_run_ratio: 0.8,
             finger_pair_max_run_ratio: 1.35,
             finger_valley_contrast: 0.08,
@@ -755,6 +765,11 @@ impl RecognizerConfig {
             SIGNED_RATIO,
         );
         c.float("finger_width_ratio", self.finger_width_ratio, RATIO);
+        c.float(
+            "finger_crack_max_span_ratio",
+            self.finger_crack_max_span_ratio,
+            RATIO,
+        );
         c.float(
             "finger_pair_min_run_ratio",
             self.finger_pair_min_run_ratio,

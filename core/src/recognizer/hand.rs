@@ -673,11 +673,12 @@ fn read_from_palm(
                 (cx, cy),
                 Bearing { dir, sweep },
                 (rho, tip_d),
-                (
-                    cfg.finger_width_ratio * r,
-                    cfg.finger_pair_min_run_ratio * r,
-                    cfg.finger_pair_max_run_ratio * r,
-                ),
+                RunWidths {
+                    finger: cfg.finger_width_ratio * r,
+                    crack_span: cfg.finger_crack_max_span_ratio * r,
+                    min_pair: cfg.finger_pair_min_run_ratio * r,
+                    max_pair: cfg.finger_pair_max_run_ratio * r,
+                },
                 &mut s.cuts,
             );
             told_by_shading += usize::from(by_shading);
@@ -1360,10 +1361,11 @@ fn valleys(luma: &[u8], min_len: usize, min_contrast: f32, cuts: &mut [usize; 4]
 /// Counts the fingers of one protrusion (pixels of `plabel` equal to `label`) on circles
 /// around the palm centre `c` between the palm circle and the protrusion's tip (`radii` =
 /// (palm circle radius, tip distance)): fingers joined below the palm circle separate
-/// farther out, so the circle that crosses the most runs (at least 0.3 `finger_w` wide) on
+/// farther out, so the circle that crosses the most runs (at least 0.3 of a finger wide) on
 /// two neighbouring radii counts them (0 when no two neighbouring circles cross a run: too
 /// thin for a finger all along; a protrusion too short to sample counts 1); a run as wide
-/// as two fingers counts two ([`wide_run`], from `min_pair` to `max_pair` wide). Only the
+/// as two fingers counts two ([`wide_run`]), and neighbouring runs that together span no
+/// more than `widths.crack_span` are one finger the mask cracked along its length. Only the
 /// angles of the bearing's sweep are sampled. Returns the count, that circle's radius and
 /// how many the shading split, and leaves in `cuts` the angles (degrees from `dir`,
 /// ascending) that separate the fingers.
@@ -1372,7 +1374,7 @@ fn finger_crossings(
     c: (f32, f32),
     bearing: Bearing,
     (rho, tip_d): (f32, f32),
-    (finger_w, min_pair, max_pair): (f32, f32, f32),
+    widths: RunWidths,
     cuts: &mut Vec<f32>,
 ) -> Crossings {
     cuts.clear();
@@ -1382,6 +1384,7 @@ fn finger_crossings(
         by_shading: 0,
     };
     let len = tip_d - rho;
+    let finger_w = widths.finger;
     if len < 2.0 || finger_w <= 0.0 {
         return one;
     }
@@ -1397,6 +1400,7 @@ fn finger_crossings(
         let radius = rho + len * (0.1 + 0.75 * k as f32 / steps as f32);
         let mut runs = [(0.0f32, 0.0f32); 8];
         let (nruns, split) = circle_runs(target, c, bearing, (radius, min_run), &mut runs);
+        let nruns = merge_cracked(&mut runs, nruns, radius, widths.crack_span);
         // A count must hold on two neighbouring circles: one circle can graze a notch.
         // The circle of the two with fewer runs defines the fingers.
         let (count, split) = (nruns as u32, split as u32);
@@ -1417,7 +1421,7 @@ fn finger_crossings(
         c,
         bearing,
         (radius, len * 0.75 / steps as f32),
-        (min_run, min_pair, max_pair),
+        (min_run, widths.min_pair, widths.max_pair),
         &runs_best[..(runs as usize).min(runs_best.len())],
     );
     let fingers = runs + u32::from(wide.is_some());
@@ -1483,6 +1487,55 @@ fn wide_run(
         .take(n)
         .any(|q| q.0 <= mid && mid <= q.1 && arc(q, outer) >= min_pair)
         .then_some(i)
+}
+
+/// Widths (pixels) that [`finger_crossings`] judges runs by.
+#[derive(Debug, Clone, Copy)]
+struct RunWidths {
+    /// A typical finger's: runs narrower than 0.3 of it are noise.
+    finger: f32,
+    /// Neighbouring runs that together span no more are one finger (0 = never joined).
+    crack_span: f32,
+    /// A run at least this wide (and as wide on the next circle out) is two touching
+    /// fingers (0 = never split so) …
+    min_pair: f32,
+    /// … and at most this wide.
+    max_pair: f32,
+}
+
+impl RunWidths {
+    /// A typical finger's width alone: no run joined or split by width.
+    #[cfg(test)]
+    fn finger(finger: f32) -> Self {
+        RunWidths {
+            finger,
+            crack_span: 0.0,
+            min_pair: 0.0,
+            max_pair: 0.0,
+        }
+    }
+}
+
+/// Joins neighbouring runs (the first `n` of `runs`, on a circle of `radius`) that together
+/// span no more than `span` (arc, pixels, the gap included): one finger that the mask
+/// cracked along its length (a crease, or the finger over a background of its own colour,
+/// against the empty room). Two fingers side by side span more than one finger's width
+/// and a half. Returns how many runs are left.
+fn merge_cracked(runs: &mut [(f32, f32); 8], n: usize, radius: f32, span: f32) -> usize {
+    if span <= 0.0 {
+        return n;
+    }
+    let mut out = 0usize;
+    for i in 0..n.min(runs.len()) {
+        let run = runs[i];
+        if out > 0 && (run.1 - runs[out - 1].0) / RAD2DEG * radius <= span {
+            runs[out - 1].1 = run.1;
+        } else {
+            runs[out] = run;
+            out += 1;
+        }
+    }
+    out
 }
 
 /// What [`finger_crossings`] found.
@@ -1560,14 +1613,19 @@ mod tests {
     /// Adds to `p` a bar of label 3 from (50, 60) at `deg` from straight up, `width` wide,
     /// from 14 px out to `to`.
     fn bar(p: &mut Plane<u8>, deg: f32, width: f32, to: f32) {
+        paint(p, deg, to, |across| across.abs() < width * 0.5);
+    }
+
+    /// Adds to `p` (label 3) the pixels from 14 px out to `to` along the ray from (50, 60)
+    /// at `deg` from straight up whose signed distance across the ray is `inside`.
+    fn paint(p: &mut Plane<u8>, deg: f32, to: f32, inside: impl Fn(f32) -> bool) {
         let a = deg * core::f32::consts::PI / 180.0;
         let (ux, uy) = (libm::sinf(a), -libm::cosf(a));
         for y in 0..100 {
             for x in 0..100 {
                 let (dx, dy) = (x as f32 - 50.0, y as f32 - 60.0);
                 let along = dx * ux + dy * uy;
-                let across = (dx * uy - dy * ux).abs();
-                if (14.0..to).contains(&along) && across < width * 0.5 {
+                if (14.0..to).contains(&along) && inside(dx * uy - dy * ux) {
                     p.set(x, y, 3);
                 }
             }
@@ -1599,7 +1657,7 @@ mod tests {
                 sweep: FULL_SWEEP,
             },
             (14.0, 45.0),
-            (6.0, 0.0, 0.0),
+            RunWidths::finger(6.0),
             cuts,
         )
     }
@@ -1636,9 +1694,9 @@ mod tests {
             let tip_d = libm::sqrtf(tip_d2).max(1e-3);
             let dir = ((tip.0 - c.0) / tip_d, (tip.1 - c.1) / tip_d);
             let (mut full_cuts, mut swept_cuts) = (Vec::new(), Vec::new());
-            let full = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep: FULL_SWEEP }, (rho, tip_d), (4.0, 0.0, 0.0), &mut full_cuts);
+            let full = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep: FULL_SWEEP }, (rho, tip_d), RunWidths::finger(4.0), &mut full_cuts);
             let sweep = angular_extent(&b, c, dir);
-            let swept = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep }, (rho, tip_d), (4.0, 0.0, 0.0), &mut swept_cuts);
+            let swept = finger_crossings(Target { plabel: &p, label: 7, shade: None }, c, Bearing { dir, sweep }, (rho, tip_d), RunWidths::finger(4.0), &mut swept_cuts);
             proptest::prop_assert_eq!(full, swept);
             proptest::prop_assert_eq!(full_cuts, swept_cuts);
             // The invariant behind it: every point that rounds to a blob pixel is in the sweep.
@@ -1680,10 +1738,8 @@ mod tests {
         assert_eq!(n, 0);
     }
 
-    /// `finger_crossings` of the fan's geometry, with runs 10 to 16 px wide (fingers are 6)
-    /// split when `split`.
-    fn count_wide(p: &Plane<u8>, split: bool, cuts: &mut Vec<f32>) -> u8 {
-        let min_pair = if split { 10.0 } else { 0.0 };
+    /// The fingers `finger_crossings` counts on the fan's geometry (label 3) with `widths`.
+    fn count_by(p: &Plane<u8>, widths: RunWidths, cuts: &mut Vec<f32>) -> u8 {
         let target = Target {
             plabel: p,
             label: 3,
@@ -1693,15 +1749,18 @@ mod tests {
             dir: (0.0, -1.0),
             sweep: FULL_SWEEP,
         };
-        finger_crossings(
-            target,
-            (50.0, 60.0),
-            up,
-            (14.0, 45.0),
-            (6.0, min_pair, 16.0),
-            cuts,
-        )
-        .fingers
+        finger_crossings(target, (50.0, 60.0), up, (14.0, 45.0), widths, cuts).fingers
+    }
+
+    /// `finger_crossings` of the fan's geometry, with runs 10 to 16 px wide (fingers are 6)
+    /// split when `split`.
+    fn count_wide(p: &Plane<u8>, split: bool, cuts: &mut Vec<f32>) -> u8 {
+        let widths = RunWidths {
+            min_pair: if split { 10.0 } else { 0.0 },
+            max_pair: 16.0,
+            ..RunWidths::finger(6.0)
+        };
+        count_by(p, widths, cuts)
     }
 
     #[test]
@@ -1738,6 +1797,37 @@ mod tests {
         assert_eq!(count_wide(&five, false, &mut cuts), 5, "{cuts:?}");
         assert_eq!(count_wide(&five, true, &mut cuts), 5, "{cuts:?}");
         assert_eq!(cuts.len(), 4);
+    }
+
+    /// Adds to `p` (label 3) the pixels from 14 to 45 px out along `deg` whose signed
+    /// distance across that ray lies in `across` (px).
+    fn strip(p: &mut Plane<u8>, deg: f32, across: core::ops::Range<f32>) {
+        paint(p, deg, 45.0, |c| across.contains(&c));
+    }
+
+    #[test]
+    fn a_finger_cracked_along_its_length_counts_one_and_two_side_by_side_count_two() {
+        let mut cuts = Vec::new();
+        let count_joined = |p: &Plane<u8>, span: f32, cuts: &mut Vec<f32>| {
+            let widths = RunWidths {
+                crack_span: span,
+                ..RunWidths::finger(6.0)
+            };
+            count_by(p, widths, cuts)
+        };
+        // A finger 6 px wide at 20° with a crack 1 px wide down its middle, beside a whole
+        // one at −30°.
+        let mut cracked = fan(&[-30.0], 6.0);
+        strip(&mut cracked, 20.0, -3.0..-0.5);
+        strip(&mut cracked, 20.0, 0.5..3.0);
+        assert_eq!(count_joined(&cracked, 0.0, &mut cuts), 3, "never joined");
+        assert_eq!(count_joined(&cracked, 7.2, &mut cuts), 2, "{cuts:?}");
+        assert!(cuts[0] > -30.0 && cuts[0] < 15.0, "{cuts:?}");
+        // Two fingers side by side, 1 px apart, span 13 px: still two.
+        let mut side_by_side = fan(&[-30.0], 6.0);
+        strip(&mut side_by_side, 20.0, -6.5..-0.5);
+        strip(&mut side_by_side, 20.0, 0.5..6.5);
+        assert_eq!(count_joined(&side_by_side, 7.2, &mut cuts), 3, "{cuts:?}");
     }
 
     /// A finger's luma across it: a cylinder lit from the front, `width` samples wide.
