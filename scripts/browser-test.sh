@@ -8,6 +8,7 @@
 #   RANK=RB MATERIAL=3 SEED=1 DIFFICULTY=clean scripts/browser-test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/cache-env.sh
 
 RANK="${RANK:-RB}"
 MATERIAL="${MATERIAL:-3}"
@@ -24,7 +25,7 @@ fi
 
 if [ ! -f tests/browser/node_modules/playwright-core/package.json ]; then
     echo "browser-test: npm install (playwright-core, pinned)"
-    (cd tests/browser && npm ci --no-audit --no-fund)
+    (cd tests/browser && npm ci --prefer-offline --no-audit --no-fund)
 fi
 
 if [ ! -f www/pkg/hrc_wasm_bg.wasm ] || [ ! -f www/pkg/hrc_wasm.js ] || [ ! -f www/pkg/models.json ]; then
@@ -37,7 +38,7 @@ if [ ! -f www/pkg/hrc_wasm_bg.wasm ] || [ ! -f www/pkg/hrc_wasm.js ] || [ ! -f w
 fi
 
 nice -n 19 cargo build -q -p hrc-station
-bin="${CARGO_TARGET_DIR:-target}/debug/hrc-station"
+bin="$CARGO_TARGET_DIR/debug/hrc-station"
 
 # The drill video: no hand, the rank, no hand, the material, no hand (Chromium loops it).
 # --check runs the native recogniser on each pose frame after the 4:2:0 round trip.

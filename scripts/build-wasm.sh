@@ -10,6 +10,7 @@
 # www/pkg/ so the page fetches them from its own origin.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/cache-env.sh
 
 if ! rustc --print target-libdir --target wasm32-unknown-unknown >/dev/null 2>&1 \
     || [ ! -d "$(rustc --print target-libdir --target wasm32-unknown-unknown)" ]; then
@@ -28,11 +29,10 @@ if [ "$have" != "$want" ]; then
     nice -n 19 cargo install wasm-bindgen-cli --version "$want"
 fi
 
-target_dir="${CARGO_TARGET_DIR:-target}"
 nice -n 19 cargo build -p hrc-wasm --release --target wasm32-unknown-unknown \
     --config 'target.wasm32-unknown-unknown.rustflags=["-C", "target-feature=+simd128"]'
 wasm-bindgen --target web --out-dir www/pkg \
-    "$target_dir/wasm32-unknown-unknown/release/hrc_wasm.wasm"
+    "$CARGO_TARGET_DIR/wasm32-unknown-unknown/release/hrc_wasm.wasm"
 ls -l www/pkg/hrc_wasm_bg.wasm www/pkg/hrc_wasm.js
 # pkg/models.json tells the page which model it may fetch (so it never asks for a missing one).
 copied=0

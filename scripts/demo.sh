@@ -5,9 +5,10 @@
 # inspection log. Set CYCLES and SEED to change the run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/cache-env.sh
 bash scripts/setup.sh
 cargo build --release -p hrc-station
 mkdir -p target/demo
 log=target/demo/inspection.jsonl
 rm -f "$log"
-./target/release/hrc-station sim --cycles "${CYCLES:-20}" --seed "${SEED:-1}" --log "$log"
+"$CARGO_TARGET_DIR/release/hrc-station" sim --cycles "${CYCLES:-20}" --seed "${SEED:-1}" --log "$log"

@@ -3,6 +3,7 @@
 # (rustup), Python 3 and Node. Idempotent: a second run installs nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/cache-env.sh
 
 need_apt=()
 for pkg in pkg-config libudev-dev libclang-dev clang; do
@@ -33,5 +34,13 @@ if ! python3 -c 'import ai_edge_litert, tflite, PIL' 2>/dev/null; then
     echo "setup: installing ai-edge-litert, tflite and Pillow (Python)"
     python3 -m pip install -q ai-edge-litert tflite pillow 2>&1 | grep -v -i 'warning' || true
 fi
+# The fuzz runs of scripts/fuzz.sh need a nightly toolchain and cargo-fuzz; where the machine
+# has no nightly (and cannot fetch one), fuzz.sh prints a notice and the run goes on.
+if cargo +nightly --version >/dev/null 2>&1 && ! cargo fuzz --version >/dev/null 2>&1; then
+    echo "setup: installing cargo-fuzz (once per machine; takes a few minutes)"
+    nice -n 10 cargo install -q --locked cargo-fuzz \
+        || echo "setup: NOTICE: cargo install cargo-fuzz failed; the fuzz targets will not run"
+fi
+
 # Offline machines still build and test: the nn tests then skip with a notice.
 bash scripts/fetch-model.sh || echo "setup: NOTICE: fetch-model.sh failed; the nn tests will skip"

@@ -1,27 +1,62 @@
 #!/usr/bin/env bash
-# The test command of the README: set-up, formatting, lints (native and wasm32), all tests.
+# The test command of the README: set-up, formatting, lints (native and wasm32), docs, the
+# wasm module, all tests, the fuzz targets for a bounded time, the browser test. Compiled code
+# and fetched tools are kept in a per-user cache (scripts/cache-env.sh), so a second run, or a
+# fresh clone on a machine that has built before, compiles only the workspace's own crates.
+# Prints a table of each stage's duration at the end, also when a stage fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+source scripts/cache-env.sh
 
-echo "== cargo fmt --check"
-cargo fmt --all -- --check
-echo "== clippy (native)"
-cargo clippy --workspace --all-targets -- -D warnings
-echo "== docs (broken links are errors)"
-RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps -q
-echo "== core builds for wasm32 (no I/O, no std)"
-cargo build -p hrc-core --target wasm32-unknown-unknown
-cargo clippy -p hrc-core -p hrc-wasm --target wasm32-unknown-unknown -- -D warnings
-echo "== the training page's wasm module (www/pkg), which the parity tests load"
-bash scripts/build-wasm.sh
-echo "== tests (unit, property, integration, servo interop, wasm/native parity)"
+stage_names=()
+stage_secs=()
+current=""
+started=$SECONDS
+print_stages() {
+    local status=$?
+    [ -n "$current" ] && { stage_names+=("$current (FAILED)"); stage_secs+=($((SECONDS - stage_t0))); }
+    echo
+    echo "== stages (CARGO_TARGET_DIR=$CARGO_TARGET_DIR)"
+    local i
+    for i in "${!stage_names[@]}"; do
+        printf '  %-44s %5d s\n' "${stage_names[$i]}" "${stage_secs[$i]}"
+    done
+    printf '  %-44s %5d s\n' "total" $((SECONDS - started))
+    exit "$status"
+}
+trap print_stages EXIT
+# stage NAME COMMAND...: runs the command, timed; a failure stops the run (set -e).
+stage() {
+    current="$1"
+    shift
+    echo "== $current"
+    stage_t0=$SECONDS
+    "$@"
+    stage_names+=("$current")
+    stage_secs+=($((SECONDS - stage_t0)))
+    current=""
+}
+
+# The wasm32 lints use the module's own flags (simd128), so they cover its SIMD paths and
+# share the flags of scripts/build-wasm.sh.
+wasm_flags='target.wasm32-unknown-unknown.rustflags=["-C", "target-feature=+simd128"]'
+
 # Property tests draw the same cases on every run, so a red run can be replayed exactly and a
 # green one does not turn red by luck. Explore new cases with another seed (and more of them):
-#   PROPTEST_RNG_SEED=$RANDOM PROPTEST_CASES=2000 cargo test --release --workspace
+#   PROPTEST_RNG_SEED=$RANDOM PROPTEST_CASES=2000 cargo test --workspace
 # Failures found that way are saved under */proptest-regressions/ and rerun first on every run.
 export PROPTEST_RNG_SEED="${PROPTEST_RNG_SEED:-20261220}"
 echo "PROPTEST_RNG_SEED=$PROPTEST_RNG_SEED"
-cargo test --workspace
-echo "== browser test (Chromium with a fake camera runs the station drill)"
-bash scripts/browser-test.sh
+
+stage "set-up (packages, tools, model)" bash scripts/setup.sh
+stage "cargo fmt --check" cargo fmt --all -- --check
+stage "clippy (native, all targets)" cargo clippy --workspace --all-targets -- -D warnings
+stage "clippy (wasm32: core, wasm)" cargo clippy -p hrc-core -p hrc-wasm \
+    --target wasm32-unknown-unknown --config "$wasm_flags" -- -D warnings
+stage "docs (broken links are errors)" env RUSTDOCFLAGS="-D warnings" \
+    cargo doc --workspace --no-deps -q
+stage "wasm module (www/pkg)" bash scripts/build-wasm.sh
+stage "tests: build" cargo test --workspace --no-run
+stage "tests: run" cargo test --workspace
+stage "fuzz targets (bounded time each)" bash scripts/fuzz.sh
+stage "browser test" bash scripts/browser-test.sh
