@@ -2,31 +2,25 @@
 //! integration tests share every module.
 //!
 //! The shell does the I/O the core may not: the V4L2 camera ([`camera`]), the durable
-//! inspection log ([`inspection_log`]), the station configuration ([`config`]), the
-//! operator's skin calibration ([`calibrate`]), the reference frame of the empty scene
-//! ([`background`]) and the synthetic operator of the simulation
-//! ([`sim`]), the station run loop ([`station`]) and batch classification of image files
-//! ([`classify`]), synthetic sample frames ([`samples`]), and the servo bus: serial
-//! transport ([`serial`]), driver ([`driver`]), the simulated bus on a pty ([`simbus`]) and
-//! `bus scan` ([`bus_cmd`]).
+//! inspection log ([`log`]), the station configuration ([`config`]), the set-up before a
+//! run (the reference of the empty scene and the skin calibration: [`setup`]), the
+//! simulation ([`sim`]), the station run loop ([`station`]), the subcommands ([`cli`]),
+//! batch classification of image files ([`classify`]), synthetic sample frames
+//! ([`samples`]), the servo bus ([`bus`]) and the training page's server ([`serve`]).
 
-pub mod background;
-pub mod bus_cmd;
-pub mod calibrate;
+pub mod bus;
 pub mod camera;
 pub mod classify;
+pub mod cli;
 pub mod config;
-pub mod driver;
-pub mod inspection_log;
+pub mod log;
 pub mod model;
 pub mod overlay;
 pub mod samples;
-pub mod serial;
 pub mod serve;
+pub mod setup;
 pub mod sim;
-pub mod simbus;
 pub mod station;
-pub mod video;
 
 /// Writes `bytes` to `path` through `path` + `.tmp` and a rename, so a file the station
 /// reads at start (a skin calibration, a reference of the empty scene) is never left half

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use hrc_core::arm::ToolPose;
 use hrc_core::pose::Pose;
-use hrc_station::inspection_log::{
+use hrc_station::log::{
     read_log, Confidence, InspectionLog, InspectionRecord, LogError, PhaseTimes,
 };
 

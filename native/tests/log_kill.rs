@@ -10,9 +10,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use hrc_core::arm::ToolPose;
 use hrc_core::pose::Pose;
-use hrc_station::inspection_log::{
-    read_log, Confidence, InspectionLog, InspectionRecord, PhaseTimes,
-};
+use hrc_station::log::{read_log, Confidence, InspectionLog, InspectionRecord, PhaseTimes};
 
 const CHILD_ENV: &str = "HRC_LOG_KILL_CHILD";
 const KILLS: usize = 20;

@@ -2,9 +2,9 @@
 //! dropped bytes, extra garbage, silence, alert bit, wrong ID, disconnect. Each must give
 //! its typed error (or, for recoverable garbage, success) and never a panic.
 
-use hrc_station::driver;
-use hrc_station::serial;
-use hrc_station::simbus;
+use hrc_station::bus::driver;
+use hrc_station::bus::serial;
+use hrc_station::bus::sim_pty;
 
 use driver::{Driver, DriverError};
 use hrc_core::servo::control_table::xm430;
@@ -12,7 +12,7 @@ use hrc_core::servo::sim::SimConfig;
 use hrc_core::servo::{crc, BulkReadEntry, BulkWriteEntry, ErrorNumber, HardwareError};
 use proptest::prelude::*;
 use serial::{Port, PortError};
-use simbus::SimPort;
+use sim_pty::SimPort;
 use std::io;
 use std::time::{Duration, Instant};
 

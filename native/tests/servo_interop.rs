@@ -1,8 +1,8 @@
 //! The driver against an independent Protocol 2.0 peer: dxl-peer's `sim_servo.py` on a pty
 //! (`../shared/tools/dxl-peer`). Skipped with a notice when shared/ or python3 is absent.
 
-use hrc_station::driver;
-use hrc_station::serial;
+use hrc_station::bus::driver;
+use hrc_station::bus::serial;
 mod servo_util;
 
 use driver::{Driver, DriverConfig, DriverError};

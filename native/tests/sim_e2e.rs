@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use hrc_core::pose::{Pose, PoseKind};
 use hrc_station::config::StationConfig;
-use hrc_station::inspection_log::read_log;
+use hrc_station::log::read_log;
 use hrc_station::sim::{run_sim, CameraSim, SimBackground, SimOptions, SimReport};
 
 fn temp_log(name: &str) -> PathBuf {
@@ -274,12 +274,13 @@ fn a_reference_goes_stale_when_the_light_changes_and_the_station_says_so_once() 
 
 #[test]
 fn a_reference_file_of_the_room_is_used_and_a_bad_one_stops_the_sim_before_it_starts() {
-    use hrc_station::background::{save, Reference};
+    use hrc_station::setup::reference::Reference;
+    use hrc_station::setup::reference_file::save_reference;
     let log = temp_log("background-file");
     let dir = log.parent().unwrap().to_path_buf();
     // A file of another size than the simulated camera's 320 × 240.
     let small = dir.join("small.png");
-    save(
+    save_reference(
         &small,
         &Reference {
             width: 64,
@@ -313,7 +314,7 @@ fn a_reference_file_of_the_room_is_used_and_a_bad_one_stops_the_sim_before_it_st
     }
     // A file of the right size is used.
     let good = dir.join("good.png");
-    save(
+    save_reference(
         &good,
         &Reference {
             width: 320,

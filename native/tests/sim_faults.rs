@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use hrc_core::arm::{ticks_to_rad, ArmLimits};
 use hrc_core::planner::Fault;
 use hrc_station::config::StationConfig;
-use hrc_station::inspection_log::read_log;
+use hrc_station::log::read_log;
 use hrc_station::sim::{
     parse_fault, run_sim, CameraSim, FaultKind, FaultWhen, SimBackground, SimFault, SimOptions,
     SimReport,

@@ -31,7 +31,7 @@ fn one_cycle_over_a_serial_port_on_the_wall_clock() {
         .expect("cycle line");
     assert!(line.contains("meant RC/5"), "{line}");
     assert!(text.contains("filed ≠ meant: 0"), "{text}");
-    let records = hrc_station::inspection_log::read_log(&log).unwrap().records;
+    let records = hrc_station::log::read_log(&log).unwrap().records;
     if line.contains("filed RC/5") {
         assert_eq!(records.len(), 1);
         assert_eq!(records[0].cycle, 1);

@@ -49,6 +49,23 @@ impl SplitMix64 {
         (((self.next_u64() >> 32) * u64::from(n)) >> 32) as u32
     }
 
+    /// Uniform integer in `lo..hi` by remainder (`lo` when the range is empty). The
+    /// simulation's operator script draws with it; its slight bias is part of that script.
+    pub fn range_u64(&mut self, lo: u64, hi: u64) -> u64 {
+        if hi <= lo {
+            return lo;
+        }
+        lo + self.next_u64() % (hi - lo)
+    }
+
+    /// Fisher–Yates shuffle drawing with [`SplitMix64::range_u64`].
+    pub fn shuffle<T>(&mut self, items: &mut [T]) {
+        for i in (1..items.len()).rev() {
+            let j = usize::try_from(self.range_u64(0, i as u64 + 1)).unwrap_or(0);
+            items.swap(i, j);
+        }
+    }
+
     /// Approximately standard normal: the Irwin–Hall sum of four uniforms from one draw,
     /// rescaled to unit variance. Bounded to ±3.46, which keeps noise free of outliers.
     pub fn gauss(&mut self) -> f32 {

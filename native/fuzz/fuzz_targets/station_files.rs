@@ -6,10 +6,10 @@
 
 use std::path::Path;
 
-use hrc_station::background::{decode_png, encode_png};
-use hrc_station::calibrate::from_json;
+use hrc_station::setup::reference_file::{decode_png, encode_png};
+use hrc_station::setup::palm_file::from_json;
 use hrc_station::config::StationConfig;
-use hrc_station::inspection_log::parse_log;
+use hrc_station::log::parse_log;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

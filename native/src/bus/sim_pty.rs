@@ -1,7 +1,7 @@
 //! The simulated servo bus (`hrc_core::servo::sim::SimBus`) as a [`Port`] in this process,
 //! and on a pseudo-terminal for other programs (`hrc-station sim-bus --pty`).
 
-use crate::serial::{Port, PortError, DEFAULT_BAUD};
+use crate::bus::serial::{Port, PortError, DEFAULT_BAUD};
 use anyhow::{bail, Context};
 use hrc_core::servo::sim::{Injection, ServoConfig, SimBus, SimConfig};
 use hrc_core::servo::HardwareError;

@@ -8,11 +8,11 @@
 //! symlinks either). Everything else is a 4xx with a short text body.
 //!
 //! `/synthetic/tour.y4m` is the page's no-camera fallback: the 14 poses rendered by
-//! `hrc_core::synth` (see [`crate::video`]). A file of that name under the root wins;
+//! `hrc_core::synth` (see [`crate::serve::video`]). A file of that name under the root wins;
 //! otherwise the server renders the tour once, on the first request, into memory. (The wasm
 //! module exports no renderer, so the page cannot draw these frames itself.)
 
-use crate::video;
+pub mod video;
 use anyhow::{Context, Result};
 use hrc_core::pose::Pose;
 use hrc_core::synth::Difficulty;

@@ -2,7 +2,7 @@
 //! from packet sizes and baud rate, resynchronisation after garbage and typed errors.
 //! Nothing the bus sends can make it panic: every byte goes through `hrc_core`'s decoder.
 
-use crate::serial::{Port, PortError};
+use crate::bus::serial::{Port, PortError};
 use hrc_core::servo::consts::{BROADCAST_ID, STATUS_OVERHEAD};
 use hrc_core::servo::control_table::{xm430, Item};
 use hrc_core::servo::{

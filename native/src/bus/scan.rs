@@ -1,8 +1,8 @@
 //! `hrc-station bus …`: servo bus tools on a real serial port (or a simulator's pty).
 //! `bus scan` pings a range of IDs and prints what each servo reports.
 
-use crate::driver::{Driver, DriverError};
-use crate::serial::{Port, SerialPort, DEFAULT_BAUD};
+use crate::bus::driver::{Driver, DriverError};
+use crate::bus::serial::{Port, SerialPort, DEFAULT_BAUD};
 use anyhow::{bail, Context};
 use hrc_core::servo::control_table::xm430;
 use hrc_core::servo::units;

@@ -6,6 +6,11 @@
 //! `hrc-station run` (real camera, real servos) is at the end of this module; the
 //! simulation's plug-ins are in [`crate::sim`].
 
+use crate::setup::errors::BackgroundError;
+use crate::setup::errors::CalibrationError;
+use crate::setup::palm_file::use_skin_calibration;
+use crate::setup::reference_file::load_for_run;
+use crate::setup::reference_file::use_background;
 use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -28,12 +33,13 @@ use hrc_core::servo::control_table::xm430;
 use hrc_core::time::Millis;
 use serde::Serialize;
 
-use crate::background::StaleWatch;
+pub mod stale;
+use crate::bus::driver::{Driver, DriverError};
+use crate::bus::serial::{Port, SerialPort};
 use crate::camera::{Camera, CameraError};
 use crate::config::{BusPath, ConfigError, StationConfig};
-use crate::driver::{Driver, DriverError};
-use crate::inspection_log::{Confidence, InspectionLog, InspectionRecord, LogError, PhaseTimes};
-use crate::serial::{Port, SerialPort};
+use crate::log::{Confidence, InspectionLog, InspectionRecord, LogError, PhaseTimes};
+use stale::StaleWatch;
 
 /// Where time comes from. The loop never reads a clock any other way, so the simulation
 /// runs on simulated time as fast as the CPU allows.
@@ -178,10 +184,10 @@ pub enum StationError {
     Source(String),
     /// The skin calibration could not be taken or loaded.
     #[error(transparent)]
-    Calibration(#[from] crate::calibrate::CalibrationError),
+    Calibration(#[from] CalibrationError),
     /// The reference frame of the empty scene could not be taken, loaded or used.
     #[error(transparent)]
-    Background(#[from] crate::background::BackgroundError),
+    Background(#[from] BackgroundError),
 }
 
 /// Servo IDs of the arm.
@@ -1217,13 +1223,8 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
     // The recogniser first: a missing calibration file is a configuration error, reported
     // before any hardware is touched.
     let mut recognizer = make_recognizer(cfg, opts.landmark_net.clone(), out)?;
-    crate::calibrate::use_skin_calibration(
-        &mut recognizer,
-        opts.skin_calibration.as_deref(),
-        cfg,
-        out,
-    )?;
-    let reference = crate::background::load_for_run(
+    use_skin_calibration(&mut recognizer, opts.skin_calibration.as_deref(), cfg, out)?;
+    let reference = load_for_run(
         opts.background
             .as_deref()
             .or(cfg.camera.background.as_deref()),
@@ -1232,7 +1233,7 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
     let arm = open_arm(cfg, opts.bus.as_deref(), out)?;
     let camera = open_camera(cfg, opts.camera.as_deref(), out)?;
     let size = camera.negotiated();
-    crate::background::use_background(
+    use_background(
         &mut recognizer,
         reference.as_ref(),
         (size.width, size.height),
