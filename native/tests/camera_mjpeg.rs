@@ -1,6 +1,6 @@
 //! MJPEG decoding, including frames that omit their Huffman tables (as many webcams send).
 
-use hrc_station::camera::{insert_default_dht, mjpeg_to_rgb, standard_dht_segment};
+use hrc_station::camera::decode::{insert_default_dht, mjpeg_to_rgb, standard_dht_segment};
 use jpeg_encoder::{ColorType, Encoder, SamplingFactor};
 
 /// A 64x48 test card: horizontal red ramp, vertical green ramp, blue checker.

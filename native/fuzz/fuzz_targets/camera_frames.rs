@@ -3,7 +3,7 @@
 //! `FrameError`, never a panic; a decoded frame is exactly width × height × 3 bytes.
 #![no_main]
 
-use hrc_station::camera::{mjpeg_to_rgb, yuyv_to_rgb};
+use hrc_station::camera::decode::{mjpeg_to_rgb, yuyv_to_rgb};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
