@@ -1,9 +1,9 @@
 //! `hrc-station`: the station binary. `main` only parses the command line and dispatches to
-//! one module per subcommand (all in the `hrc_station` library); errors become `anyhow`
-//! reports here and nowhere deeper.
+//! one module per subcommand (`hrc_station::cli`); errors become `anyhow` reports here and
+//! nowhere deeper.
 
 use clap::{Parser, Subcommand};
-use hrc_station::{bus, classify, cli, samples, serve, station};
+use hrc_station::cli;
 use std::process::ExitCode;
 
 /// The hrc-inspect station.
@@ -17,7 +17,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// The station: V4L2 camera, servos on the U2D2, durable inspection log.
-    Run(station::RunArgs),
+    Run(hrc_station::station::RunArgs),
     /// Fit the skin model to the operator's open palm on the V4L2 camera; writes a file
     /// `run` and `sim` load.
     Calibrate(cli::calibrate::CalibrateArgs),
@@ -27,31 +27,31 @@ enum Command {
     /// The whole inspection cycle with no hardware: simulated servos, synthetic operator.
     Sim(cli::sim::SimArgs),
     /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
-    Classify(classify::Args),
+    Classify(cli::classify::Args),
     /// Write synthetic frames of the 14 poses with a labels CSV.
-    Samples(samples::Args),
+    Samples(cli::samples::Args),
     /// Simulated XM430-W350 servos on a pseudo-terminal.
-    SimBus(bus::sim_pty::SimBusArgs),
+    SimBus(cli::sim_bus::SimBusArgs),
     /// Servo bus tools (scan).
-    Bus(bus::scan::BusArgs),
+    Bus(cli::bus::BusArgs),
     /// Serve the training page (www/) on 127.0.0.1.
-    Serve(serve::Args),
+    Serve(cli::serve::Args),
     /// Render a pose sequence as a y4m video (Chromium's fake camera).
-    Video(serve::video::Args),
+    Video(cli::video::Args),
 }
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Run(args) => station::cli_run(args),
+        Command::Run(args) => hrc_station::station::cli_run(args),
         Command::Calibrate(args) => cli::calibrate::run(args),
         Command::Background(args) => cli::background::run(args),
         Command::Sim(args) => cli::sim::run(args),
-        Command::Classify(args) => classify::run(args),
-        Command::Samples(args) => samples::run(args),
-        Command::SimBus(args) => bus::sim_pty::run(args).map(|()| ExitCode::SUCCESS),
-        Command::Bus(args) => bus::scan::run(args).map(|()| ExitCode::SUCCESS),
-        Command::Serve(args) => serve::run(args).map(|()| ExitCode::SUCCESS),
-        Command::Video(args) => serve::video::run(args),
+        Command::Classify(args) => cli::classify::run(args),
+        Command::Samples(args) => cli::samples::run(args),
+        Command::SimBus(args) => cli::sim_bus::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Bus(args) => cli::bus::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Serve(args) => cli::serve::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Video(args) => cli::video::run(args),
     };
     match result {
         Ok(code) => code,

@@ -4,7 +4,7 @@
 
 use hrc_station::bus::driver;
 use hrc_station::bus::serial;
-use hrc_station::bus::sim_pty;
+use hrc_station::bus::sim_port;
 
 use driver::{Driver, DriverError};
 use hrc_core::servo::control_table::xm430;
@@ -12,7 +12,7 @@ use hrc_core::servo::sim::SimConfig;
 use hrc_core::servo::{crc, BulkReadEntry, BulkWriteEntry, ErrorNumber, HardwareError};
 use proptest::prelude::*;
 use serial::{Port, PortError};
-use sim_pty::SimPort;
+use sim_port::SimPort;
 use std::io;
 use std::time::{Duration, Instant};
 

@@ -2,7 +2,8 @@
 //! deadline) and its implementation over a real serial device (the U2D2) via `serialport`.
 //! The in-process implementation over the simulated bus is in `simbus.rs`.
 
-use std::io::{self, Read, Write};
+use std::io;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 

@@ -2,5 +2,11 @@
 //! runs it; the work is in the modules they call.
 
 pub mod background;
+pub mod bus;
 pub mod calibrate;
+pub mod classify;
+pub mod samples;
+pub mod serve;
 pub mod sim;
+pub mod sim_bus;
+pub mod video;

@@ -1,5 +1,4 @@
-//! `hrc-station bus …`: servo bus tools on a real serial port (or a simulator's pty).
-//! `bus scan` pings a range of IDs and prints what each servo reports.
+//! `hrc-station bus`: its arguments and its call (`bus scan`).
 
 use crate::bus::driver::{Driver, DriverError};
 use crate::bus::serial::{Port, SerialPort, DEFAULT_BAUD};
@@ -68,14 +67,6 @@ fn parse_ids(text: &str) -> Result<IdList, String> {
 pub fn run(args: BusArgs) -> anyhow::Result<()> {
     match args.command {
         BusCommand::Scan(a) => scan(a),
-    }
-}
-
-fn model_name(model: u16) -> &'static str {
-    if model == xm430::MODEL {
-        "XM430-W350"
-    } else {
-        "unknown model"
     }
 }
 
@@ -180,6 +171,14 @@ fn scan(args: ScanArgs) -> anyhow::Result<()> {
     }
     eprintln!("{found} servo(s) found");
     Ok(())
+}
+
+fn model_name(model: u16) -> &'static str {
+    if model == xm430::MODEL {
+        "XM430-W350"
+    } else {
+        "unknown model"
+    }
 }
 
 #[cfg(test)]
