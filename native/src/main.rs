@@ -17,7 +17,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// The station: V4L2 camera, servos on the U2D2, durable inspection log.
-    Run(hrc_station::station::RunArgs),
+    Run(cli::run::RunArgs),
     /// Fit the skin model to the operator's open palm on the V4L2 camera; writes a file
     /// `run` and `sim` load.
     Calibrate(cli::calibrate::CalibrateArgs),
@@ -42,7 +42,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Run(args) => hrc_station::station::cli_run(args),
+        Command::Run(args) => cli::run::run(args),
         Command::Calibrate(args) => cli::calibrate::run(args),
         Command::Background(args) => cli::background::run(args),
         Command::Sim(args) => cli::sim::run(args),

@@ -5,6 +5,7 @@ pub mod background;
 pub mod bus;
 pub mod calibrate;
 pub mod classify;
+pub mod run;
 pub mod samples;
 pub mod serve;
 pub mod sim;

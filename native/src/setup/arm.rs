@@ -9,26 +9,19 @@
 use crate::bus::serial::Port;
 use crate::config::StationConfig;
 use crate::setup::errors::{place, BackgroundError};
-use crate::station::{
-    send_command, status_input, Clock, DriverArm, FrameRef, FrameSource, StationError,
-};
-use hrc_core::planner::{Fault, Input, Mode, Output, Planner, PlannerEvent, Target, NO_DEADLINE};
+use crate::station::{Clock, DriverArm, FrameRef, FrameSource, PlannerDriver, StationError};
+use hrc_core::planner::{Fault, Input, Mode, Planner, PlannerEvent, Target};
 use hrc_core::time::Millis;
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The arm moved for the picture: [`Input::MoveTo`] through the planner and the run's
-/// [`DriverArm`] ([`send_command`], [`status_input`]), so every goal is the layout's checked
-/// joint solution and every fault is handled as in the run loop: the planner holds the arm
-/// where it is (torque on) and nothing more moves.
+/// The arm moved for the set-up: [`Input::MoveTo`] through the run loop's planner driver
+/// ([`PlannerDriver`]), so every goal is the layout's checked joint solution and every fault
+/// is handled as in the run loop: the planner holds the arm where it is (torque on) and
+/// nothing more moves.
 pub struct ArmMover<'a, P: Port> {
-    planner: Planner,
-    arm: DriverArm<P>,
-    status_period_ms: u64,
+    driver: PlannerDriver<P>,
     stop: Option<&'a AtomicBool>,
-    /// The planner's next deadline.
-    deadline: Millis,
-    next_status: Millis,
     /// Where the arm is going or holding.
     target: Target,
     arrived: bool,
@@ -50,12 +43,8 @@ impl<'a, P: Port> ArmMover<'a, P> {
     ) -> Result<ArmMover<'a, P>, StationError> {
         let planner = Planner::new(cfg.planner_config(), cfg.layout.clone())?;
         Ok(ArmMover {
-            planner,
-            arm,
-            status_period_ms: cfg.timings.servo_poll_ms.max(1),
+            driver: PlannerDriver::new(planner, arm, cfg.timings.servo_poll_ms),
             stop,
-            deadline: NO_DEADLINE,
-            next_status: Millis(0),
             target: Target::Home,
             arrived: false,
             fault: None,
@@ -65,13 +54,13 @@ impl<'a, P: Port> ArmMover<'a, P> {
 
     /// The arm (the simulation and tests look at its bus).
     pub fn arm_mut(&mut self) -> &mut DriverArm<P> {
-        &mut self.arm
+        self.driver.arm_mut()
     }
 
     /// The planner.
     #[must_use]
     pub fn planner(&self) -> &Planner {
-        &self.planner
+        self.driver.planner()
     }
 
     /// Whether a fault or Ctrl-C stopped the arm.
@@ -83,27 +72,17 @@ impl<'a, P: Port> ArmMover<'a, P> {
     /// Feeds one input and acts on every output, as the run loop does.
     fn feed(&mut self, input: Input, out: &mut dyn Write) {
         let now = input.now();
-        self.planner.handle_input(input);
-        loop {
-            match self.planner.poll_output() {
-                Output::Timeout(t) => {
-                    self.deadline = t;
-                    return;
-                }
-                Output::Command(cmd) => {
-                    send_command(&mut self.planner, &mut self.arm, &cmd, now, out);
-                }
-                Output::Event(PlannerEvent::Arrived { target }) => {
+        self.driver.handle(input);
+        while let Some(ev) = self.driver.next_event(now, out) {
+            match ev {
+                PlannerEvent::Arrived { target } => {
                     self.arrived |= target == self.target;
                 }
-                Output::Event(PlannerEvent::Fault { fault, .. }) => {
+                PlannerEvent::Fault { fault, .. } => {
                     let _ = writeln!(out, "FAULT: {fault:?}; the arm holds its position");
                     self.fault = Some(fault);
                 }
-                Output::Event(_) => {}
-                other => {
-                    let _ = writeln!(out, "(unhandled planner output {other:?})");
-                }
+                _ => {}
             }
         }
     }
@@ -117,13 +96,13 @@ impl<'a, P: Port> ArmMover<'a, P> {
                 let _ = writeln!(out, "Ctrl-C: stopping the arm");
                 self.feed(Input::Stop { now }, out);
             } else {
-                if now >= self.deadline {
+                if self.driver.timeout_due(now) {
                     self.feed(Input::Timeout { now }, out);
                 }
-                if now >= self.next_status && !self.halted() {
-                    self.next_status = now.plus(self.status_period_ms);
-                    let input = status_input(&mut self.arm, now, out);
-                    self.feed(input, out);
+                if !self.halted() {
+                    if let Some(input) = self.driver.status_due(now, out) {
+                        self.feed(input, out);
+                    }
                 }
             }
         }
@@ -169,7 +148,7 @@ impl<'a, P: Port> ArmMover<'a, P> {
             out,
         );
         self.failure()?;
-        let mode = self.planner.mode();
+        let mode = self.driver.planner().mode();
         if mode != Mode::Running && !self.arrived {
             return Err(BackgroundError::NotTaken { target, mode });
         }
@@ -177,7 +156,7 @@ impl<'a, P: Port> ArmMover<'a, P> {
         while !self.arrived {
             self.service(clock.now(), out)?;
             if !self.arrived {
-                clock.sleep_until(self.deadline.min(self.next_status));
+                clock.sleep_until(self.driver.wake());
             }
         }
         Ok(())

@@ -252,17 +252,11 @@ pub(crate) fn announce(opts: &PalmOptions) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::setup::testing::palm;
-    use crate::setup::testing::Scenes;
-
+    use crate::setup::testing::{palm, Scenes};
     use crate::station::SimClock;
     use hrc_core::image::skin::ycbcr;
-
     use hrc_core::pose::Pose;
-
-    use hrc_core::synth::render;
-
-    use hrc_core::synth::{render_with_mask, Rgb, SceneSpec};
+    use hrc_core::synth::{render, render_with_mask, Rgb, SceneSpec};
     use hrc_core::time::Millis;
 
     /// Chroma of the skin as rendered where the calibration samples, white-balanced with

@@ -309,15 +309,11 @@ pub fn capture_at_present<F: FrameSource, P: Port, C: Clock>(
 mod tests {
     use super::*;
     use crate::setup::reference_file::load_reference;
-    use std::path::PathBuf;
-
     use crate::station::{FrameRef, SimClock};
-
     use hrc_core::pose::Pose;
-
     use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
-
     use hrc_core::time::Millis;
+    use std::path::PathBuf;
 
     /// A camera at 20 fps whose frame `i` is `frames(i)`.
     struct Frames<G: FnMut(u64) -> Option<(Vec<u8>, u32, u32)>> {

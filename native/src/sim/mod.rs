@@ -21,8 +21,8 @@ use crate::setup::reference::{
 };
 use crate::setup::reference_file::{load_for_run, use_background, LoadedReference};
 use crate::station::{
-    make_recognizer, run_loop, ArmIds, Clock, DriverArm, LoopSetup, SimClock, StationError,
-    Summary, WallClock,
+    make_recognizer, run_loop, ArmIds, Clock, DriverArm, LoopSetup, PlannerDriver, SimClock,
+    StationError, Summary, WallClock,
 };
 pub use faults::{parse_fault, FaultKind, FaultSwitches, FaultWhen, SimFault, SimTimePort};
 use hrc_core::planner::Planner;
@@ -256,12 +256,11 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
     } else {
         None
     };
+    let status_period_ms = cfg.timings.servo_poll_ms;
     let setup = LoopSetup {
-        planner,
         recognizer,
         log,
         cycles: Some(opts.cycles),
-        status_period_ms: cfg.timings.servo_poll_ms,
         out,
         wall_time: false,
         stop: None,
@@ -271,7 +270,8 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
     let mut end = None;
     let (summary, sim_ms) = match arm {
         Arm::Sim(arm, clock) => {
-            let summary = run_loop(setup, source, arm, clock.clone(), |arm| {
+            let driver = PlannerDriver::new(planner, arm, status_period_ms);
+            let summary = run_loop(setup, source, driver, clock.clone(), |arm| {
                 // The simulated servos themselves, not what the bus last said.
                 let bus = arm.driver_mut().port().bus();
                 end = Some((
@@ -286,7 +286,8 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
         }
         Arm::Serial(arm, clock) => {
             let all = ids.all();
-            let summary = run_loop(setup, source, arm, clock.clone(), |arm| {
+            let driver = PlannerDriver::new(planner, arm, status_period_ms);
+            let summary = run_loop(setup, source, driver, clock.clone(), |arm| {
                 let s = arm.last_status();
                 let mut ticks = s.present_ticks.to_vec();
                 ticks.push(s.gripper_ticks);

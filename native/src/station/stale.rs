@@ -76,7 +76,6 @@ impl StaleWatch {
 #[cfg(test)]
 mod tests {
     use super::*;
-
     use hrc_core::time::Millis;
 
     #[test]

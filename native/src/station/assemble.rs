@@ -1,0 +1,215 @@
+//! Start-up: the station's parts made from its config (recogniser, servo bus and arm,
+//! camera), and `hrc-station run` put together from them.
+
+use crate::bus::driver::Driver;
+use crate::bus::serial::SerialPort;
+use crate::camera::Camera;
+use crate::config::{BusPath, StationConfig};
+use crate::log::InspectionLog;
+use crate::setup::palm_file::use_skin_calibration;
+use crate::setup::reference_file::{load_for_run, use_background};
+use crate::station::{
+    run_loop, ArmIds, CameraSource, DriverArm, LoopSetup, PlannerDriver, StationError, Summary,
+    WallClock,
+};
+use hrc_core::planner::Planner;
+use hrc_core::recognizer::{LandmarkNet, Recognizer};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Everything `hrc-station run` takes.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The configuration.
+    pub config: StationConfig,
+    /// Camera device (overrides the config).
+    pub camera: Option<PathBuf>,
+    /// Servo bus (overrides the config; `None` and config `auto` find the U2D2).
+    pub bus: Option<PathBuf>,
+    /// The inspection log.
+    pub log: PathBuf,
+    /// Stop after this many cycles.
+    pub cycles: Option<u32>,
+    /// Print every event.
+    pub verbose: bool,
+    /// The recogniser's learned second stage (`None`: classical only).
+    pub landmark_net: Option<LandmarkNet>,
+    /// Skin calibration file (overrides `[skin] calibration` of the config).
+    pub skin_calibration: Option<PathBuf>,
+    /// Reference frame of the empty scene (overrides `[camera] background` of the config).
+    pub background: Option<PathBuf>,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// Runs the real station: the files named (skin calibration, reference of the empty scene)
+/// are read first, then the servo bus is opened and every servo pinged, then the camera
+/// (whose frame size the reference must have), then the log; each start-up failure says
+/// what to check, and nothing moves before all of them passed.
+///
+/// # Errors
+/// Start-up failures, or a camera that fails mid-run (after the arm was stopped).
+pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, StationError> {
+    let cfg = &opts.config;
+    // The recogniser first: a missing calibration file is a configuration error, reported
+    // before any hardware is touched.
+    let mut recognizer = make_recognizer(cfg, opts.landmark_net.clone(), out)?;
+    use_skin_calibration(&mut recognizer, opts.skin_calibration.as_deref(), cfg, out)?;
+    let reference = load_for_run(
+        opts.background
+            .as_deref()
+            .or(cfg.camera.background.as_deref()),
+    )?;
+    let planner_cfg = cfg.planner_config();
+    let arm = open_arm(cfg, opts.bus.as_deref(), out)?;
+    let camera = open_camera(cfg, opts.camera.as_deref(), out)?;
+    let size = camera.negotiated();
+    use_background(
+        &mut recognizer,
+        reference.as_ref(),
+        (size.width, size.height),
+        out,
+    )?;
+    let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
+    let (log, existing) = InspectionLog::open(&opts.log)?;
+    for w in existing.warnings(&opts.log) {
+        let _ = writeln!(out, "warning: {w}");
+    }
+    let _ = writeln!(
+        out,
+        "{} earlier records in {}; Ctrl-C stops the station",
+        existing.records.len(),
+        opts.log.display()
+    );
+    let stop = stop_on_ctrl_c(out);
+    let driver = PlannerDriver::new(planner, arm, cfg.timings.servo_poll_ms);
+    let setup = LoopSetup {
+        recognizer,
+        log,
+        cycles: opts.cycles,
+        out,
+        wall_time: true,
+        stop: Some(stop),
+        estop: None,
+        verbose: opts.verbose,
+    };
+    run_loop(
+        setup,
+        CameraSource::new(camera),
+        driver,
+        WallClock::new(),
+        |_| {},
+    )
+}
+
+/// Opens the servo bus `bus` (default: the config's `bus.path`; `auto` finds the U2D2) at
+/// the config's baud rate and connects the arm of its `[bus]` IDs ([`DriverArm::connect`]:
+/// every servo pinged, the modes set; nothing moves), saying on `out` what it set.
+///
+/// # Errors
+/// The port cannot be found or opened, or servos are missing or of another model.
+pub fn open_arm(
+    cfg: &StationConfig,
+    bus: Option<&Path>,
+    out: &mut dyn Write,
+) -> Result<DriverArm<SerialPort>, StationError> {
+    let bus_path = match (bus, &cfg.bus.path) {
+        (Some(p), _) => Some(p.to_path_buf()),
+        (None, BusPath::Path(p)) => Some(p.clone()),
+        (None, BusPath::Auto) => None,
+    };
+    let port = SerialPort::open(bus_path.as_deref(), cfg.bus.baud)
+        .map_err(|e| StationError::Bus(e.to_string()))?;
+    if let Some(w) = port.latency_warning() {
+        let _ = writeln!(out, "{w}");
+    }
+    let ids = ArmIds {
+        joints: cfg.bus.joint_ids,
+        gripper: cfg.bus.gripper_id,
+    };
+    let planner_cfg = &cfg.planner;
+    let (arm, notes) = DriverArm::connect(
+        Driver::new(port),
+        ids,
+        planner_cfg.limits.clone(),
+        planner_cfg.drive_profile,
+    )?;
+    for n in notes {
+        let _ = writeln!(out, "{n}");
+    }
+    Ok(arm)
+}
+
+/// Makes Ctrl-C set the returned flag instead of killing the process, so the loop that
+/// reads it can stop the arm first; says on `out` when the handler cannot be installed.
+pub fn stop_on_ctrl_c(out: &mut dyn Write) -> &'static AtomicBool {
+    let handler = nix::sys::signal::SigAction::new(
+        nix::sys::signal::SigHandler::Handler(on_signal),
+        nix::sys::signal::SaFlags::empty(),
+        nix::sys::signal::SigSet::empty(),
+    );
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    if let Err(e) =
+        unsafe { nix::sys::signal::sigaction(nix::sys::signal::Signal::SIGINT, &handler) }
+    {
+        let _ = writeln!(out, "warning: Ctrl-C handler not installed ({e}); Ctrl-C will kill the station without stopping the arm");
+    }
+    &STOP
+}
+
+/// Opens the V4L2 camera `camera` (default: the config's `camera.device`) as the config
+/// asks, and says what was negotiated on `out`.
+///
+/// # Errors
+/// The camera cannot be opened, with what to check.
+pub fn open_camera(
+    cfg: &StationConfig,
+    camera: Option<&Path>,
+    out: &mut dyn Write,
+) -> Result<Camera, StationError> {
+    let path = camera.unwrap_or(&cfg.camera.device);
+    let camera = Camera::open(path, &cfg.camera_request())?;
+    let n = camera.negotiated();
+    let _ = writeln!(
+        out,
+        "camera {} ({}): {:?} {}x{} (asked {}x{})",
+        path.display(),
+        camera.card(),
+        n.format,
+        n.width,
+        n.height,
+        n.requested.0,
+        n.requested.1
+    );
+    Ok(camera)
+}
+
+/// The recogniser of the config's `[recognizer]` settings with the landmark net `net`
+/// installed, as `run`, `sim` and `calibrate` use it; says which stages run on `out`.
+///
+/// # Errors
+/// [`StationError::Recognizer`] for settings out of range (a config read by
+/// [`StationConfig::load`] has had them checked already).
+pub fn make_recognizer(
+    cfg: &StationConfig,
+    net: Option<LandmarkNet>,
+    out: &mut dyn Write,
+) -> Result<Recognizer, StationError> {
+    let mut recognizer = Recognizer::new(cfg.recognizer)?;
+    recognizer.set_landmark_net(net);
+    let _ = writeln!(
+        out,
+        "recogniser: {}",
+        if recognizer.uses_landmarks() {
+            "classical candidates checked by the hand landmark model"
+        } else {
+            "classical stage only (no landmark model)"
+        }
+    );
+    Ok(recognizer)
+}
