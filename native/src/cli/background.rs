@@ -2,12 +2,12 @@
 
 use crate::config::StationConfig;
 use crate::setup::arm::ArmMover;
-use crate::setup::palm::{DEFAULT_FRAMES, INSTRUCTION};
-use crate::setup::palm_file::DEFAULT_FILE;
+use crate::setup::reference::DEFAULT_REFERENCE_FILE;
 use crate::setup::reference::{
     capture_at_present, capture_reference, keep_capture, CaptureOptions,
     DEFAULT_MAX_MOVING_PERCENT, DEFAULT_SETTLE_MS,
 };
+use crate::setup::reference::{DEFAULT_REFERENCE_FRAMES, EMPTY_SCENE_INSTRUCTION};
 use crate::station::{open_arm, open_camera, stop_on_ctrl_c, CameraSource, WallClock};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -26,7 +26,7 @@ pub struct BackgroundArgs {
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
     /// Frames averaged.
-    #[arg(long, default_value_t = DEFAULT_FRAMES)]
+    #[arg(long, default_value_t = DEFAULT_REFERENCE_FRAMES)]
     frames: u32,
     /// Seconds to wait before the first frame (step out of view; auto-exposure settles).
     #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_SETTLE_MS as f64 / 1000.0)]
@@ -55,7 +55,7 @@ pub fn run(args: BackgroundArgs) -> anyhow::Result<ExitCode> {
         .out
         .clone()
         .or_else(|| config.camera.background.clone())
-        .unwrap_or_else(|| args.config.with_file_name(DEFAULT_FILE));
+        .unwrap_or_else(|| args.config.with_file_name(DEFAULT_REFERENCE_FILE));
     let mut stdout = std::io::stdout();
     // The bus before the camera, as `run`: nothing moves before both are open.
     let mover = if args.move_arm {
@@ -91,7 +91,7 @@ pub fn run(args: BackgroundArgs) -> anyhow::Result<ExitCode> {
         )?;
     } else {
         println!(
-            "Reference of the empty scene: {INSTRUCTION}. Taking {} frames in {:.1} s.",
+            "Reference of the empty scene: {EMPTY_SCENE_INSTRUCTION}. Taking {} frames in {:.1} s.",
             opts.frames,
             settle as f64 / 1000.0
         );

@@ -4,9 +4,9 @@ use crate::config::StationConfig;
 use crate::setup::arm::ArmMover;
 use crate::setup::palm::{
     announce, calibrate_at_present, calibrate_on_palm, keep_calibration, PalmOptions,
-    DEFAULT_FRAMES, DEFAULT_TIMEOUT_S,
+    DEFAULT_PALM_FRAMES, DEFAULT_TIMEOUT_S,
 };
-use crate::setup::palm_file::DEFAULT_FILE;
+use crate::setup::palm_file::DEFAULT_CALIBRATION_FILE;
 use crate::setup::reference_file::{load_for_run, use_background};
 use crate::station::{
     make_recognizer, open_arm, open_camera, stop_on_ctrl_c, CameraSource, WallClock,
@@ -28,7 +28,7 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
     /// Open-palm frames in a row before the palm is sampled.
-    #[arg(long, default_value_t = DEFAULT_FRAMES)]
+    #[arg(long, default_value_t = DEFAULT_PALM_FRAMES)]
     frames: u32,
     /// Give up after this many seconds.
     #[arg(long, value_name = "SECONDS", default_value_t = DEFAULT_TIMEOUT_S)]
@@ -62,7 +62,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         .out
         .clone()
         .or_else(|| config.skin.calibration.clone())
-        .unwrap_or_else(|| args.config.with_file_name(DEFAULT_FILE));
+        .unwrap_or_else(|| args.config.with_file_name(DEFAULT_CALIBRATION_FILE));
     let mut stdout = std::io::stdout();
     let mut recognizer = make_recognizer(&config, args.model.load()?, &mut stdout)?;
     let reference = load_for_run(

@@ -6,9 +6,10 @@ use crate::config::StationConfig;
 use crate::setup::arm::ArmMover;
 use crate::setup::errors::{arm_error, BackgroundError, CalibrationError};
 use crate::setup::palm::{
-    calibrate_at_present, PalmCalibration, PalmOptions, DEFAULT_FRAMES, INSTRUCTION,
+    calibrate_at_present, PalmCalibration, PalmOptions, DEFAULT_PALM_FRAMES, PALM_INSTRUCTION,
 };
 use crate::setup::palm_file::load_calibration;
+use crate::setup::reference::DEFAULT_REFERENCE_FRAMES;
 use crate::setup::reference::{capture_at_present, CaptureOptions};
 use crate::setup::reference_file::load_reference;
 use crate::setup::testing::{
@@ -131,7 +132,7 @@ fn move_arm_takes_the_picture_at_the_present_pose_and_parks_the_arm_home() {
         "{first:?} vs {:?}",
         present.to_ticks()
     );
-    assert_eq!(camera.wanted, DEFAULT_FRAMES);
+    assert_eq!(camera.wanted, DEFAULT_REFERENCE_FRAMES);
     // Home again, torque off, as `run` leaves the arm.
     let end = bus.ticks();
     assert!(near(&end[..4], home, tolerance(&cfg)), "{end:?}");
@@ -197,7 +198,7 @@ fn a_lost_bus_or_ctrl_c_during_the_capture_stops_the_arm_and_writes_nothing() {
         "{e:?}"
     );
     assert!(e.to_string().contains("U2D2's USB cable"), "{e}");
-    assert!(wanted < DEFAULT_FRAMES, "{wanted}");
+    assert!(wanted < DEFAULT_REFERENCE_FRAMES, "{wanted}");
     assert!(text.contains("no reference was written"), "{text}");
     let stop = AtomicBool::new(false);
     let (e, bus, _, wanted) = failing(
@@ -227,7 +228,7 @@ fn a_fault_on_the_way_home_after_the_capture_keeps_the_picture_and_says_so() {
     let (arm, bus, mut clock) = sim_arm(&cfg);
     let mut mover = ArmMover::new(&cfg, arm, None).unwrap();
     let mut camera = room_camera(&bus);
-    camera.alert_after = Some((DEFAULT_FRAMES, (home.to_ticks(), 13)));
+    camera.alert_after = Some((DEFAULT_REFERENCE_FRAMES, (home.to_ticks(), 13)));
     let dir = temp_dir("way-home");
     let file = dir.join("empty.png");
     let mut out = Vec::new();
@@ -428,8 +429,8 @@ fn move_arm_waits_for_the_palm_at_the_present_pose_and_parks_the_arm_home() {
         "{first:?} vs {:?}",
         present.to_ticks()
     );
-    assert_eq!(cal.frames, DEFAULT_FRAMES);
-    assert_eq!(o.camera.frames, DEFAULT_FRAMES);
+    assert_eq!(cal.frames, DEFAULT_PALM_FRAMES);
+    assert_eq!(o.camera.frames, DEFAULT_PALM_FRAMES);
     assert_eq!(o.recognizer.calibration(), Some(cal.model));
     // Home again, torque off, as `run` leaves the arm; the file loads back.
     let end = o.bus.ticks();
@@ -533,7 +534,7 @@ fn a_time_out_at_the_present_pose_parks_the_arm_and_writes_nothing() {
         ),
         "{e:?}"
     );
-    assert!(e.to_string().contains(INSTRUCTION), "{e}");
+    assert!(e.to_string().contains(PALM_INSTRUCTION), "{e}");
     assert!(!o.file.exists());
     assert!(near(&o.bus.ticks()[..4], home, tolerance(&cfg)));
     assert_eq!(o.bus.torque(), [false; 5]);

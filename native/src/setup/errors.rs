@@ -1,8 +1,9 @@
 //! What can go wrong while the station is set up (the reference of the empty scene, the skin
 //! calibration, the arm's move to its present pose), each with what to do about it.
 
-use crate::setup::palm::INSTRUCTION;
+use crate::setup::palm::PALM_INSTRUCTION;
 use crate::setup::palm_file::CALIBRATION_FIX;
+use crate::setup::reference::EMPTY_SCENE_INSTRUCTION;
 use crate::setup::reference_file::REFERENCE_FIX;
 use crate::station::StationError;
 use hrc_core::image::skin::SkinModelError;
@@ -42,7 +43,7 @@ pub enum BackgroundError {
     /// Something moved in the picture while the frames were taken.
     #[error(
         "the scene moved while the reference was taken: frame {frame} of {frames} differs \
-         from the average in {:.1} % of the picture (at most {:.1} % allowed); {INSTRUCTION}, \
+         from the average in {:.1} % of the picture (at most {:.1} % allowed); {EMPTY_SCENE_INSTRUCTION}, \
          and try again",
         changed_percent,
         max_percent
@@ -230,7 +231,7 @@ pub enum CalibrationError {
     /// No open palm was held long enough before the time ran out.
     #[error(
         "no open palm held for {needed} frames in a row within {:.1} s ({frames} frames read, \
-         at most {longest} in a row{}): {INSTRUCTION}, in even light, and try again",
+         at most {longest} in a row{}): {PALM_INSTRUCTION}, in even light, and try again",
         *timeout_ms as f64 / 1000.0,
         advice(*refused, *refused_unbalanced, *against_reference)
     )]

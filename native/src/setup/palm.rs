@@ -19,11 +19,12 @@ use std::io::Write;
 use std::path::Path;
 
 /// What the operator is asked to do.
-pub const INSTRUCTION: &str = "hold your open palm, fingers spread, toward the camera, ~40 cm away";
+pub const PALM_INSTRUCTION: &str =
+    "hold your open palm, fingers spread, toward the camera, ~40 cm away";
 
 /// Open-palm frames in a row before the palm is sampled: about half a second at 20 fps, so
 /// a hand passing through the picture is not taken for the operator's palm.
-pub const DEFAULT_FRAMES: u32 = 10;
+pub const DEFAULT_PALM_FRAMES: u32 = 10;
 
 /// How long the operator has to show the palm, s.
 pub const DEFAULT_TIMEOUT_S: u64 = 20;
@@ -44,7 +45,7 @@ pub struct PalmOptions {
 impl Default for PalmOptions {
     fn default() -> Self {
         PalmOptions {
-            frames: DEFAULT_FRAMES,
+            frames: DEFAULT_PALM_FRAMES,
             timeout_ms: DEFAULT_TIMEOUT_S * 1000,
         }
     }
@@ -243,7 +244,7 @@ pub fn calibrate_at_present<F: FrameSource, P: Port, C: Clock>(
 /// What the operator is asked, and for how long.
 pub(crate) fn announce(opts: &PalmOptions) -> String {
     format!(
-        "Skin calibration: {INSTRUCTION} (for {} frames in a row; giving up after {} s).",
+        "Skin calibration: {PALM_INSTRUCTION} (for {} frames in a row; giving up after {} s).",
         opts.frames,
         opts.timeout_ms / 1000
     )
@@ -323,7 +324,7 @@ mod tests {
             let cal = result.unwrap();
             assert_eq!(cal.prior, ChromaGaussian::PRIOR);
             assert_eq!(r.calibration(), Some(cal.model));
-            assert!(cal.frames >= DEFAULT_FRAMES, "{}", cal.frames);
+            assert!(cal.frames >= DEFAULT_PALM_FRAMES, "{}", cal.frames);
             let [x0, y0, x1, y1] = cal.region;
             assert!(
                 x0 < x1 && y0 < y1 && x1 < 320 && y1 < 240,
@@ -397,7 +398,7 @@ mod tests {
             msg.contains("no open palm held for 10 frames in a row"),
             "{msg}"
         );
-        assert!(msg.contains(INSTRUCTION), "{msg}");
+        assert!(msg.contains(PALM_INSTRUCTION), "{msg}");
         assert_eq!(clock.now(), Millis(20_000));
         // The old calibration is gone: the routine starts from the prior.
         assert_eq!(r.calibration(), None);

@@ -13,7 +13,7 @@ use std::path::Path;
 
 /// Where `calibrate` writes when neither `--out` nor the config names a file: beside the
 /// config, where `[skin] calibration = "skin-calibration.json"` finds it.
-pub const DEFAULT_FILE: &str = "skin-calibration.json";
+pub const DEFAULT_CALIBRATION_FILE: &str = "skin-calibration.json";
 
 /// What to do about a calibration file that cannot be used.
 pub(crate) const CALIBRATION_FIX: &str =

@@ -17,16 +17,17 @@ use std::io::Write;
 use std::path::Path;
 
 /// What the integrator is asked to do while the reference is taken.
-pub const INSTRUCTION: &str = "keep hands and people out of the camera's view and nothing \
+pub const EMPTY_SCENE_INSTRUCTION: &str =
+    "keep hands and people out of the camera's view and nothing \
      moving in it, with the arm at its present pose and the light as it will be";
 
 /// Where `background` writes when neither `--out` nor the config names a file: beside the
 /// config, where `[camera] background = "background.png"` finds it.
-pub const DEFAULT_FILE: &str = "background.png";
+pub const DEFAULT_REFERENCE_FILE: &str = "background.png";
 
 /// Frames averaged: sensor noise falls by √8 ≈ 2.8, and at 20–30 fps they take under half
 /// a second, short enough for the scene to stay still.
-pub const DEFAULT_FRAMES: u32 = 8;
+pub const DEFAULT_REFERENCE_FRAMES: u32 = 8;
 
 /// Wait before the first frame, ms: the camera's auto-exposure and white balance settle and
 /// whoever started the command steps out of view.
@@ -89,7 +90,7 @@ pub struct CaptureOptions {
 impl Default for CaptureOptions {
     fn default() -> Self {
         CaptureOptions {
-            frames: DEFAULT_FRAMES,
+            frames: DEFAULT_REFERENCE_FRAMES,
             settle_ms: DEFAULT_SETTLE_MS,
             timeout_ms: DEFAULT_TIMEOUT_MS,
             max_moving_percent: DEFAULT_MAX_MOVING_PERCENT,
@@ -295,7 +296,7 @@ pub fn capture_at_present<F: FrameSource, P: Port, C: Clock>(
         |mover, clock, out| {
             let _ = writeln!(
                 out,
-                "Taking {} frames in {:.1} s: {INSTRUCTION}",
+                "Taking {} frames in {:.1} s: {EMPTY_SCENE_INSTRUCTION}",
                 opts.frames,
                 opts.settle_ms as f64 / 1000.0
             );
@@ -389,8 +390,8 @@ mod tests {
             Some((data, w, h))
         });
         let cap = capture(&mut source).unwrap();
-        assert_eq!(cap.frames, DEFAULT_FRAMES);
-        assert_eq!(source.wanted.len(), DEFAULT_FRAMES as usize);
+        assert_eq!(cap.frames, DEFAULT_REFERENCE_FRAMES);
+        assert_eq!(source.wanted.len(), DEFAULT_REFERENCE_FRAMES as usize);
         assert!(source.wanted.iter().all(|t| t.0 >= DEFAULT_SETTLE_MS));
         assert_eq!((cap.reference.width, cap.reference.height), (w, h));
         let expected: Vec<u8> = (0..w * h * 3).map(|p| (p % 200 + 2) as u8).collect();

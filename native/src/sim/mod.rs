@@ -12,12 +12,11 @@ use crate::bus::serial::SerialPort;
 use crate::config::StationConfig;
 use crate::log::InspectionLog;
 use crate::setup::palm::{
-    calibrate_on_palm, report_calibration, PalmCalibration, PalmOptions, INSTRUCTION,
+    calibrate_on_palm, report_calibration, PalmCalibration, PalmOptions, PALM_INSTRUCTION,
 };
 use crate::setup::palm_file::use_skin_calibration;
 use crate::setup::reference::{
-    capture_reference, report_capture, Capture, CaptureOptions,
-    INSTRUCTION as BACKGROUND_INSTRUCTION,
+    capture_reference, report_capture, Capture, CaptureOptions, EMPTY_SCENE_INSTRUCTION,
 };
 use crate::setup::reference_file::{load_for_run, use_background, LoadedReference};
 use crate::station::{
@@ -112,7 +111,7 @@ fn calibrate_in_sim<C: Clock>(
     let opts = PalmOptions::default();
     let _ = writeln!(
         out,
-        "skin calibration: the operator is asked to {INSTRUCTION}"
+        "skin calibration: the operator is asked to {PALM_INSTRUCTION}"
     );
     let now = clock.now();
     source
@@ -134,7 +133,7 @@ fn background_in_sim<C: Clock>(
 ) -> Result<Capture, StationError> {
     let _ = writeln!(
         out,
-        "reference of the empty scene: the room is cleared ({BACKGROUND_INSTRUCTION})"
+        "reference of the empty scene: the room is cleared ({EMPTY_SCENE_INSTRUCTION})"
     );
     source.show_empty_room(true);
     let cap = capture_reference(source, clock, opts);
