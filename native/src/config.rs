@@ -12,17 +12,15 @@
 //! so is `[camera] background`, the reference frame of the empty scene
 //! (`hrc-station background`).
 
-use std::fmt;
-use std::path::{Path, PathBuf};
-
+use crate::camera::{CameraRequest, FormatChoice};
 use hrc_core::arm::IkError;
 use hrc_core::planner::{GripperSetting, LayoutError, PlannerConfig, StationLayout, Target};
 use hrc_core::pose::{Pose, PoseKind};
 use hrc_core::protocol::ProtocolConfig;
 use hrc_core::recognizer::{ConfigError as RecognizerConfigError, RecognizerConfig};
 use serde::{Deserialize, Serialize};
-
-use crate::camera::{CameraRequest, FormatChoice};
+use std::fmt;
+use std::path::{Path, PathBuf};
 
 /// Baud rates the XM430-W350 can be set to (Baud Rate(8), robot.md §2).
 pub const XM430_BAUDS: [u32; 8] = [

@@ -13,6 +13,7 @@ pub mod camera;
 pub mod classify;
 pub mod cli;
 pub mod config;
+pub mod error;
 pub mod log;
 pub mod model;
 pub mod overlay;
@@ -20,6 +21,7 @@ pub mod samples;
 pub mod serve;
 pub mod setup;
 pub mod sim;
+pub mod startup;
 pub mod station;
 
 /// Writes `bytes` to `path` through `path` + `.tmp` and a rename, so a file the station

@@ -177,8 +177,7 @@ pub fn choose_format(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::CameraError;
-    use crate::camera::PathBuf;
+    use crate::camera::{CameraError, PathBuf};
 
     #[test]
     fn nearest_size_prefers_exact_then_closest() {

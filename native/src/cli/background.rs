@@ -1,14 +1,15 @@
 //! `hrc-station background`: its arguments and its call.
 
 use crate::config::StationConfig;
+use crate::error::EMPTY_SCENE_INSTRUCTION;
 use crate::setup::arm::ArmMover;
-use crate::setup::reference::DEFAULT_REFERENCE_FILE;
 use crate::setup::reference::{
     capture_at_present, capture_reference, keep_capture, CaptureOptions,
-    DEFAULT_MAX_MOVING_PERCENT, DEFAULT_SETTLE_MS,
+    DEFAULT_MAX_MOVING_PERCENT, DEFAULT_REFERENCE_FILE, DEFAULT_REFERENCE_FRAMES,
+    DEFAULT_SETTLE_MS,
 };
-use crate::setup::reference::{DEFAULT_REFERENCE_FRAMES, EMPTY_SCENE_INSTRUCTION};
-use crate::station::{open_arm, open_camera, stop_on_ctrl_c, CameraSource, WallClock};
+use crate::startup::{open_arm, open_camera, stop_on_ctrl_c};
+use crate::station::{CameraSource, WallClock};
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -8,9 +8,8 @@ use crate::setup::palm::{
 };
 use crate::setup::palm_file::DEFAULT_CALIBRATION_FILE;
 use crate::setup::reference_file::{load_for_run, use_background};
-use crate::station::{
-    make_recognizer, open_arm, open_camera, stop_on_ctrl_c, CameraSource, WallClock,
-};
+use crate::startup::{make_recognizer, open_arm, open_camera, stop_on_ctrl_c};
+use crate::station::{CameraSource, WallClock};
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -1,7 +1,7 @@
 //! `hrc-station run`: its arguments and its call.
 
 use crate::config::StationConfig;
-use crate::station::{run_station, RunOptions};
+use crate::startup::{run_station, RunOptions};
 use std::path::PathBuf;
 
 /// `hrc-station run`: the real station.

@@ -8,14 +8,14 @@
 //! follow a fragment. Anything unreadable *before* the last line is corruption the station
 //! must not paper over: reading fails with the line number.
 
-use std::fs::{File, OpenOptions};
-use std::io::{self, Read, Write};
-use std::os::unix::io::AsRawFd;
-use std::path::{Path, PathBuf};
-
 use hrc_core::arm::ToolPose;
 use hrc_core::pose::{Pose, PoseKind};
 use serde::{Deserialize, Serialize};
+use std::fs::{File, OpenOptions};
+use std::io;
+use std::io::{Read, Write};
+use std::os::unix::io::AsRawFd;
+use std::path::{Path, PathBuf};
 
 /// How long each phase of the cycle took, in milliseconds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

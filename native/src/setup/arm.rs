@@ -8,7 +8,7 @@
 
 use crate::bus::serial::Port;
 use crate::config::StationConfig;
-use crate::setup::errors::{place, BackgroundError};
+use crate::error::{place, BackgroundError};
 use crate::station::{Clock, DriverArm, FrameRef, FrameSource, PlannerDriver, StationError};
 use hrc_core::planner::{Fault, Input, Mode, Planner, PlannerEvent, Target};
 use hrc_core::time::Millis;

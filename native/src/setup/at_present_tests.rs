@@ -3,14 +3,11 @@
 //! --move-arm` with a synthetic operator, and every way the arm can be stopped.
 
 use crate::config::StationConfig;
+use crate::error::{arm_error, BackgroundError, CalibrationError, PALM_INSTRUCTION};
 use crate::setup::arm::ArmMover;
-use crate::setup::errors::{arm_error, BackgroundError, CalibrationError};
-use crate::setup::palm::{
-    calibrate_at_present, PalmCalibration, PalmOptions, DEFAULT_PALM_FRAMES, PALM_INSTRUCTION,
-};
+use crate::setup::palm::{calibrate_at_present, PalmCalibration, PalmOptions, DEFAULT_PALM_FRAMES};
 use crate::setup::palm_file::load_calibration;
-use crate::setup::reference::DEFAULT_REFERENCE_FRAMES;
-use crate::setup::reference::{capture_at_present, CaptureOptions};
+use crate::setup::reference::{capture_at_present, CaptureOptions, DEFAULT_REFERENCE_FRAMES};
 use crate::setup::reference_file::load_reference;
 use crate::setup::testing::{
     defaults, near, palm, poses, sim_arm, stopped_by_the_overload, temp_dir, tolerance, AlertOnWay,

@@ -2,10 +2,9 @@
 //! ([`reference`](mod@reference), saved by [`reference_file`]) and the operator's skin calibration
 //! ([`palm`], saved by [`palm_file`]), each taken with the camera where it will be when the
 //! operator answers: with the arm at its present pose, brought there by the one arm-moving
-//! sequence ([`arm`]). What can go wrong, and what to do about it, is in [`errors`].
+//! sequence ([`arm`]).
 
 pub mod arm;
-pub mod errors;
 pub mod palm;
 pub mod palm_file;
 pub mod reference;

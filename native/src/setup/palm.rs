@@ -7,8 +7,8 @@
 //! scene was taken.
 
 use crate::bus::serial::Port;
+use crate::error::{arm_error, CalibrationError, PALM_INSTRUCTION};
 use crate::setup::arm::{at_present, ArmMover};
-use crate::setup::errors::{arm_error, CalibrationError};
 use crate::setup::palm_file::{describe, save_calibration};
 use crate::station::{Clock, FrameSource, StationError};
 use hrc_core::image::skin::ChromaGaussian;
@@ -17,10 +17,6 @@ use hrc_core::pose::Pose;
 use hrc_core::recognizer::{Hand, Observation, Recognizer};
 use std::io::Write;
 use std::path::Path;
-
-/// What the operator is asked to do.
-pub const PALM_INSTRUCTION: &str =
-    "hold your open palm, fingers spread, toward the camera, ~40 cm away";
 
 /// Open-palm frames in a row before the palm is sampled: about half a second at 20 fps, so
 /// a hand passing through the picture is not taken for the operator's palm.

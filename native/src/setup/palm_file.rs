@@ -3,7 +3,7 @@
 //! and `sim` (`--skin-calibration`, `[skin] calibration`).
 
 use crate::config::StationConfig;
-use crate::setup::errors::CalibrationError;
+use crate::error::CalibrationError;
 use hrc_core::image::skin::ChromaGaussian;
 use hrc_core::recognizer::{
     decode_calibration, CalibrationFileError, Recognizer, SavedCalibration,
@@ -14,11 +14,6 @@ use std::path::Path;
 /// Where `calibrate` writes when neither `--out` nor the config names a file: beside the
 /// config, where `[skin] calibration = "skin-calibration.json"` finds it.
 pub const DEFAULT_CALIBRATION_FILE: &str = "skin-calibration.json";
-
-/// What to do about a calibration file that cannot be used.
-pub(crate) const CALIBRATION_FIX: &str =
-    "make one with `hrc-station calibrate`, or remove `[skin] calibration` from \
-     station.toml (and --skin-calibration) to use the built-in skin model";
 
 /// The calibration file as JSON text.
 #[must_use]

@@ -8,18 +8,13 @@
 //! look as they did can no longer merge with the operator's hand.
 
 use crate::bus::serial::Port;
+use crate::error::{BackgroundError, EMPTY_SCENE_INSTRUCTION};
 use crate::setup::arm::{at_present, ArmMover};
-use crate::setup::errors::BackgroundError;
 use crate::setup::reference_file::save_reference;
 use crate::station::{Clock, FrameSource, StationError};
 use hrc_core::image::{ImageView, PixelFormat};
 use std::io::Write;
 use std::path::Path;
-
-/// What the integrator is asked to do while the reference is taken.
-pub const EMPTY_SCENE_INSTRUCTION: &str =
-    "keep hands and people out of the camera's view and nothing \
-     moving in it, with the arm at its present pose and the light as it will be";
 
 /// Where `background` writes when neither `--out` nor the config names a file: beside the
 /// config, where `[camera] background = "background.png"` finds it.

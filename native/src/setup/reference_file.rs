@@ -3,7 +3,7 @@
 //! against the station's size limits before it is decoded and against the camera's frame
 //! size before it is used.
 
-use crate::setup::errors::BackgroundError;
+use crate::error::BackgroundError;
 use crate::setup::reference::Reference;
 use hrc_core::recognizer::Recognizer;
 use std::io::Write;
@@ -11,12 +11,6 @@ use std::path::{Path, PathBuf};
 
 /// Largest reference side accepted, pixels (as `camera.width`/`height` in station.toml).
 pub const MAX_SIDE: u32 = 4096;
-
-/// What to do about a reference that cannot be used.
-pub(crate) const REFERENCE_FIX: &str =
-    "take a new one with `hrc-station background` (arm at its present pose, \
-     nothing in view), or remove `[camera] background` from station.toml (and --background) \
-     to read frames without a reference";
 
 /// The reference as PNG bytes; `path` only names the file in errors.
 ///

@@ -10,18 +10,16 @@ pub mod source;
 use crate::bus::driver::Driver;
 use crate::bus::serial::SerialPort;
 use crate::config::StationConfig;
+use crate::error::{EMPTY_SCENE_INSTRUCTION, PALM_INSTRUCTION};
 use crate::log::InspectionLog;
-use crate::setup::palm::{
-    calibrate_on_palm, report_calibration, PalmCalibration, PalmOptions, PALM_INSTRUCTION,
-};
+use crate::setup::palm::{calibrate_on_palm, report_calibration, PalmCalibration, PalmOptions};
 use crate::setup::palm_file::use_skin_calibration;
-use crate::setup::reference::{
-    capture_reference, report_capture, Capture, CaptureOptions, EMPTY_SCENE_INSTRUCTION,
-};
+use crate::setup::reference::{capture_reference, report_capture, Capture, CaptureOptions};
 use crate::setup::reference_file::{load_for_run, use_background, LoadedReference};
+use crate::startup::make_recognizer;
 use crate::station::{
-    make_recognizer, run_loop, ArmIds, Clock, DriverArm, LoopSetup, PlannerDriver, SimClock,
-    StationError, Summary, WallClock,
+    run_loop, ArmIds, Clock, DriverArm, LoopSetup, PlannerDriver, SimClock, StationError, Summary,
+    WallClock,
 };
 pub use faults::{parse_fault, FaultKind, FaultSwitches, FaultWhen, SimFault, SimTimePort};
 use hrc_core::planner::Planner;

@@ -1,15 +1,71 @@
-//! What can go wrong while the station is set up (the reference of the empty scene, the skin
-//! calibration, the arm's move to its present pose), each with what to do about it.
+//! What can go wrong, each with what to do about it: the station's own errors
+//! ([`StationError`]) and those of the set-up before a run ([`BackgroundError`] for the
+//! reference of the empty scene, [`CalibrationError`] for the skin calibration, both for the
+//! arm's move to its present pose), with the words the station asks the user with.
 
-use crate::setup::palm::PALM_INSTRUCTION;
-use crate::setup::palm_file::CALIBRATION_FIX;
-use crate::setup::reference::EMPTY_SCENE_INSTRUCTION;
-use crate::setup::reference_file::REFERENCE_FIX;
-use crate::station::StationError;
+use crate::camera::CameraError;
+use crate::config::ConfigError;
+use crate::log::LogError;
 use hrc_core::image::skin::SkinModelError;
-use hrc_core::planner::{Fault, Mode, Target};
+use hrc_core::planner::{Fault, LayoutError, Mode, Target};
 use hrc_core::servo::HardwareError;
 use std::path::PathBuf;
+
+/// What the integrator is asked to do while the reference is taken.
+pub const EMPTY_SCENE_INSTRUCTION: &str =
+    "keep hands and people out of the camera's view and nothing \
+     moving in it, with the arm at its present pose and the light as it will be";
+
+/// What to do about a reference that cannot be used.
+pub(crate) const REFERENCE_FIX: &str =
+    "take a new one with `hrc-station background` (arm at its present pose, \
+     nothing in view), or remove `[camera] background` from station.toml (and --background) \
+     to read frames without a reference";
+
+/// What the operator is asked to do.
+pub const PALM_INSTRUCTION: &str =
+    "hold your open palm, fingers spread, toward the camera, ~40 cm away";
+
+/// What to do about a calibration file that cannot be used.
+pub(crate) const CALIBRATION_FIX: &str =
+    "make one with `hrc-station calibrate`, or remove `[skin] calibration` from \
+     station.toml (and --skin-calibration) to use the built-in skin model";
+
+/// Why the station stopped or could not start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StationError {
+    /// The camera failed.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// The inspection log failed.
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The configuration is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The recogniser's settings are out of range.
+    #[error("recognizer.{0}")]
+    Recognizer(#[from] hrc_core::recognizer::ConfigError),
+    /// The layout does not fit the arm.
+    #[error("layout: {0}")]
+    Layout(#[from] LayoutError),
+    /// The servo bus could not be found or opened.
+    #[error("servo bus: {0}")]
+    Bus(String),
+    /// Servos missing or silent at start-up.
+    #[error("{0}")]
+    Servos(String),
+    /// A frame source other than the camera failed.
+    #[error("frame source: {0}")]
+    Source(String),
+    /// The skin calibration could not be taken or loaded.
+    #[error(transparent)]
+    Calibration(#[from] CalibrationError),
+    /// The reference frame of the empty scene could not be taken, loaded or used.
+    #[error(transparent)]
+    Background(#[from] BackgroundError),
+}
 
 /// Why a reference could not be taken, loaded, saved or used.
 #[derive(Debug, thiserror::Error)]
