@@ -2,12 +2,14 @@
 //! camera), and `hrc-station run` put together from them.
 
 use crate::bus::driver::Driver;
-use crate::bus::serial::SerialPort;
+use crate::bus::serial::{Port, SerialPort};
 use crate::camera::Camera;
 use crate::config::{BusPath, StationConfig};
+use crate::error::{BackgroundError, CalibrationError};
 use crate::log::InspectionLog;
-use crate::setup::palm_file::use_skin_calibration;
-use crate::setup::reference_file::{load_for_run, use_background};
+use crate::setup::palm_file::{describe, load_calibration};
+use crate::setup::reference::Reference;
+use crate::setup::reference_file::load_reference;
 use crate::station::{
     run_loop, ArmIds, CameraSource, DriverArm, LoopSetup, PlannerDriver, StationError, Summary,
     WallClock,
@@ -60,11 +62,7 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
     // before any hardware is touched.
     let mut recognizer = make_recognizer(cfg, opts.landmark_net.clone(), out)?;
     use_skin_calibration(&mut recognizer, opts.skin_calibration.as_deref(), cfg, out)?;
-    let reference = load_for_run(
-        opts.background
-            .as_deref()
-            .or(cfg.camera.background.as_deref()),
-    )?;
+    let reference = reference_for(cfg, opts.background.as_deref())?;
     let planner_cfg = cfg.planner_config();
     let arm = open_arm(cfg, opts.bus.as_deref(), out)?;
     let camera = open_camera(cfg, opts.camera.as_deref(), out)?;
@@ -76,14 +74,10 @@ pub fn run_station(opts: &RunOptions, out: &mut dyn Write) -> Result<Summary, St
         out,
     )?;
     let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
-    let (log, existing) = InspectionLog::open(&opts.log)?;
-    for w in existing.warnings(&opts.log) {
-        let _ = writeln!(out, "warning: {w}");
-    }
+    let (log, earlier) = open_log(&opts.log, out)?;
     let _ = writeln!(
         out,
-        "{} earlier records in {}; Ctrl-C stops the station",
-        existing.records.len(),
+        "{earlier} earlier records in {}; Ctrl-C stops the station",
         opts.log.display()
     );
     let stop = stop_on_ctrl_c(out);
@@ -128,21 +122,7 @@ pub fn open_arm(
     if let Some(w) = port.latency_warning() {
         let _ = writeln!(out, "{w}");
     }
-    let ids = ArmIds {
-        joints: cfg.bus.joint_ids,
-        gripper: cfg.bus.gripper_id,
-    };
-    let planner_cfg = &cfg.planner;
-    let (arm, notes) = DriverArm::connect(
-        Driver::new(port),
-        ids,
-        planner_cfg.limits.clone(),
-        planner_cfg.drive_profile,
-    )?;
-    for n in notes {
-        let _ = writeln!(out, "{n}");
-    }
-    Ok(arm)
+    connect_arm(cfg, port, out)
 }
 
 /// Makes Ctrl-C set the returned flag instead of killing the process, so the loop that
@@ -212,4 +192,161 @@ pub fn make_recognizer(
         }
     );
     Ok(recognizer)
+}
+
+/// Installs the calibration `run` and `sim` use: the file `flag` (`--skin-calibration`)
+/// names, else the config's `[skin] calibration`, else none (the population prior); says
+/// which on `out`.
+///
+/// # Errors
+/// A named file that is missing or unusable ([`load_calibration`]).
+pub fn use_skin_calibration(
+    recognizer: &mut Recognizer,
+    flag: Option<&Path>,
+    cfg: &StationConfig,
+    out: &mut dyn Write,
+) -> Result<(), CalibrationError> {
+    let Some(path) = flag.or(cfg.skin.calibration.as_deref()) else {
+        recognizer.clear_calibration();
+        let _ = writeln!(
+            out,
+            "skin model: population prior ({}); `hrc-station calibrate` fits it to the operator",
+            describe(&recognizer.base_skin_model())
+        );
+        return Ok(());
+    };
+    let model = load_calibration(path)?;
+    recognizer
+        .load_calibration(model)
+        .map_err(|error| CalibrationError::BadModel {
+            path: path.to_path_buf(),
+            error,
+        })?;
+    let _ = writeln!(
+        out,
+        "skin model: operator calibration {} ({})",
+        path.display(),
+        describe(&model)
+    );
+    Ok(())
+}
+
+/// A reference loaded for a run: the file it came from (`None`: taken in this run).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LoadedReference {
+    /// The file, if it came from one.
+    pub path: Option<PathBuf>,
+    /// The frame.
+    pub reference: Reference,
+}
+
+/// Loads the reference `run` and `sim` use from `path` (the flag, else the config's
+/// `[camera] background`), before any hardware is touched; `None` when no file is named.
+///
+/// # Errors
+/// A named file that is missing or not a readable PNG ([`load_reference`]).
+pub fn load_for_run(path: Option<&Path>) -> Result<Option<LoadedReference>, BackgroundError> {
+    path.map(|p| {
+        load_reference(p).map(|reference| LoadedReference {
+            path: Some(p.to_path_buf()),
+            reference,
+        })
+    })
+    .transpose()
+}
+
+/// Gives the recogniser the reference (or, with `None`, reads frames without one) for
+/// frames of `frame` size, and says which on `out`: the one path of `run` and `sim`.
+///
+/// # Errors
+/// [`BackgroundError::WrongSize`] when the reference is of another size than the frames.
+pub fn use_background(
+    recognizer: &mut Recognizer,
+    loaded: Option<&LoadedReference>,
+    frame: (u32, u32),
+    out: &mut dyn Write,
+) -> Result<(), BackgroundError> {
+    let Some(loaded) = loaded else {
+        recognizer.clear_background();
+        let _ = writeln!(
+            out,
+            "reference of the empty scene: none (`hrc-station background` takes one; it keeps \
+             skin-coloured walls and wood apart from the hand)"
+        );
+        return Ok(());
+    };
+    let r = &loaded.reference;
+    let name = loaded.path.as_ref().map_or_else(
+        || "(taken in this run)".to_owned(),
+        |p| p.display().to_string(),
+    );
+    if (r.width, r.height) != frame {
+        return Err(BackgroundError::WrongSize {
+            path: loaded.path.clone().unwrap_or_else(|| PathBuf::from(name)),
+            found: (r.width, r.height),
+            expected: frame,
+        });
+    }
+    let view = r.view().map_err(|e| BackgroundError::Decode {
+        path: PathBuf::from(&name),
+        message: e.to_string(),
+    })?;
+    recognizer.set_background(&view);
+    let _ = writeln!(
+        out,
+        "reference of the empty scene: {name} ({}×{}); only what changed since it can be skin",
+        r.width, r.height
+    );
+    Ok(())
+}
+
+/// The reference of the empty scene named by `flag` (`--background`), else by the config's
+/// `[camera] background`, read and checked; `None` when neither names one.
+///
+/// # Errors
+/// A named file that is missing or unusable, with what to do.
+pub fn reference_for(
+    cfg: &StationConfig,
+    flag: Option<&Path>,
+) -> Result<Option<LoadedReference>, StationError> {
+    Ok(load_for_run(flag.or(cfg.camera.background.as_deref()))?)
+}
+
+/// Opens the inspection log at `path` for appending, saying on `out` what it warns of (a
+/// torn last line after a power cut) and how many records it already holds.
+///
+/// # Errors
+/// The log cannot be read, is not an inspection log, or cannot be opened for appending.
+pub fn open_log(path: &Path, out: &mut dyn Write) -> Result<(InspectionLog, usize), StationError> {
+    let (log, existing) = InspectionLog::open(path)?;
+    for w in existing.warnings(path) {
+        let _ = writeln!(out, "warning: {w}");
+    }
+    Ok((log, existing.records.len()))
+}
+
+/// Connects the arm of the config's `[bus]` IDs on `port` ([`DriverArm::connect`]: every
+/// servo pinged, the modes set; nothing moves), saying on `out` what it set.
+///
+/// # Errors
+/// Servos missing or of another model.
+pub fn connect_arm<P: Port>(
+    cfg: &StationConfig,
+    port: P,
+    out: &mut dyn Write,
+) -> Result<DriverArm<P>, StationError> {
+    let ids = ArmIds {
+        joints: cfg.bus.joint_ids,
+        gripper: cfg.bus.gripper_id,
+    };
+    let (arm, notes) = DriverArm::connect(
+        Driver::new(port),
+        ids,
+        cfg.planner.limits.clone(),
+        cfg.planner.drive_profile,
+    )?;
+    for n in notes {
+        let _ = writeln!(out, "{n}");
+    }
+    Ok(arm)
 }

@@ -7,8 +7,9 @@ use crate::setup::palm::{
     DEFAULT_PALM_FRAMES, DEFAULT_TIMEOUT_S,
 };
 use crate::setup::palm_file::DEFAULT_CALIBRATION_FILE;
-use crate::setup::reference_file::{load_for_run, use_background};
-use crate::startup::{make_recognizer, open_arm, open_camera, stop_on_ctrl_c};
+use crate::startup::{
+    make_recognizer, open_arm, open_camera, reference_for, stop_on_ctrl_c, use_background,
+};
 use crate::station::{CameraSource, WallClock};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -64,11 +65,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|| args.config.with_file_name(DEFAULT_CALIBRATION_FILE));
     let mut stdout = std::io::stdout();
     let mut recognizer = make_recognizer(&config, args.model.load()?, &mut stdout)?;
-    let reference = load_for_run(
-        args.background
-            .as_deref()
-            .or(config.camera.background.as_deref()),
-    )?;
+    let reference = reference_for(&config, args.background.as_deref())?;
     // The bus before the camera, as `run`: nothing moves before both are open.
     let mover = if args.move_arm {
         let arm = open_arm(&config, args.bus.as_deref(), &mut stdout)?;

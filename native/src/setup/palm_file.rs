@@ -2,13 +2,9 @@
 //! {...}}`), so either can use the other's; written by `hrc-station calibrate`, read by `run`
 //! and `sim` (`--skin-calibration`, `[skin] calibration`).
 
-use crate::config::StationConfig;
 use crate::error::CalibrationError;
 use hrc_core::image::skin::ChromaGaussian;
-use hrc_core::recognizer::{
-    decode_calibration, CalibrationFileError, Recognizer, SavedCalibration,
-};
-use std::io::Write;
+use hrc_core::recognizer::{decode_calibration, CalibrationFileError, SavedCalibration};
 use std::path::Path;
 
 /// Where `calibrate` writes when neither `--out` nor the config names a file: beside the
@@ -83,46 +79,12 @@ pub fn describe(m: &ChromaGaussian) -> String {
     )
 }
 
-/// Installs the calibration `run` and `sim` use: the file `flag` (`--skin-calibration`)
-/// names, else the config's `[skin] calibration`, else none (the population prior); says
-/// which on `out`.
-///
-/// # Errors
-/// A named file that is missing or unusable ([`load_calibration`]).
-pub fn use_skin_calibration(
-    recognizer: &mut Recognizer,
-    flag: Option<&Path>,
-    cfg: &StationConfig,
-    out: &mut dyn Write,
-) -> Result<(), CalibrationError> {
-    let Some(path) = flag.or(cfg.skin.calibration.as_deref()) else {
-        recognizer.clear_calibration();
-        let _ = writeln!(
-            out,
-            "skin model: population prior ({}); `hrc-station calibrate` fits it to the operator",
-            describe(&recognizer.base_skin_model())
-        );
-        return Ok(());
-    };
-    let model = load_calibration(path)?;
-    recognizer
-        .load_calibration(model)
-        .map_err(|error| CalibrationError::BadModel {
-            path: path.to_path_buf(),
-            error,
-        })?;
-    let _ = writeln!(
-        out,
-        "skin model: operator calibration {} ({})",
-        path.display(),
-        describe(&model)
-    );
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::StationConfig;
+    use crate::startup::use_skin_calibration;
+    use hrc_core::recognizer::Recognizer;
     use std::path::PathBuf;
 
     #[test]

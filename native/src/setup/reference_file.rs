@@ -5,9 +5,7 @@
 
 use crate::error::BackgroundError;
 use crate::setup::reference::Reference;
-use hrc_core::recognizer::Recognizer;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Largest reference side accepted, pixels (as `camera.width`/`height` in station.toml).
 pub const MAX_SIDE: u32 = 4096;
@@ -89,78 +87,12 @@ pub fn load_reference(path: &Path) -> Result<Reference, BackgroundError> {
     decode_png(path, &bytes)
 }
 
-/// A reference loaded for a run: the file it came from (`None`: taken in this run).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct LoadedReference {
-    /// The file, if it came from one.
-    pub path: Option<PathBuf>,
-    /// The frame.
-    pub reference: Reference,
-}
-
-/// Loads the reference `run` and `sim` use from `path` (the flag, else the config's
-/// `[camera] background`), before any hardware is touched; `None` when no file is named.
-///
-/// # Errors
-/// A named file that is missing or not a readable PNG ([`load_reference`]).
-pub fn load_for_run(path: Option<&Path>) -> Result<Option<LoadedReference>, BackgroundError> {
-    path.map(|p| {
-        load_reference(p).map(|reference| LoadedReference {
-            path: Some(p.to_path_buf()),
-            reference,
-        })
-    })
-    .transpose()
-}
-
-/// Gives the recogniser the reference (or, with `None`, reads frames without one) for
-/// frames of `frame` size, and says which on `out`: the one path of `run` and `sim`.
-///
-/// # Errors
-/// [`BackgroundError::WrongSize`] when the reference is of another size than the frames.
-pub fn use_background(
-    recognizer: &mut Recognizer,
-    loaded: Option<&LoadedReference>,
-    frame: (u32, u32),
-    out: &mut dyn Write,
-) -> Result<(), BackgroundError> {
-    let Some(loaded) = loaded else {
-        recognizer.clear_background();
-        let _ = writeln!(
-            out,
-            "reference of the empty scene: none (`hrc-station background` takes one; it keeps \
-             skin-coloured walls and wood apart from the hand)"
-        );
-        return Ok(());
-    };
-    let r = &loaded.reference;
-    let name = loaded.path.as_ref().map_or_else(
-        || "(taken in this run)".to_owned(),
-        |p| p.display().to_string(),
-    );
-    if (r.width, r.height) != frame {
-        return Err(BackgroundError::WrongSize {
-            path: loaded.path.clone().unwrap_or_else(|| PathBuf::from(name)),
-            found: (r.width, r.height),
-            expected: frame,
-        });
-    }
-    let view = r.view().map_err(|e| BackgroundError::Decode {
-        path: PathBuf::from(&name),
-        message: e.to_string(),
-    })?;
-    recognizer.set_background(&view);
-    let _ = writeln!(
-        out,
-        "reference of the empty scene: {name} ({}×{}); only what changed since it can be skin",
-        r.width, r.height
-    );
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::startup::{load_for_run, use_background};
+    use hrc_core::recognizer::Recognizer;
+    use std::path::PathBuf;
 
     fn temp_dir(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("hrc-bg-{name}-{}", std::process::id()));

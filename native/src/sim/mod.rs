@@ -7,16 +7,15 @@ pub mod faults;
 pub mod operator;
 pub mod source;
 
-use crate::bus::driver::Driver;
 use crate::bus::serial::SerialPort;
 use crate::config::StationConfig;
 use crate::error::{EMPTY_SCENE_INSTRUCTION, PALM_INSTRUCTION};
-use crate::log::InspectionLog;
 use crate::setup::palm::{calibrate_on_palm, report_calibration, PalmCalibration, PalmOptions};
-use crate::setup::palm_file::use_skin_calibration;
 use crate::setup::reference::{capture_reference, report_capture, Capture, CaptureOptions};
-use crate::setup::reference_file::{load_for_run, use_background, LoadedReference};
-use crate::startup::make_recognizer;
+use crate::startup::{
+    connect_arm, load_for_run, make_recognizer, open_log, use_background, use_skin_calibration,
+    LoadedReference,
+};
 use crate::station::{
     run_loop, ArmIds, Clock, DriverArm, LoopSetup, PlannerDriver, SimClock, StationError, Summary,
     WallClock,
@@ -163,8 +162,6 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
     let n = usize::try_from(opts.cycles).unwrap_or(0);
     let operator = Operator::new(plan(opts.seed, n), timing, opts.seed);
     let switches = FaultSwitches::default();
-    let limits = planner_cfg.limits.clone();
-    let profile = planner_cfg.drive_profile;
     let planner = Planner::new(planner_cfg, cfg.layout.clone())?;
     // A calibration file that cannot be used stops the run before anything starts.
     let mut recognizer = make_recognizer(cfg, None, out)?;
@@ -210,26 +207,15 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
             let clock = SimClock::new(Millis(0));
             let bus = SimBus::new_at(SimConfig::with_ids(&ids.all()), Millis(0));
             let port = SimTimePort::new(bus, clock.clone(), switches.clone());
-            let (arm, notes) = DriverArm::connect(Driver::new(port), ids, limits, profile)?;
-            for n in notes {
-                let _ = writeln!(out, "{n}");
-            }
-            Arm::Sim(arm, clock)
+            Arm::Sim(connect_arm(cfg, port, out)?, clock)
         }
         Some(path) => {
             let port = SerialPort::open(Some(path), cfg.bus.baud)
                 .map_err(|e| StationError::Bus(e.to_string()))?;
-            let (arm, notes) = DriverArm::connect(Driver::new(port), ids, limits, profile)?;
-            for n in notes {
-                let _ = writeln!(out, "{n}");
-            }
-            Arm::Serial(arm, WallClock::new())
+            Arm::Serial(connect_arm(cfg, port, out)?, WallClock::new())
         }
     };
-    let (log, existing) = InspectionLog::open(&opts.log)?;
-    for w in existing.warnings(&opts.log) {
-        let _ = writeln!(out, "warning: {w}");
-    }
+    let (log, _) = open_log(&opts.log, out)?;
     let background = if opts.background == SimBackground::Capture {
         let capture = CaptureOptions::default();
         let cap = match &mut arm {
