@@ -3,6 +3,7 @@
 //! reference of the empty scene, [`CalibrationError`] for the skin calibration, both for the
 //! arm's move to its present pose), with the words the station asks the user with.
 
+use crate::bus::serial::PortError;
 use crate::camera::CameraError;
 use crate::config::ConfigError;
 use crate::log::LogError;
@@ -52,13 +53,10 @@ pub enum StationError {
     Layout(#[from] LayoutError),
     /// The servo bus could not be found or opened.
     #[error("servo bus: {0}")]
-    Bus(String),
+    Bus(#[from] PortError),
     /// Servos missing or silent at start-up.
     #[error("{0}")]
     Servos(String),
-    /// A frame source other than the camera failed.
-    #[error("frame source: {0}")]
-    Source(String),
     /// The skin calibration could not be taken or loaded.
     #[error(transparent)]
     Calibration(#[from] CalibrationError),

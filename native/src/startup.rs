@@ -117,8 +117,7 @@ pub fn open_arm(
         (None, BusPath::Path(p)) => Some(p.clone()),
         (None, BusPath::Auto) => None,
     };
-    let port = SerialPort::open(bus_path.as_deref(), cfg.bus.baud)
-        .map_err(|e| StationError::Bus(e.to_string()))?;
+    let port = SerialPort::open(bus_path.as_deref(), cfg.bus.baud)?;
     if let Some(w) = port.latency_warning() {
         let _ = writeln!(out, "{w}");
     }

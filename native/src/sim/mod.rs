@@ -210,8 +210,7 @@ pub fn run_sim(opts: &SimOptions, out: &mut dyn std::io::Write) -> Result<SimRep
             Arm::Sim(connect_arm(cfg, port, out)?, clock)
         }
         Some(path) => {
-            let port = SerialPort::open(Some(path), cfg.bus.baud)
-                .map_err(|e| StationError::Bus(e.to_string()))?;
+            let port = SerialPort::open(Some(path), cfg.bus.baud)?;
             Arm::Serial(connect_arm(cfg, port, out)?, WallClock::new())
         }
     };
