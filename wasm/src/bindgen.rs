@@ -5,8 +5,7 @@
 use crate::overlay::{self, canvas, OverlayOptions};
 use crate::session::{
     decision_table, export_calibration, load_calibration, pose_of, process_frame, protocol_step,
-    reading_of, score_rows, set_background_frame, CallError, ProtocolInput, FORMAT_RGB8,
-    FORMAT_RGBA8,
+    score_rows, set_background_frame, CallError, ProtocolInput, FORMAT_RGB8, FORMAT_RGBA8,
 };
 use hrc_core::image::ImageView;
 use hrc_core::image::PixelFormat;
@@ -432,7 +431,7 @@ impl WasmTraining {
     pub fn observe(&mut self, recognizer: &WasmRecognizer, now_ms: f64) -> String {
         let (reading, confidence) = if recognizer.processed {
             let o = recognizer.inner.observation();
-            (reading_of(o), o.confidence)
+            (o.reading(), o.confidence)
         } else {
             (Reading::NoHand, 0.0)
         };

@@ -25,8 +25,8 @@ pub use bindgen::{
 };
 pub use session::{
     decision_table, export_calibration, format_from_code, load_calibration, load_landmark_model,
-    protocol_step, reading_of, score_rows, set_background_frame, training_step, CallError,
-    DecisionRow, DecisionTable, ErrorBody, ErrorReport, Practice, ProtocolInput, ProtocolOutput,
+    protocol_step, score_rows, set_background_frame, training_step, CallError, DecisionRow,
+    DecisionTable, ErrorBody, ErrorReport, Practice, ProtocolInput, ProtocolOutput,
     SavedCalibration, ScoreRow, Session, TrainingInput, TrainingOutput, CALIBRATION_VERSION,
     FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
 };

@@ -364,16 +364,6 @@ pub struct ProtocolOutput {
     pub done: bool,
 }
 
-/// The protocol reading of an observation: its pose, a fist, or no hand.
-#[must_use]
-pub fn reading_of(obs: &Observation) -> Reading {
-    match obs.pose {
-        Some(p) => Reading::Pose(p),
-        None if obs.is_fist() => Reading::Fist,
-        None => Reading::NoHand,
-    }
-}
-
 /// Applies one input to `protocol` and drains its events. `last` is the observation an
 /// `observed` input reads (none processed yet counts as no hand).
 pub fn protocol_step(
@@ -391,7 +381,7 @@ pub fn protocol_step(
         } => protocol.handle_frame(now, reading, confidence),
         ProtocolInput::Observed { now } => {
             let (reading, confidence) =
-                last.map_or((Reading::NoHand, 0.0), |o| (reading_of(o), o.confidence));
+                last.map_or((Reading::NoHand, 0.0), |o| (o.reading(), o.confidence));
             protocol.handle_frame(now, reading, confidence);
         }
         ProtocolInput::Timeout { now } => protocol.handle_timeout(now),
@@ -518,7 +508,7 @@ pub fn training_step(
         } => progress = Some(s.observe(now, reading, confidence)),
         TrainingInput::Observed { now } => {
             let (reading, confidence) =
-                last.map_or((Reading::NoHand, 0.0), |o| (reading_of(o), o.confidence));
+                last.map_or((Reading::NoHand, 0.0), |o| (o.reading(), o.confidence));
             progress = Some(s.observe(now, reading, confidence));
         }
         TrainingInput::Skip => skipped = s.skip(),

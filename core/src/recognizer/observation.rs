@@ -333,6 +333,18 @@ pub struct Landmarks {
 }
 
 impl Observation {
+    /// What the two-pose protocol reads from this frame: the pose, else a fist, else no hand.
+    /// The station, the simulation and the page all read frames this way.
+    #[must_use]
+    pub fn reading(&self) -> crate::protocol::Reading {
+        use crate::protocol::Reading;
+        match self.pose {
+            Some(p) => Reading::Pose(p),
+            None if self.is_fist() => Reading::Fist,
+            None => Reading::NoHand,
+        }
+    }
+
     pub(crate) fn reset(&mut self, width: u32, height: u32, scale: u32) {
         self.width = width;
         self.height = height;

@@ -12,7 +12,7 @@ use hrc_core::image::{ImageView, PixelFormat as CorePixelFormat};
 use hrc_core::planner::{Input, Outcome, PlannerEvent, Target};
 use hrc_core::pose::Pose;
 use hrc_core::protocol::{prompt_text, Event as ProtocolEvent, Phase, Reading};
-use hrc_core::recognizer::{Observation, Recognizer};
+use hrc_core::recognizer::Recognizer;
 use hrc_core::time::Millis;
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -80,14 +80,6 @@ struct Runner<'a, F, P: Port, C> {
     last_reading: Option<Reading>,
     /// Says once when the reference of the empty scene stops matching the scene.
     stale: StaleWatch,
-}
-
-fn reading_of(obs: &Observation) -> Reading {
-    match obs.pose {
-        Some(p) => Reading::Pose(p),
-        None if obs.is_fist() => Reading::Fist,
-        None => Reading::NoHand,
-    }
 }
 
 fn unix_ms() -> u64 {
@@ -310,7 +302,7 @@ impl<F: FrameSource, P: Port, C: Clock> Runner<'_, F, P, C> {
                                 if let Some(w) = self.stale.observe(t, obs.mask.background) {
                                     let _ = writeln!(self.setup.out, "warning: {w}");
                                 }
-                                let r = reading_of(obs);
+                                let r = obs.reading();
                                 if let Reading::Pose(p) = r {
                                     let e = self.track.conf.entry(p).or_insert((0.0, 0));
                                     e.0 += obs.confidence;
