@@ -15,7 +15,11 @@ use std::rc::Rc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use hrc_core::arm::{ArmLimits, DriveProfile};
+pub use hrc_core::arm::ArmIds;
+use hrc_core::arm::{
+    command_writes, gripper_current_write, hold_position_write, setup_writes, wanted_modes,
+    ArmLimits, BusWrite, CommandWrites, DriveProfile, ServoModes, WriteKind,
+};
 use hrc_core::image::{ImageView, PixelFormat as CorePixelFormat};
 use hrc_core::planner::{
     ArmCommand, ArmStatus, Fault, Input, LayoutError, Outcome, Output, Planner, PlannerEvent,
@@ -184,45 +188,19 @@ pub enum StationError {
     Background(#[from] crate::background::BackgroundError),
 }
 
-/// Servo IDs of the arm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ArmIds {
-    /// Joints 1–4.
-    pub joints: [u8; 4],
-    /// The gripper.
-    pub gripper: u8,
-}
-
-impl ArmIds {
-    /// All five, joints first.
-    #[must_use]
-    pub fn all(&self) -> [u8; 5] {
-        let [a, b, c, d] = self.joints;
-        [a, b, c, d, self.gripper]
-    }
-}
-
-impl Default for ArmIds {
-    fn default() -> Self {
-        ArmIds {
-            joints: [11, 12, 13, 14],
-            gripper: 15,
-        }
-    }
-}
-
 /// What went wrong on the bus, reduced to what the planner must know.
 #[derive(Debug)]
 #[non_exhaustive]
 pub enum LinkError {
     /// The bus is gone or silent: [`Input::BusLost`].
     Lost(DriverError),
-    /// A command the shell refuses to send (outside the joint limits): stop.
+    /// A command the core refuses to turn into writes (outside the joint limits), or a servo
+    /// alert: stop.
     Refused(String),
 }
 
-/// The planner's arm commands on a real [`Driver`]: the one place that knows which control
-/// table items each command writes.
+/// The planner's arm commands on a real [`Driver`]: sends the writes the core's
+/// [`command_writes`] gives for each, with the reads they need and the retry rule.
 pub struct DriverArm<P: Port> {
     driver: Driver<P>,
     ids: ArmIds,
@@ -290,9 +268,25 @@ fn read_status<P: Port>(driver: &mut Driver<P>, ids: ArmIds) -> Result<ArmStatus
     Ok(s)
 }
 
-fn le4(v: i64) -> [u8; 4] {
-    // Two's complement of the low 32 bits, as the control table stores signed items.
-    (v as i32).to_le_bytes()
+/// Sends one of the core's writes: a Sync Write once (no servo answers, so there is no reply
+/// to miss), a single Write with [`with_retries`] (it sets an absolute value).
+fn send_write<P: Port>(
+    driver: &mut Driver<P>,
+    retries: &mut u32,
+    write: &BusWrite,
+) -> Result<(), DriverError> {
+    let address = write.address();
+    match write.kind() {
+        WriteKind::Sync => {
+            let entries: Vec<(u8, &[u8])> = write.entries().map(|e| (e.id, e.data)).collect();
+            driver.sync_write(address, &entries)
+        }
+        WriteKind::Single => with_retries(driver, retries, |d| {
+            write
+                .entries()
+                .try_for_each(|e| d.write(e.id, address, e.data))
+        }),
+    }
 }
 
 impl<P: Port> DriverArm<P> {
@@ -337,61 +331,34 @@ impl<P: Port> DriverArm<P> {
                 xm430::MODEL
             )));
         }
-        let joint_drive = match profile {
-            DriveProfile::VelocityBased => 0,
-            _ => i32::from(xm430::DRIVE_MODE_TIME_BASED),
-        };
-        // Joints: position mode. Gripper: current-based position, reversed + time-based, as
-        // the arm model's gripper calibration assumes (robot.md §3.4–3.5).
-        let wanted: Vec<(u8, i32, i32)> = ids
-            .joints
-            .iter()
-            .map(|&id| (id, 3, joint_drive))
-            .chain(std::iter::once((ids.gripper, 5, 5)))
-            .collect();
         let mut notes = Vec::new();
         let lost = |e: DriverError| StationError::Servos(format!("servo setup failed: {e}"));
-        for (id, mode, drive) in wanted {
-            let have_mode = with_retries(&mut driver, &mut retries, |d| {
-                d.read_item(id, &xm430::OPERATING_MODE)
-            })
-            .map_err(lost)?;
-            let have_drive = with_retries(&mut driver, &mut retries, |d| {
-                d.read_item(id, &xm430::DRIVE_MODE)
-            })
-            .map_err(lost)?;
-            let have_delay = with_retries(&mut driver, &mut retries, |d| {
-                d.read_item(id, &xm430::RETURN_DELAY_TIME)
-            })
-            .map_err(lost)?;
-            if (have_mode, have_drive, have_delay) != (mode, drive, 0) {
-                // EEPROM items are writable only with torque off.
-                with_retries(&mut driver, &mut retries, |d| {
-                    d.write_item(id, &xm430::TORQUE_ENABLE, 0)
-                })
-                .map_err(lost)?;
-                with_retries(&mut driver, &mut retries, |d| {
-                    d.write_item(id, &xm430::OPERATING_MODE, mode)
-                })
-                .map_err(lost)?;
-                with_retries(&mut driver, &mut retries, |d| {
-                    d.write_item(id, &xm430::DRIVE_MODE, drive)
-                })
-                .map_err(lost)?;
-                with_retries(&mut driver, &mut retries, |d| {
-                    d.write_item(id, &xm430::RETURN_DELAY_TIME, 0)
-                })
-                .map_err(lost)?;
+        for (id, want) in wanted_modes(ids, profile) {
+            let mut read = |item| {
+                with_retries(&mut driver, &mut retries, |d| d.read_item(id, item)).map_err(lost)
+            };
+            let have = ServoModes {
+                operating_mode: read(&xm430::OPERATING_MODE)?,
+                drive_mode: read(&xm430::DRIVE_MODE)?,
+                return_delay: read(&xm430::RETURN_DELAY_TIME)?,
+            };
+            let writes = setup_writes(id, have, want);
+            for w in &writes {
+                send_write(&mut driver, &mut retries, w).map_err(lost)?;
+            }
+            if !writes.is_empty() {
                 notes.push(format!(
-                    "servo {id}: set Operating Mode {mode}, Drive Mode {drive}, Return Delay 0 (were {have_mode}, {have_drive}, {have_delay})"
+                    "servo {id}: set Operating Mode {}, Drive Mode {}, Return Delay {} (were {}, {}, {})",
+                    want.operating_mode,
+                    want.drive_mode,
+                    want.return_delay,
+                    have.operating_mode,
+                    have.drive_mode,
+                    have.return_delay
                 ));
             }
         }
-        // The gripper squeezes with ≈ 0.54 A (ROBOTIS `main`) rather than the 3.2 A limit.
-        with_retries(&mut driver, &mut retries, |d| {
-            d.write_item(ids.gripper, &xm430::GOAL_CURRENT, 200)
-        })
-        .map_err(lost)?;
+        send_write(&mut driver, &mut retries, &gripper_current_write(ids)).map_err(lost)?;
         Ok((
             DriverArm {
                 driver,
@@ -408,88 +375,29 @@ impl<P: Port> DriverArm<P> {
         &mut self.driver
     }
 
-    fn sync_write_all(
-        &mut self,
-        address: u16,
-        ids: &[u8],
-        values: &[i64],
-    ) -> Result<(), DriverError> {
-        let bytes: Vec<[u8; 4]> = values.iter().map(|&v| le4(v)).collect();
-        let entries: Vec<(u8, &[u8])> = ids
-            .iter()
-            .zip(&bytes)
-            .map(|(&id, b)| (id, &b[..]))
-            .collect();
-        self.driver.sync_write(address, &entries)
-    }
-
-    /// Sends one planner command.
+    /// Sends one planner command: the core's writes for it in order, after the Present
+    /// Position read a hold needs.
     pub fn execute(&mut self, cmd: &ArmCommand) -> Result<(), LinkError> {
-        let all = self.ids.all();
-        let joints = self.ids.joints;
-        let r = match cmd {
-            ArmCommand::TorqueOn | ArmCommand::TorqueOff => {
-                let v = i64::from(matches!(cmd, ArmCommand::TorqueOn));
-                let entries: Vec<(u8, &[u8])> = all
-                    .iter()
-                    .map(|&id| (id, if v == 1 { &[1u8][..] } else { &[0u8][..] }))
-                    .collect();
-                self.driver
-                    .sync_write(xm430::TORQUE_ENABLE.address, &entries)
-            }
-            ArmCommand::MoveJoints {
-                goal,
-                profile_velocity,
-                profile_acceleration,
-                ..
-            } => {
-                // The planner only sends validated goals; check again here, where the bytes
-                // leave, so nothing can move the arm outside its limits.
-                for (j, q) in goal.0.iter().enumerate() {
-                    let (lo, hi) = (self.limits.min_rad[j], self.limits.max_rad[j]);
-                    if !(q.is_finite() && *q >= lo && *q <= hi) {
-                        return Err(LinkError::Refused(format!(
-                            "joint {} goal {q} rad is outside {lo} … {hi} rad",
-                            j + 1
-                        )));
-                    }
-                }
-                let acc: Vec<i64> = profile_acceleration.iter().map(|&v| i64::from(v)).collect();
-                let vel: Vec<i64> = profile_velocity.iter().map(|&v| i64::from(v)).collect();
-                let ticks: Vec<i64> = goal.to_ticks().iter().map(|&t| i64::from(t)).collect();
-                self.sync_write_all(xm430::PROFILE_ACCELERATION.address, &joints, &acc)
-                    .and_then(|()| {
-                        self.sync_write_all(xm430::PROFILE_VELOCITY.address, &joints, &vel)
-                    })
-                    .and_then(|()| {
-                        self.sync_write_all(xm430::GOAL_POSITION.address, &joints, &ticks)
-                    })
-            }
-            ArmCommand::Gripper { ticks, .. } => {
-                let gripper = self.ids.gripper;
-                with_retries(&mut self.driver, &mut self.retries, |d| {
-                    d.write_item(gripper, &xm430::GOAL_POSITION, *ticks)
+        let plan = command_writes(cmd, self.ids, &self.limits)
+            .map_err(|e| LinkError::Refused(e.to_string()))?;
+        let writes = match plan {
+            CommandWrites::Write(writes) => writes,
+            CommandWrites::ReadThenHold(read) => {
+                let present = with_retries(&mut self.driver, &mut self.retries, |d| {
+                    d.sync_read(read.address(), read.length(), &read.ids)
                 })
-            }
-            ArmCommand::HoldPosition => {
-                // Goal = where each servo is now, torque kept.
-                match with_retries(&mut self.driver, &mut self.retries, |d| {
-                    d.sync_read(xm430::PRESENT_POSITION.address, 4, &all)
-                }) {
-                    Ok(present) => {
-                        let ticks: Vec<i64> = present
-                            .iter()
-                            .map(|b| i64::from(xm430::PRESENT_POSITION.decode(b)))
-                            .collect();
-                        self.sync_write_all(xm430::GOAL_POSITION.address, &all, &ticks)
-                    }
-                    Err(e) => Err(e),
+                .map_err(LinkError::Lost)?;
+                let mut ticks = [0; 5];
+                for (slot, b) in ticks.iter_mut().zip(&present) {
+                    *slot = read.item.decode(b);
                 }
+                vec![hold_position_write(self.ids, ticks)]
             }
-            // A command this shell does not know: refuse rather than guess.
-            other => return Err(LinkError::Refused(format!("unsupported command {other:?}"))),
         };
-        r.map_err(LinkError::Lost)
+        for w in &writes {
+            send_write(&mut self.driver, &mut self.retries, w).map_err(LinkError::Lost)?;
+        }
+        Ok(())
     }
 
     /// Reads positions, motion and hardware errors of all five servos.
@@ -1549,6 +1457,120 @@ mod tests {
                 "stopped short"
             );
             assert!(s.torque_enabled(), "torque kept");
+        }
+    }
+
+    /// Every packet a port was asked to send.
+    struct Tap<P> {
+        inner: P,
+        sent: Rc<std::cell::RefCell<Vec<Vec<u8>>>>,
+    }
+
+    impl<P: Port> Port for Tap<P> {
+        fn write_all(&mut self, bytes: &[u8]) -> Result<(), crate::serial::PortError> {
+            self.sent.borrow_mut().push(bytes.to_vec());
+            self.inner.write_all(bytes)
+        }
+        fn read(
+            &mut self,
+            buf: &mut [u8],
+            deadline: Instant,
+        ) -> Result<usize, crate::serial::PortError> {
+            self.inner.read(buf, deadline)
+        }
+        fn discard_input(&mut self) -> Result<(), crate::serial::PortError> {
+            self.inner.discard_input()
+        }
+        fn baud(&self) -> u32 {
+            self.inner.baud()
+        }
+        fn latency_margin(&self) -> std::time::Duration {
+            self.inner.latency_margin()
+        }
+        fn name(&self) -> String {
+            self.inner.name()
+        }
+    }
+
+    #[test]
+    fn the_bus_carries_exactly_the_cores_packets_in_order() {
+        let ids = ArmIds::default();
+        let sent = Rc::new(std::cell::RefCell::new(Vec::new()));
+        let mut clock = SimClock::new(Millis(0));
+        let port = Tap {
+            inner: SimTimePort::new(
+                SimBus::new_at(SimConfig::with_ids(&ids.all()), Millis(0)),
+                clock.clone(),
+                FaultSwitches::default(),
+            ),
+            sent: Rc::clone(&sent),
+        };
+        let (mut a, _) = DriverArm::connect(
+            Driver::new(port),
+            ids,
+            ArmLimits::default(),
+            DriveProfile::TimeBased,
+        )
+        .unwrap();
+        let packet = |w: &BusWrite| w.to_packet().unwrap();
+        // Start-up: the writes (instruction 0x03) are the core's, in order, ending with the
+        // gripper's Goal Current; pings and reads (0x01, 0x02) sit between them.
+        let writes: Vec<Vec<u8>> = sent.take().into_iter().filter(|p| p[7] == 0x03).collect();
+        assert_eq!(writes.last(), Some(&packet(&gripper_current_write(ids))));
+        assert_eq!(
+            writes[..4],
+            [
+                xm430::TORQUE_ENABLE,
+                xm430::OPERATING_MODE,
+                xm430::DRIVE_MODE,
+                xm430::RETURN_DELAY_TIME
+            ]
+            .iter()
+            .zip([0, 3, 4, 0])
+            .map(|(item, v)| packet(&BusWrite::single(11, *item, v)))
+            .collect::<Vec<_>>()[..]
+        );
+        let commands = [
+            ArmCommand::TorqueOn,
+            ArmCommand::MoveJoints {
+                goal: JointAngles([0.2, -0.5, 0.4, 0.1]),
+                profile_velocity: [1000, 1100, 1200, 1300],
+                profile_acceleration: [200, 210, 220, 230],
+                duration_ms: 1300,
+            },
+            ArmCommand::Gripper {
+                opening_mm: 60.0,
+                ticks: 2559,
+            },
+            ArmCommand::HoldPosition,
+            ArmCommand::TorqueOff,
+        ];
+        for cmd in &commands {
+            clock.sleep_until(Millis(clock.now().0 + 400));
+            a.execute(cmd).ok().unwrap();
+            let expected: Vec<Vec<u8>> =
+                match command_writes(cmd, ids, &ArmLimits::default()).unwrap() {
+                    CommandWrites::Write(w) => w.iter().map(packet).collect(),
+                    CommandWrites::ReadThenHold(read) => {
+                        // The goals the hold wrote are the positions it read.
+                        let mut ticks = [0; 5];
+                        for (t, id) in ticks.iter_mut().zip(ids.all()) {
+                            *t = a
+                                .driver_mut()
+                                .port()
+                                .inner
+                                .bus()
+                                .servo(id)
+                                .unwrap()
+                                .get(&xm430::GOAL_POSITION);
+                        }
+                        vec![
+                            read.to_packet().unwrap(),
+                            packet(&hold_position_write(ids, ticks)),
+                        ]
+                    }
+                };
+            assert_eq!(sent.take(), expected, "{cmd:?}");
         }
     }
 

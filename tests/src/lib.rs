@@ -140,6 +140,7 @@ pub struct WasmSession {
     process: TypedFunc<(u32, u32, u32, u32, u32), u32>,
     step: TypedFunc<(u32, u32), u32>,
     train: TypedFunc<(u32, u32), u32>,
+    arm: TypedFunc<(u32, u32), u32>,
     load_model: TypedFunc<(u32, u32), i32>,
     reset_tracking: TypedFunc<(), ()>,
     set_background: TypedFunc<(u32, u32, u32, u32, u32), i32>,
@@ -172,6 +173,7 @@ impl WasmSession {
             process: instance.get_typed_func(&mut store, "hrc_process")?,
             step: instance.get_typed_func(&mut store, "hrc_protocol_step")?,
             train: instance.get_typed_func(&mut store, "hrc_training_step")?,
+            arm: instance.get_typed_func(&mut store, "hrc_arm_packets")?,
             load_model: instance.get_typed_func(&mut store, "hrc_load_model")?,
             reset_tracking: instance.get_typed_func(&mut store, "hrc_reset_tracking")?,
             set_background: instance.get_typed_func(&mut store, "hrc_set_background")?,
@@ -246,6 +248,13 @@ impl WasmSession {
     pub fn protocol_step(&mut self, input: &[u8]) -> Result<Vec<u8>> {
         self.with_input(input, |s, ptr, len| {
             Ok(s.step.call(&mut s.store, (ptr, len))?)
+        })
+    }
+
+    /// `hrc_arm_packets` on one JSON arm input: the JSON it returned.
+    pub fn arm_packets(&mut self, input: &[u8]) -> Result<Vec<u8>> {
+        self.with_input(input, |s, ptr, len| {
+            Ok(s.arm.call(&mut s.store, (ptr, len))?)
         })
     }
 

@@ -4,9 +4,12 @@
 //! model, loaded into both through `hrc_load_model`), the observations — landmarks and
 //! presence scores included — must be byte-identical too. So must they when frames are
 //! read against a reference of the empty scene (`hrc_set_background`): used, out of date
-//! (the light changed), of another size, refused, cleared.
+//! (the light changed), of another size, refused, cleared. The servo packets of the
+//! planner's arm commands (`hrc_arm_packets`) must be byte-identical too, refusals included.
 
+use hrc_core::arm::{JointAngles, ServoProfile};
 use hrc_core::image::ImageView;
+use hrc_core::planner::ArmCommand;
 use hrc_core::pose::Pose;
 use hrc_core::protocol::{ProtocolConfig, Reading, TwoPose};
 use hrc_core::recognizer::{LandmarkNet, Recognizer};
@@ -14,8 +17,8 @@ use hrc_core::synth::{render, render_background, Difficulty, SceneSpec};
 use hrc_core::time::Millis;
 use hrc_tests::{locate_or_build_module, WasmSession};
 use hrc_wasm::{
-    format_from_code, protocol_step, training_step, CallError, Practice, ProtocolInput,
-    TrainingInput, FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
+    arm_packets, format_from_code, protocol_step, training_step, ArmInput, CallError, Practice,
+    ProtocolInput, TrainingInput, FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
 };
 use std::path::{Path, PathBuf};
 
@@ -913,6 +916,84 @@ fn clone_frame(f: &Frame) -> Frame {
 
 /// The trace must actually reach the outcomes it is meant to exercise, or its parity says
 /// little.
+/// The arm commands of a cycle through the station's core (torque on, moves, the gripper
+/// closing and opening, a hold, torque off), one move outside the joint limits: the same
+/// packets, and the same refusal, from the native core and from the wasm module.
+#[test]
+fn arm_packets_wasm_matches_native_byte_for_byte() {
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    let profile = ServoProfile {
+        velocity: [1300, 1300, 900, 600],
+        acceleration: [300, 300, 200, 150],
+    };
+    let move_to = |goal: [f32; 4]| ArmCommand::MoveJoints {
+        goal: JointAngles(goal),
+        profile_velocity: profile.velocity,
+        profile_acceleration: profile.acceleration,
+        duration_ms: 1300,
+    };
+    let gripper = |ticks: i32| ArmCommand::Gripper {
+        opening_mm: hrc_core::arm::gripper_ticks_to_mm(ticks),
+        ticks,
+    };
+    let input = ArmInput {
+        ids: Default::default(),
+        limits: Default::default(),
+        present_ticks: Some([2100, 1396, 2504, 2244, 3126]),
+        commands: vec![
+            ArmCommand::TorqueOn,
+            move_to([0.0, -1.0, 0.7, 0.3]),
+            gripper(hrc_core::arm::gripper_mm_to_ticks(80.0)),
+            move_to([0.31, 0.52, -0.4, 1.1]),
+            // Joint 3 past its upper limit (1.3823 rad): refused on both sides.
+            move_to([0.0, 0.0, 1.4, 0.0]),
+            gripper(hrc_core::arm::gripper_mm_to_ticks(30.0)),
+            ArmCommand::HoldPosition,
+            move_to([-2.5, -1.2, -0.9, -1.6]),
+            ArmCommand::TorqueOff,
+        ],
+    };
+    let json = serde_json::to_vec(&input).unwrap();
+    let native = serde_json::to_vec(&arm_packets(&input)).unwrap();
+    let w = wasm.arm_packets(&json).unwrap();
+    let mut tally = Tally::default();
+    tally.compare("arm packets", &native, &w);
+    tally.assert_identical();
+
+    // What was compared is what the station sends: packets for every command but the
+    // refused one, which names the joint.
+    let out: hrc_wasm::ArmOutput = serde_json::from_slice(&w).unwrap();
+    assert_eq!(out.commands.len(), input.commands.len());
+    for (i, c) in out.commands.iter().enumerate() {
+        if i == 4 {
+            let e = c.error.as_ref().expect("the out-of-limit move is refused");
+            assert_eq!(e.kind, "refused");
+            assert!(
+                e.message.starts_with("joint 3 goal 1.4 rad"),
+                "{}",
+                e.message
+            );
+            assert!(c.packets.is_empty());
+        } else {
+            assert!(c.error.is_none(), "command {i}: {:?}", c.error);
+            assert!(!c.packets.is_empty(), "command {i}");
+        }
+    }
+    assert_eq!(out.commands[1].packets.len(), 3, "profile, profile, goal");
+    assert_eq!(out.commands[6].packets.len(), 2, "read, then hold");
+    let bad = wasm
+        .arm_packets(br#"{"commands": [{"Wave": {}}]}"#)
+        .unwrap();
+    assert!(String::from_utf8_lossy(&bad).contains("\"bad_json\""));
+    println!(
+        "arm parity: {} commands, {} packets byte-identical",
+        out.commands.len(),
+        out.commands.iter().map(|c| c.packets.len()).sum::<usize>()
+    );
+}
+
 #[test]
 fn protocol_trace_covers_its_outcomes() {
     let frames = synthetic_frames();

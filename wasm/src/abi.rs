@@ -2,8 +2,9 @@
 //! on the very `.wasm` file the browser loads. It never calls into JavaScript.
 //!
 //! Protocol: `hrc_alloc` a buffer, write the input into it, call `hrc_process`,
-//! `hrc_protocol_step` or `hrc_training_step` (each returns the output's length), read that
-//! many bytes at `hrc_output_ptr()`, `hrc_free` the input. The output stays valid until the next call.
+//! `hrc_protocol_step`, `hrc_training_step` or `hrc_arm_packets` (each returns the output's
+//! length), read that many bytes at `hrc_output_ptr()`, `hrc_free` the input. The output
+//! stays valid until the next call.
 //! Bad input gives a JSON `{"error": {"kind", "message"}}` object, never a trap.
 //!
 //! `hrc_set_background` takes a frame (as `hrc_process` takes it) as the reference of the
@@ -196,6 +197,22 @@ pub unsafe extern "C" fn hrc_training_step(ptr: *const u8, len: u32) -> u32 {
     let data = unsafe { input(ptr, len) };
     with_session(|s| match data {
         Ok(d) => s.training_step(d),
+        Err(e) => s.fail(&e),
+    })
+}
+
+/// Turns one JSON arm input (see [`crate::session::ArmInput`]: the planner's arm commands)
+/// held at `ptr` into the servo instruction packets the station sends for each, as the
+/// [`crate::session::ArmOutput`] JSON. Returns the output's length.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_arm_packets(ptr: *const u8, len: u32) -> u32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    with_session(|s| match data {
+        Ok(d) => s.arm_packets(d),
         Err(e) => s.fail(&e),
     })
 }

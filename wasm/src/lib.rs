@@ -2,7 +2,7 @@
 //!
 //! One module, two faces over the same [`session`] code:
 //! * a plain C ABI ([`abi`]: `hrc_alloc`, `hrc_free`, `hrc_load_model`, `hrc_reset_tracking`,
-//!   `hrc_set_background`, `hrc_clear_background`, `hrc_process`, `hrc_protocol_step`, `hrc_training_step`, `hrc_output_ptr`) that exchanges JSON through the module's memory and never calls into
+//!   `hrc_set_background`, `hrc_clear_background`, `hrc_process`, `hrc_protocol_step`, `hrc_training_step`, `hrc_arm_packets`, `hrc_output_ptr`) that exchanges JSON through the module's memory and never calls into
 //!   JavaScript, so wasmtime can run the very `.wasm` file the browser loads in the parity
 //!   tests (its wasm-bindgen imports defined as traps);
 //! * on wasm32, a wasm-bindgen API (`WasmRecognizer` with its calibration, learned second
@@ -24,9 +24,10 @@ pub use bindgen::{
     calibration_box, draw_calibration_box, poses_json, WasmProtocol, WasmRecognizer, WasmTraining,
 };
 pub use session::{
-    decision_table, export_calibration, format_from_code, load_calibration, load_landmark_model,
-    protocol_step, reading_of, score_rows, set_background_frame, training_step, CallError,
-    DecisionRow, DecisionTable, ErrorBody, ErrorReport, Practice, ProtocolInput, ProtocolOutput,
-    SavedCalibration, ScoreRow, Session, TrainingInput, TrainingOutput, CALIBRATION_VERSION,
-    FORMAT_BGRA8, FORMAT_RGB8, FORMAT_RGBA8, FORMAT_YUYV,
+    arm_packets, decision_table, export_calibration, format_from_code, load_calibration,
+    load_landmark_model, protocol_step, reading_of, score_rows, set_background_frame,
+    training_step, ArmInput, ArmOutput, ArmPackets, CallError, DecisionRow, DecisionTable,
+    ErrorBody, ErrorReport, Practice, ProtocolInput, ProtocolOutput, SavedCalibration, ScoreRow,
+    Session, TrainingInput, TrainingOutput, CALIBRATION_VERSION, FORMAT_BGRA8, FORMAT_RGB8,
+    FORMAT_RGBA8, FORMAT_YUYV,
 };

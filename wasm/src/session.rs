@@ -1,10 +1,14 @@
 //! The JSON face of the core that both the C ABI and the wasm-bindgen API wrap: frame
-//! processing, the two-pose protocol driven by JSON inputs, and the error objects returned
-//! for bad input. Everything here is plain Rust, so the parity tests can build the same
-//! values natively.
+//! processing, the two-pose protocol driven by JSON inputs, the servo packets of arm
+//! commands, and the error objects returned for bad input. Everything here is plain Rust, so
+//! the parity tests can build the same values natively.
 
+use hrc_core::arm::{
+    command_writes, hold_position_write, ArmIds, ArmLimits, CommandRefused, CommandWrites,
+};
 use hrc_core::image::skin::SkinModelError;
 use hrc_core::image::{ImageView, PixelFormat, ViewError};
+use hrc_core::planner::ArmCommand;
 use hrc_core::pose::{DecisionThresholds, Pose};
 use hrc_core::protocol::{prompt_text, Event, Phase, ProtocolConfig, Reading, TwoPose};
 use hrc_core::recognizer::{
@@ -12,6 +16,7 @@ use hrc_core::recognizer::{
     Recognizer,
 };
 pub use hrc_core::recognizer::{SavedCalibration, CALIBRATION_VERSION};
+use hrc_core::servo::EncodeError;
 use hrc_core::time::Millis;
 use hrc_core::training::{PoseScore, Progress, TrainingError, TrainingSession};
 use serde::{Deserialize, Serialize};
@@ -72,6 +77,10 @@ pub enum CallError {
     UnknownPose(String),
     /// The bytes are not a hand landmark model (`hand_landmark_*.hrcnn`).
     Model(LandmarkNetError),
+    /// The core refuses to turn an arm command into servo writes.
+    ArmRefused(CommandRefused),
+    /// An arm command's packet cannot be encoded (a servo ID outside 0..=252).
+    Encode(EncodeError),
 }
 
 impl CallError {
@@ -89,6 +98,8 @@ impl CallError {
             CallError::Training(_) => "bad_training_state",
             CallError::UnknownPose(_) => "unknown_pose",
             CallError::Model(_) => "bad_model",
+            CallError::ArmRefused(_) => "refused",
+            CallError::Encode(_) => "encode",
         }
     }
 
@@ -115,6 +126,8 @@ impl CallError {
                 format!("{l:?} is not a pose label; expected RA … RE or 1 … 9")
             }
             CallError::Model(e) => e.to_string(),
+            CallError::ArmRefused(e) => e.to_string(),
+            CallError::Encode(e) => format!("cannot encode the servo packet: {e}; check the IDs"),
         }
     }
 
@@ -362,6 +375,97 @@ pub struct ProtocolOutput {
     pub next_timeout: Option<Millis>,
     /// Whether the answer ended (result or unresolved).
     pub done: bool,
+}
+
+/// Input of the arm-packet call, as JSON: `{"commands": ["TorqueOn", {"MoveJoints": {"goal":
+/// [0.0, -1.0, 0.7, 0.3], "profile_velocity": [..], "profile_acceleration": [..],
+/// "duration_ms": 1300}}, {"Gripper": {"opening_mm": 60.0, "ticks": 2559}}, "HoldPosition",
+/// "TorqueOff"]}` (the planner's own [`ArmCommand`] serde form), with optional `ids` (default
+/// 11–14 and 15), `limits` (default [`ArmLimits`]) and `present_ticks`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmInput {
+    /// The arm's servo IDs.
+    #[serde(default)]
+    pub ids: ArmIds,
+    /// The joint limits goals are checked against.
+    #[serde(default)]
+    pub limits: ArmLimits,
+    /// Present Position of the five servos (joints first), as the read a `HoldPosition`
+    /// makes would return; without it a hold gives only its read request.
+    #[serde(default)]
+    pub present_ticks: Option<[i32; 5]>,
+    /// The commands, in order.
+    pub commands: Vec<ArmCommand>,
+}
+
+/// What one arm command puts on the bus.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmPackets {
+    /// Instruction packets in sending order, as hex (`"FF FF FD 00 …"`); for a `HoldPosition`
+    /// the Present Position read comes first.
+    pub packets: Vec<String>,
+    /// Why nothing is sent (kind `refused` or `encode`); `packets` is then empty.
+    pub error: Option<ErrorBody>,
+}
+
+/// The packets of every command of an [`ArmInput`], in order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmOutput {
+    /// One entry per command.
+    pub commands: Vec<ArmPackets>,
+}
+
+/// The instruction packets the station sends for each command of `input` (the core's
+/// [`command_writes`], encoded).
+#[must_use]
+pub fn arm_packets(input: &ArmInput) -> ArmOutput {
+    let commands = input
+        .commands
+        .iter()
+        .map(|cmd| match command_packets(cmd, input) {
+            Ok(packets) => ArmPackets {
+                packets: packets.iter().map(|p| hex(p)).collect(),
+                error: None,
+            },
+            Err(e) => ArmPackets {
+                packets: Vec::new(),
+                error: Some(e.report().error),
+            },
+        })
+        .collect();
+    ArmOutput { commands }
+}
+
+fn command_packets(cmd: &ArmCommand, input: &ArmInput) -> Result<Vec<Vec<u8>>, CallError> {
+    let plan = command_writes(cmd, input.ids, &input.limits).map_err(CallError::ArmRefused)?;
+    let mut packets = Vec::new();
+    let writes = match plan {
+        CommandWrites::Write(writes) => writes,
+        CommandWrites::ReadThenHold(read) => {
+            packets.push(read.to_packet().map_err(CallError::Encode)?);
+            input
+                .present_ticks
+                .map(|t| hold_position_write(input.ids, t))
+                .into_iter()
+                .collect()
+        }
+    };
+    for w in &writes {
+        packets.push(w.to_packet().map_err(CallError::Encode)?);
+    }
+    Ok(packets)
+}
+
+/// `bytes` as upper-case hex pairs separated by spaces, as robot.md prints packets.
+fn hex(bytes: &[u8]) -> String {
+    use core::fmt::Write as _;
+    let mut s = String::with_capacity(bytes.len() * 3);
+    for (i, b) in bytes.iter().enumerate() {
+        let sep = if i == 0 { "" } else { " " };
+        // Writing into a String cannot fail.
+        let _ = write!(s, "{sep}{b:02X}");
+    }
+    s
 }
 
 /// The protocol reading of an observation: its pose, a fist, or no hand.
@@ -650,6 +754,19 @@ impl Session {
         let written = match result {
             Ok(out) => serde_json::to_writer(&mut self.out, &out),
             Err(e) => serde_json::to_writer(&mut self.out, &e.report()),
+        };
+        self.finish(written)
+    }
+
+    /// Turns one JSON [`ArmInput`] into its [`ArmOutput`]'s JSON, or an [`ErrorReport`] for
+    /// bad JSON. Returns the output's length.
+    pub fn arm_packets(&mut self, input: &[u8]) -> usize {
+        self.out.clear();
+        let written = match serde_json::from_slice::<ArmInput>(input) {
+            Ok(input) => serde_json::to_writer(&mut self.out, &arm_packets(&input)),
+            Err(e) => {
+                serde_json::to_writer(&mut self.out, &CallError::BadJson(e.to_string()).report())
+            }
         };
         self.finish(written)
     }
@@ -943,6 +1060,43 @@ mod tests {
         // The failed load left the scores alone.
         assert_eq!(step(&mut s, r#"{"op":"skip"}"#)["state"], state.as_str());
         assert_eq!(step(&mut s, "{}")["error"]["kind"], "bad_json");
+    }
+
+    #[test]
+    fn arm_commands_give_packets_or_a_refusal() {
+        let mut s = Session::default();
+        let input = br#"{"present_ticks": [2048, 2048, 2048, 2048, 2048], "commands": ["TorqueOn",
+            {"MoveJoints": {"goal": [0.0, 2.5, 0.0, 0.0], "profile_velocity": [0, 0, 0, 0],
+             "profile_acceleration": [0, 0, 0, 0], "duration_ms": 0}}, "HoldPosition"]}"#;
+        let n = s.arm_packets(input);
+        let out: ArmOutput = serde_json::from_slice(&s.output()[..n]).unwrap();
+        assert_eq!(
+            out.commands[0].packets,
+            ["FF FF FD 00 FE 11 00 83 40 00 01 00 0B 01 0C 01 0D 01 0E 01 0F 01 00 1C"]
+        );
+        let refused = out.commands[1].error.as_ref().unwrap();
+        assert_eq!(refused.kind, "refused");
+        assert!(
+            refused.message.starts_with("joint 2 goal 2.5 rad"),
+            "{}",
+            refused.message
+        );
+        assert!(out.commands[1].packets.is_empty());
+        // robot.md §1.7: the Sync Read 132/4 of IDs 11–15, then Goal Position = 2048 on all.
+        assert_eq!(
+            out.commands[2].packets,
+            [
+                "FF FF FD 00 FE 0C 00 82 84 00 04 00 0B 0C 0D 0E 0F 32 16",
+                "FF FF FD 00 FE 20 00 83 74 00 04 00 0B 00 08 00 00 0C 00 08 00 00 0D 00 08 00 00 0E 00 08 00 00 0F 00 08 00 00 DC F6"
+            ]
+        );
+        let n = s.arm_packets(
+            br#"{"ids": {"joints": [11, 12, 13, 14], "gripper": 253}, "commands": ["TorqueOff"]}"#,
+        );
+        let out: ArmOutput = serde_json::from_slice(&s.output()[..n]).unwrap();
+        assert_eq!(out.commands[0].error.as_ref().unwrap().kind, "encode");
+        let n = s.arm_packets(b"{\"commands\": [\"Wave\"]}");
+        assert!(String::from_utf8_lossy(&s.output()[..n]).contains("\"bad_json\""));
     }
 
     #[test]

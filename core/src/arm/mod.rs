@@ -1,14 +1,20 @@
 //! The OpenMANIPULATOR-X arm model (docs/robot.md §3): joint and tool-pose types, joint limits,
 //! forward and inverse kinematics ([`kinematics`]), time-parameterised joint moves with the
-//! near-operator speed cap ([`trajectory`]), and the unit conversions between radians,
-//! millimetres and servo ticks. Pure maths: no bus, no clock.
+//! near-operator speed cap ([`trajectory`]), the unit conversions between radians, millimetres
+//! and servo ticks, and the control-table writes each arm command makes ([`bus`]). Pure
+//! functions: nothing here touches the bus or reads a clock.
 //!
 //! Frame: the noetic/humble base frame of robot.md §3.2 (origin on the base plate, +X forward,
 //! +Z up, joint 1 axis at x = 12 mm), millimetres and radians.
 
+pub mod bus;
 pub mod kinematics;
 pub mod trajectory;
 
+pub use bus::{
+    command_writes, gripper_current_write, hold_position_write, setup_writes, wanted_modes, ArmIds,
+    BusRead, BusWrite, CommandRefused, CommandWrites, ServoModes, WriteKind, GRIPPER_GOAL_CURRENT,
+};
 pub use kinematics::{forward, inverse, tool_velocity_mm, IkError};
 pub use trajectory::{DriveProfile, OperatorZone, ServoProfile, Trajectory, TrajectoryError};
 
