@@ -11,9 +11,9 @@ use crate::setup::palm_file::{describe, load_calibration};
 use crate::setup::reference::Reference;
 use crate::setup::reference_file::load_reference;
 use crate::station::{
-    run_loop, ArmIds, CameraSource, DriverArm, LoopSetup, PlannerDriver, StationError, Summary,
-    WallClock,
+    run_loop, CameraSource, DriverArm, LoopSetup, PlannerDriver, StationError, Summary, WallClock,
 };
+use hrc_core::arm::ArmIds;
 use hrc_core::planner::Planner;
 use hrc_core::recognizer::{LandmarkNet, Recognizer};
 use std::io::Write;

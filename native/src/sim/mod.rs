@@ -17,10 +17,11 @@ use crate::startup::{
     LoadedReference,
 };
 use crate::station::{
-    run_loop, ArmIds, Clock, DriverArm, LoopSetup, PlannerDriver, SimClock, StationError, Summary,
+    run_loop, Clock, DriverArm, LoopSetup, PlannerDriver, SimClock, StationError, Summary,
     WallClock,
 };
 pub use faults::{parse_fault, FaultKind, FaultSwitches, FaultWhen, SimFault, SimTimePort};
+use hrc_core::arm::ArmIds;
 use hrc_core::planner::Planner;
 use hrc_core::recognizer::Recognizer;
 use hrc_core::servo::control_table::xm430;

@@ -14,7 +14,7 @@ pub mod source;
 pub mod stale;
 
 pub use crate::error::StationError;
-pub use arm::{ArmIds, DriverArm, LinkError, BUS_ATTEMPTS};
+pub use arm::{DriverArm, LinkError, BUS_ATTEMPTS};
 pub use clock::{Clock, SimClock, WallClock};
 pub use drive::PlannerDriver;
 pub use report::{CycleReport, Summary};
