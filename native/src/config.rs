@@ -191,7 +191,7 @@ impl fmt::Display for Invalid {
 /// Why the configuration could not be used.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum ConfigError {
+pub enum StationConfigError {
     /// The file could not be read.
     #[error("config {}: {reason}", path.display())]
     Read {
@@ -343,9 +343,9 @@ impl StationConfig {
     /// Parses TOML text. `path` only names the file in errors.
     ///
     /// # Errors
-    /// [`ConfigError::Parse`] or [`ConfigError::Invalid`].
-    pub fn from_toml(path: &Path, text: &str) -> Result<StationConfig, ConfigError> {
-        let cfg: StationConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+    /// [`StationConfigError::Parse`] or [`StationConfigError::Invalid`].
+    pub fn from_toml(path: &Path, text: &str) -> Result<StationConfig, StationConfigError> {
+        let cfg: StationConfig = toml::from_str(text).map_err(|e| StationConfigError::Parse {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
@@ -353,7 +353,7 @@ impl StationConfig {
         if problems.is_empty() {
             Ok(cfg)
         } else {
-            Err(ConfigError::Invalid {
+            Err(StationConfigError::Invalid {
                 path: path.to_path_buf(),
                 problems,
             })
@@ -365,9 +365,9 @@ impl StationConfig {
     /// directory.
     ///
     /// # Errors
-    /// [`ConfigError`].
-    pub fn load(path: &Path) -> Result<StationConfig, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|reason| ConfigError::Read {
+    /// [`StationConfigError`].
+    pub fn load(path: &Path) -> Result<StationConfig, StationConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|reason| StationConfigError::Read {
             path: path.to_path_buf(),
             reason,
         })?;
@@ -498,7 +498,7 @@ impl StationConfig {
 mod tests {
     use super::*;
 
-    fn parse(text: &str) -> Result<StationConfig, ConfigError> {
+    fn parse(text: &str) -> Result<StationConfig, StationConfigError> {
         StationConfig::from_toml(Path::new("station.toml"), text)
     }
 
@@ -544,7 +544,7 @@ mod tests {
     #[test]
     fn every_bad_shell_entry_is_reported() {
         let text = "[camera]\nwidth = 0\n[bus]\nbaud = 12345\njoint_ids = [11, 12, 12, 14]\ngripper_id = 253\n";
-        let Err(ConfigError::Invalid { problems, .. }) = parse(text) else {
+        let Err(StationConfigError::Invalid { problems, .. }) = parse(text) else {
             panic!("expected Invalid");
         };
         let entries: Vec<&str> = problems.iter().map(|p| p.entry.as_str()).collect();
@@ -621,7 +621,7 @@ mod tests {
             "[recognizer]\nwb_max_gain = 0.5\nmajority = 10\nluma_min = 200\nluma_max = 100\n\
             [recognizer.background]\nmin_difference = 0\n\
             [recognizer.landmarks]\nfallback_grid = 1000\n";
-        let Err(ConfigError::Invalid { problems, .. }) = parse(text) else {
+        let Err(StationConfigError::Invalid { problems, .. }) = parse(text) else {
             panic!("expected Invalid");
         };
         let reason = |entry: &str| {

@@ -5,7 +5,7 @@
 
 use crate::bus::serial::PortError;
 use crate::camera::CameraError;
-use crate::config::ConfigError;
+use crate::config::StationConfigError;
 use crate::log::LogError;
 use hrc_core::image::skin::SkinModelError;
 use hrc_core::planner::{Fault, LayoutError, Mode, Target};
@@ -44,7 +44,7 @@ pub enum StationError {
     Log(#[from] LogError),
     /// The configuration is unusable.
     #[error(transparent)]
-    Config(#[from] ConfigError),
+    Config(#[from] StationConfigError),
     /// The recogniser's settings are out of range.
     #[error("recognizer.{0}")]
     Recognizer(#[from] hrc_core::recognizer::ConfigError),

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use hrc_station::config::{BusPath, ConfigError, StationConfig};
+use hrc_station::config::{BusPath, StationConfig, StationConfigError};
 
 fn sample() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("station.toml")
@@ -21,7 +21,7 @@ fn the_sample_config_is_valid() {
 #[test]
 fn a_missing_file_names_itself() {
     let err = StationConfig::load(Path::new("/nonexistent/station.toml")).unwrap_err();
-    assert!(matches!(err, ConfigError::Read { .. }));
+    assert!(matches!(err, StationConfigError::Read { .. }));
     assert!(err.to_string().contains("/nonexistent/station.toml"));
 }
 
@@ -32,6 +32,6 @@ fn a_broken_file_gives_line_and_key() {
         .replace("baud = 1000000", "baud = \"fast\"");
     let err = StationConfig::from_toml(Path::new("station.toml"), &text).unwrap_err();
     let msg = err.to_string();
-    assert!(matches!(err, ConfigError::Parse { .. }), "{msg}");
+    assert!(matches!(err, StationConfigError::Parse { .. }), "{msg}");
     assert!(msg.contains("baud"), "{msg}");
 }
