@@ -3,12 +3,14 @@
 //! reference of the empty scene, [`CalibrationError`] for the skin calibration, both for the
 //! arm's move to its present pose), with the words the station asks the user with.
 
+use crate::bus::driver::DriverError;
 use crate::bus::serial::PortError;
 use crate::camera::CameraError;
 use crate::config::StationConfigError;
 use crate::log::LogError;
 use hrc_core::image::skin::SkinModelError;
 use hrc_core::planner::{Fault, LayoutError, Mode, Target};
+use hrc_core::servo::control_table::xm430;
 use hrc_core::servo::HardwareError;
 use std::path::PathBuf;
 
@@ -54,15 +56,53 @@ pub enum StationError {
     /// The servo bus could not be found or opened.
     #[error("servo bus: {0}")]
     Bus(#[from] PortError),
-    /// Servos missing or silent at start-up.
-    #[error("{0}")]
-    Servos(String),
+    /// Servos missing, silent or of another model at start-up.
+    #[error(transparent)]
+    Servos(#[from] ServoSetupError),
     /// The skin calibration could not be taken or loaded.
     #[error(transparent)]
     Calibration(#[from] CalibrationError),
     /// The reference frame of the empty scene could not be taken, loaded or used.
     #[error(transparent)]
     Background(#[from] BackgroundError),
+}
+
+/// Why the arm could not be connected at start-up, with what to check.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ServoSetupError {
+    /// No servo answered at all.
+    #[error(
+        "no servo answered on {port}: is the 12 V supply on (the U2D2 does not power the \
+         servos), the bus cable plugged in, and the baud rate right?"
+    )]
+    NoneAnswered {
+        /// The port's name.
+        port: String,
+    },
+    /// Some servos did not answer.
+    #[error(
+        "servos not answering on {port}: {}; answering: {}. Check each servo's cable and ID",
+        missing.join(", "),
+        if answering.is_empty() { "none".to_owned() } else { answering.join(", ") }
+    )]
+    Missing {
+        /// The port's name.
+        port: String,
+        /// Each silent servo: its ID and what the bus said.
+        missing: Vec<String>,
+        /// Each servo that answered: its ID and firmware.
+        answering: Vec<String>,
+    },
+    /// A servo of another model answered.
+    #[error("{}; the station drives XM430-W350 servos (model {})", wrong.join(", "), xm430::MODEL)]
+    WrongModel {
+        /// Each such servo: its ID and model number.
+        wrong: Vec<String>,
+    },
+    /// A mode could not be read or set.
+    #[error("servo setup failed: {0}")]
+    Setup(DriverError),
 }
 
 /// Why a reference could not be taken, loaded, saved or used.

@@ -4,7 +4,9 @@
 
 use crate::bus::driver::{Driver, DriverError};
 use crate::bus::serial::Port;
+use crate::error::ServoSetupError;
 use crate::station::StationError;
+use hrc_core::arm::CommandRefused;
 use hrc_core::arm::{
     command_writes, gripper_current_write, hold_position_write, setup_writes, wanted_modes, ArmIds,
     ArmLimits, BusWrite, CommandWrites, DriveProfile, ServoModes, WriteKind,
@@ -13,14 +15,21 @@ use hrc_core::planner::{ArmCommand, ArmStatus};
 use hrc_core::servo::control_table::xm430;
 
 /// What went wrong on the bus, reduced to what the planner must know.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LinkError {
     /// The bus is gone or silent: [`Input::BusLost`](hrc_core::planner::Input::BusLost).
+    #[error(transparent)]
     Lost(DriverError),
-    /// A command the core refuses to turn into writes (outside the joint limits), or a servo
-    /// alert: stop.
-    Refused(String),
+    /// A command the core refuses to turn into writes (outside the joint limits): stop.
+    #[error(transparent)]
+    Refused(CommandRefused),
+    /// A servo raised its Alert bit; its Hardware Error Status is in the status.
+    #[error("servo alert: hardware error status {hardware_error:?}")]
+    Alert {
+        /// Hardware Error Status of each servo, joints first.
+        hardware_error: [u8; 5],
+    },
 }
 
 /// The planner's arm commands on a real [`Driver`]: sends the writes the core's
@@ -137,26 +146,21 @@ impl<P: Port> DriverArm<P> {
         }
         let port = driver.port().name();
         if found.is_empty() && wrong_model.is_empty() {
-            return Err(StationError::Servos(format!(
-                "no servo answered on {port}: is the 12 V supply on (the U2D2 does not power the servos), the bus cable plugged in, and the baud rate right?"
-            )));
+            return Err(ServoSetupError::NoneAnswered { port }.into());
         }
         if !missing.is_empty() {
-            return Err(StationError::Servos(format!(
-                "servos not answering on {port}: {}; answering: {}. Check each servo's cable and ID",
-                missing.join(", "),
-                if found.is_empty() { "none".to_owned() } else { found.join(", ") }
-            )));
+            return Err(ServoSetupError::Missing {
+                port,
+                missing,
+                answering: found,
+            }
+            .into());
         }
         if !wrong_model.is_empty() {
-            return Err(StationError::Servos(format!(
-                "{}; the station drives XM430-W350 servos (model {})",
-                wrong_model.join(", "),
-                xm430::MODEL
-            )));
+            return Err(ServoSetupError::WrongModel { wrong: wrong_model }.into());
         }
         let mut notes = Vec::new();
-        let lost = |e: DriverError| StationError::Servos(format!("servo setup failed: {e}"));
+        let lost = |e: DriverError| StationError::from(ServoSetupError::Setup(e));
         for (id, want) in wanted_modes(ids, profile) {
             let mut read = |item| {
                 with_retries(&mut driver, &mut retries, |d| d.read_item(id, item)).map_err(lost)
@@ -202,8 +206,7 @@ impl<P: Port> DriverArm<P> {
     /// Sends one planner command: the core's writes for it in order, after the Present
     /// Position read a hold needs.
     pub fn execute(&mut self, cmd: &ArmCommand) -> Result<(), LinkError> {
-        let plan = command_writes(cmd, self.ids, &self.limits)
-            .map_err(|e| LinkError::Refused(e.to_string()))?;
+        let plan = command_writes(cmd, self.ids, &self.limits).map_err(LinkError::Refused)?;
         let writes = match plan {
             CommandWrites::Write(writes) => writes,
             CommandWrites::ReadThenHold(read) => {
@@ -254,10 +257,9 @@ impl<P: Port> DriverArm<P> {
                 }
             }
             self.last = status;
-            return LinkError::Refused(format!(
-                "servo alert: hardware error status {:?}",
-                status.hardware_error
-            ));
+            return LinkError::Alert {
+                hardware_error: status.hardware_error,
+            };
         }
         LinkError::Lost(e)
     }
@@ -387,7 +389,7 @@ mod tests {
             profile_acceleration: [200; 4],
             duration_ms: 1000,
         });
-        assert!(matches!(r, Err(LinkError::Refused(ref m)) if m.contains("joint 2")));
+        assert!(matches!(r, Err(LinkError::Refused(ref m)) if m.to_string().contains("joint 2")));
         assert_eq!(bus(&mut a).stats().instructions, before);
         let r = a.execute(&ArmCommand::MoveJoints {
             goal: JointAngles([f32::NAN, 0.0, 0.0, 0.0]),
@@ -433,8 +435,8 @@ mod tests {
         let _ = a.status();
         let after = match a.status() {
             Ok(s) => s,
-            Err(LinkError::Refused(_)) => a.last_status(),
-            Err(LinkError::Lost(e)) => panic!("{e}"),
+            Err(LinkError::Alert { .. }) => a.last_status(),
+            Err(e) => panic!("{e}"),
         };
         assert!(after.has_alert(), "{after:?}");
         assert_eq!(after.hardware_error[1], 0x20);

@@ -122,7 +122,7 @@ fn send_command<P: Port>(
             let _ = writeln!(out, "servo bus: {e}");
             planner.handle_input(Input::BusLost { now });
         }
-        Err(LinkError::Refused(why)) => {
+        Err(why) => {
             let _ = writeln!(out, "refused: {why}; stopping the arm");
             planner.handle_input(Input::EStop { now });
         }
@@ -139,7 +139,7 @@ fn status_input<P: Port>(arm: &mut DriverArm<P>, now: Millis, out: &mut dyn Writ
             Input::BusLost { now }
         }
         // An alert: the planner sees it in the status.
-        Err(LinkError::Refused(_)) => Input::ServoStatus {
+        Err(_) => Input::ServoStatus {
             now,
             status: arm.last_status(),
         },
