@@ -382,7 +382,7 @@ fn at_present_on(
     let mut mover = ArmMover::new(&cfg, arm, None).unwrap();
     let mut camera = ArmCamera::new(&bus, scenes);
     prepare(&mut camera);
-    let file = temp_dir(name).join("skin.json");
+    let file = temp_dir(&format!("palm-{name}")).join("skin.json");
     let mut recognizer = Recognizer::default();
     let mut out = Vec::new();
     let result = calibrate_at_present(
