@@ -459,16 +459,20 @@ fn other_kind(p: Pose, rng: &mut SplitMix64) -> Pose {
     pool.get(i).copied().unwrap_or(Pose::M5)
 }
 
+/// The protocol timings the operator tests (here and in [`super::source`]) script against.
+#[cfg(test)]
+pub(crate) const TEST_TIMING: OperatorTiming = OperatorTiming {
+    hold_ms: 800,
+    max_gap_ms: 150,
+    fist_cancel_ms: 1500,
+    phase_timeout_ms: 15_000,
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const TIMING: OperatorTiming = OperatorTiming {
-        hold_ms: 800,
-        max_gap_ms: 150,
-        fist_cancel_ms: 1500,
-        phase_timeout_ms: 15_000,
-    };
+    const TIMING: OperatorTiming = TEST_TIMING;
 
     #[test]
     fn the_same_seed_gives_the_same_plan() {

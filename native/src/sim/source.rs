@@ -277,15 +277,10 @@ impl FrameSource for SynthSource {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::operator::plan;
+    use crate::sim::operator::{plan, TEST_TIMING};
     use crate::sim::{OperatorTiming, LIGHT_CHANGE_FACTOR};
 
-    const TIMING: OperatorTiming = OperatorTiming {
-        hold_ms: 800,
-        max_gap_ms: 150,
-        fist_cancel_ms: 1500,
-        phase_timeout_ms: 15_000,
-    };
+    const TIMING: OperatorTiming = TEST_TIMING;
 
     #[test]
     fn one_operator_in_one_room_for_the_whole_run() {
