@@ -26,6 +26,7 @@ extern crate std;
 pub mod arm;
 pub mod image;
 pub mod nn;
+pub mod parts;
 pub mod planner;
 pub mod pose;
 pub mod protocol;

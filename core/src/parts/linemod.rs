@@ -1,0 +1,1 @@
+//! LINEMOD template matching on colour gradients.

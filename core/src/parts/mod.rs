@@ -1,0 +1,5 @@
+//! Assembly parts: found and posed on the table by template matching.
+//!
+//! * [`linemod`] — LINEMOD (Hinterstoisser et al., PAMI 2012): quantised gradient
+//!   orientations, spread, response maps, linearised memories, coarse-to-fine matching.
+pub mod linemod;
