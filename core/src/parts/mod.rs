@@ -1,7 +1,13 @@
 //! Assembly parts: found and posed on the table by template matching.
 //!
+//! * [`builtin`] — the three parts of the demonstration gear unit, made procedurally.
+//! * [`camera`] — pinhole intrinsics, rigid poses, the table calibration.
+//! * [`render`] — the depth-tested triangle rasteriser.
 //! * [`mesh`] — triangle meshes in millimetres, checked once when built.
 //! * [`linemod`] — LINEMOD (Hinterstoisser et al., PAMI 2012): quantised gradient
 //!   orientations, spread, response maps, linearised memories, coarse-to-fine matching.
+pub mod builtin;
+pub mod camera;
 pub mod linemod;
 pub mod mesh;
+pub mod render;

@@ -1,0 +1,418 @@
+//! A depth-tested triangle rasteriser: part templates and synthetic table scenes.
+//!
+//! Triangles are filled where a pixel centre is inside all three edges; depth is 1/z
+//! interpolated linearly in screen space (exact for a pinhole projection), and the nearer
+//! surface wins. Faces are flat-shaded from their own normal, turned towards the camera
+//! (CAD exports do not agree on winding), with a key light and ambient light fixed in the
+//! table frame, so faces meeting at an edge differ in brightness and the edge shows as a
+//! gradient. Only `+ − × ÷`, comparisons and `libm` are used: the same bits on every target.
+
+use alloc::vec::Vec;
+use glam::{Vec2, Vec3};
+
+use super::camera::{Intrinsics, Pose};
+use super::mesh::Mesh;
+
+/// No surface was drawn at this pixel.
+pub const NO_ID: u8 = 0;
+
+/// Lights fixed in the table frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lighting {
+    /// Unit direction towards the key light, table frame.
+    pub key_direction: Vec3,
+    /// Key light strength.
+    pub key: f32,
+    /// Ambient strength.
+    pub ambient: f32,
+}
+
+impl Default for Lighting {
+    /// A lamp high above and to the left of the camera.
+    fn default() -> Lighting {
+        Lighting {
+            key_direction: Vec3::new(-0.45, -0.30, 0.84).normalize(),
+            key: 0.75,
+            ambient: 0.30,
+        }
+    }
+}
+
+/// A colour, depth and surface-id buffer.
+#[derive(Debug, Clone, Default)]
+pub struct Framebuffer {
+    width: usize,
+    height: usize,
+    /// Linear RGB, 0–1, 3 values per pixel.
+    colour: Vec<f32>,
+    /// 1 / depth (1/mm) of the nearest surface; 0 where none.
+    inv_depth: Vec<f32>,
+    /// The id of the nearest surface ([`NO_ID`] where none).
+    id: Vec<u8>,
+}
+
+impl Framebuffer {
+    /// Clears to `width × height` of `background`, no depth, no ids; keeps the allocation.
+    pub fn reset(&mut self, width: usize, height: usize, background: [f32; 3]) {
+        self.width = width;
+        self.height = height;
+        self.colour.clear();
+        for _ in 0..width * height {
+            self.colour.extend_from_slice(&background);
+        }
+        self.inv_depth.clear();
+        self.inv_depth.resize(width * height, 0.0);
+        self.id.clear();
+        self.id.resize(width * height, NO_ID);
+    }
+
+    /// Width in pixels.
+    #[must_use]
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    #[must_use]
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Linear RGB, 3 values per pixel, row-major.
+    #[must_use]
+    pub fn colour(&self) -> &[f32] {
+        &self.colour
+    }
+
+    /// Mutable colour, for post-processing (noise, texture).
+    pub fn colour_mut(&mut self) -> &mut [f32] {
+        &mut self.colour
+    }
+
+    /// The surface id per pixel.
+    #[must_use]
+    pub fn ids(&self) -> &[u8] {
+        &self.id
+    }
+
+    /// Depth in millimetres along the optical axis at (x, y); `None` where nothing was drawn.
+    #[must_use]
+    pub fn depth_mm(&self, x: usize, y: usize) -> Option<f32> {
+        if x >= self.width {
+            return None;
+        }
+        let d = *self.inv_depth.get(y * self.width + x)?;
+        (d > 0.0).then(|| 1.0 / d)
+    }
+
+    /// Draws every triangle of `mesh` placed by `model_to_camera`, seen through
+    /// `intrinsics` (whose principal point is relative to this buffer's top-left), in
+    /// `colour` lit by `lighting` (whose directions are in the frame `world_to_camera`
+    /// maps from), tagging its pixels with `id`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn draw_mesh(
+        &mut self,
+        mesh: &Mesh,
+        model_to_camera: &Pose,
+        world_to_camera: &Pose,
+        intrinsics: &Intrinsics,
+        colour: [f32; 3],
+        lighting: &Lighting,
+        id: u8,
+    ) {
+        let light = world_to_camera.rotation * lighting.key_direction;
+        for i in 0..mesh.triangles().len() {
+            let Some(corners) = mesh.corners(i) else {
+                continue;
+            };
+            let cam = corners.map(|p| model_to_camera.apply(p));
+            let mut normal = (cam[1] - cam[0]).cross(cam[2] - cam[0]);
+            let len = normal.length();
+            if !(len > 0.0) {
+                continue;
+            }
+            normal /= len;
+            // Face the camera: the view ray to the face goes along +cam[0].
+            if normal.dot(cam[0]) > 0.0 {
+                normal = -normal;
+            }
+            let shade = lighting.ambient + lighting.key * normal.dot(light).max(0.0);
+            let rgb = colour.map(|c| (c * shade).min(1.0));
+            self.fill_triangle(cam, intrinsics, rgb, id);
+        }
+    }
+
+    /// Fills one camera-frame triangle; triangles reaching behind z = 1 mm are skipped
+    /// (parts are far in front of the camera).
+    fn fill_triangle(&mut self, cam: [Vec3; 3], intrinsics: &Intrinsics, rgb: [f32; 3], id: u8) {
+        let mut uv = [Vec2::ZERO; 3];
+        for k in 0..3 {
+            match intrinsics.project(cam[k]) {
+                Some(p) if cam[k].z >= 1.0 => uv[k] = p,
+                _ => return,
+            }
+        }
+        let inv_z = cam.map(|p| 1.0 / p.z);
+        let area = edge(uv[0], uv[1], uv[2]);
+        if !(area.abs() > 1e-9) {
+            return;
+        }
+        let (w, h) = (self.width as f32, self.height as f32);
+        let lo = uv[0].min(uv[1]).min(uv[2]);
+        let hi = uv[0].max(uv[1]).max(uv[2]);
+        if !(hi.x >= 0.0 && hi.y >= 0.0 && lo.x < w && lo.y < h) {
+            return;
+        }
+        // Pixel centres x + 0.5 in [lo, hi]; the casts are of values clamped to [0, w].
+        let x0 = libm::floorf(lo.x.max(0.0)) as usize;
+        let y0 = libm::floorf(lo.y.max(0.0)) as usize;
+        let x1 = (libm::ceilf(hi.x.min(w)) as usize).min(self.width);
+        let y1 = (libm::ceilf(hi.y.min(h)) as usize).min(self.height);
+        let inv_area = 1.0 / area;
+        for y in y0..y1 {
+            let py = y as f32 + 0.5;
+            for x in x0..x1 {
+                let p = Vec2::new(x as f32 + 0.5, py);
+                let b0 = edge(uv[1], uv[2], p) * inv_area;
+                let b1 = edge(uv[2], uv[0], p) * inv_area;
+                let b2 = edge(uv[0], uv[1], p) * inv_area;
+                if b0 < 0.0 || b1 < 0.0 || b2 < 0.0 {
+                    continue;
+                }
+                let d = b0 * inv_z[0] + b1 * inv_z[1] + b2 * inv_z[2];
+                let i = y * self.width + x;
+                if let Some(depth) = self.inv_depth.get_mut(i) {
+                    if d > *depth {
+                        *depth = d;
+                        if let Some(slot) = self.id.get_mut(i) {
+                            *slot = id;
+                        }
+                        if let Some(c) = self.colour.get_mut(3 * i..3 * i + 3) {
+                            c.copy_from_slice(&rgb);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Averages `factor × factor` blocks (supersampled rendering to anti-aliased pixels):
+    /// colour is averaged, the id is the block's most common one, depth the nearest.
+    #[must_use]
+    pub fn downsampled(&self, factor: usize) -> Framebuffer {
+        let f = factor.max(1);
+        let (w, h) = (self.width / f, self.height / f);
+        let mut out = Framebuffer::default();
+        out.reset(w, h, [0.0; 3]);
+        let norm = 1.0 / (f * f) as f32;
+        for y in 0..h {
+            for x in 0..w {
+                let mut sum = [0.0f32; 3];
+                let mut depth = 0.0f32;
+                let mut counts = [0u16; 256];
+                for dy in 0..f {
+                    for dx in 0..f {
+                        let i = (y * f + dy) * self.width + x * f + dx;
+                        for (s, c) in sum.iter_mut().zip(&self.colour[3 * i..3 * i + 3]) {
+                            *s += c;
+                        }
+                        depth = depth.max(self.inv_depth[i]);
+                        counts[self.id[i] as usize] += 1;
+                    }
+                }
+                let o = y * w + x;
+                for (k, s) in sum.iter().enumerate() {
+                    out.colour[3 * o + k] = s * norm;
+                }
+                out.inv_depth[o] = depth;
+                // Ties go to the lower id, so NO_ID wins a half-covered pixel's tie.
+                let mut best = 0;
+                for (k, &c) in counts.iter().enumerate() {
+                    if c > counts[best] {
+                        best = k;
+                    }
+                }
+                out.id[o] = best as u8;
+            }
+        }
+        out
+    }
+
+    /// Gamma-encodes the colour to RGB8 into `out` (resized).
+    pub fn to_rgb8(&self, out: &mut Vec<u8>) {
+        out.clear();
+        out.extend(self.colour.iter().map(|&c| encode_srgb(c)));
+    }
+
+    /// 255 where `id` was drawn, 0 elsewhere.
+    pub fn mask_of(&self, id: u8, out: &mut Vec<u8>) {
+        out.clear();
+        out.extend(self.id.iter().map(|&v| if v == id { 255 } else { 0 }));
+    }
+}
+
+/// Twice the signed area of (a, b, p).
+fn edge(a: Vec2, b: Vec2, p: Vec2) -> f32 {
+    (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+}
+
+/// Linear 0–1 to an 8-bit value with a 1/2.2 gamma.
+#[must_use]
+pub fn encode_srgb(c: f32) -> u8 {
+    let c = c.clamp(0.0, 1.0);
+    let v = libm::powf(c, 1.0 / 2.2) * 255.0 + 0.5;
+    // v is in [0.5, 255.5]: the truncating cast is in range.
+    (v as u32).min(255) as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::parts::builtin::PartKind;
+    use alloc::vec;
+
+    fn camera() -> Intrinsics {
+        Intrinsics {
+            width: 64,
+            height: 48,
+            fx: 60.0,
+            fy: 60.0,
+            cx: 32.0,
+            cy: 24.0,
+        }
+    }
+
+    fn square(z: f32, half: f32) -> Mesh {
+        let p = vec![
+            Vec3::new(-half, -half, z),
+            Vec3::new(half, -half, z),
+            Vec3::new(half, half, z),
+            Vec3::new(-half, half, z),
+        ];
+        Mesh::new(p, vec![[0, 1, 2], [0, 2, 3]]).unwrap()
+    }
+
+    #[test]
+    fn the_nearer_surface_wins_whatever_the_drawing_order() {
+        let (near, far) = (square(100.0, 10.0), square(200.0, 120.0));
+        for order in [[&near, &far], [&far, &near]] {
+            let mut fb = Framebuffer::default();
+            fb.reset(64, 48, [0.0; 3]);
+            for m in order {
+                let id = if core::ptr::eq(m, &near) { 1 } else { 2 };
+                let light = Lighting::default();
+                fb.draw_mesh(
+                    m,
+                    &Pose::IDENTITY,
+                    &Pose::IDENTITY,
+                    &camera(),
+                    [1.0; 3],
+                    &light,
+                    id,
+                );
+            }
+            assert_eq!(fb.ids()[24 * 64 + 32], 1, "centre is the near square");
+            assert_eq!(fb.ids()[24 * 64 + 2], 2, "edge is the far square");
+            assert!((fb.depth_mm(32, 24).unwrap() - 100.0).abs() < 1e-2);
+            assert!((fb.depth_mm(2, 24).unwrap() - 200.0).abs() < 1e-1);
+        }
+    }
+
+    #[test]
+    fn a_square_covers_the_pixels_its_projection_covers() {
+        let mut fb = Framebuffer::default();
+        fb.reset(64, 48, [0.0; 3]);
+        // Half-size 10 at 100 mm with f = 60: ±6 px about the centre, 12 × 12 pixels.
+        let light = Lighting::default();
+        fb.draw_mesh(
+            &square(100.0, 10.0),
+            &Pose::IDENTITY,
+            &Pose::IDENTITY,
+            &camera(),
+            [1.0; 3],
+            &light,
+            7,
+        );
+        let n = fb.ids().iter().filter(|&&v| v == 7).count();
+        assert_eq!(n, 144);
+    }
+
+    #[test]
+    fn triangles_behind_the_camera_and_outside_the_frame_draw_nothing() {
+        let mut fb = Framebuffer::default();
+        fb.reset(64, 48, [0.0; 3]);
+        let light = Lighting::default();
+        fb.draw_mesh(
+            &square(-100.0, 10.0),
+            &Pose::IDENTITY,
+            &Pose::IDENTITY,
+            &camera(),
+            [1.0; 3],
+            &light,
+            1,
+        );
+        let shifted = Pose {
+            rotation: glam::Mat3::IDENTITY,
+            translation: Vec3::new(1e4, 0.0, 0.0),
+        };
+        fb.draw_mesh(
+            &square(100.0, 10.0),
+            &shifted,
+            &Pose::IDENTITY,
+            &camera(),
+            [1.0; 3],
+            &light,
+            1,
+        );
+        assert!(fb.ids().iter().all(|&v| v == NO_ID));
+    }
+
+    #[test]
+    fn faces_meeting_at_an_edge_are_shaded_apart() {
+        let gear = PartKind::Gear.mesh().unwrap();
+        let cam = Pose::look_at(Vec3::new(0.0, -60.0, 300.0), Vec3::ZERO, Vec3::Y, 0.0).unwrap();
+        let i = Intrinsics {
+            width: 160,
+            height: 160,
+            fx: 400.0,
+            fy: 400.0,
+            cx: 80.0,
+            cy: 80.0,
+        };
+        let mut fb = Framebuffer::default();
+        fb.reset(160, 160, [0.0; 3]);
+        fb.draw_mesh(&gear, &cam, &cam, &i, [1.0; 3], &Lighting::default(), 3);
+        let mut shades: Vec<u32> = fb
+            .colour()
+            .chunks(3)
+            .zip(fb.ids())
+            .filter(|(_, &id)| id == 3)
+            .map(|(c, _)| (c[0] * 1000.0) as u32)
+            .collect();
+        shades.sort_unstable();
+        shades.dedup();
+        assert!(
+            shades.len() >= 3,
+            "top, walls and hub get different shades: {shades:?}"
+        );
+    }
+
+    #[test]
+    fn downsampling_averages_and_keeps_the_majority_id() {
+        let mut fb = Framebuffer::default();
+        fb.reset(64, 48, [0.0; 3]);
+        let light = Lighting::default();
+        fb.draw_mesh(
+            &square(100.0, 10.0),
+            &Pose::IDENTITY,
+            &Pose::IDENTITY,
+            &camera(),
+            [1.0; 3],
+            &light,
+            5,
+        );
+        let small = fb.downsampled(2);
+        assert_eq!((small.width(), small.height()), (32, 24));
+        assert_eq!(small.ids().iter().filter(|&&v| v == 5).count(), 36);
+    }
+}
