@@ -11,3 +11,4 @@ pub mod camera;
 pub mod linemod;
 pub mod mesh;
 pub mod render;
+pub mod templates;
