@@ -38,6 +38,8 @@ enum Command {
     Serve(cli::serve::Args),
     /// Render a pose sequence as a y4m video (Chromium's fake camera).
     Video(cli::video::Args),
+    /// Assembly understanding: synthetic table scenes (`render`).
+    Assembly(cli::assembly::Args),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +54,7 @@ fn main() -> ExitCode {
         Command::Bus(args) => cli::bus::run(args).map(|()| ExitCode::SUCCESS),
         Command::Serve(args) => cli::serve::run(args).map(|()| ExitCode::SUCCESS),
         Command::Video(args) => cli::video::run(args),
+        Command::Assembly(args) => cli::assembly::run(args),
     };
     match result {
         Ok(code) => code,

@@ -4,7 +4,7 @@
 //!
 //! | part | shape | size |
 //! |---|---|---|
-//! | base plate | plate with three through holes, placed asymmetrically | 160 × 100 × 8, holes Ø12 at (−50, −20) and (40, 25), Ø8 at (60, −30) |
+//! | base plate | plate with three through holes, placed asymmetrically | 160 × 100 × 8, holes Ø12 at (−50, −20) and (30, 20), Ø8 at (50, −20); a 40 × 40 × 6 pad at (−50, 30) |
 //! | shaft | stud standing on its threaded end: thread, collar, plain shank | thread Ø11–12 × 16, collar Ø22 × 4, shank Ø12 to 60 high |
 //! | gear | spur gear, 18 teeth, module 3, a bore and a raised hub | tip Ø60, root Ø46.5, 10 thick (hub Ø22 to 12), bore Ø12.4 |
 //!
@@ -163,6 +163,16 @@ fn base(b: &mut MeshBuilder) {
         Vec3::new(-w * 0.5, d * 0.5, 0.0),
     ];
     b.wall(&corners, 0.0, t, true);
+    let (x0, y0, x1, y1, ph) = BASE_PAD;
+    let pad = [
+        Vec3::new(x0, y0, t),
+        Vec3::new(x1, y0, t),
+        Vec3::new(x1, y1, t),
+        Vec3::new(x0, y1, t),
+    ];
+    b.wall(&pad, t, t + ph, true);
+    let top = pad.map(|p| p.with_z(t + ph));
+    b.quad(top[0], top[1], top[2], top[3]);
 }
 
 fn shaft(b: &mut MeshBuilder) {
@@ -253,7 +263,7 @@ mod tests {
             (hi - lo, lo)
         };
         let (s, lo) = size(PartKind::Base);
-        assert!((s - Vec3::new(160.0, 100.0, 8.0)).abs().max_element() < 1e-3);
+        assert!((s - Vec3::new(160.0, 100.0, 14.0)).abs().max_element() < 1e-3);
         assert_eq!(lo.z, 0.0);
         let (s, _) = size(PartKind::Shaft);
         assert!((s.x - 22.0).abs() < 0.1 && (s.z - 60.0).abs() < 1e-3, "{s}");

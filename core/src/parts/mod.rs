@@ -11,4 +11,5 @@ pub mod camera;
 pub mod linemod;
 pub mod mesh;
 pub mod render;
+pub mod scene;
 pub mod templates;

@@ -1,6 +1,7 @@
 //! The subcommands of `hrc-station`: one file each, holding its arguments and the call that
 //! runs it; the work is in the modules they call.
 
+pub mod assembly;
 pub mod background;
 pub mod bus;
 pub mod calibrate;

@@ -1,0 +1,619 @@
+//! Synthetic table scenes with ground truth: the parts on a table seen by the table camera,
+//! some absent or half hidden (by each other, by an arm and hand reaching in), clutter on
+//! the table, varied lighting and sensor noise, and an optional depth frame. The test
+//! instrument of the parts detector: a seed fixes the scene and its bytes on every target.
+
+use alloc::vec::Vec;
+use glam::{Mat3, Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+use super::builtin::PartKind;
+use super::camera::{CameraCalibration, Pose};
+use super::mesh::{Mesh, MeshBuilder};
+use super::render::{encode_srgb, Framebuffer, Lighting, NO_ID};
+use crate::synth::rng::SplitMix64;
+
+/// The region of the table parts are placed in (table frame, millimetres): seen at most
+/// about 22° from the zenith by the default camera, where the default templates apply.
+pub const PLACEMENT_X_MM: (f32, f32) = (-130.0, 130.0);
+/// See [`PLACEMENT_X_MM`].
+pub const PLACEMENT_Y_MM: (f32, f32) = (-110.0, 90.0);
+
+/// A part is visible when at least this fraction of its unoccluded pixels is seen.
+pub const VISIBLE_FRACTION: f32 = 0.5;
+
+const TABLE_ID: u8 = 10;
+const CLUTTER_ID: u8 = 20;
+const ARM_ID: u8 = 30;
+
+/// Render supersampling: edges anti-aliased like a real lens and sensor.
+const SUPERSAMPLE: usize = 2;
+
+/// The built-in parts' meshes, built once and reused for every frame.
+#[derive(Debug, Clone)]
+pub struct PartMeshes {
+    meshes: [Mesh; 3],
+}
+
+impl PartMeshes {
+    /// Builds the three built-in meshes; `None` only if a built-in mesh were invalid.
+    #[must_use]
+    pub fn built_in() -> Option<PartMeshes> {
+        Some(PartMeshes {
+            meshes: [
+                PartKind::Gear.mesh().ok()?,
+                PartKind::Shaft.mesh().ok()?,
+                PartKind::Base.mesh().ok()?,
+            ],
+        })
+    }
+
+    /// The mesh of `part`.
+    #[must_use]
+    pub fn get(&self, part: PartKind) -> &Mesh {
+        &self.meshes[part_index(part)]
+    }
+}
+
+fn part_index(part: PartKind) -> usize {
+    match part {
+        PartKind::Gear => 0,
+        PartKind::Shaft => 1,
+        PartKind::Base => 2,
+    }
+}
+
+fn part_id(part: PartKind) -> u8 {
+    part_index(part) as u8 + 1
+}
+
+/// A part placed on the table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Placement {
+    /// Which part.
+    pub part: PartKind,
+    /// Position on the table, millimetres.
+    pub x_mm: f32,
+    /// Position on the table, millimetres.
+    pub y_mm: f32,
+    /// Rotation about the table normal, degrees.
+    pub yaw_deg: f32,
+}
+
+/// A box or cylinder standing on the table, or an arm reaching over it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Prop {
+    /// A box: centre, half sizes, yaw, colour.
+    Block {
+        centre: Vec2,
+        half: Vec3,
+        yaw_deg: f32,
+        colour: [f32; 3],
+    },
+    /// A cylinder (a cup, a roll of tape).
+    Can {
+        centre: Vec2,
+        radius: f32,
+        height: f32,
+        colour: [f32; 3],
+    },
+    /// A forearm from `from` to the hand at `to` (table frame, above the table).
+    Arm {
+        from: Vec3,
+        to: Vec3,
+        radius: f32,
+        colour: [f32; 3],
+    },
+}
+
+/// Everything one table frame shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableScene {
+    /// The camera.
+    pub camera: CameraCalibration,
+    /// The parts on the table (absent parts are not listed).
+    pub placements: Vec<Placement>,
+    props: Vec<Prop>,
+    lighting: Lighting,
+    table_colour: [f32; 3],
+    /// Per-pixel noise, 8-bit levels (standard deviation).
+    noise: f32,
+    seed: u64,
+}
+
+/// Ground truth of one part in a rendered frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PartTruth {
+    /// Which part.
+    pub part: PartKind,
+    /// On the table and at least [`VISIBLE_FRACTION`] of it seen.
+    pub visible: bool,
+    /// Whether it is on the table at all.
+    pub present: bool,
+    /// The seen fraction of its unoccluded pixels (0 when absent).
+    pub visible_fraction: f32,
+    /// Position on the table, millimetres (0 when absent).
+    pub x_mm: f32,
+    /// Position on the table, millimetres.
+    pub y_mm: f32,
+    /// Rotation about the table normal, degrees.
+    pub yaw_deg: f32,
+    /// Box of its unoccluded pixels `[x0, y0, x1, y1)`, zeros when absent.
+    #[serde(rename = "box")]
+    pub box_px: [u32; 4],
+}
+
+/// A rendered table frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableFrame {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// RGB8, row-major.
+    pub rgb: Vec<u8>,
+    /// Depth along the optical axis, millimetres; 0 where nothing is seen.
+    pub depth_mm: Vec<u16>,
+    /// One entry per built-in part, in [`PartKind::ALL`] order.
+    pub truth: Vec<PartTruth>,
+}
+
+impl TableScene {
+    /// A random scene from `seed` for a `width × height` frame of the default table camera
+    /// (its intrinsics scaled to the size).
+    #[must_use]
+    pub fn sample(seed: u64, width: u32, height: u32) -> TableScene {
+        let mut rng = SplitMix64::new(seed ^ 0x7AB1_E5CE_0000_0000);
+        let mut camera = CameraCalibration::default_table_camera();
+        let s = width as f32 / camera.intrinsics.width as f32;
+        camera.intrinsics = camera.intrinsics.scaled(s);
+        camera.intrinsics.width = width;
+        camera.intrinsics.height = height;
+        camera.intrinsics.cy = height as f32 * 0.5;
+
+        let mut placements: Vec<Placement> = Vec::new();
+        let mut footprints: Vec<(Vec2, f32)> = Vec::new();
+        // The base first: it is the largest and the others must fit beside it.
+        for part in [PartKind::Base, PartKind::Gear, PartKind::Shaft] {
+            if !rng.chance(0.85) {
+                continue;
+            }
+            let radius = match part {
+                PartKind::Base => 94.0,
+                PartKind::Gear => 31.0,
+                PartKind::Shaft => 12.0,
+            };
+            for _ in 0..60 {
+                let c = Vec2::new(
+                    rng.range(PLACEMENT_X_MM.0, PLACEMENT_X_MM.1),
+                    rng.range(PLACEMENT_Y_MM.0, PLACEMENT_Y_MM.1),
+                );
+                if footprints
+                    .iter()
+                    .all(|(o, r)| (*o - c).length() > r + radius + 4.0)
+                {
+                    footprints.push((c, radius));
+                    placements.push(Placement {
+                        part,
+                        x_mm: c.x,
+                        y_mm: c.y,
+                        yaw_deg: rng.range(-180.0, 180.0),
+                    });
+                    break;
+                }
+            }
+        }
+
+        let mut props = Vec::new();
+        for _ in 0..rng.below(5) {
+            let c = Vec2::new(rng.range(-260.0, 260.0), rng.range(-200.0, 190.0));
+            let colour = [
+                rng.range(0.1, 0.9),
+                rng.range(0.1, 0.9),
+                rng.range(0.1, 0.9),
+            ];
+            let radius = rng.range(12.0, 35.0);
+            if footprints
+                .iter()
+                .any(|(o, r)| (*o - c).length() < r + radius + 4.0)
+            {
+                continue;
+            }
+            footprints.push((c, radius));
+            if rng.chance(0.5) {
+                let half = Vec3::new(
+                    radius * 0.7,
+                    radius * rng.range(0.3, 0.7),
+                    rng.range(2.0, 20.0),
+                );
+                props.push(Prop::Block {
+                    centre: c,
+                    half,
+                    yaw_deg: rng.range(0.0, 180.0),
+                    colour,
+                });
+            } else {
+                props.push(Prop::Can {
+                    centre: c,
+                    radius,
+                    height: rng.range(10.0, 80.0),
+                    colour,
+                });
+            }
+        }
+        // An arm reaching in from the operator's side (−y) or a side, over a part or not.
+        if rng.chance(0.4) {
+            let target = match placements.get(rng.below(placements.len() as u32 + 1) as usize) {
+                Some(p) => {
+                    Vec2::new(p.x_mm, p.y_mm)
+                        + Vec2::new(rng.range(-40.0, 40.0), rng.range(-40.0, 40.0))
+                }
+                None => Vec2::new(rng.range(-150.0, 150.0), rng.range(-120.0, 100.0)),
+            };
+            let side = rng.below(3);
+            let from = match side {
+                0 => Vec2::new(target.x + rng.range(-80.0, 80.0), -420.0),
+                1 => Vec2::new(-480.0, target.y + rng.range(-80.0, 80.0)),
+                _ => Vec2::new(480.0, target.y + rng.range(-80.0, 80.0)),
+            };
+            let skin = [
+                rng.range(0.55, 0.85),
+                rng.range(0.35, 0.6),
+                rng.range(0.25, 0.45),
+            ];
+            let h = rng.range(40.0, 140.0);
+            props.push(Prop::Arm {
+                from: from.extend(h + 60.0),
+                to: target.extend(h),
+                radius: rng.range(30.0, 45.0),
+                colour: skin,
+            });
+        }
+
+        let az = rng.range(0.0, core::f32::consts::TAU);
+        let el = rng.range(0.9, 1.35);
+        let lighting = Lighting {
+            key_direction: Vec3::new(
+                libm::cosf(el) * libm::cosf(az),
+                libm::cosf(el) * libm::sinf(az),
+                libm::sinf(el),
+            ),
+            key: rng.range(0.55, 0.85),
+            ambient: rng.range(0.2, 0.4),
+        };
+        let grey = rng.range(0.35, 0.8);
+        let table_colour = [
+            grey * rng.range(0.85, 1.1),
+            grey * rng.range(0.85, 1.0),
+            grey * rng.range(0.75, 0.95),
+        ];
+        TableScene {
+            camera,
+            placements,
+            props,
+            lighting,
+            table_colour,
+            noise: rng.range(1.0, 5.0),
+            seed,
+        }
+    }
+
+    /// Renders the scene and its ground truth.
+    #[must_use]
+    pub fn render(&self, meshes: &PartMeshes) -> TableFrame {
+        let intr = self.camera.intrinsics;
+        let (w, h) = (intr.width as usize, intr.height as usize);
+        let big = intr.scaled(SUPERSAMPLE as f32);
+        let table_to_camera = self.camera.table_to_camera();
+        let mut fb = Framebuffer::default();
+        fb.reset(w * SUPERSAMPLE, h * SUPERSAMPLE, [0.0; 3]);
+        let light = &self.lighting;
+        if let Some(table) = table_mesh() {
+            fb.draw_mesh(
+                &table,
+                &table_to_camera,
+                &table_to_camera,
+                &big,
+                self.table_colour,
+                light,
+                TABLE_ID,
+            );
+        }
+        for prop in &self.props {
+            if let Some((mesh, colour, id)) = prop_mesh(prop) {
+                fb.draw_mesh(
+                    &mesh,
+                    &table_to_camera,
+                    &table_to_camera,
+                    &big,
+                    colour,
+                    light,
+                    id,
+                );
+            }
+        }
+        for p in &self.placements {
+            let to_cam = table_to_camera.then_after(&Pose::on_table(p.x_mm, p.y_mm, p.yaw_deg));
+            fb.draw_mesh(
+                meshes.get(p.part),
+                &to_cam,
+                &table_to_camera,
+                &big,
+                p.part.colour(),
+                light,
+                part_id(p.part),
+            );
+        }
+
+        // Truth: each part alone, to count the pixels it would cover unoccluded.
+        let mut truth = Vec::new();
+        let mut alone = Framebuffer::default();
+        for part in PartKind::ALL {
+            let Some(p) = self.placements.iter().find(|p| p.part == part) else {
+                truth.push(PartTruth {
+                    part,
+                    visible: false,
+                    present: false,
+                    visible_fraction: 0.0,
+                    x_mm: 0.0,
+                    y_mm: 0.0,
+                    yaw_deg: 0.0,
+                    box_px: [0; 4],
+                });
+                continue;
+            };
+            alone.reset(w * SUPERSAMPLE, h * SUPERSAMPLE, [0.0; 3]);
+            let to_cam = table_to_camera.then_after(&Pose::on_table(p.x_mm, p.y_mm, p.yaw_deg));
+            alone.draw_mesh(
+                meshes.get(part),
+                &to_cam,
+                &table_to_camera,
+                &big,
+                [1.0; 3],
+                light,
+                1,
+            );
+            let id = part_id(part);
+            let (mut total, mut seen) = (0u32, 0u32);
+            let mut bx = [u32::MAX, u32::MAX, 0, 0];
+            for (i, (&a, &s)) in alone.ids().iter().zip(fb.ids()).enumerate() {
+                if a == 1 {
+                    total += 1;
+                    seen += u32::from(s == id);
+                    let (x, y) = (
+                        (i % (w * SUPERSAMPLE)) as u32,
+                        (i / (w * SUPERSAMPLE)) as u32,
+                    );
+                    bx = [
+                        bx[0].min(x),
+                        bx[1].min(y),
+                        bx[2].max(x + 1),
+                        bx[3].max(y + 1),
+                    ];
+                }
+            }
+            let fraction = if total > 0 {
+                seen as f32 / total as f32
+            } else {
+                0.0
+            };
+            let ss = SUPERSAMPLE as u32;
+            let box_px = if total > 0 {
+                [
+                    bx[0] / ss,
+                    bx[1] / ss,
+                    bx[2].div_ceil(ss),
+                    bx[3].div_ceil(ss),
+                ]
+            } else {
+                [0; 4]
+            };
+            truth.push(PartTruth {
+                part,
+                visible: fraction >= VISIBLE_FRACTION,
+                present: true,
+                visible_fraction: fraction,
+                x_mm: p.x_mm,
+                y_mm: p.y_mm,
+                yaw_deg: p.yaw_deg,
+                box_px,
+            });
+        }
+
+        let fb = fb.downsampled(SUPERSAMPLE);
+        let mut rgb = Vec::with_capacity(w * h * 3);
+        let mut rng = SplitMix64::new(self.seed ^ 0x0015_E000_0000_0001);
+        let mut depth_mm = Vec::with_capacity(w * h);
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                let mut c = [
+                    fb.colour()[3 * i],
+                    fb.colour()[3 * i + 1],
+                    fb.colour()[3 * i + 2],
+                ];
+                if fb.ids()[i] == TABLE_ID {
+                    // Wood-like grain along the table's x axis, in table coordinates.
+                    if let Some(p) = self
+                        .camera
+                        .table_point(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), 0.0)
+                    {
+                        let g = 1.0 + 0.06 * libm::sinf(p.y * 0.21 + 2.0 * libm::sinf(p.x * 0.013));
+                        c = c.map(|v| v * g);
+                    }
+                }
+                for v in &mut c {
+                    let n = (rng.unit() + rng.unit() + rng.unit() - 1.5) * 2.0 * self.noise;
+                    *v = (encode_srgb(*v) as f32 + n).clamp(0.0, 255.0);
+                }
+                rgb.extend(c.iter().map(|&v| (v + 0.5) as u8));
+                let d = fb.depth_mm(x, y).unwrap_or(0.0);
+                depth_mm.push(if fb.ids()[i] == NO_ID {
+                    0
+                } else {
+                    (d + 0.5).min(65535.0) as u16
+                });
+            }
+        }
+        TableFrame {
+            width: w as u32,
+            height: h as u32,
+            rgb,
+            depth_mm,
+            truth,
+        }
+    }
+}
+
+/// The table top: a large flat square at z = 0.
+fn table_mesh() -> Option<Mesh> {
+    let mut b = MeshBuilder::default();
+    let s = 2000.0;
+    b.quad(
+        Vec3::new(-s, -s, 0.0),
+        Vec3::new(s, -s, 0.0),
+        Vec3::new(s, s, 0.0),
+        Vec3::new(-s, s, 0.0),
+    );
+    b.build().ok()
+}
+
+fn prop_mesh(prop: &Prop) -> Option<(Mesh, [f32; 3], u8)> {
+    let mut b = MeshBuilder::default();
+    let (colour, id) = match *prop {
+        Prop::Block {
+            centre,
+            half,
+            yaw_deg,
+            colour,
+        } => {
+            let r = Mat3::from_rotation_z(yaw_deg.to_radians());
+            let corner = |sx: f32, sy: f32, z: f32| {
+                r * Vec3::new(sx * half.x, sy * half.y, z) + centre.extend(0.0)
+            };
+            let top: Vec<Vec3> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .iter()
+                .map(|&(x, y)| corner(x, y, 0.0))
+                .collect();
+            b.wall(&top, 0.0, 2.0 * half.z, true);
+            let t: Vec<Vec3> = top.iter().map(|p| p.with_z(2.0 * half.z)).collect();
+            b.quad(t[0], t[1], t[2], t[3]);
+            (colour, CLUTTER_ID)
+        }
+        Prop::Can {
+            centre,
+            radius,
+            height,
+            colour,
+        } => {
+            let mut m = MeshBuilder::default();
+            m.revolve(
+                &[(radius, 0.0), (radius, height), (radius * 0.85, height)],
+                28,
+            );
+            let mesh = m.build().ok()?;
+            let moved: Vec<Vec3> = mesh
+                .positions()
+                .iter()
+                .map(|p| *p + centre.extend(0.0))
+                .collect();
+            return Some((
+                Mesh::new(moved, mesh.triangles().to_vec()).ok()?,
+                colour,
+                CLUTTER_ID,
+            ));
+        }
+        Prop::Arm {
+            from,
+            to,
+            radius,
+            colour,
+        } => {
+            // A forearm cylinder ending in a flattened hand.
+            let axis = to - from;
+            let len = axis.length();
+            let dir = axis.try_normalize()?;
+            let side = dir.cross(Vec3::Z).try_normalize()?;
+            let up = side.cross(dir);
+            let ring = |c: Vec3, rx: f32, ry: f32| -> Vec<Vec3> {
+                (0..20)
+                    .map(|k| {
+                        let a = core::f32::consts::TAU * k as f32 / 20.0;
+                        c + side * (rx * libm::cosf(a)) + up * (ry * libm::sinf(a))
+                    })
+                    .collect()
+            };
+            let rings = [
+                ring(from, radius, radius),
+                ring(from + dir * (len * 0.85), radius * 0.8, radius * 0.7),
+                ring(to, radius * 1.3, radius * 0.5),
+                ring(to + dir * (radius * 2.2), radius * 1.1, radius * 0.4),
+            ];
+            for pair in rings.windows(2) {
+                for k in 0..20 {
+                    let j = (k + 1) % 20;
+                    b.quad(pair[0][k], pair[0][j], pair[1][j], pair[1][k]);
+                }
+            }
+            let tip = to + dir * (radius * 2.9);
+            let last = &rings[3];
+            for k in 0..20 {
+                b.triangle(last[k], last[(k + 1) % 20], tip);
+            }
+            (colour, ARM_ID)
+        }
+    };
+    Some((b.build().ok()?, colour, id))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scene_is_the_same_bytes_for_the_same_seed() {
+        let m = PartMeshes::built_in().unwrap();
+        let a = TableScene::sample(3, 160, 120).render(&m);
+        let b = TableScene::sample(3, 160, 120).render(&m);
+        assert_eq!(a, b);
+        assert_eq!(a.rgb.len(), 160 * 120 * 3);
+        assert_eq!(a.truth.len(), 3);
+    }
+
+    #[test]
+    fn an_unoccluded_part_is_visible_where_the_camera_projects_it() {
+        let m = PartMeshes::built_in().unwrap();
+        let mut seen = 0;
+        for seed in 0..12 {
+            let scene = TableScene::sample(seed, 320, 240);
+            let frame = scene.render(&m);
+            for t in frame.truth.iter().filter(|t| t.visible) {
+                let uv = scene
+                    .camera
+                    .project(Vec3::new(t.x_mm, t.y_mm, 0.0))
+                    .unwrap();
+                let b = t.box_px;
+                assert!(
+                    uv.x + 2.0 >= b[0] as f32 && uv.x <= b[2] as f32 + 2.0,
+                    "{t:?} at {uv}"
+                );
+                assert!(
+                    uv.y + 2.0 >= b[1] as f32 && uv.y <= b[3] as f32 + 2.0,
+                    "{t:?} at {uv}"
+                );
+                seen += 1;
+            }
+        }
+        assert!(seen >= 15, "{seen}");
+    }
+
+    #[test]
+    fn depth_is_the_table_distance_where_only_the_table_is_seen() {
+        let m = PartMeshes::built_in().unwrap();
+        let scene = TableScene::sample(5, 320, 240);
+        let f = scene.render(&m);
+        // The corner pixel sees the table far from the parts (or clutter, which is nearer).
+        let d = f.depth_mm[0] as f32;
+        assert!(d > 300.0 && d < 900.0, "{d}");
+    }
+}
