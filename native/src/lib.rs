@@ -17,6 +17,7 @@ pub mod error;
 pub mod log;
 pub mod model;
 pub mod overlay;
+pub mod parts;
 pub mod samples;
 pub mod serve;
 pub mod setup;

@@ -1,0 +1,4 @@
+//! The shell's side of part models: reading the user's CAD exports ([`mesh_file`]) into the
+//! core's checked [`hrc_core::parts::mesh::Mesh`].
+
+pub mod mesh_file;
