@@ -160,7 +160,7 @@ fn a_cut_binary_stl_says_so() {
     );
     let msg = e.to_string();
     assert!(msg.contains("cut.stl"), "{msg}");
-    assert!(msg.contains("ends inside triangle 6"), "{msg}");
+    assert!(msg.contains("after 5 whole triangles"), "{msg}");
     assert!(msg.contains("export the file again"), "{msg}");
 }
 

@@ -12,7 +12,6 @@
 //! allocates and stops at [`MAX_TRIANGLES`].
 
 use hrc_core::parts::mesh::{Mesh, MeshError, MAX_COORDINATE_MM, MAX_TRIANGLES};
-use std::collections::HashMap;
 use std::fmt;
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -170,10 +169,10 @@ pub enum MeshFileError {
     /// A binary STL shorter than its header's triangle count says.
     #[error(
         "part model {} (binary STL) is cut short: its header says {declared} triangles, \
-         {expected} bytes, but the file has {bytes} bytes and ends inside triangle {} (at \
-         byte {bytes}); copy or export the file again",
+         {expected} bytes, but the file ends at byte {bytes}, after {} whole triangles; copy \
+         or export the file again",
         path.display(),
-        (bytes.saturating_sub(84)) / 50 + 1
+        bytes.saturating_sub(84) / 50
     )]
     Truncated {
         /// The file.
@@ -304,7 +303,8 @@ fn parse_named(path: &Path, bytes: &[u8], format: MeshFormat) -> Result<Mesh, Me
     }
 }
 
-/// The mesh with every coordinate multiplied by `factor` (25.4 for a file exported in inches).
+/// The mesh with every coordinate multiplied by `factor` (25.4 for a file exported in inches;
+/// a negative factor would mirror the part and turn its triangles inside out).
 ///
 /// # Errors
 /// [`MeshError`] when the scaled mesh is out of range or has no area left.
@@ -342,53 +342,6 @@ pub fn to_binary_stl(mesh: &Mesh) -> Vec<u8> {
 /// Whether a point is finite and within [`MAX_COORDINATE_MM`], as [`Mesh::new`] requires.
 fn plausible(p: Vec3) -> bool {
     p.is_finite() && p.abs().max_element() <= MAX_COORDINATE_MM
-}
-
-/// Collects triangles, welding corners that are bit-for-bit equal (+0 and −0 as one).
-#[derive(Default)]
-struct Welder {
-    positions: Vec<Vec3>,
-    index: HashMap<[u32; 3], u32>,
-    triangles: Vec<[u32; 3]>,
-}
-
-impl Welder {
-    /// With room for `triangles` (a count already checked against the file's length).
-    fn with_capacity(triangles: usize) -> Welder {
-        Welder {
-            positions: Vec::with_capacity(triangles / 2 + 3),
-            index: HashMap::with_capacity(triangles / 2 + 3),
-            triangles: Vec::with_capacity(triangles),
-        }
-    }
-
-    fn vertex(&mut self, p: Vec3) -> u32 {
-        // Adding +0 turns −0 into +0 and changes nothing else.
-        let p = p + Vec3::ZERO;
-        let next = self.positions.len() as u32;
-        let i = *self
-            .index
-            .entry(p.to_array().map(f32::to_bits))
-            .or_insert(next);
-        if i == next {
-            self.positions.push(p);
-        }
-        i
-    }
-
-    /// Adds a triangle; `Err` at [`MAX_TRIANGLES`].
-    fn triangle(&mut self, corners: [Vec3; 3]) -> Result<(), ()> {
-        if self.triangles.len() >= MAX_TRIANGLES {
-            return Err(());
-        }
-        let t = corners.map(|p| self.vertex(p));
-        self.triangles.push(t);
-        Ok(())
-    }
-
-    fn finish(self, path: &Path) -> Result<Mesh, MeshFileError> {
-        mesh(path, self.positions, self.triangles)
-    }
 }
 
 /// The core's mesh, its refusal wrapped with the file's name.
@@ -467,16 +420,6 @@ mod tests {
             panic!()
         };
         assert_eq!(text, "f 1?2 \u{fffd}");
-    }
-
-    #[test]
-    fn welding_merges_equal_corners_and_signed_zeros() {
-        let mut w = Welder::default();
-        w.triangle([Vec3::ZERO, Vec3::X, Vec3::Y]).unwrap();
-        w.triangle([Vec3::new(-0.0, 0.0, -0.0), Vec3::Y, Vec3::Z])
-            .unwrap();
-        assert_eq!(w.positions.len(), 4);
-        assert_eq!(w.triangles, vec![[0, 1, 2], [0, 2, 3]]);
     }
 
     #[test]

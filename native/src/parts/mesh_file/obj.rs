@@ -2,7 +2,8 @@
 //! or `i/t/n`, counted from 1, or from the end of the vertices so far when negative; a
 //! polygon is fanned into triangles from its first vertex. Everything else (`vt`, `vn`, `o`,
 //! `g`, `s`, `usemtl`, `mtllib`, lines, points, comments) is skipped: the station draws the
-//! surface, not its materials.
+//! surface, not its materials. A face may only use vertices defined above it (as the format
+//! says); lines continued with `\` are not joined.
 
 use super::{
     lines, mesh, number, plausible, too_many_triangles, words, MeshFileError, MeshFormat, Place,

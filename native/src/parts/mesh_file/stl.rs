@@ -1,13 +1,16 @@
 //! STL, binary and ASCII. A file is binary when its length is exactly what its header's
 //! triangle count says, whatever its 80-byte header begins with (many binary exporters write
 //! `solid` there); otherwise it is ASCII when it begins with `solid` and its first bytes are
-//! text, and binary (so cut short, or with bytes after its last triangle) when not.
+//! text, and binary (so cut short, or with bytes after its last triangle) when not. (An
+//! ASCII file cannot pass for binary: text in bytes 80..84 declares at least 0x0909_0909
+//! triangles, gigabytes.)
 
 use super::{
-    lines, number, plausible, too_many_triangles, words, MeshFileError, MeshFormat, Place, Welder,
+    lines, mesh, number, plausible, too_many_triangles, words, MeshFileError, MeshFormat, Place,
 };
 use glam::Vec3;
 use hrc_core::parts::mesh::{Mesh, MAX_TRIANGLES};
+use std::collections::HashMap;
 use std::path::Path;
 
 /// Header plus count.
@@ -95,6 +98,53 @@ fn binary(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshFileError> {
             .map_err(|()| too_many_triangles(path, place()))?;
     }
     welder.finish(path)
+}
+
+/// Collects triangles, welding corners that are bit-for-bit equal (+0 and −0 as one).
+#[derive(Default)]
+struct Welder {
+    positions: Vec<Vec3>,
+    index: HashMap<[u32; 3], u32>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl Welder {
+    /// With room for `triangles` (a count already checked against the file's length).
+    fn with_capacity(triangles: usize) -> Welder {
+        Welder {
+            positions: Vec::with_capacity(triangles / 2 + 3),
+            index: HashMap::with_capacity(triangles / 2 + 3),
+            triangles: Vec::with_capacity(triangles),
+        }
+    }
+
+    fn vertex(&mut self, p: Vec3) -> u32 {
+        // Adding +0 turns −0 into +0 and changes nothing else.
+        let p = p + Vec3::ZERO;
+        let next = self.positions.len() as u32;
+        let i = *self
+            .index
+            .entry(p.to_array().map(f32::to_bits))
+            .or_insert(next);
+        if i == next {
+            self.positions.push(p);
+        }
+        i
+    }
+
+    /// Adds a triangle; `Err` at [`MAX_TRIANGLES`].
+    fn triangle(&mut self, corners: [Vec3; 3]) -> Result<(), ()> {
+        if self.triangles.len() >= MAX_TRIANGLES {
+            return Err(());
+        }
+        let t = corners.map(|p| self.vertex(p));
+        self.triangles.push(t);
+        Ok(())
+    }
+
+    fn finish(self, path: &Path) -> Result<Mesh, MeshFileError> {
+        mesh(path, self.positions, self.triangles)
+    }
 }
 
 /// A word of the text with the line it is on.
@@ -290,6 +340,16 @@ mod tests {
         b
     }
 
+    #[test]
+    fn welding_merges_equal_corners_and_signed_zeros() {
+        let mut w = Welder::default();
+        w.triangle([Vec3::ZERO, Vec3::X, Vec3::Y]).unwrap();
+        w.triangle([Vec3::new(-0.0, 0.0, -0.0), Vec3::Y, Vec3::Z])
+            .unwrap();
+        assert_eq!(w.positions.len(), 4);
+        assert_eq!(w.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+    }
+
     const TRI: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
     const TRI2: [[f32; 3]; 3] = [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
 
@@ -320,7 +380,7 @@ mod tests {
             "{e:?}"
         );
         let msg = e.to_string();
-        assert!(msg.contains("ends inside triangle 2"), "{msg}");
+        assert!(msg.contains("after 1 whole triangles"), "{msg}");
         assert!(msg.contains("p.stl"), "{msg}");
     }
 
