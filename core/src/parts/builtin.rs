@@ -4,7 +4,7 @@
 //!
 //! | part | shape | size |
 //! |---|---|---|
-//! | base plate | plate with three through holes, placed asymmetrically | 160 × 100 × 8, holes Ø12 at (−50, −20) and (30, 20), Ø8 at (50, −20); a 40 × 40 × 6 pad at (−50, 30) |
+//! | base plate | plate with three through holes, placed asymmetrically | 160 × 100 × 8 plate, holes Ø12 at (−50, −20) and (30, 20), Ø8 at (50, −20); a 40 × 40 × 6 pad at (−50, 30) |
 //! | shaft | stud standing on its threaded end: thread, collar, plain shank | thread Ø11–12 × 16, collar Ø22 × 4, shank Ø12 to 60 high |
 //! | gear | spur gear, 18 teeth, module 3, a bore and a raised hub | tip Ø60, root Ø46.5, 10 thick (hub Ø22 to 12), bore Ø12.4 |
 //!
@@ -39,7 +39,10 @@ pub const BASE_SCREW_HOLE: [f32; 2] = [-50.0, -20.0];
 
 /// Through holes of the base plate: centre x, y and radius (millimetres).
 const BASE_HOLES: [(f32, f32, f32); 3] =
-    [(-50.0, -20.0, 6.0), (40.0, 25.0, 6.0), (60.0, -30.0, 4.0)];
+    [(-50.0, -20.0, 6.0), (30.0, 20.0, 6.0), (50.0, -20.0, 4.0)];
+/// A raised pad on the plate (x0, y0, x1, y1, height over the plate): one more feature that
+/// fixes the plate's turn.
+const BASE_PAD: (f32, f32, f32, f32, f32) = (-70.0, 10.0, -30.0, 50.0, 6.0);
 const BASE_SIZE: (f32, f32, f32) = (160.0, 100.0, 8.0);
 /// The plate's top is tiled in cells this size; a hole sits at the centre of its cell.
 const BASE_CELL: f32 = 20.0;

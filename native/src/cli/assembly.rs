@@ -113,7 +113,8 @@ fn write_depth(path: &Path, frame: &TableFrame) -> Result<()> {
     let img: image::ImageBuffer<image::Luma<u16>, Vec<u16>> =
         image::ImageBuffer::from_raw(frame.width, frame.height, frame.depth_mm.clone())
             .context("depth buffer size")?;
-    img.save(path).with_context(|| format!("writing {}", path.display()))
+    img.save(path)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// One line of truth.jsonl; pose fields only for parts on the table.
