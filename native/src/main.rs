@@ -38,6 +38,8 @@ enum Command {
     Serve(cli::serve::Args),
     /// Render a pose sequence as a y4m video (Chromium's fake camera).
     Video(cli::video::Args),
+    /// Assembly parts: render templates (`templates`), find parts in images (`detect`).
+    Parts(cli::parts::Args),
     /// Assembly understanding: synthetic table scenes (`render`).
     Assembly(cli::assembly::Args),
 }
@@ -55,6 +57,7 @@ fn main() -> ExitCode {
         Command::Serve(args) => cli::serve::run(args).map(|()| ExitCode::SUCCESS),
         Command::Video(args) => cli::video::run(args),
         Command::Assembly(args) => cli::assembly::run(args),
+        Command::Parts(args) => cli::parts::run(args),
     };
     match result {
         Ok(code) => code,

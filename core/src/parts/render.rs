@@ -128,7 +128,7 @@ impl Framebuffer {
             let cam = corners.map(|p| model_to_camera.apply(p));
             let mut normal = (cam[1] - cam[0]).cross(cam[2] - cam[0]);
             let len = normal.length();
-            if !(len > 0.0) {
+            if len.is_nan() || len <= 0.0 {
                 continue;
             }
             normal /= len;
@@ -154,7 +154,7 @@ impl Framebuffer {
         }
         let inv_z = cam.map(|p| 1.0 / p.z);
         let area = edge(uv[0], uv[1], uv[2]);
-        if !(area.abs() > 1e-9) {
+        if area.is_nan() || area.abs() <= 1e-9 {
             return;
         }
         let (w, h) = (self.width as f32, self.height as f32);

@@ -6,6 +6,7 @@ pub mod background;
 pub mod bus;
 pub mod calibrate;
 pub mod classify;
+pub mod parts;
 pub mod run;
 pub mod samples;
 pub mod serve;
