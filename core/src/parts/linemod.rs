@@ -1,1 +1,0 @@
-//! LINEMOD template matching on colour gradients.

@@ -1,0 +1,524 @@
+//! Quantised colour gradients: planar colour, the 2×2 pyramid, integer Sobel, orientation
+//! bins, the 3×3 majority filter and the T×T spread.
+
+use alloc::vec::Vec;
+
+use crate::image::plane::Plane;
+use crate::image::{ImageView, PixelFormat};
+
+/// A colour image as three planes R, G, B of the same size.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Rgb {
+    pub(crate) planes: [Plane<u8>; 3],
+}
+
+impl Rgb {
+    /// Width in pixels.
+    pub(crate) fn width(&self) -> usize {
+        self.planes[0].width
+    }
+
+    /// Height in pixels.
+    pub(crate) fn height(&self) -> usize {
+        self.planes[0].height
+    }
+
+    /// Copies `view` into the planes (any pixel format), reusing their allocations.
+    pub(crate) fn load(&mut self, view: ImageView<'_>) {
+        let (w, h) = (view.width() as usize, view.height() as usize);
+        for p in &mut self.planes {
+            p.reset(w, h, 0);
+        }
+        let [r, g, b] = &mut self.planes;
+        let rows = r
+            .data
+            .chunks_exact_mut(w.max(1))
+            .zip(g.data.chunks_exact_mut(w.max(1)))
+            .zip(b.data.chunks_exact_mut(w.max(1)));
+        for (y, ((rr, gr), br)) in rows.enumerate() {
+            let src = view.row(y as u32);
+            let px = rr.iter_mut().zip(gr.iter_mut()).zip(br.iter_mut());
+            match view.format() {
+                PixelFormat::Rgb8 => {
+                    for (((r, g), b), p) in px.zip(src.chunks_exact(3)) {
+                        (*r, *g, *b) = (p[0], p[1], p[2]);
+                    }
+                }
+                PixelFormat::Rgba8 => {
+                    for (((r, g), b), p) in px.zip(src.chunks_exact(4)) {
+                        (*r, *g, *b) = (p[0], p[1], p[2]);
+                    }
+                }
+                PixelFormat::Bgra8 => {
+                    for (((r, g), b), p) in px.zip(src.chunks_exact(4)) {
+                        (*r, *g, *b) = (p[2], p[1], p[0]);
+                    }
+                }
+                PixelFormat::Yuyv => {
+                    for (x, ((r, g), b)) in px.enumerate() {
+                        [*r, *g, *b] = view.rgb(x as u32, y as u32);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The next pyramid level: ⌈w/2⌉ × ⌈h/2⌉, each pixel the rounded mean of a 2×2 block
+    /// (the last row or column repeated where the size is odd).
+    pub(crate) fn half_into(&self, out: &mut Rgb) {
+        for (src, dst) in self.planes.iter().zip(out.planes.iter_mut()) {
+            half_plane(src, dst, |a, b, c, d| {
+                ((u16::from(a) + u16::from(b) + u16::from(c) + u16::from(d) + 2) / 4) as u8
+            });
+        }
+    }
+}
+
+impl Rgb {
+    /// Smooths every plane in place with the 5×5 binomial kernel [1 4 6 4 1]²/256
+    /// (borders replicated), in integers: the noise OpenCV's Gaussian 7×7 removes.
+    pub(crate) fn smooth(&mut self, s: &mut SmoothScratch) {
+        for p in &mut self.planes {
+            smooth_plane(p, s);
+        }
+    }
+}
+
+/// Buffers of [`Rgb::smooth`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SmoothScratch {
+    /// One row padded by two on each side.
+    padded: Vec<u16>,
+    /// The horizontal pass.
+    horizontal: Plane<u16>,
+}
+
+fn smooth_plane(p: &mut Plane<u8>, s: &mut SmoothScratch) {
+    let (w, h) = (p.width, p.height);
+    if w == 0 || h == 0 {
+        return;
+    }
+    s.horizontal.reset(w, h, 0);
+    s.padded.clear();
+    s.padded.resize(w + 4, 0);
+    for (src, dst) in p
+        .data
+        .chunks_exact(w)
+        .zip(s.horizontal.data.chunks_exact_mut(w))
+    {
+        for (d, &v) in s.padded.iter_mut().skip(2).zip(src) {
+            *d = u16::from(v);
+        }
+        let (first, last) = (src.first().copied(), src.last().copied());
+        if let ([a, b, .., c, d], Some(first), Some(last)) = (s.padded.as_mut_slice(), first, last)
+        {
+            (*a, *b, *c, *d) = (first.into(), first.into(), last.into(), last.into());
+        }
+        let taps = s.padded.windows(5);
+        for (d, t) in dst.iter_mut().zip(taps) {
+            *d = t[0] + 4 * t[1] + 6 * t[2] + 4 * t[3] + t[4];
+        }
+    }
+    for (y, dst) in p.data.chunks_exact_mut(w).enumerate() {
+        let r = |dy: isize| {
+            row(
+                &s.horizontal,
+                (y as isize + dy).clamp(0, h as isize - 1) as usize,
+            )
+        };
+        let (a, b, c, d, e) = (r(-2), r(-1), r(0), r(1), r(2));
+        let rows = a.iter().zip(b).zip(c.iter().zip(d)).zip(e);
+        for (o, (((&a, &b), (&c, &d)), &e)) in dst.iter_mut().zip(rows) {
+            // At most 16 · 4080 + 128 < 2¹⁶.
+            *o = ((a + 4 * b + 6 * c + 4 * d + e + 128) >> 8) as u8;
+        }
+    }
+}
+
+/// Levels 0 and 1 of `view` into `levels`: the frame, and its 2×2 means; each smoothed if
+/// `smooth`.
+pub(crate) fn pyramid(
+    view: ImageView<'_>,
+    smooth: bool,
+    levels: &mut [Rgb; 2],
+    s: &mut SmoothScratch,
+) {
+    let [l0, l1] = levels;
+    l0.load(view);
+    l0.half_into(l1);
+    if smooth {
+        l0.smooth(s);
+        l1.smooth(s);
+    }
+}
+
+/// Halves `src` into `dst` by `f` over each 2×2 block (edges repeated on odd sizes).
+pub(crate) fn half_plane(src: &Plane<u8>, dst: &mut Plane<u8>, f: impl Fn(u8, u8, u8, u8) -> u8) {
+    let (w, h) = (src.width, src.height);
+    let (w2, h2) = (w.div_ceil(2), h.div_ceil(2));
+    dst.reset(w2, h2, 0);
+    if w == 0 || h == 0 {
+        return;
+    }
+    for (y2, out) in dst.data.chunks_exact_mut(w2).enumerate() {
+        let r0 = row(src, 2 * y2);
+        let r1 = row(src, (2 * y2 + 1).min(h - 1));
+        for (x2, o) in out.iter_mut().enumerate() {
+            let (x0, x1) = (2 * x2, (2 * x2 + 1).min(w - 1));
+            let at = |r: &[u8], x: usize| r.get(x).copied().unwrap_or(0);
+            *o = f(at(r0, x0), at(r0, x1), at(r1, x0), at(r1, x1));
+        }
+    }
+}
+
+/// Row `y` of a plane (empty past the end).
+#[inline]
+pub(crate) fn row<T>(p: &Plane<T>, y: usize) -> &[T] {
+    p.data.get(y * p.width..(y + 1) * p.width).unwrap_or(&[])
+}
+
+/// `tan(22.5°)` in 16.16 fixed point (27 145.8 rounded).
+pub(crate) const TAN_22_5: i32 = 27_146;
+/// `tan(67.5°)` in 16.16 fixed point (158 217.2 rounded).
+pub(crate) const TAN_67_5: i32 = 158_217;
+
+/// The orientation bin 0..8 of gradient (dx, dy): bin b covers [22.5·b°, 22.5·(b+1)°) of the
+/// direction folded into [0°, 180°) (y down, so 90° points down the image). Integer
+/// comparisons against fixed-point tangents, no `atan2`; exact for |dx|, |dy| < 2¹⁴.
+#[inline]
+#[must_use]
+pub(crate) fn orientation_bin(dx: i32, dy: i32) -> u8 {
+    let flip = dy < 0 || (dy == 0 && dx < 0);
+    let (dx, dy) = if flip { (-dx, -dy) } else { (dx, dy) };
+    let ax = dx.abs();
+    let ys = dy << 16;
+    if dx > 0 {
+        // Angle in [0°, 90°): each boundary the gradient lies below lowers the bin.
+        3 - ((ys < ax * TAN_22_5) as u8 + (dy < ax) as u8 + (ys < ax * TAN_67_5) as u8)
+    } else {
+        // Angle in [90°, 180°): 180° − angle below each boundary raises the bin.
+        4 + ((ys <= ax * TAN_22_5) as u8 + (dy <= ax) as u8 + (ys <= ax * TAN_67_5) as u8)
+    }
+}
+
+/// Row buffers of the gradient pass, kept between frames.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct GradientScratch {
+    /// Vertical smoothing `u + 2m + d` of the current channel, padded by one each side.
+    vs: Vec<i32>,
+    /// Vertical difference `d − u`, padded likewise.
+    vd: Vec<i32>,
+    dx: Vec<i32>,
+    dy: Vec<i32>,
+    mag: Vec<i32>,
+    /// Of the channel with the largest magnitude so far: dx, dy, magnitude².
+    best: [Vec<i32>; 3],
+    /// Unfiltered orientation bitmask (`1 << bin`, 0 for a zero gradient).
+    raw: Plane<u8>,
+    /// 1 where the magnitude² exceeds the weak threshold².
+    strong: Plane<u8>,
+    /// `raw` expanded to one vote counter per nibble.
+    votes: Plane<u32>,
+    /// Vertical sums of `votes`, padded by one each side.
+    vsum: Vec<u32>,
+}
+
+/// Quantised, majority-filtered orientations of `rgb` into `out` (`1 << bin`, 0 for none):
+/// per pixel the colour channel with the largest Sobel magnitude² decides; pixels whose
+/// magnitude² is at most `weak²` get none, and the others keep the orientation that holds at
+/// least 5 of the 9 votes of their 3×3 neighbourhood (OpenCV's hysteresis), else none.
+/// With `mag`, also stores each pixel's largest magnitude².
+pub(crate) fn quantised_orientations(
+    rgb: &Rgb,
+    weak: u32,
+    s: &mut GradientScratch,
+    out: &mut Plane<u8>,
+    mut mag: Option<&mut Plane<u32>>,
+) {
+    let (w, h) = (rgb.width(), rgb.height());
+    let weak_sq = i64::from(weak) * i64::from(weak);
+    s.raw.reset(w, h, 0);
+    s.strong.reset(w, h, 0);
+    if let Some(m) = mag.as_deref_mut() {
+        m.reset(w, h, 0);
+    }
+    for v in [&mut s.vs, &mut s.vd] {
+        v.clear();
+        v.resize(w + 2, 0);
+    }
+    for v in [&mut s.dx, &mut s.dy, &mut s.mag] {
+        v.clear();
+        v.resize(w, 0);
+    }
+    for v in &mut s.best {
+        v.clear();
+        v.resize(w, 0);
+    }
+    if w == 0 || h == 0 {
+        out.reset(w, h, 0);
+        return;
+    }
+    for y in 0..h {
+        for (c, plane) in rgb.planes.iter().enumerate() {
+            sobel_row(plane, y, s);
+            let [bdx, bdy, bmag] = &mut s.best;
+            let cols = bdx.iter_mut().zip(bdy.iter_mut()).zip(bmag.iter_mut());
+            let new = s.dx.iter().zip(&s.dy).zip(&s.mag);
+            for (((bx, by), bm), ((&dx, &dy), &m)) in cols.zip(new) {
+                let take = c == 0 || m > *bm;
+                *bx = if take { dx } else { *bx };
+                *by = if take { dy } else { *by };
+                *bm = if take { m } else { *bm };
+            }
+        }
+        let raw = s.raw.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
+        let strong = s.strong.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
+        let [bdx, bdy, bmag] = &s.best;
+        let px = raw.iter_mut().zip(strong.iter_mut());
+        for ((r, st), ((&dx, &dy), &m)) in px.zip(bdx.iter().zip(bdy).zip(bmag)) {
+            *r = if m > 0 {
+                1 << orientation_bin(dx, dy)
+            } else {
+                0
+            };
+            *st = u8::from(i64::from(m) > weak_sq);
+        }
+        if let Some(m) = mag.as_deref_mut() {
+            let dst = m.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
+            for (d, &v) in dst.iter_mut().zip(bmag.iter()) {
+                *d = v as u32;
+            }
+        }
+    }
+    majority(s, out);
+}
+
+/// Sobel dx, dy and magnitude² of row `y` of `p` (borders replicated) into `s.dx/dy/mag`.
+fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
+    let w = p.width;
+    let up = row(p, y.saturating_sub(1));
+    let mid = row(p, y);
+    let dn = row(p, (y + 1).min(p.height - 1));
+    let inner = s.vs.iter_mut().skip(1).zip(s.vd.iter_mut().skip(1));
+    for ((vs, vd), ((&u, &m), &d)) in inner.zip(up.iter().zip(mid).zip(dn)) {
+        let (u, m, d) = (i32::from(u), i32::from(m), i32::from(d));
+        *vs = u + 2 * m + d;
+        *vd = d - u;
+    }
+    for v in [&mut s.vs, &mut s.vd] {
+        let (first, last) = (v.get(1).copied(), v.get(w).copied());
+        if let (Some(f), Some(l)) = (first, last) {
+            if let Some(p) = v.first_mut() {
+                *p = f;
+            }
+            if let Some(p) = v.last_mut() {
+                *p = l;
+            }
+        }
+    }
+    let vs = s.vs.iter().zip(s.vs.iter().skip(2));
+    let vd = s.vd.windows(3);
+    let out = s.dx.iter_mut().zip(s.dy.iter_mut()).zip(s.mag.iter_mut());
+    for (((dx, dy), mag), ((&l, &r), d)) in out.zip(vs.zip(vd)) {
+        *dx = r - l;
+        *dy = d[0] + 2 * d[1] + d[2];
+        *mag = *dx * *dx + *dy * *dy;
+    }
+}
+
+/// Bit `4·b` for orientation bitmask `1 << b`: one 4-bit vote counter per orientation.
+const VOTES: [u32; 256] = {
+    let mut t = [0u32; 256];
+    let mut b = 0;
+    while b < 8 {
+        t[1 << b] = 1 << (4 * b);
+        b += 1;
+    }
+    t
+};
+
+/// The 3×3 majority filter of `s.raw` (gated by `s.strong`) into `out`. Votes of the nine
+/// neighbours (those inside the image) are summed as eight nibble counters in one `u32`
+/// (at most 9 in all, so no carries); adding 3 to every nibble sets its top bit exactly
+/// where the count is at least 5, and at most one orientation can reach 5 of 9.
+fn majority(s: &mut GradientScratch, out: &mut Plane<u8>) {
+    let (w, h) = (s.raw.width, s.raw.height);
+    out.reset(w, h, 0);
+    s.votes.reset(w, h, 0);
+    for (v, &r) in s.votes.data.iter_mut().zip(&s.raw.data) {
+        *v = VOTES[usize::from(r)];
+    }
+    s.vsum.clear();
+    s.vsum.resize(w + 2, 0);
+    for y in 0..h {
+        let mid = row(&s.votes, y);
+        let up = if y > 0 { row(&s.votes, y - 1) } else { &[] };
+        let dn = row(&s.votes, y + 1);
+        for (i, v) in s.vsum.iter_mut().skip(1).take(w).enumerate() {
+            let at = |r: &[u32]| r.get(i).copied().unwrap_or(0);
+            *v = at(up) + at(mid) + at(dn);
+        }
+        let dst = out.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
+        let strong = row(&s.strong, y);
+        for ((o, &st), v) in dst.iter_mut().zip(strong).zip(s.vsum.windows(3)) {
+            let flags = (v[0] + v[1] + v[2] + 0x3333_3333) & 0x8888_8888;
+            *o = if st != 0 && flags != 0 {
+                1 << (flags.trailing_zeros() / 4)
+            } else {
+                0
+            };
+        }
+    }
+}
+
+/// `out(x, y)` = OR of `src` over the `t × t` block whose top-left is (x, y), clipped to
+/// the image (OpenCV's `spread`); separable: a horizontal pass into `tmp`, then vertical.
+pub(crate) fn spread(src: &Plane<u8>, t: usize, tmp: &mut Plane<u8>, out: &mut Plane<u8>) {
+    let (w, h) = (src.width, src.height);
+    tmp.reset(w, h, 0);
+    out.reset(w, h, 0);
+    if w == 0 {
+        return;
+    }
+    for (dst, s) in tmp.data.chunks_exact_mut(w).zip(src.data.chunks_exact(w)) {
+        dst.copy_from_slice(s);
+        for j in 1..t {
+            for (d, &v) in dst.iter_mut().zip(s.iter().skip(j)) {
+                *d |= v;
+            }
+        }
+    }
+    for (y, dst) in out.data.chunks_exact_mut(w).enumerate() {
+        for i in 0..t.min(h - y) {
+            for (d, &v) in dst.iter_mut().zip(row(tmp, y + i)) {
+                *d |= v;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn each_bin_centre_and_its_opposite_fall_in_that_bin() {
+        for b in 0..8u8 {
+            let a = (11.25 + 22.5 * f64::from(b)).to_radians();
+            let (dx, dy) = (
+                (1000.0 * a.cos()).round() as i32,
+                (1000.0 * a.sin()).round() as i32,
+            );
+            assert_eq!(orientation_bin(dx, dy), b, "centre of bin {b}");
+            assert_eq!(orientation_bin(-dx, -dy), b, "opposite of bin {b}'s centre");
+        }
+    }
+
+    #[test]
+    fn axes_and_boundaries_fold_as_documented() {
+        assert_eq!(orientation_bin(5, 0), 0);
+        assert_eq!(orientation_bin(-5, 0), 0, "dy = 0, dx < 0 folds to 0°");
+        assert_eq!(orientation_bin(0, 5), 4, "90° starts bin 4");
+        assert_eq!(orientation_bin(0, -5), 4);
+        assert_eq!(orientation_bin(7, 7), 2, "45° starts bin 2");
+        assert_eq!(orientation_bin(-7, 7), 6, "135° starts bin 6");
+        assert_eq!(orientation_bin(100, 1), 0);
+        assert_eq!(orientation_bin(-100, 1), 7);
+    }
+
+    proptest! {
+        #[test]
+        fn bins_agree_with_atan2_away_from_boundaries(dx in -1020i32..=1020, dy in -1020i32..=1020) {
+            prop_assume!(dx != 0 || dy != 0);
+            let mut a = f64::from(dy).atan2(f64::from(dx)).to_degrees();
+            if a < 0.0 { a += 180.0; }
+            if a >= 180.0 { a -= 180.0; }
+            let f = a / 22.5;
+            prop_assume!((f - f.round()).abs() > 1e-3);
+            prop_assert_eq!(orientation_bin(dx, dy), (f.floor() as u8) % 8);
+        }
+
+        #[test]
+        fn spread_is_the_or_over_the_block(
+            w in 1usize..20, h in 1usize..20, t in 1usize..9,
+            seed in proptest::collection::vec(0u8..=255, 400),
+        ) {
+            let src = Plane { width: w, height: h, data: seed[..w * h].to_vec() };
+            let (mut tmp, mut out) = (Plane::default(), Plane::default());
+            spread(&src, t, &mut tmp, &mut out);
+            for y in 0..h {
+                for x in 0..w {
+                    let mut v = 0;
+                    for yy in y..(y + t).min(h) {
+                        for xx in x..(x + t).min(w) {
+                            v |= src.data[yy * w + xx];
+                        }
+                    }
+                    prop_assert_eq!(out.data[y * w + x], v, "at ({}, {})", x, y);
+                }
+            }
+        }
+
+        #[test]
+        fn majority_matches_a_vote_count(
+            w in 1usize..12, h in 1usize..12,
+            bins in proptest::collection::vec(0u8..9, 144),
+            strong in proptest::collection::vec(0u8..2, 144),
+        ) {
+            let mut s = GradientScratch::default();
+            let raw: std::vec::Vec<u8> = bins[..w * h].iter().map(|&b| if b == 8 { 0 } else { 1 << b }).collect();
+            s.raw = Plane { width: w, height: h, data: raw.clone() };
+            s.strong = Plane { width: w, height: h, data: strong[..w * h].to_vec() };
+            let mut out = Plane::default();
+            majority(&mut s, &mut out);
+            for y in 0..h as isize {
+                for x in 0..w as isize {
+                    let mut count = [0; 8];
+                    for yy in y - 1..=y + 1 {
+                        for xx in x - 1..=x + 1 {
+                            if let Some(v) = s.raw.get(xx, yy) {
+                                if v != 0 { count[v.trailing_zeros() as usize] += 1; }
+                            }
+                        }
+                    }
+                    let win = (0..8).find(|&b| count[b] >= 5);
+                    let want = match win { Some(b) if s.strong.get(x, y) == Some(1) => 1u8 << b, _ => 0 };
+                    prop_assert_eq!(out.get(x, y), Some(want));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_vertical_edge_gives_horizontal_gradients_along_it() {
+        let (w, h) = (9, 7);
+        let mut rgb = Rgb::default();
+        for (c, p) in rgb.planes.iter_mut().enumerate() {
+            p.reset(w, h, 0);
+            for y in 0..h {
+                for x in 5..w {
+                    p.data[y * w + x] = 100 + c as u8;
+                }
+            }
+        }
+        let mut out = Plane::default();
+        let mut mag = Plane::default();
+        quantised_orientations(
+            &rgb,
+            10,
+            &mut GradientScratch::default(),
+            &mut out,
+            Some(&mut mag),
+        );
+        // Corner pixels see only 4 of the 6 votes (image edges do not vote).
+        assert_eq!(out.data[4], 0);
+        for y in 1..h - 1 {
+            assert_eq!(out.data[y * w + 4], 1, "row {y} left of the edge");
+            assert_eq!(out.data[y * w + 5], 1, "row {y} right of the edge");
+            assert_eq!(out.data[y * w + 2], 0);
+            // Blue (102) has the largest step: 4 × 102.
+            assert_eq!(mag.data[y * w + 4], 408 * 408);
+        }
+    }
+}

@@ -1,0 +1,272 @@
+//! Similarity lookup tables, response maps and their linearised memories (§2.4–2.5 of the
+//! paper), and the scoring of a template at every grid position at once.
+
+use alloc::vec::Vec;
+
+use super::gradient::row;
+use super::Feature;
+use crate::image::plane::Plane;
+
+/// Similarity of template orientation `i` with image orientation `j` (bins 0..8): OpenCV's
+/// `SIMILARITY_LUT` values — 4 for the same bin, 3 for a neighbouring bin (22.5° apart,
+/// cyclically: bins 7 and 0 are neighbours), 0 otherwise (≥ 45° apart).
+#[must_use]
+pub(crate) const fn similarity(i: u8, j: u8) -> u8 {
+    let d = (i + 8 - j) % 8;
+    let d = if d > 4 { 8 - d } else { d };
+    match d {
+        0 => 4,
+        1 => 3,
+        _ => 0,
+    }
+}
+
+/// The best similarity with orientation `i` of any orientation whose bit is set in `nibble`,
+/// orientations `4·high .. 4·high + 4` being bits 0..4.
+const fn nibble_best(i: u8, nibble: usize, high: bool) -> u8 {
+    let mut best = 0;
+    let mut b = 0;
+    while b < 4 {
+        if nibble & (1 << b) != 0 {
+            let s = similarity(i, b as u8 + if high { 4 } else { 0 });
+            if s > best {
+                best = s;
+            }
+        }
+        b += 1;
+    }
+    best
+}
+
+const fn nibble_lut(high: bool) -> [[u8; 16]; 8] {
+    let mut t = [[0u8; 16]; 8];
+    let mut i = 0;
+    while i < 8 {
+        let mut n = 0;
+        while n < 16 {
+            t[i][n] = nibble_best(i as u8, n, high);
+            n += 1;
+        }
+        i += 1;
+    }
+    t
+}
+
+/// Per template orientation, the response to the low nibble (orientations 0..4) of a
+/// spread byte.
+pub(crate) const LUT_LOW: [[u8; 16]; 8] = nibble_lut(false);
+/// Per template orientation, the response to the high nibble (orientations 4..8).
+pub(crate) const LUT_HIGH: [[u8; 16]; 8] = nibble_lut(true);
+
+/// The response of orientation `label` to a spread byte: the paper's trick of two 16-entry
+/// tables on its nibbles, and the larger of the two.
+#[inline]
+#[must_use]
+pub(crate) fn response(label: u8, spread: u8) -> u8 {
+    let l = usize::from(label & 7);
+    let lo = LUT_LOW[l][usize::from(spread & 15)];
+    let hi = LUT_HIGH[l][usize::from(spread >> 4)];
+    lo.max(hi)
+}
+
+/// [`response`] for all 256 bytes, for scalar look-ups at level 0.
+pub(crate) const RESPONSE: [[u8; 256]; 8] = {
+    let mut t = [[0u8; 256]; 8];
+    let mut i = 0;
+    while i < 8 {
+        let mut b = 0;
+        while b < 256 {
+            let lo = LUT_LOW[i][b & 15];
+            let hi = LUT_HIGH[i][b >> 4];
+            t[i][b] = if lo > hi { lo } else { hi };
+            b += 1;
+        }
+        i += 1;
+    }
+    t
+};
+
+/// The eight response maps of one pyramid level, linearised: for orientation `l` and cell
+/// offset (dy, dx) in 0..T, row `l·T² + dy·T + dx` holds the responses at pixels
+/// (gx·T + dx, gy·T + dy) for the padded grid ⌈w/T⌉ × ⌈h/T⌉ in row-major order (0 in the
+/// padding). A feature (fx, fy) of a template at grid position j = gy·gw + gx reads the
+/// entry `j + (fy/T)·gw + fx/T` of row (fy mod T, fx mod T): for all j at once, one
+/// contiguous slice.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct LinearMemories {
+    /// Cell size T.
+    pub(crate) t: usize,
+    /// Grid width ⌈w/T⌉.
+    pub(crate) gw: usize,
+    /// Grid height ⌈h/T⌉.
+    pub(crate) gh: usize,
+    /// The linearised spread image (T² rows of gw·gh).
+    lin: Vec<u8>,
+    /// 8 · T² rows of gw·gh responses.
+    data: Vec<u8>,
+}
+
+impl LinearMemories {
+    /// Cells per row (gw · gh).
+    pub(crate) fn len(&self) -> usize {
+        self.gw * self.gh
+    }
+
+    /// Builds the memories of `spread` with cell size `t`.
+    pub(crate) fn build(&mut self, spread: &Plane<u8>, t: usize) {
+        let (w, h) = (spread.width, spread.height);
+        self.t = t;
+        self.gw = w.div_ceil(t);
+        self.gh = h.div_ceil(t);
+        let len = self.len();
+        self.lin.clear();
+        self.lin.resize(t * t * len, 0);
+        for y in 0..h {
+            let (dy, gy) = (y % t, y / t);
+            let src = row(spread, y);
+            for dx in 0..t {
+                let start = (dy * t + dx) * len + gy * self.gw;
+                let Some(dst) = self.lin.get_mut(start..start + self.gw) else {
+                    continue;
+                };
+                for (d, &v) in dst.iter_mut().zip(src.iter().skip(dx).step_by(t)) {
+                    *d = v;
+                }
+            }
+        }
+        self.data.clear();
+        self.data.resize(8 * t * t * len, 0);
+        for (label, rows) in self.data.chunks_exact_mut((t * t * len).max(1)).enumerate() {
+            for (d, &s) in rows.iter_mut().zip(&self.lin) {
+                *d = response(label as u8, s);
+            }
+        }
+    }
+
+    /// The `n` responses feature `f` contributes to grid positions 0..n, if in bounds.
+    #[inline]
+    pub(crate) fn slice(&self, f: &Feature, n: usize) -> Option<&[u8]> {
+        let (t, len) = (self.t, self.len());
+        let (fx, fy) = (usize::from(f.x), usize::from(f.y));
+        let r = usize::from(f.label & 7) * t * t + (fy % t) * t + fx % t;
+        let start = r * len + (fy / t) * self.gw + fx / t;
+        self.data.get(start..start + n)
+    }
+}
+
+/// The most features one `u8` accumulator sums without overflow (63 × 4 = 252).
+pub(crate) const U8_FEATURES: usize = 63;
+
+/// Scores `features` at grid positions 0..n of `mem` into `acc` (resized to n): the sum of
+/// their responses. Chunks of 63 features are summed in `u8` lanes (`chunk`), four rows at
+/// a time, then widened into `acc`.
+pub(crate) fn score_grid(
+    mem: &LinearMemories,
+    features: &[Feature],
+    n: usize,
+    chunk: &mut Vec<u8>,
+    acc: &mut Vec<u16>,
+) {
+    acc.clear();
+    acc.resize(n, 0);
+    for part in features.chunks(U8_FEATURES) {
+        chunk.clear();
+        chunk.resize(n, 0);
+        let mut rows = part.iter().filter_map(|f| mem.slice(f, n));
+        loop {
+            match (rows.next(), rows.next(), rows.next(), rows.next()) {
+                (Some(a), Some(b), Some(c), Some(d)) => add4(chunk, a, b, c, d),
+                (a, b, c, _) => {
+                    for r in [a, b, c].into_iter().flatten() {
+                        add1(chunk, r);
+                    }
+                    break;
+                }
+            }
+        }
+        for (a, &c) in acc.iter_mut().zip(chunk.iter()) {
+            *a += u16::from(c);
+        }
+    }
+}
+
+/// `acc += a` lane-wise (wrapping, never reached: callers stay within 63 features).
+#[inline]
+fn add1(acc: &mut [u8], a: &[u8]) {
+    for (s, &v) in acc.iter_mut().zip(a) {
+        *s = s.wrapping_add(v);
+    }
+}
+
+/// `acc += a + b + c + d` lane-wise: one load and store of `acc` per four rows.
+#[inline]
+fn add4(acc: &mut [u8], a: &[u8], b: &[u8], c: &[u8], d: &[u8]) {
+    let rows = a.iter().zip(b).zip(c.iter().zip(d));
+    for (s, ((&a, &b), (&c, &d))) in acc.iter_mut().zip(rows) {
+        *s = s
+            .wrapping_add(a)
+            .wrapping_add(b)
+            .wrapping_add(c)
+            .wrapping_add(d);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn nibble_luts_equal_the_max_over_set_bits_for_every_byte() {
+        for label in 0..8u8 {
+            for b in 0..=255u8 {
+                let naive = (0..8u8)
+                    .filter(|&j| b & (1 << j) != 0)
+                    .map(|j| similarity(label, j))
+                    .max()
+                    .unwrap_or(0);
+                assert_eq!(response(label, b), naive, "label {label}, spread {b:#010b}");
+                assert_eq!(RESPONSE[usize::from(label)][usize::from(b)], naive);
+            }
+        }
+    }
+
+    #[test]
+    fn similarity_is_opencvs_table() {
+        assert_eq!(similarity(0, 0), 4);
+        assert_eq!(similarity(0, 1), 3);
+        assert_eq!(similarity(0, 7), 3, "bins 7 and 0 are 22.5° apart");
+        assert_eq!(similarity(0, 2), 0);
+        assert_eq!(similarity(3, 7), 0);
+        assert_eq!(similarity(5, 4), 3);
+    }
+
+    proptest! {
+        #[test]
+        fn grid_scores_equal_direct_sums_of_response_maps(
+            w in 1usize..40, h in 1usize..40, t in 1usize..9,
+            pixels in proptest::collection::vec(0u8..=255, 1600),
+            feats in proptest::collection::vec((0usize..1000, 0usize..1000, 0u8..8), 1..140),
+        ) {
+            let spread = Plane { width: w, height: h, data: pixels[..w * h].to_vec() };
+            let mut mem = LinearMemories::default();
+            mem.build(&spread, t);
+            let features: std::vec::Vec<Feature> =
+                feats.iter().map(|&(x, y, label)| Feature { x: (x % w) as u16, y: (y % h) as u16, label }).collect();
+            let (mx, my) = features.iter().fold((0, 0), |(a, b), f| (a.max(f.x as usize), b.max(f.y as usize)));
+            let (max_gx, max_gy) = (mem.gw - 1 - mx / t, mem.gh - 1 - my / t);
+            let n = max_gy * mem.gw + max_gx + 1;
+            let (mut chunk, mut acc) = (std::vec::Vec::new(), std::vec::Vec::new());
+            score_grid(&mem, &features, n, &mut chunk, &mut acc);
+            for gy in 0..=max_gy {
+                for gx in 0..=max_gx {
+                    let direct: u32 = features.iter().map(|f| {
+                        let (x, y) = (gx * t + f.x as usize, gy * t + f.y as usize);
+                        if x < w && y < h { u32::from(response(f.label, spread.data[y * w + x])) } else { 0 }
+                    }).sum();
+                    prop_assert_eq!(u32::from(acc[gy * mem.gw + gx]), direct, "grid ({}, {})", gx, gy);
+                }
+            }
+        }
+    }
+}
