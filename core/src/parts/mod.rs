@@ -8,6 +8,7 @@
 //!   orientations, spread, response maps, linearised memories, coarse-to-fine matching.
 pub mod builtin;
 pub mod camera;
+pub mod detect;
 pub mod linemod;
 pub mod mesh;
 pub mod render;

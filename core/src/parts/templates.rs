@@ -144,6 +144,12 @@ pub struct TemplatePose {
     pub origin_px: [f32; 2],
     /// The point [`AXIS_MM`] along the part's x axis in the template image, pixels.
     pub x_axis_px: [f32; 2],
+    /// The centre of the part's bounding box in the template image, pixels: the point the
+    /// position is taken from (its error from a slightly wrong viewpoint is smallest
+    /// there, amid the features).
+    pub centre_px: [f32; 2],
+    /// Height of that centre over the table, millimetres.
+    pub centre_height_mm: f32,
 }
 
 /// A rendered template: RGB8 pixels, a mask (255 on the part) and its pose.
@@ -272,6 +278,7 @@ pub fn render_template(
     fb.mask_of(1, &mut mask);
     let origin = intrinsics.project(pose.apply(Vec3::ZERO))?;
     let axis = intrinsics.project(pose.apply(Vec3::new(AXIS_MM, 0.0, 0.0)))?;
+    let centre_px = intrinsics.project(pose.apply(centre))?;
     let r = pose.rotation.transpose();
     Some(RenderedTemplate {
         width: w as u32,
@@ -285,6 +292,8 @@ pub fn render_template(
             focal_px,
             origin_px: origin.into(),
             x_axis_px: axis.into(),
+            centre_px: centre_px.into(),
+            centre_height_mm: centre.z,
         },
     })
 }

@@ -20,6 +20,30 @@ pub struct Args {
 enum Command {
     /// Render a part's templates (or teach them from a photo and its mask) into a directory.
     Templates(TemplatesArgs),
+    /// Find the parts in images (PNG/JPEG files or directories of them).
+    Detect(DetectArgs),
+}
+
+/// Arguments of `parts detect`.
+#[derive(clap::Args, Debug)]
+pub struct DetectArgs {
+    /// One JSON object per image instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Built-in parts to look for, comma-separated (their templates are rendered in memory
+    /// with the default template spec).
+    #[arg(long, value_delimiter = ',', conflicts_with = "templates")]
+    parts: Vec<String>,
+    /// Template directories `parts templates` wrote (repeatable), instead of --parts.
+    #[arg(long)]
+    templates: Vec<PathBuf>,
+    /// The camera calibration (camera.json as `assembly render` writes it): with it, each
+    /// part's position and yaw on the table.
+    #[arg(long)]
+    camera_calibration: Option<PathBuf>,
+    /// Images or directories of images.
+    #[arg(required = true)]
+    images: Vec<PathBuf>,
 }
 
 /// Arguments of `parts templates`.
@@ -60,6 +84,7 @@ pub struct TemplatesArgs {
 pub fn run(args: Args) -> Result<ExitCode> {
     match args.command {
         Command::Templates(a) => templates(a),
+        Command::Detect(a) => crate::parts::detect::run(&a.into()),
     }
 }
 
@@ -178,4 +203,16 @@ fn write_template(
     }
     writeln!(jsonl, "{line}")?;
     Ok(())
+}
+
+impl From<DetectArgs> for crate::parts::detect::DetectOptions {
+    fn from(a: DetectArgs) -> Self {
+        crate::parts::detect::DetectOptions {
+            json: a.json,
+            parts: a.parts,
+            templates: a.templates,
+            camera_calibration: a.camera_calibration,
+            images: a.images,
+        }
+    }
 }

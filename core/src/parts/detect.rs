@@ -1,0 +1,425 @@
+//! Parts found in a frame: LINEMOD matches turned into each part's visibility, image box and,
+//! with a camera calibration, its pose on the table.
+//!
+//! * **Visibility** of a part is x = 1 / (1 + exp(−a(ε − b))), ε the best template's
+//!   similarity in percent (the design prints the exponent's sign wrong). [`Visibility`]
+//!   holds a and b; the part is reported visible when x ≥ ½, i.e. ε ≥ b.
+//! * **Position**: the best template's image of the part's origin, placed where the template
+//!   matched, is cast onto the table plane through the calibration.
+//! * **Yaw**: the image of the part's x axis likewise gives a direction on the table; the
+//!   templates one in-plane step either side are scored at the same place, and a parabola
+//!   through the three similarities places the yaw between the steps.
+
+use alloc::string::String;
+use alloc::vec::Vec;
+use core::ops::Range;
+use glam::Vec2;
+
+use super::camera::CameraCalibration;
+use super::linemod::{extract_template, LinemodConfig, LinemodError, Match, Matcher, Template};
+use super::templates::TemplatePose;
+use crate::image::plane::Plane;
+use crate::image::ImageView;
+
+/// The logistic that turns a similarity into a visibility.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Visibility {
+    /// Gain a, per similarity percentage point.
+    pub gain: f32,
+    /// Threshold b, similarity percent at which x = ½.
+    pub threshold: f32,
+}
+
+impl Default for Visibility {
+    /// b chosen on tuning seeds of the synthetic table scenes (docs/measurements.md);
+    /// a makes x within 0.05 of 0 or 1 six points from b.
+    fn default() -> Visibility {
+        Visibility {
+            gain: 0.5,
+            threshold: 72.0,
+        }
+    }
+}
+
+impl Visibility {
+    /// x = 1 / (1 + exp(−a(ε − b))).
+    #[must_use]
+    pub fn of(&self, similarity: f32) -> f32 {
+        1.0 / (1.0 + libm::expf(-self.gain * (similarity - self.threshold)))
+    }
+}
+
+/// One template of the library: its LINEMOD features and the pose it shows.
+#[derive(Debug, Clone)]
+struct Entry {
+    template: Template,
+    pose: TemplatePose,
+    /// The mask's top-left in the template image (the LINEMOD template's origin).
+    offset: Vec2,
+}
+
+/// Why a template was not added.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum LibraryError {
+    /// LINEMOD could not use the image and mask.
+    #[error(transparent)]
+    Linemod(#[from] LinemodError),
+    /// Too many parts in one library.
+    #[error("a library holds at most {max} parts")]
+    TooManyParts {
+        /// The limit.
+        max: usize,
+    },
+}
+
+/// Most parts in one library.
+pub const MAX_PARTS: usize = 64;
+
+/// The templates of all parts to look for, grouped by part.
+#[derive(Debug, Clone, Default)]
+pub struct PartLibrary {
+    names: Vec<String>,
+    yaw_periods: Vec<Option<f32>>,
+    groups: Vec<Range<usize>>,
+    entries: Vec<Entry>,
+    templates: Vec<Template>,
+}
+
+impl PartLibrary {
+    /// Adds a template of part `name` (a new group when the name is new; templates of one
+    /// part must be added one after another) from its image and mask, with its pose.
+    ///
+    /// # Errors
+    /// [`LibraryError`] when LINEMOD finds too few features or the sizes disagree.
+    pub fn add(
+        &mut self,
+        name: &str,
+        yaw_period_deg: Option<f32>,
+        image: ImageView<'_>,
+        mask: &Plane<u8>,
+        pose: TemplatePose,
+        config: &LinemodConfig,
+    ) -> Result<(), LibraryError> {
+        let template = extract_template(image, mask, config)?;
+        let offset = mask_origin(mask);
+        if self.names.last().map(String::as_str) != Some(name) {
+            if self.names.len() >= MAX_PARTS {
+                return Err(LibraryError::TooManyParts { max: MAX_PARTS });
+            }
+            self.names.push(String::from(name));
+            self.yaw_periods.push(yaw_period_deg);
+            self.groups.push(self.entries.len()..self.entries.len());
+        }
+        self.templates.push(template.clone());
+        self.entries.push(Entry {
+            template,
+            pose,
+            offset,
+        });
+        if let Some(g) = self.groups.last_mut() {
+            g.end = self.entries.len();
+        }
+        Ok(())
+    }
+
+    /// The part names, in group order.
+    #[must_use]
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Templates in the library.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// True when no template was added.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+}
+
+/// The top-left of the mask's non-zero pixels.
+fn mask_origin(mask: &Plane<u8>) -> Vec2 {
+    let (mut x0, mut y0) = (usize::MAX, usize::MAX);
+    for (i, &m) in mask.data.iter().enumerate() {
+        if m != 0 && mask.width > 0 {
+            x0 = x0.min(i % mask.width);
+            y0 = y0.min(i / mask.width);
+        }
+    }
+    if x0 == usize::MAX {
+        Vec2::ZERO
+    } else {
+        Vec2::new(x0 as f32, y0 as f32)
+    }
+}
+
+/// A part's pose on the table.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TablePose {
+    /// Position on the table, millimetres.
+    pub x_mm: f32,
+    /// Position on the table, millimetres.
+    pub y_mm: f32,
+    /// Rotation about the table normal, degrees in (−180, 180] (modulo the part's period).
+    pub yaw_deg: f32,
+}
+
+/// What was found of one part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Detection {
+    /// Index into [`PartLibrary::names`].
+    pub part: usize,
+    /// Best template similarity ε, percent (0 when nothing matched).
+    pub similarity: f32,
+    /// x = sigmoid(a(ε − b)).
+    pub visibility: f32,
+    /// x ≥ ½.
+    pub visible: bool,
+    /// The best template's box in the frame `[x0, y0, x1, y1)` (zeros when nothing matched).
+    pub box_px: [i32; 4],
+    /// Where the part's origin appears, pixels.
+    pub origin_px: Vec2,
+    /// The pose on the table, when a calibration was given and a template matched.
+    pub pose: Option<TablePose>,
+    /// Index of the best template in the library.
+    pub template: Option<usize>,
+}
+
+/// Settings of the detector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorConfig {
+    /// LINEMOD settings (thresholds well below the visibility threshold, so that the
+    /// similarity of a half-hidden part is still measured).
+    pub linemod: LinemodConfig,
+    /// Similarity to visibility.
+    pub visibility: Visibility,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> DetectorConfig {
+        DetectorConfig {
+            linemod: LinemodConfig {
+                coarse_threshold: 55.0,
+                fine_threshold: 50.0,
+                ..LinemodConfig::default()
+            },
+            visibility: Visibility::default(),
+        }
+    }
+}
+
+/// Finds the library's parts in frames; scratch is reused, nothing allocated per frame
+/// once warm.
+#[derive(Debug, Clone)]
+pub struct PartDetector {
+    config: DetectorConfig,
+    matcher: Matcher,
+    matches: Vec<Match>,
+}
+
+impl PartDetector {
+    /// A detector with `config`.
+    #[must_use]
+    pub fn new(config: DetectorConfig) -> PartDetector {
+        PartDetector {
+            matcher: Matcher::new(config.linemod.clone()),
+            config,
+            matches: Vec::new(),
+        }
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn config(&self) -> &DetectorConfig {
+        &self.config
+    }
+
+    /// One detection per part of `library`, in its order, into `out` (cleared).
+    pub fn detect(
+        &mut self,
+        frame: ImageView<'_>,
+        library: &PartLibrary,
+        calibration: Option<&CameraCalibration>,
+        out: &mut Vec<Detection>,
+    ) {
+        out.clear();
+        self.matcher.prepare(frame);
+        self.matches.clear();
+        self.matcher
+            .match_groups(&library.templates, &library.groups, 1, &mut self.matches);
+        for (part, group) in library.groups.iter().enumerate() {
+            let best = self.matches.iter().find(|m| m.group == part);
+            let Some(m) = best else {
+                out.push(Detection {
+                    part,
+                    similarity: 0.0,
+                    visibility: self.config.visibility.of(0.0),
+                    visible: false,
+                    box_px: [0; 4],
+                    origin_px: Vec2::ZERO,
+                    pose: None,
+                    template: None,
+                });
+                continue;
+            };
+            let Some(entry) = library.entries.get(m.template) else {
+                continue;
+            };
+            let at = Vec2::new(m.x as f32, m.y as f32) - entry.offset;
+            let origin_px = at + Vec2::from(entry.pose.origin_px);
+            let t = &entry.template;
+            let box_px = [
+                m.x,
+                m.y,
+                m.x + i32::from(t.width),
+                m.y + i32::from(t.height),
+            ];
+            let pose = calibration.and_then(|c| {
+                self.table_pose(
+                    library,
+                    group.clone(),
+                    m,
+                    c,
+                    library.yaw_periods.get(part).copied().flatten(),
+                )
+            });
+            let visibility = self.config.visibility.of(m.similarity);
+            out.push(Detection {
+                part,
+                similarity: m.similarity,
+                visibility,
+                visible: visibility >= 0.5,
+                box_px,
+                origin_px,
+                pose,
+                template: Some(m.template),
+            });
+        }
+    }
+
+    /// The table pose from the best match, the yaw refined between in-plane neighbours.
+    fn table_pose(
+        &self,
+        library: &PartLibrary,
+        group: Range<usize>,
+        m: &Match,
+        calibration: &CameraCalibration,
+        period: Option<f32>,
+    ) -> Option<TablePose> {
+        let entry = library.entries.get(m.template)?;
+        let at = Vec2::new(m.x as f32, m.y as f32) - entry.offset;
+        // Position from the part's centre (at its height), direction from origin and axis
+        // (both on the table plane).
+        let yaw_of = |e: &Entry, at: Vec2| -> Option<(Vec2, f32)> {
+            let c = calibration
+                .table_point(at + Vec2::from(e.pose.centre_px), e.pose.centre_height_mm)?;
+            let o = calibration.table_point(at + Vec2::from(e.pose.origin_px), 0.0)?;
+            let a = calibration.table_point(at + Vec2::from(e.pose.x_axis_px), 0.0)?;
+            let d = a - o;
+            Some((Vec2::new(c.x, c.y), libm::atan2f(d.y, d.x).to_degrees()))
+        };
+        let (position, yaw) = yaw_of(entry, at)?;
+        let mut refined = yaw;
+        // The in-plane neighbours: same viewpoint and distance, roll one step either side.
+        let neighbour = |sign: f32| -> Option<(f32, f32)> {
+            let (best_i, _) = library
+                .entries
+                .get(group.clone())?
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| {
+                    e.pose.view.view == entry.pose.view.view
+                        && e.pose.view.distance_mm == entry.pose.view.distance_mm
+                })
+                .map(|(i, e)| {
+                    let d = angle_diff(e.pose.view.roll_deg, entry.pose.view.roll_deg);
+                    (i, d)
+                })
+                .filter(|(_, d)| d * sign > 0.0)
+                .min_by(|a, b| (a.1.abs()).total_cmp(&b.1.abs()))?;
+            let e = library.entries.get(group.start + best_i)?;
+            // Align its origin with the best template's, then look a pixel around.
+            let base = at + Vec2::from(entry.pose.origin_px) - Vec2::from(e.pose.origin_px);
+            let mut s = 0.0f32;
+            let tl = base + e.offset;
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let x = libm::roundf(tl.x) as i32 + dx;
+                    let y = libm::roundf(tl.y) as i32 + dy;
+                    s = s.max(self.matcher.similarity_at(&e.template, x, y));
+                }
+            }
+            let (_, y) = yaw_of(e, base)?;
+            Some((s, y))
+        };
+        if let (Some((s_minus, y_minus)), Some((s_plus, y_plus))) =
+            (neighbour(-1.0), neighbour(1.0))
+        {
+            let s0 = self.matcher.similarity_at(&entry.template, m.x, m.y);
+            let curvature = s_minus - 2.0 * s0 + s_plus;
+            if curvature < 0.0 {
+                let delta = (0.5 * (s_minus - s_plus) / curvature).clamp(-0.5, 0.5);
+                let step = if delta > 0.0 {
+                    angle_diff(y_plus, yaw)
+                } else {
+                    angle_diff(yaw, y_minus)
+                };
+                refined = yaw + delta * step;
+            }
+        }
+        let yaw_deg = match period {
+            Some(p) if p > 0.0 && p < 360.0 => refined.rem_euclid(p),
+            _ => wrap_deg(refined),
+        };
+        Some(TablePose {
+            x_mm: position.x,
+            y_mm: position.y,
+            yaw_deg,
+        })
+    }
+}
+
+/// a − b wrapped to (−180, 180].
+#[must_use]
+pub fn angle_diff(a: f32, b: f32) -> f32 {
+    wrap_deg(a - b)
+}
+
+/// An angle wrapped to (−180, 180].
+#[must_use]
+pub fn wrap_deg(a: f32) -> f32 {
+    let r = (a + 180.0).rem_euclid(360.0) - 180.0;
+    if r == -180.0 {
+        180.0
+    } else {
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn visibility_is_a_logistic_about_the_threshold() {
+        let v = Visibility {
+            gain: 0.5,
+            threshold: 70.0,
+        };
+        assert!((v.of(70.0) - 0.5).abs() < 1e-6);
+        assert!(v.of(76.0) > 0.95 && v.of(64.0) < 0.05);
+        assert!(v.of(80.0) > v.of(75.0));
+    }
+
+    #[test]
+    fn angles_wrap() {
+        assert_eq!(wrap_deg(190.0), -170.0);
+        assert_eq!(wrap_deg(-180.0), 180.0);
+        assert_eq!(angle_diff(10.0, 350.0), 20.0);
+    }
+}

@@ -1,0 +1,115 @@
+//! Template libraries for `parts detect`: rendered in memory from the built-in parts, or read
+//! from directories `parts templates` wrote.
+
+use anyhow::{bail, Context, Result};
+use hrc_core::image::plane::Plane;
+use hrc_core::image::{ImageView, PixelFormat};
+use hrc_core::parts::builtin::PartKind;
+use hrc_core::parts::detect::PartLibrary;
+use hrc_core::parts::linemod::LinemodConfig;
+use hrc_core::parts::templates::{render_template, template_views, TemplatePose, TemplateSpec};
+use std::path::Path;
+
+/// The library of built-in `parts`, their templates rendered with `spec`.
+pub fn built_in(
+    parts: &[PartKind],
+    spec: &TemplateSpec,
+    config: &LinemodConfig,
+) -> Result<PartLibrary> {
+    let mut library = PartLibrary::default();
+    let views = template_views(spec);
+    for &part in parts {
+        let mesh = part.mesh().context("building a built-in part")?;
+        for view in &views {
+            let Some(t) = render_template(&mesh, part.colour(), view, spec.focal_px) else {
+                continue;
+            };
+            let image = ImageView::packed(&t.rgb, t.width, t.height, PixelFormat::Rgb8)?;
+            let mask = Plane {
+                width: t.width as usize,
+                height: t.height as usize,
+                data: t.mask,
+            };
+            // A view with too few features (a thin edge-on silhouette) is skipped, as
+            // `parts templates` users would expect of a view that cannot be matched.
+            let _ = library.add(
+                part.name(),
+                part.yaw_period_deg(),
+                image,
+                &mask,
+                t.pose,
+                config,
+            );
+        }
+    }
+    if library.is_empty() {
+        bail!("no template of the built-in parts had enough features; check the template spec");
+    }
+    Ok(library)
+}
+
+/// One line of `templates.jsonl`.
+#[derive(serde::Deserialize)]
+struct Line {
+    file: String,
+    mask: String,
+    part: String,
+    #[serde(flatten)]
+    pose: TemplatePose,
+}
+
+/// Adds the templates of `dir` (its `templates.jsonl`, PNG images and masks) to `library`.
+pub fn add_directory(
+    library: &mut PartLibrary,
+    dir: &Path,
+    config: &LinemodConfig,
+) -> Result<usize> {
+    let list = dir.join("templates.jsonl");
+    let text = std::fs::read_to_string(&list).with_context(|| {
+        format!(
+            "reading {}; give a directory `hrc-station parts templates` wrote",
+            list.display()
+        )
+    })?;
+    let mut added = 0;
+    for (n, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let where_ = || format!("{} line {}", list.display(), n + 1);
+        let l: Line = serde_json::from_str(line)
+            .with_context(|| format!("{}: not a template line", where_()))?;
+        let rgb = image::open(dir.join(&l.file))
+            .with_context(|| format!("{}: reading the image {}", where_(), l.file))?
+            .to_rgb8();
+        let mask = image::open(dir.join(&l.mask))
+            .with_context(|| format!("{}: reading the mask {}", where_(), l.mask))?
+            .to_luma8();
+        if rgb.dimensions() != mask.dimensions() {
+            bail!(
+                "{}: image {} and mask {} differ in size",
+                where_(),
+                l.file,
+                l.mask
+            );
+        }
+        let (w, h) = rgb.dimensions();
+        let view = ImageView::packed(rgb.as_raw(), w, h, PixelFormat::Rgb8)
+            .with_context(|| format!("{}: image {}", where_(), l.file))?;
+        let mask = Plane {
+            width: w as usize,
+            height: h as usize,
+            data: mask.into_raw(),
+        };
+        let period = PartKind::from_name(&l.part).and_then(PartKind::yaw_period_deg);
+        match library.add(&l.part, period, view, &mask, l.pose, config) {
+            Ok(()) => added += 1,
+            Err(e) => eprintln!("{}: template skipped: {e}", where_()),
+        }
+    }
+    if added == 0 {
+        bail!("{}: no usable template", list.display());
+    }
+    Ok(added)
+}
