@@ -198,8 +198,8 @@ fn shaft(b: &mut MeshBuilder) {
 fn gear_radius(a: f32) -> f32 {
     let (root, tip) = (23.25, 30.0);
     let pitch = TAU / GEAR_TEETH as f32;
-    let u = (a / pitch).rem_euclid(1.0); // 0..1 within one tooth period
-                                         // Root land 0–0.3, rising flank 0.3–0.4, top land 0.4–0.6, falling flank 0.6–0.7.
+    let u = super::rem_euclid(a / pitch, 1.0); // 0..1 within one tooth period
+                                               // Root land 0–0.3, rising flank 0.3–0.4, top land 0.4–0.6, falling flank 0.6–0.7.
     let f = if u < 0.3 {
         0.0
     } else if u < 0.4 {

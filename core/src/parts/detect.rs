@@ -373,7 +373,7 @@ impl PartDetector {
             }
         }
         let yaw_deg = match period {
-            Some(p) if p > 0.0 && p < 360.0 => refined.rem_euclid(p),
+            Some(p) if p > 0.0 && p < 360.0 => super::rem_euclid(refined, p),
             _ => wrap_deg(refined),
         };
         Some(TablePose {
@@ -393,7 +393,7 @@ pub fn angle_diff(a: f32, b: f32) -> f32 {
 /// An angle wrapped to (−180, 180].
 #[must_use]
 pub fn wrap_deg(a: f32) -> f32 {
-    let r = (a + 180.0).rem_euclid(360.0) - 180.0;
+    let r = super::rem_euclid(a + 180.0, 360.0) - 180.0;
     if r == -180.0 {
         180.0
     } else {

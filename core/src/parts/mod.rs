@@ -9,8 +9,19 @@
 pub mod builtin;
 pub mod camera;
 pub mod detect;
+pub mod evaluate;
 pub mod linemod;
 pub mod mesh;
 pub mod render;
 pub mod scene;
 pub mod templates;
+
+/// `a` modulo `m` in `[0, m)` (`f32::rem_euclid` is not in `core`).
+pub(crate) fn rem_euclid(a: f32, m: f32) -> f32 {
+    let r = libm::fmodf(a, m);
+    if r < 0.0 {
+        r + m
+    } else {
+        r
+    }
+}

@@ -113,6 +113,32 @@ impl Default for TemplateSpec {
     }
 }
 
+impl TemplateSpec {
+    /// The default spec with the in-plane step fitted to the part's size: at level 0 a
+    /// feature may move at most about one spread cell (4 px) between neighbouring
+    /// rotations, else a large part falls between its templates. 6° for the gear and
+    /// shaft, 4° for the base plate at the default distance.
+    #[must_use]
+    pub fn for_mesh(mesh: &Mesh) -> TemplateSpec {
+        let spec = TemplateSpec::default();
+        let (lo, hi) = mesh.bounds();
+        let radius_mm = libm::hypotf(hi.x - lo.x, hi.y - lo.y) * 0.5;
+        let distance = spec
+            .distances_mm
+            .iter()
+            .copied()
+            .fold(f32::INFINITY, f32::min);
+        let radius_px = spec.focal_px * radius_mm / distance.max(1.0);
+        let fitted = (7.2 / radius_px.max(1.0)).to_degrees();
+        // A whole number of steps per turn.
+        let steps = libm::ceilf(360.0 / fitted.min(spec.inplane_step_deg)).clamp(1.0, 360.0);
+        TemplateSpec {
+            inplane_step_deg: 360.0 / steps,
+            ..spec
+        }
+    }
+}
+
 /// One template's viewpoint.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TemplateView {

@@ -70,9 +70,9 @@ pub struct TemplatesArgs {
     /// Viewpoints at most this many degrees from the zenith.
     #[arg(long, default_value_t = TemplateSpec::default().max_tilt_deg)]
     max_tilt: f32,
-    /// In-plane rotation step, degrees.
-    #[arg(long, default_value_t = TemplateSpec::default().inplane_step_deg)]
-    inplane_step: f32,
+    /// In-plane rotation step, degrees [default: fitted to the part's size, 6° or less].
+    #[arg(long)]
+    inplane_step: Option<f32>,
     /// Camera distances, millimetres, comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = TemplateSpec::default().distances_mm)]
     distances: Vec<f32>,
@@ -126,14 +126,16 @@ fn templates(args: TemplatesArgs) -> Result<ExitCode> {
     if !positive(args.focal) || !args.distances.iter().all(|d| positive(*d)) {
         bail!("--focal and --distances must be positive");
     }
-    if !positive(args.inplane_step) {
+    if args.inplane_step.is_some_and(|s| !positive(s)) {
         bail!("--inplane-step must be positive degrees, e.g. 6");
     }
     let (name, mesh, colour) = part_mesh(part, args.scale)?;
     let spec = TemplateSpec {
         subdivisions: args.subdivisions.min(5),
         max_tilt_deg: args.max_tilt,
-        inplane_step_deg: args.inplane_step,
+        inplane_step_deg: args
+            .inplane_step
+            .unwrap_or(TemplateSpec::for_mesh(&mesh).inplane_step_deg),
         distances_mm: args.distances.clone(),
         focal_px: args.focal,
     };

@@ -6,7 +6,6 @@ use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::parts::builtin::PartKind;
 use hrc_core::parts::camera::CameraCalibration;
 use hrc_core::parts::detect::{Detection, DetectorConfig, PartDetector, PartLibrary};
-use hrc_core::parts::templates::TemplateSpec;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -60,7 +59,7 @@ pub fn library_for(options: &DetectOptions, config: &DetectorConfig) -> Result<P
     if kinds.is_empty() {
         kinds = PartKind::ALL.to_vec();
     }
-    library::built_in(&kinds, &TemplateSpec::default(), &config.linemod)
+    library::built_in(&kinds, &config.linemod)
 }
 
 /// Image files named directly or found in the given directories (sorted).

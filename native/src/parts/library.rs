@@ -10,17 +10,13 @@ use hrc_core::parts::linemod::LinemodConfig;
 use hrc_core::parts::templates::{render_template, template_views, TemplatePose, TemplateSpec};
 use std::path::Path;
 
-/// The library of built-in `parts`, their templates rendered with `spec`.
-pub fn built_in(
-    parts: &[PartKind],
-    spec: &TemplateSpec,
-    config: &LinemodConfig,
-) -> Result<PartLibrary> {
+/// The library of built-in `parts`, each rendered with [`TemplateSpec::for_mesh`].
+pub fn built_in(parts: &[PartKind], config: &LinemodConfig) -> Result<PartLibrary> {
     let mut library = PartLibrary::default();
-    let views = template_views(spec);
     for &part in parts {
         let mesh = part.mesh().context("building a built-in part")?;
-        for view in &views {
+        let spec = TemplateSpec::for_mesh(&mesh);
+        for view in &template_views(&spec) {
             let Some(t) = render_template(&mesh, part.colour(), view, spec.focal_px) else {
                 continue;
             };
