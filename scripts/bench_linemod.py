@@ -21,6 +21,7 @@ import glob
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -236,6 +237,8 @@ def compare(args):
     our_ms = sum(ours[f]["ms"] for f in files) / len(files)
     ocv_ms = sum(ocv[f]["ms"] for f in files) / len(files)
     ratio = ocv_ms / our_ms if our_ms > 0 else float("inf")
+    our_med = statistics.median(ours[f]["ms"] for f in files)
+    ocv_med = statistics.median(ocv[f]["ms"] for f in files)
     target = args.target
     either = both + only_ours + only_ocv
     templates = summary["templates"]
@@ -256,12 +259,15 @@ def compare(args):
     print(f"{'gradient weak/features/strong':{w}} {args.our_gradient:>16} "
           f"{f'{g[0]:g}/{g[1]}/{g[2]:g}':>18}")
     print(f"{'mean detection ms per frame':{w}} {our_ms:>16.1f} {ocv_ms:>18.1f}")
+    print(f"{'median detection ms per frame':{w}} {our_med:>16.1f} {ocv_med:>18.1f}")
     print(f"{'hit rate (visible, IoU>=0.5)':{w}} {pct(hits['ours'], visible):>16} "
           f"{pct(hits['opencv'], visible):>18}")
     print(f"{'  ours by its own visible flag':{w}} {pct(hits['ours_visible'], visible):>16}")
     print()
     print(f"speed ratio OpenCV / ours: {ratio:.2f}x  (target >= {target:g}x: "
-          f"{'met' if ratio >= target else 'NOT met'})")
+          f"{'met' if ratio >= target else 'NOT met'}; "
+          f"of medians {ocv_med / our_med if our_med > 0 else float('inf'):.2f}x)")
+    print("  (both sides are timed on a machine others may share: a busy core moves the ratio)")
     print(f"agreement (both found it, top-lefts within {args.agree_px:g} px): "
           f"{pct(agree, either)} of frame-parts that either side found")
     print(f"  both found {both}, only ours {only_ours}, only OpenCV {only_ocv}, "
