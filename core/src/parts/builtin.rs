@@ -78,6 +78,32 @@ impl PartKind {
         }
     }
 
+    /// Similarity to visibility for this part: b chosen on the tuning seeds 1000–1099 of
+    /// the synthetic table scenes, where the similarities of seen and of hidden or absent
+    /// parts separate (docs/measurements.md).
+    #[must_use]
+    pub fn visibility(self) -> crate::parts::detect::Visibility {
+        let threshold = match self {
+            PartKind::Gear => 60.0,
+            PartKind::Shaft => 72.0,
+            PartKind::Base => 60.0,
+        };
+        crate::parts::detect::Visibility {
+            gain: 0.5,
+            threshold,
+        }
+    }
+
+    /// Name, yaw period and visibility, as a part library keeps them.
+    #[must_use]
+    pub fn info(self) -> crate::parts::detect::PartInfo<'static> {
+        crate::parts::detect::PartInfo {
+            name: self.name(),
+            yaw_period_deg: self.yaw_period_deg(),
+            visibility: self.visibility(),
+        }
+    }
+
     /// The surface colour (linear RGB, 0–1) the renderer paints it with.
     #[must_use]
     pub fn colour(self) -> [f32; 3] {

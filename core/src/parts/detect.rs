@@ -56,6 +56,36 @@ struct Entry {
     pose: TemplatePose,
     /// The mask's top-left in the template image (the LINEMOD template's origin).
     offset: Vec2,
+    /// Mean chromaticity (r, g) / (r + g + b) of the part's pixels.
+    chroma: Vec2,
+    /// Points of the mask on a 3-pixel grid, from the mask's top-left: where the colour
+    /// check reads the frame.
+    samples: Vec<(u16, u16)>,
+}
+
+/// Chromaticity (r, g) / (r + g + b) of a mean colour; grey is (⅓, ⅓).
+fn chromaticity(sum: [u32; 3]) -> Vec2 {
+    let total = (sum[0] + sum[1] + sum[2]).max(1) as f32;
+    Vec2::new(sum[0] as f32 / total, sum[1] as f32 / total)
+}
+
+/// The template's mean chromaticity and its sample points.
+fn colour_samples(image: ImageView<'_>, mask: &Plane<u8>, origin: Vec2) -> (Vec2, Vec<(u16, u16)>) {
+    let mut sum = [0u32; 3];
+    let mut samples = Vec::new();
+    let (ox, oy) = (origin.x as usize, origin.y as usize);
+    for y in (oy..mask.height).step_by(3) {
+        for x in (ox..mask.width).step_by(3) {
+            if mask.data.get(y * mask.width + x).is_some_and(|&m| m != 0) {
+                let c = image.rgb(x as u32, y as u32);
+                for k in 0..3 {
+                    sum[k] += u32::from(c[k]);
+                }
+                samples.push(((x - ox) as u16, (y - oy) as u16));
+            }
+        }
+    }
+    (chromaticity(sum), samples)
 }
 
 /// Why a template was not added.
@@ -81,34 +111,52 @@ pub const MAX_PARTS: usize = 64;
 pub struct PartLibrary {
     names: Vec<String>,
     yaw_periods: Vec<Option<f32>>,
+    visibility: Vec<Visibility>,
     groups: Vec<Range<usize>>,
     entries: Vec<Entry>,
     templates: Vec<Template>,
 }
 
+/// What a library keeps of a part besides its templates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PartInfo<'a> {
+    /// The part's name.
+    pub name: &'a str,
+    /// Its shape's yaw period in degrees (`None`: no yaw, a round part).
+    pub yaw_period_deg: Option<f32>,
+    /// Similarity to visibility.
+    pub visibility: Visibility,
+}
+
 impl PartLibrary {
-    /// Adds a template of part `name` (a new group when the name is new; templates of one
+    /// Adds a template of `part` (a new group when the name is new; templates of one
     /// part must be added one after another) from its image and mask, with its pose.
     ///
     /// # Errors
     /// [`LibraryError`] when LINEMOD finds too few features or the sizes disagree.
     pub fn add(
         &mut self,
-        name: &str,
-        yaw_period_deg: Option<f32>,
+        part: PartInfo<'_>,
         image: ImageView<'_>,
         mask: &Plane<u8>,
         pose: TemplatePose,
         config: &LinemodConfig,
     ) -> Result<(), LibraryError> {
+        let PartInfo {
+            name,
+            yaw_period_deg,
+            visibility,
+        } = part;
         let template = extract_template(image, mask, config)?;
         let offset = mask_origin(mask);
+        let (chroma, samples) = colour_samples(image, mask, offset);
         if self.names.last().map(String::as_str) != Some(name) {
             if self.names.len() >= MAX_PARTS {
                 return Err(LibraryError::TooManyParts { max: MAX_PARTS });
             }
             self.names.push(String::from(name));
             self.yaw_periods.push(yaw_period_deg);
+            self.visibility.push(visibility);
             self.groups.push(self.entries.len()..self.entries.len());
         }
         self.templates.push(template.clone());
@@ -116,6 +164,8 @@ impl PartLibrary {
             template,
             pose,
             offset,
+            chroma,
+            samples,
         });
         if let Some(g) = self.groups.last_mut() {
             g.end = self.entries.len();
@@ -196,8 +246,13 @@ pub struct DetectorConfig {
     /// LINEMOD settings (thresholds well below the visibility threshold, so that the
     /// similarity of a half-hidden part is still measured).
     pub linemod: LinemodConfig,
-    /// Similarity to visibility.
-    pub visibility: Visibility,
+    /// Largest chromaticity distance between a template and the frame under it for the
+    /// match to count: LINEMOD sees shapes only, and a can on the table has the shaft's
+    /// outline but not its colour.
+    pub max_chroma_distance: f32,
+    /// Matches per part LINEMOD returns, of which the best one that passes the colour
+    /// check is the part.
+    pub candidates: usize,
 }
 
 impl Default for DetectorConfig {
@@ -206,9 +261,12 @@ impl Default for DetectorConfig {
             linemod: LinemodConfig {
                 coarse_threshold: 55.0,
                 fine_threshold: 50.0,
+                weak_threshold: 15,
+                strong_threshold: 45,
                 ..LinemodConfig::default()
             },
-            visibility: Visibility::default(),
+            max_chroma_distance: 0.05,
+            candidates: 4,
         }
     }
 }
@@ -250,15 +308,25 @@ impl PartDetector {
         out.clear();
         self.matcher.prepare(frame);
         self.matches.clear();
-        self.matcher
-            .match_groups(&library.templates, &library.groups, 1, &mut self.matches);
+        self.matcher.match_groups(
+            &library.templates,
+            &library.groups,
+            self.config.candidates,
+            &mut self.matches,
+        );
         for (part, group) in library.groups.iter().enumerate() {
-            let best = self.matches.iter().find(|m| m.group == part);
+            let visibility_of = library.visibility.get(part).copied().unwrap_or_default();
+            let best = self.matches.iter().find(|m| {
+                m.group == part
+                    && library.entries.get(m.template).is_some_and(|e| {
+                        chroma_distance(frame, e, m.x, m.y) <= self.config.max_chroma_distance
+                    })
+            });
             let Some(m) = best else {
                 out.push(Detection {
                     part,
                     similarity: 0.0,
-                    visibility: self.config.visibility.of(0.0),
+                    visibility: visibility_of.of(0.0),
                     visible: false,
                     box_px: [0; 4],
                     origin_px: Vec2::ZERO,
@@ -288,7 +356,7 @@ impl PartDetector {
                     library.yaw_periods.get(part).copied().flatten(),
                 )
             });
-            let visibility = self.config.visibility.of(m.similarity);
+            let visibility = visibility_of.of(m.similarity);
             out.push(Detection {
                 part,
                 similarity: m.similarity,
@@ -382,6 +450,28 @@ impl PartDetector {
             yaw_deg,
         })
     }
+}
+
+/// Distance between the template's mean chromaticity and the frame's under its mask with
+/// the mask's top-left at (x, y); infinite when the mask leaves the frame entirely.
+fn chroma_distance(frame: ImageView<'_>, e: &Entry, x: i32, y: i32) -> f32 {
+    let mut sum = [0u32; 3];
+    let mut n = 0;
+    for &(sx, sy) in &e.samples {
+        let (px, py) = (x + i32::from(sx), y + i32::from(sy));
+        if px < 0 || py < 0 || px as u32 >= frame.width() || py as u32 >= frame.height() {
+            continue;
+        }
+        let c = frame.rgb(px as u32, py as u32);
+        for k in 0..3 {
+            sum[k] += u32::from(c[k]);
+        }
+        n += 1;
+    }
+    if n == 0 {
+        return f32::INFINITY;
+    }
+    (chromaticity(sum) - e.chroma).length()
 }
 
 /// a − b wrapped to (−180, 180].

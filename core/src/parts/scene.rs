@@ -26,6 +26,10 @@ const TABLE_ID: u8 = 10;
 const CLUTTER_ID: u8 = 20;
 const ARM_ID: u8 = 30;
 
+/// Margin of the truth's part-alone canvas around the frame, pixels: the largest part
+/// fits in it, so its pixels outside the frame are counted as hidden.
+const PAD: usize = 256;
+
 /// Render supersampling: edges anti-aliased like a real lens and sensor.
 const SUPERSAMPLE: usize = 2;
 
@@ -130,7 +134,8 @@ pub struct PartTruth {
     pub visible: bool,
     /// Whether it is on the table at all.
     pub present: bool,
-    /// The seen fraction of its unoccluded pixels (0 when absent).
+    /// The seen fraction of the pixels it would cover unoccluded in an unbounded frame
+    /// (0 when absent): parts partly outside the frame count as partly hidden.
     pub visible_fraction: f32,
     /// Position on the table, millimetres (0 when absent).
     pub x_mm: f32,
@@ -138,7 +143,7 @@ pub struct PartTruth {
     pub y_mm: f32,
     /// Rotation about the table normal, degrees.
     pub yaw_deg: f32,
-    /// Box of its unoccluded pixels `[x0, y0, x1, y1)`, zeros when absent.
+    /// Box of its unoccluded pixels inside the frame `[x0, y0, x1, y1)`, zeros when absent.
     #[serde(rename = "box")]
     pub box_px: [u32; 4],
 }
@@ -345,7 +350,13 @@ impl TableScene {
             );
         }
 
-        // Truth: each part alone, to count the pixels it would cover unoccluded.
+        // Truth: each part alone on a canvas larger than the frame by PAD on every side, to
+        // count the pixels it would cover unoccluded (outside the frame counts as hidden).
+        let pad = PAD * SUPERSAMPLE;
+        let (bw, bh) = (w * SUPERSAMPLE, h * SUPERSAMPLE);
+        let mut padded = big;
+        padded.cx += pad as f32;
+        padded.cy += pad as f32;
         let mut truth = Vec::new();
         let mut alone = Framebuffer::default();
         for part in PartKind::ALL {
@@ -362,13 +373,13 @@ impl TableScene {
                 });
                 continue;
             };
-            alone.reset(w * SUPERSAMPLE, h * SUPERSAMPLE, [0.0; 3]);
+            alone.reset(bw + 2 * pad, bh + 2 * pad, [0.0; 3]);
             let to_cam = table_to_camera.then_after(&Pose::on_table(p.x_mm, p.y_mm, p.yaw_deg));
             alone.draw_mesh(
                 meshes.get(part),
                 &to_cam,
                 &table_to_camera,
-                &big,
+                &padded,
                 [1.0; 3],
                 light,
                 1,
@@ -376,21 +387,24 @@ impl TableScene {
             let id = part_id(part);
             let (mut total, mut seen) = (0u32, 0u32);
             let mut bx = [u32::MAX, u32::MAX, 0, 0];
-            for (i, (&a, &s)) in alone.ids().iter().zip(fb.ids()).enumerate() {
-                if a == 1 {
-                    total += 1;
-                    seen += u32::from(s == id);
-                    let (x, y) = (
-                        (i % (w * SUPERSAMPLE)) as u32,
-                        (i / (w * SUPERSAMPLE)) as u32,
-                    );
-                    bx = [
-                        bx[0].min(x),
-                        bx[1].min(y),
-                        bx[2].max(x + 1),
-                        bx[3].max(y + 1),
-                    ];
+            for (i, &a) in alone.ids().iter().enumerate() {
+                if a != 1 {
+                    continue;
                 }
+                total += 1;
+                let (x, y) = (i % (bw + 2 * pad), i / (bw + 2 * pad));
+                if x < pad || y < pad || x >= pad + bw || y >= pad + bh {
+                    continue;
+                }
+                let (x, y) = (x - pad, y - pad);
+                seen += u32::from(fb.ids().get(y * bw + x) == Some(&id));
+                let (x, y) = (x as u32, y as u32);
+                bx = [
+                    bx[0].min(x),
+                    bx[1].min(y),
+                    bx[2].max(x + 1),
+                    bx[3].max(y + 1),
+                ];
             }
             let fraction = if total > 0 {
                 seen as f32 / total as f32
@@ -398,7 +412,7 @@ impl TableScene {
                 0.0
             };
             let ss = SUPERSAMPLE as u32;
-            let box_px = if total > 0 {
+            let box_px = if bx[0] != u32::MAX {
                 [
                     bx[0] / ss,
                     bx[1] / ss,

@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use hrc_core::image::plane::Plane;
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::parts::builtin::PartKind;
-use hrc_core::parts::detect::PartLibrary;
+use hrc_core::parts::detect::{PartInfo, PartLibrary};
 use hrc_core::parts::linemod::LinemodConfig;
 use hrc_core::parts::templates::{render_template, template_views, TemplatePose, TemplateSpec};
 use std::path::Path;
@@ -28,14 +28,7 @@ pub fn built_in(parts: &[PartKind], config: &LinemodConfig) -> Result<PartLibrar
             };
             // A view with too few features (a thin edge-on silhouette) is skipped, as
             // `parts templates` users would expect of a view that cannot be matched.
-            let _ = library.add(
-                part.name(),
-                part.yaw_period_deg(),
-                image,
-                &mask,
-                t.pose,
-                config,
-            );
+            let _ = library.add(part.info(), image, &mask, t.pose, config);
         }
     }
     if library.is_empty() {
@@ -98,8 +91,13 @@ pub fn add_directory(
             height: h as usize,
             data: mask.into_raw(),
         };
-        let period = PartKind::from_name(&l.part).and_then(PartKind::yaw_period_deg);
-        match library.add(&l.part, period, view, &mask, l.pose, config) {
+        let kind = PartKind::from_name(&l.part);
+        let info = PartInfo {
+            name: &l.part,
+            yaw_period_deg: kind.and_then(PartKind::yaw_period_deg),
+            visibility: kind.map(PartKind::visibility).unwrap_or_default(),
+        };
+        match library.add(info, view, &mask, l.pose, config) {
             Ok(()) => added += 1,
             Err(e) => eprintln!("{}: template skipped: {e}", where_()),
         }
