@@ -188,17 +188,17 @@ pub(crate) const TAN_67_5: i32 = 158_217;
 #[inline]
 #[must_use]
 pub(crate) fn orientation_bin(dx: i32, dy: i32) -> u8 {
-    let flip = dy < 0 || (dy == 0 && dx < 0);
+    // Branch-free (selects only), so that the per-row loop vectorises.
+    let flip = (dy < 0) | ((dy == 0) & (dx < 0));
     let (dx, dy) = if flip { (-dx, -dy) } else { (dx, dy) };
     let ax = dx.abs();
     let ys = dy << 16;
-    if dx > 0 {
-        // Angle in [0°, 90°): each boundary the gradient lies below lowers the bin.
-        3 - ((ys < ax * TAN_22_5) as u8 + (dy < ax) as u8 + (ys < ax * TAN_67_5) as u8)
-    } else {
-        // Angle in [90°, 180°): 180° − angle below each boundary raises the bin.
-        4 + ((ys <= ax * TAN_22_5) as u8 + (dy <= ax) as u8 + (ys <= ax * TAN_67_5) as u8)
-    }
+    let (a1, a3) = (ax * TAN_22_5, ax * TAN_67_5);
+    // Angle in [0°, 90°): each boundary the gradient lies below lowers the bin from 3.
+    let right = 3 - ((ys < a1) as i32 + (dy < ax) as i32 + (ys < a3) as i32);
+    // Angle in [90°, 180°): 180° − angle below each boundary raises the bin from 4.
+    let left = 4 + ((ys <= a1) as i32 + (dy <= ax) as i32 + (ys <= a3) as i32);
+    (if dx > 0 { right } else { left }) as u8
 }
 
 /// Row buffers of the gradient pass, kept between frames.
@@ -236,7 +236,8 @@ pub(crate) fn quantised_orientations(
     mut mag: Option<&mut Plane<u32>>,
 ) {
     let (w, h) = (rgb.width(), rgb.height());
-    let weak_sq = i64::from(weak) * i64::from(weak);
+    // Magnitudes² stay below 2²² (|dx|, |dy| ≤ 1020), so a larger threshold never passes.
+    let weak_sq = weak.min(4096).pow(2) as i32;
     s.raw.reset(w, h, 0);
     s.strong.reset(w, h, 0);
     if let Some(m) = mag.as_deref_mut() {
@@ -262,13 +263,20 @@ pub(crate) fn quantised_orientations(
         for (c, plane) in rgb.planes.iter().enumerate() {
             sobel_row(plane, y, s);
             let [bdx, bdy, bmag] = &mut s.best;
+            if c == 0 {
+                bdx.copy_from_slice(&s.dx);
+                bdy.copy_from_slice(&s.dy);
+                bmag.copy_from_slice(&s.mag);
+                continue;
+            }
             let cols = bdx.iter_mut().zip(bdy.iter_mut()).zip(bmag.iter_mut());
             let new = s.dx.iter().zip(&s.dy).zip(&s.mag);
             for (((bx, by), bm), ((&dx, &dy), &m)) in cols.zip(new) {
-                let take = c == 0 || m > *bm;
-                *bx = if take { dx } else { *bx };
-                *by = if take { dy } else { *by };
-                *bm = if take { m } else { *bm };
+                // All ones where this channel is stronger: masks rather than branches.
+                let take = -i32::from(m > *bm);
+                *bx = (dx & take) | (*bx & !take);
+                *by = (dy & take) | (*by & !take);
+                *bm = (m & take) | (*bm & !take);
             }
         }
         let raw = s.raw.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
@@ -276,12 +284,9 @@ pub(crate) fn quantised_orientations(
         let [bdx, bdy, bmag] = &s.best;
         let px = raw.iter_mut().zip(strong.iter_mut());
         for ((r, st), ((&dx, &dy), &m)) in px.zip(bdx.iter().zip(bdy).zip(bmag)) {
-            *r = if m > 0 {
-                1 << orientation_bin(dx, dy)
-            } else {
-                0
-            };
-            *st = u8::from(i64::from(m) > weak_sq);
+            let bit = 1u32 << orientation_bin(dx, dy);
+            *r = if m > 0 { bit as u8 } else { 0 };
+            *st = u8::from(m > weak_sq);
         }
         if let Some(m) = mag.as_deref_mut() {
             let dst = m.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
@@ -294,6 +299,12 @@ pub(crate) fn quantised_orientations(
 }
 
 /// Sobel dx, dy and magnitude² of row `y` of `p` (borders replicated) into `s.dx/dy/mag`.
+/// `v[k..k + w]`, empty if `v` is shorter.
+#[inline(always)]
+fn shifted<T>(v: &[T], k: usize, w: usize) -> &[T] {
+    v.get(k..k + w).unwrap_or(&[])
+}
+
 fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
     let w = p.width;
     let up = row(p, y.saturating_sub(1));
@@ -316,57 +327,70 @@ fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
             }
         }
     }
-    let vs = s.vs.iter().zip(s.vs.iter().skip(2));
-    let vd = s.vd.windows(3);
+    let (vl, vr) = (shifted(&s.vs, 0, w), shifted(&s.vs, 2, w));
+    let (dl, dm, dr) = (
+        shifted(&s.vd, 0, w),
+        shifted(&s.vd, 1, w),
+        shifted(&s.vd, 2, w),
+    );
     let out = s.dx.iter_mut().zip(s.dy.iter_mut()).zip(s.mag.iter_mut());
-    for (((dx, dy), mag), ((&l, &r), d)) in out.zip(vs.zip(vd)) {
+    let taps = vl.iter().zip(vr).zip(dl.iter().zip(dm).zip(dr));
+    for (((dx, dy), mag), ((&l, &r), ((&a, &b), &c))) in out.zip(taps) {
         *dx = r - l;
-        *dy = d[0] + 2 * d[1] + d[2];
+        *dy = a + 2 * b + c;
         *mag = *dx * *dx + *dy * *dy;
     }
 }
 
-/// Bit `4·b` for orientation bitmask `1 << b`: one 4-bit vote counter per orientation.
-const VOTES: [u32; 256] = {
-    let mut t = [0u32; 256];
-    let mut b = 0;
-    while b < 8 {
-        t[1 << b] = 1 << (4 * b);
-        b += 1;
-    }
-    t
-};
+/// Moves bit i of a byte to bit 4·i: one 4-bit vote counter per orientation.
+#[inline(always)]
+fn to_nibbles(m: u8) -> u32 {
+    let x = u32::from(m);
+    let x = (x | (x << 12)) & 0x000F_000F;
+    let x = (x | (x << 6)) & 0x0303_0303;
+    (x | (x << 3)) & 0x1111_1111
+}
+
+/// The inverse of [`to_nibbles`] on bits 4·i.
+#[inline(always)]
+fn from_nibbles(x: u32) -> u8 {
+    let x = x & 0x1111_1111;
+    let x = (x | (x >> 3)) & 0x0303_0303;
+    let x = (x | (x >> 6)) & 0x000F_000F;
+    ((x | (x >> 12)) & 0xFF) as u8
+}
 
 /// The 3×3 majority filter of `s.raw` (gated by `s.strong`) into `out`. Votes of the nine
 /// neighbours (those inside the image) are summed as eight nibble counters in one `u32`
 /// (at most 9 in all, so no carries); adding 3 to every nibble sets its top bit exactly
-/// where the count is at least 5, and at most one orientation can reach 5 of 9.
+/// where the count is at least 5, and at most one orientation can reach 5 of 9, so the
+/// flags folded back into a byte are that orientation's bitmask.
 fn majority(s: &mut GradientScratch, out: &mut Plane<u8>) {
     let (w, h) = (s.raw.width, s.raw.height);
     out.reset(w, h, 0);
-    s.votes.reset(w, h, 0);
-    for (v, &r) in s.votes.data.iter_mut().zip(&s.raw.data) {
-        *v = VOTES[usize::from(r)];
+    s.votes.reset(w, h + 2, 0);
+    for (v, &r) in s.votes.data.iter_mut().skip(w).zip(&s.raw.data) {
+        *v = to_nibbles(r);
     }
     s.vsum.clear();
     s.vsum.resize(w + 2, 0);
     for y in 0..h {
-        let mid = row(&s.votes, y);
-        let up = if y > 0 { row(&s.votes, y - 1) } else { &[] };
-        let dn = row(&s.votes, y + 1);
-        for (i, v) in s.vsum.iter_mut().skip(1).take(w).enumerate() {
-            let at = |r: &[u32]| r.get(i).copied().unwrap_or(0);
-            *v = at(up) + at(mid) + at(dn);
+        // Rows y − 1, y, y + 1 of the image are rows y, y + 1, y + 2 of the padded votes.
+        let (up, mid, dn) = (row(&s.votes, y), row(&s.votes, y + 1), row(&s.votes, y + 2));
+        let cols = up.iter().zip(mid).zip(dn);
+        for (v, ((&a, &b), &c)) in s.vsum.iter_mut().skip(1).zip(cols) {
+            *v = a + b + c;
         }
+        let (l, m, r) = (
+            shifted(&s.vsum, 0, w),
+            shifted(&s.vsum, 1, w),
+            shifted(&s.vsum, 2, w),
+        );
         let dst = out.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
         let strong = row(&s.strong, y);
-        for ((o, &st), v) in dst.iter_mut().zip(strong).zip(s.vsum.windows(3)) {
-            let flags = (v[0] + v[1] + v[2] + 0x3333_3333) & 0x8888_8888;
-            *o = if st != 0 && flags != 0 {
-                1 << (flags.trailing_zeros() / 4)
-            } else {
-                0
-            };
+        for ((o, &st), ((&l, &m), &r)) in dst.iter_mut().zip(strong).zip(l.iter().zip(m).zip(r)) {
+            let flags = (l + m + r + 0x3333_3333) & 0x8888_8888;
+            *o = from_nibbles(flags >> 3) & st.wrapping_neg();
         }
     }
 }
