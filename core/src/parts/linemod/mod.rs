@@ -210,7 +210,6 @@ pub struct Matcher {
     tmp: Plane<u8>,
     /// Level-1 linear memories.
     memories: LinearMemories,
-    chunk: Vec<u8>,
     acc: Vec<u16>,
     top: Vec<Coarse>,
     candidates: Vec<Coarse>,
@@ -262,7 +261,17 @@ fn bounds(t: &Template, x: i32, y: i32) -> (i32, i32, i32, i32) {
 /// Σ responses of `features` at top-left (x, y) of `plane` (spread or unspread
 /// orientations), or `None` when a feature falls outside.
 fn sum_at(plane: &Plane<u8>, features: &[Feature], x: i32, y: i32) -> Option<u32> {
-    let (mx, my) = extent(features);
+    sum_within(plane, features, extent(features), x, y)
+}
+
+/// [`sum_at`] given the features' [`extent`].
+fn sum_within(
+    plane: &Plane<u8>,
+    features: &[Feature],
+    (mx, my): (usize, usize),
+    x: i32,
+    y: i32,
+) -> Option<u32> {
     let (w, h) = (plane.width as i64, plane.height as i64);
     if x < 0 || y < 0 || i64::from(x) + mx as i64 >= w || i64::from(y) + my as i64 >= h {
         return None;
@@ -413,7 +422,7 @@ impl Matcher {
         }
         let (max_gx, max_gy) = (gw - 1 - mx / tc, gh - 1 - my / tc);
         let positions = max_gy * gw + max_gx + 1;
-        score_grid(mem, features, positions, &mut self.chunk, &mut self.acc);
+        score_grid(mem, features, positions, &mut self.acc);
         let threshold =
             raw_threshold(self.config.coarse_threshold, n).min(u32::from(u16::MAX)) as u16;
         if self.acc.iter().copied().max().unwrap_or(0) < threshold {
@@ -421,7 +430,12 @@ impl Matcher {
         }
         let keep = self.config.candidates_per_template.max(1);
         self.top.clear();
-        for (j, &s) in self.acc.iter().enumerate() {
+        // Blocks of 16 whose (vectorised) maximum misses the threshold are skipped whole.
+        let blocks = self.acc.chunks(16).enumerate();
+        let above = blocks.filter(|(_, b)| b.iter().copied().max().unwrap_or(0) >= threshold);
+        let positions =
+            above.flat_map(|(k, b)| b.iter().enumerate().map(move |(i, &s)| (16 * k + i, s)));
+        for (j, s) in positions {
             if s < threshold || j % gw > max_gx {
                 continue;
             }
@@ -504,7 +518,7 @@ impl Matcher {
                     (bx + kx * t0).clamp(0, last_x),
                     (by + ky * t0).clamp(0, last_y),
                 );
-                if let Some(s) = sum_at(spread0, features, x, y) {
+                if let Some(s) = sum_within(spread0, features, (mx, my), x, y) {
                     if best.is_none_or(|b| s > b.0) {
                         best = Some((s, x, y));
                     }
@@ -515,10 +529,10 @@ impl Matcher {
         let mut fine: Option<(u32, u32, i32, i32)> = None;
         for y in (ay - 1).max(0)..=(ay + t0).min(last_y) {
             for x in (ax - 1).max(0)..=(ax + t0).min(last_x) {
-                let Some(s) = sum_at(spread0, features, x, y) else {
+                let Some(s) = sum_within(spread0, features, (mx, my), x, y) else {
                     continue;
                 };
-                let e = sum_at(ori0, features, x, y).unwrap_or(0);
+                let e = sum_within(ori0, features, (mx, my), x, y).unwrap_or(0);
                 if fine.is_none_or(|f| (s + e, s) > (f.0 + f.1, f.0)) {
                     fine = Some((s, e, x, y));
                 }

@@ -148,8 +148,15 @@ impl LinearMemories {
     pub(crate) fn slice(&self, f: &Feature, n: usize) -> Option<&[u8]> {
         let (t, len) = (self.t, self.len());
         let (fx, fy) = (usize::from(f.x), usize::from(f.y));
-        let r = usize::from(f.label & 7) * t * t + (fy % t) * t + fx % t;
-        let start = r * len + (fy / t) * self.gw + fx / t;
+        // Shifts and masks for the usual power-of-two T (a division per feature is slow).
+        let ((qx, rx), (qy, ry)) = if t.is_power_of_two() {
+            let (shift, mask) = (t.trailing_zeros(), t - 1);
+            ((fx >> shift, fx & mask), (fy >> shift, fy & mask))
+        } else {
+            ((fx / t, fx % t), (fy / t, fy % t))
+        };
+        let r = usize::from(f.label & 7) * t * t + ry * t + rx;
+        let start = r * len + qy * self.gw + qx;
         self.data.get(start..start + n)
     }
 }
@@ -157,57 +164,53 @@ impl LinearMemories {
 /// The most features one `u8` accumulator sums without overflow (63 × 4 = 252).
 pub(crate) const U8_FEATURES: usize = 63;
 
+/// Grid positions summed per block: eight SSE2 / simd128 registers of `u8` lanes.
+const BLOCK: usize = 128;
+
 /// Scores `features` at grid positions 0..n of `mem` into `acc` (resized to n): the sum of
-/// their responses. Chunks of 63 features are summed in `u8` lanes (`chunk`), four rows at
-/// a time, then widened into `acc`.
-pub(crate) fn score_grid(
-    mem: &LinearMemories,
-    features: &[Feature],
-    n: usize,
-    chunk: &mut Vec<u8>,
-    acc: &mut Vec<u16>,
-) {
+/// their responses. For each chunk of up to 63 features, each block of 128 positions is
+/// summed over all the chunk's rows in `u8` lanes held in registers (no accumulator
+/// traffic), then widened into `acc`.
+pub(crate) fn score_grid(mem: &LinearMemories, features: &[Feature], n: usize, acc: &mut Vec<u16>) {
     acc.clear();
     acc.resize(n, 0);
+    let mut rows: [&[u8]; U8_FEATURES] = [&[]; U8_FEATURES];
     for part in features.chunks(U8_FEATURES) {
-        chunk.clear();
-        chunk.resize(n, 0);
-        let mut rows = part.iter().filter_map(|f| mem.slice(f, n));
-        loop {
-            match (rows.next(), rows.next(), rows.next(), rows.next()) {
-                (Some(a), Some(b), Some(c), Some(d)) => add4(chunk, a, b, c, d),
-                (a, b, c, _) => {
-                    for r in [a, b, c].into_iter().flatten() {
-                        add1(chunk, r);
+        let mut count = 0;
+        for (slot, r) in rows
+            .iter_mut()
+            .zip(part.iter().filter_map(|f| mem.slice(f, n)))
+        {
+            *slot = r;
+            count += 1;
+        }
+        let rows = rows.get(..count).unwrap_or(&[]);
+        let mut blocks = acc.chunks_exact_mut(BLOCK);
+        for (k, out) in blocks.by_ref().enumerate() {
+            let mut sum = [0u8; BLOCK];
+            for r in rows {
+                let block = r.get(k * BLOCK..(k + 1) * BLOCK);
+                if let Some(v) = block.and_then(|b| <&[u8; BLOCK]>::try_from(b).ok()) {
+                    for (s, &v) in sum.iter_mut().zip(v) {
+                        *s = s.wrapping_add(v);
                     }
-                    break;
                 }
             }
+            for (a, &s) in out.iter_mut().zip(&sum) {
+                *a += u16::from(s);
+            }
         }
-        for (a, &c) in acc.iter_mut().zip(chunk.iter()) {
-            *a += u16::from(c);
+        let tail = blocks.into_remainder();
+        let done = n - tail.len();
+        let mut sum = [0u8; BLOCK];
+        for r in rows {
+            for (s, &v) in sum.iter_mut().zip(r.get(done..).unwrap_or(&[])) {
+                *s = s.wrapping_add(v);
+            }
         }
-    }
-}
-
-/// `acc += a` lane-wise (wrapping, never reached: callers stay within 63 features).
-#[inline]
-fn add1(acc: &mut [u8], a: &[u8]) {
-    for (s, &v) in acc.iter_mut().zip(a) {
-        *s = s.wrapping_add(v);
-    }
-}
-
-/// `acc += a + b + c + d` lane-wise: one load and store of `acc` per four rows.
-#[inline]
-fn add4(acc: &mut [u8], a: &[u8], b: &[u8], c: &[u8], d: &[u8]) {
-    let rows = a.iter().zip(b).zip(c.iter().zip(d));
-    for (s, ((&a, &b), (&c, &d))) in acc.iter_mut().zip(rows) {
-        *s = s
-            .wrapping_add(a)
-            .wrapping_add(b)
-            .wrapping_add(c)
-            .wrapping_add(d);
+        for (a, &s) in tail.iter_mut().zip(&sum) {
+            *a += u16::from(s);
+        }
     }
 }
 
@@ -256,8 +259,8 @@ mod tests {
             let (mx, my) = features.iter().fold((0, 0), |(a, b), f| (a.max(f.x as usize), b.max(f.y as usize)));
             let (max_gx, max_gy) = (mem.gw - 1 - mx / t, mem.gh - 1 - my / t);
             let n = max_gy * mem.gw + max_gx + 1;
-            let (mut chunk, mut acc) = (std::vec::Vec::new(), std::vec::Vec::new());
-            score_grid(&mem, &features, n, &mut chunk, &mut acc);
+            let mut acc = std::vec::Vec::new();
+            score_grid(&mem, &features, n, &mut acc);
             for gy in 0..=max_gy {
                 for gx in 0..=max_gx {
                     let direct: u32 = features.iter().map(|f| {
