@@ -33,22 +33,25 @@ fn linemod(c: &mut Criterion) {
     let mut matcher = Matcher::new(cfg);
     let mut out = Vec::new();
 
-    let runs = 20;
-    let (mut prep, mut mat) = (Duration::ZERO, Duration::ZERO);
-    for _ in 0..runs {
+    // Plain timers: the median and the fastest of 40 runs (the machine may be shared; the
+    // fastest is the least disturbed).
+    let (mut prep, mut mat) = (Vec::new(), Vec::new());
+    for _ in 0..40 {
         let t = Instant::now();
         matcher.prepare(black_box(frame.view()));
-        prep += t.elapsed();
+        prep.push(t.elapsed().as_secs_f64() * 1e3);
         out.clear();
         let t = Instant::now();
         matcher.match_groups(&templates, &groups, 1, &mut out);
-        mat += t.elapsed();
+        mat.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    for v in [&mut prep, &mut mat] {
+        v.sort_by(f64::total_cmp);
     }
     println!(
-        "linemod 640×480: prepare {:.2} ms, match 900 templates {:.2} ms; found {:?}",
-        prep.as_secs_f64() * 1e3 / f64::from(runs),
-        mat.as_secs_f64() * 1e3 / f64::from(runs),
-        out
+        "linemod 640×480: prepare {:.2} ms (fastest {:.2}), match 900 templates {:.2} ms \
+         (fastest {:.2}); found {:?}",
+        prep[20], prep[0], mat[20], mat[0], out
     );
 
     let mut group = c.benchmark_group("linemod_640x480");

@@ -196,3 +196,25 @@ fn templates_round_trip_through_json() {
     let back: Template = serde_json::from_str(&json).unwrap();
     assert_eq!(back, template);
 }
+
+#[test]
+fn a_matcher_reused_across_frame_sizes_equals_a_fresh_one() {
+    let r = rendered(0, 0.0, 120);
+    let template = extract_template(r.view(), &r.mask, &LinemodConfig::default()).unwrap();
+    let big = scene(12, &[(0, 300.0, 200.0, 0.0)], 2);
+    let mut small = Canvas::textured(203, 157, 13);
+    part(&mut small, 0, 90.0, 70.0, 0.0);
+    let mut reused = Matcher::new(lenient());
+    let first = best(&mut reused, std::slice::from_ref(&template), &big);
+    let small_reused = best(&mut reused, std::slice::from_ref(&template), &small);
+    let again = best(&mut reused, std::slice::from_ref(&template), &big);
+    assert_eq!(first, again);
+    assert_eq!(first.len(), 1);
+    let small_fresh = best(
+        &mut Matcher::new(lenient()),
+        std::slice::from_ref(&template),
+        &small,
+    );
+    assert_eq!(small_reused, small_fresh);
+    assert!(small_fresh[0].similarity > 90.0, "{small_fresh:?}");
+}

@@ -27,7 +27,7 @@ impl Rgb {
     pub(crate) fn load(&mut self, view: ImageView<'_>) {
         let (w, h) = (view.width() as usize, view.height() as usize);
         for p in &mut self.planes {
-            p.reset(w, h, 0);
+            resize(p, w, h);
         }
         let [r, g, b] = &mut self.planes;
         let rows = r
@@ -98,7 +98,7 @@ fn smooth_plane(p: &mut Plane<u8>, s: &mut SmoothScratch) {
     if w == 0 || h == 0 {
         return;
     }
-    s.horizontal.reset(w, h, 0);
+    resize(&mut s.horizontal, w, h);
     s.padded.clear();
     s.padded.resize(w + 4, 0);
     for (src, dst) in p
@@ -156,18 +156,32 @@ pub(crate) fn pyramid(
 pub(crate) fn half_plane(src: &Plane<u8>, dst: &mut Plane<u8>, f: impl Fn(u8, u8, u8, u8) -> u8) {
     let (w, h) = (src.width, src.height);
     let (w2, h2) = (w.div_ceil(2), h.div_ceil(2));
-    dst.reset(w2, h2, 0);
+    resize(dst, w2, h2);
     if w == 0 || h == 0 {
         return;
     }
     for (y2, out) in dst.data.chunks_exact_mut(w2).enumerate() {
         let r0 = row(src, 2 * y2);
         let r1 = row(src, (2 * y2 + 1).min(h - 1));
-        for (x2, o) in out.iter_mut().enumerate() {
-            let (x0, x1) = (2 * x2, (2 * x2 + 1).min(w - 1));
-            let at = |r: &[u8], x: usize| r.get(x).copied().unwrap_or(0);
-            *o = f(at(r0, x0), at(r0, x1), at(r1, x0), at(r1, x1));
+        let pairs = r0.chunks_exact(2).zip(r1.chunks_exact(2));
+        for (o, (a, b)) in out.iter_mut().zip(pairs) {
+            *o = f(a[0], a[1], b[0], b[1]);
         }
+        if w % 2 == 1 {
+            let (a, b) = (r0.last().copied(), r1.last().copied());
+            if let (Some(o), Some(a), Some(b)) = (out.last_mut(), a, b) {
+                *o = f(a, a, b, b);
+            }
+        }
+    }
+}
+
+/// Sizes `p` to `w × h`, filling it with zeros only when the size changes: every caller
+/// overwrites all values, or leaves some never written (padding), which then stay zero.
+/// Saves clearing megabytes per frame.
+pub(crate) fn resize<T: Copy + Default>(p: &mut Plane<T>, w: usize, h: usize) {
+    if p.width != w || p.height != h || p.data.len() != w * h {
+        p.reset(w, h, T::default());
     }
 }
 
@@ -238,10 +252,10 @@ pub(crate) fn quantised_orientations(
     let (w, h) = (rgb.width(), rgb.height());
     // Magnitudes² stay below 2²² (|dx|, |dy| ≤ 1020), so a larger threshold never passes.
     let weak_sq = weak.min(4096).pow(2) as i32;
-    s.raw.reset(w, h, 0);
-    s.strong.reset(w, h, 0);
+    resize(&mut s.raw, w, h);
+    resize(&mut s.strong, w, h);
     if let Some(m) = mag.as_deref_mut() {
-        m.reset(w, h, 0);
+        resize(m, w, h);
     }
     for v in [&mut s.vs, &mut s.vd] {
         v.clear();
@@ -256,7 +270,7 @@ pub(crate) fn quantised_orientations(
         v.resize(w, 0);
     }
     if w == 0 || h == 0 {
-        out.reset(w, h, 0);
+        resize(out, w, h);
         return;
     }
     for y in 0..h {
@@ -367,8 +381,8 @@ fn from_nibbles(x: u32) -> u8 {
 /// flags folded back into a byte are that orientation's bitmask.
 fn majority(s: &mut GradientScratch, out: &mut Plane<u8>) {
     let (w, h) = (s.raw.width, s.raw.height);
-    out.reset(w, h, 0);
-    s.votes.reset(w, h + 2, 0);
+    resize(out, w, h);
+    resize(&mut s.votes, w, h + 2);
     for (v, &r) in s.votes.data.iter_mut().skip(w).zip(&s.raw.data) {
         *v = to_nibbles(r);
     }
@@ -399,8 +413,8 @@ fn majority(s: &mut GradientScratch, out: &mut Plane<u8>) {
 /// the image (OpenCV's `spread`); separable: a horizontal pass into `tmp`, then vertical.
 pub(crate) fn spread(src: &Plane<u8>, t: usize, tmp: &mut Plane<u8>, out: &mut Plane<u8>) {
     let (w, h) = (src.width, src.height);
-    tmp.reset(w, h, 0);
-    out.reset(w, h, 0);
+    resize(tmp, w, h);
+    resize(out, w, h);
     if w == 0 {
         return;
     }
@@ -413,7 +427,8 @@ pub(crate) fn spread(src: &Plane<u8>, t: usize, tmp: &mut Plane<u8>, out: &mut P
         }
     }
     for (y, dst) in out.data.chunks_exact_mut(w).enumerate() {
-        for i in 0..t.min(h - y) {
+        dst.copy_from_slice(row(tmp, y));
+        for i in 1..t.min(h - y) {
             for (d, &v) in dst.iter_mut().zip(row(tmp, y + i)) {
                 *d |= v;
             }

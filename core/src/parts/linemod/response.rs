@@ -62,11 +62,32 @@ pub(crate) const LUT_HIGH: [[u8; 16]; 8] = nibble_lut(true);
 /// tables on its nibbles, and the larger of the two.
 #[inline]
 #[must_use]
-pub(crate) fn response(label: u8, spread: u8) -> u8 {
-    let l = usize::from(label & 7);
-    let lo = LUT_LOW[l][usize::from(spread & 15)];
-    let hi = LUT_HIGH[l][usize::from(spread >> 4)];
-    lo.max(hi)
+pub(crate) const fn response(label: u8, spread: u8) -> u8 {
+    let l = (label & 7) as usize;
+    let lo = LUT_LOW[l][(spread & 15) as usize];
+    let hi = LUT_HIGH[l][(spread >> 4) as usize];
+    if lo > hi {
+        lo
+    } else {
+        hi
+    }
+}
+
+/// The bit of orientation `label` and those of its two neighbours (cyclically).
+#[inline]
+pub(crate) fn masks(label: u8) -> (u8, u8) {
+    let same = 1u8 << (label & 7);
+    (same, same.rotate_left(1) | same.rotate_right(1))
+}
+
+/// [`response`] by bit tests instead of table look-ups: without SSSE3's `pshufb` (x86_64's
+/// baseline is SSE2) a table cannot be vectorised, compares and selects can. Equal to the
+/// nibble tables for every byte and orientation (tested exhaustively).
+#[inline(always)]
+pub(crate) fn response_by_masks(same: u8, near: u8, spread: u8) -> u8 {
+    let a = u8::from(spread & same != 0) * 4;
+    let b = u8::from(spread & near != 0) * 3;
+    a.max(b)
 }
 
 /// [`response`] for all 256 bytes, for scalar look-ups at level 0.
@@ -76,9 +97,7 @@ pub(crate) const RESPONSE: [[u8; 256]; 8] = {
     while i < 8 {
         let mut b = 0;
         while b < 256 {
-            let lo = LUT_LOW[i][b & 15];
-            let hi = LUT_HIGH[i][b >> 4];
-            t[i][b] = if lo > hi { lo } else { hi };
+            t[i][b] = response(i as u8, b as u8);
             b += 1;
         }
         i += 1;
@@ -115,12 +134,14 @@ impl LinearMemories {
     /// Builds the memories of `spread` with cell size `t`.
     pub(crate) fn build(&mut self, spread: &Plane<u8>, t: usize) {
         let (w, h) = (spread.width, spread.height);
-        self.t = t;
-        self.gw = w.div_ceil(t);
-        self.gh = h.div_ceil(t);
-        let len = self.len();
-        self.lin.clear();
-        self.lin.resize(t * t * len, 0);
+        let (gw, gh) = (w.div_ceil(t), h.div_ceil(t));
+        let len = gw * gh;
+        // Cells in the padding are never written: they stay 0 while the size is the same.
+        if (self.t, self.gw, self.gh) != (t, gw, gh) || self.lin.len() != t * t * len {
+            self.lin.clear();
+            self.lin.resize(t * t * len, 0);
+        }
+        (self.t, self.gw, self.gh) = (t, gw, gh);
         for y in 0..h {
             let (dy, gy) = (y % t, y / t);
             let src = row(spread, y);
@@ -134,11 +155,12 @@ impl LinearMemories {
                 }
             }
         }
-        self.data.clear();
+        // Every response is written below.
         self.data.resize(8 * t * t * len, 0);
         for (label, rows) in self.data.chunks_exact_mut((t * t * len).max(1)).enumerate() {
+            let (same, near) = masks(label as u8);
             for (d, &s) in rows.iter_mut().zip(&self.lin) {
-                *d = response(label as u8, s);
+                *d = response_by_masks(same, near, s);
             }
         }
     }
@@ -230,6 +252,8 @@ mod tests {
                     .unwrap_or(0);
                 assert_eq!(response(label, b), naive, "label {label}, spread {b:#010b}");
                 assert_eq!(RESPONSE[usize::from(label)][usize::from(b)], naive);
+                let (same, near) = masks(label);
+                assert_eq!(response_by_masks(same, near, b), naive);
             }
         }
     }
