@@ -219,14 +219,15 @@ pub(crate) fn orientation_bin(dx: i32, dy: i32) -> u8 {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct GradientScratch {
     /// Vertical smoothing `u + 2m + d` of the current channel, padded by one each side.
-    vs: Vec<i32>,
+    vs: Vec<i16>,
     /// Vertical difference `d − u`, padded likewise.
-    vd: Vec<i32>,
-    dx: Vec<i32>,
-    dy: Vec<i32>,
+    vd: Vec<i16>,
+    dx: Vec<i16>,
+    dy: Vec<i16>,
     mag: Vec<i32>,
     /// Of the channel with the largest magnitude so far: dx, dy, magnitude².
-    best: [Vec<i32>; 3],
+    best_d: [Vec<i16>; 2],
+    best_mag: Vec<i32>,
     /// Unfiltered orientation bitmask (`1 << bin`, 0 for a zero gradient).
     raw: Plane<u8>,
     /// 1 where the magnitude² exceeds the weak threshold².
@@ -261,14 +262,18 @@ pub(crate) fn quantised_orientations(
         v.clear();
         v.resize(w + 2, 0);
     }
-    for v in [&mut s.dx, &mut s.dy, &mut s.mag] {
+    for v in [&mut s.dx, &mut s.dy] {
         v.clear();
         v.resize(w, 0);
     }
-    for v in &mut s.best {
+    s.mag.clear();
+    s.mag.resize(w, 0);
+    for v in &mut s.best_d {
         v.clear();
         v.resize(w, 0);
     }
+    s.best_mag.clear();
+    s.best_mag.resize(w, 0);
     if w == 0 || h == 0 {
         resize(out, w, h);
         return;
@@ -276,7 +281,7 @@ pub(crate) fn quantised_orientations(
     for y in 0..h {
         for (c, plane) in rgb.planes.iter().enumerate() {
             sobel_row(plane, y, s);
-            let [bdx, bdy, bmag] = &mut s.best;
+            let ([bdx, bdy], bmag) = (&mut s.best_d, &mut s.best_mag);
             if c == 0 {
                 bdx.copy_from_slice(&s.dx);
                 bdy.copy_from_slice(&s.dy);
@@ -288,17 +293,18 @@ pub(crate) fn quantised_orientations(
             for (((bx, by), bm), ((&dx, &dy), &m)) in cols.zip(new) {
                 // All ones where this channel is stronger: masks rather than branches.
                 let take = -i32::from(m > *bm);
-                *bx = (dx & take) | (*bx & !take);
-                *by = (dy & take) | (*by & !take);
+                let t16 = take as i16;
+                *bx = (dx & t16) | (*bx & !t16);
+                *by = (dy & t16) | (*by & !t16);
                 *bm = (m & take) | (*bm & !take);
             }
         }
         let raw = s.raw.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
         let strong = s.strong.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
-        let [bdx, bdy, bmag] = &s.best;
+        let ([bdx, bdy], bmag) = (&s.best_d, &s.best_mag);
         let px = raw.iter_mut().zip(strong.iter_mut());
         for ((r, st), ((&dx, &dy), &m)) in px.zip(bdx.iter().zip(bdy).zip(bmag)) {
-            let bit = 1u32 << orientation_bin(dx, dy);
+            let bit = 1u32 << orientation_bin(dx.into(), dy.into());
             *r = if m > 0 { bit as u8 } else { 0 };
             *st = u8::from(m > weak_sq);
         }
@@ -312,13 +318,14 @@ pub(crate) fn quantised_orientations(
     majority(s, out);
 }
 
-/// Sobel dx, dy and magnitude² of row `y` of `p` (borders replicated) into `s.dx/dy/mag`.
 /// `v[k..k + w]`, empty if `v` is shorter.
 #[inline(always)]
 fn shifted<T>(v: &[T], k: usize, w: usize) -> &[T] {
     v.get(k..k + w).unwrap_or(&[])
 }
 
+/// Sobel dx, dy and magnitude² of row `y` of `p` (borders replicated) into `s.dx/dy/mag`,
+/// in `i16` lanes (|dx|, |dy| ≤ 4 · 255) but for the magnitude².
 fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
     let w = p.width;
     let up = row(p, y.saturating_sub(1));
@@ -326,7 +333,7 @@ fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
     let dn = row(p, (y + 1).min(p.height - 1));
     let inner = s.vs.iter_mut().skip(1).zip(s.vd.iter_mut().skip(1));
     for ((vs, vd), ((&u, &m), &d)) in inner.zip(up.iter().zip(mid).zip(dn)) {
-        let (u, m, d) = (i32::from(u), i32::from(m), i32::from(d));
+        let (u, m, d) = (i16::from(u), i16::from(m), i16::from(d));
         *vs = u + 2 * m + d;
         *vd = d - u;
     }
@@ -352,7 +359,8 @@ fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
     for (((dx, dy), mag), ((&l, &r), ((&a, &b), &c))) in out.zip(taps) {
         *dx = r - l;
         *dy = a + 2 * b + c;
-        *mag = *dx * *dx + *dy * *dy;
+        let (x, y) = (i32::from(*dx), i32::from(*dy));
+        *mag = x * x + y * y;
     }
 }
 
