@@ -218,3 +218,28 @@ fn a_matcher_reused_across_frame_sizes_equals_a_fresh_one() {
     assert_eq!(small_reused, small_fresh);
     assert!(small_fresh[0].similarity > 90.0, "{small_fresh:?}");
 }
+
+#[test]
+fn every_offset_within_a_coarse_cell_is_found_to_the_pixel() {
+    let cfg = LinemodConfig::default();
+    let r = rendered(2, 10.0, 120);
+    let template = extract_template(r.view(), &r.mask, &cfg).unwrap();
+    let (ox, oy) = mask_origin(&r.mask);
+    let mut matcher = Matcher::new(cfg);
+    // Level-1 cells are 16 level-0 pixels wide: try every offset within one, both axes.
+    for k in 0..16 {
+        let (cx, cy) = (240 + k, 180 + (k * 7) % 16);
+        let frame = scene(20 + k as u64, &[(2, cx as f32, cy as f32, 10.0)], 3);
+        let found = best(&mut matcher, std::slice::from_ref(&template), &frame);
+        let want = (cx - 60 + ox, cy - 60 + oy);
+        assert_eq!(found.len(), 1, "offset {k}");
+        let m = found[0];
+        assert!(
+            (m.x - want.0).abs() <= 1 && (m.y - want.1).abs() <= 1,
+            "offset {k}: found ({}, {}), expected {want:?}",
+            m.x,
+            m.y
+        );
+        assert!(m.similarity > 90.0, "offset {k}: {m:?}");
+    }
+}
