@@ -2,24 +2,29 @@
 //! Maps for Real-Time Detection of Texture-Less Objects", PAMI 2012), after OpenCV's
 //! `linemod` with a final one-pixel refinement.
 //!
-//! * **Orientations** ([`gradient`]): integer 3×3 Sobel on R, G and B; the channel with the
-//!   largest magnitude² decides; the direction, sign ignored, falls in one of 8 bins of 22.5°
-//!   (fixed-point tangent comparisons); a pixel keeps an orientation only if its magnitude
-//!   exceeds [`LinemodConfig::weak_threshold`] and that orientation holds 5 of the 9 votes
-//!   of its 3×3 neighbourhood. A pixel's orientation is the bitmask `1 << bin`.
+//! * **Orientations** (`gradient.rs`): the colour image is smoothed (5×5 binomial, as
+//!   OpenCV smooths with a 7×7 Gaussian); integer 3×3 Sobel on R, G and B; the channel with
+//!   the largest magnitude² decides; the direction, sign ignored, falls in one of 8 bins of
+//!   22.5° (fixed-point tangent comparisons, no `atan2`); a pixel keeps an orientation only
+//!   if its magnitude exceeds [`LinemodConfig::weak_threshold`] and that orientation holds
+//!   5 of the 9 votes of its 3×3 neighbourhood. A pixel's orientation is the bitmask
+//!   `1 << bin`.
 //! * **Spread**: the OR of the bitmasks over the T×T block starting at each pixel.
-//! * **Responses** ([`response`]): for each of the 8 template orientations, the best
-//!   similarity (OpenCV's table: 4 same bin, 3 neighbouring bin, 0 else) of the orientations
-//!   in the spread byte, by two 16-entry tables on its nibbles.
+//! * **Responses** (`response.rs`): for each of the 8 template orientations, the best
+//!   similarity (OpenCV's `SIMILARITY_LUT`: 4 same bin, 3 neighbouring bin, 0 else) of the
+//!   orientations in the spread byte, by two 16-entry tables on its nibbles, the larger of
+//!   the two (the paper's trick; at level 1 computed by equivalent bit tests, which SSE2
+//!   can vectorise without `pshufb` — tested equal for all 256 bytes × 8 orientations).
 //! * **Linear memories**: at the coarse level the responses are rearranged into T² rows per
 //!   orientation, so that one feature adds one contiguous slice to the scores of all grid
 //!   positions (step T) at once, in `u8` lanes the compiler vectorises.
 //! * **Coarse to fine**: every template is scored over the whole half-size frame
 //!   (level 1, T = 8 by default); the best grid positions of each group are refined on the
-//!   full-size frame (level 0, T = 4) by scoring the level-0 spread responses at steps of
-//!   T around twice the coarse position, then at every pixel around the best, where ties
-//!   of the spread score (whose plateau is T pixels wide) are broken by the unspread
-//!   orientations' score, so positions are exact to the pixel on clean views.
+//!   full-size frame (level 0, T = 4; responses looked up from the spread image) by
+//!   scoring at steps of T around twice the coarse position, then at every pixel around the
+//!   best. The spread score has a plateau T pixels wide, so the pixel chosen is the one with
+//!   the largest sum of the spread and the unspread orientations' scores: exact to a pixel
+//!   on clean views. The similarity reported is the spread score there.
 //!
 //! Everything is integer arithmetic up to the final percentage, so results are identical on
 //! every target.
