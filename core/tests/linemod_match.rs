@@ -243,3 +243,29 @@ fn every_offset_within_a_coarse_cell_is_found_to_the_pixel() {
         assert!(m.similarity > 90.0, "offset {k}: {m:?}");
     }
 }
+
+#[test]
+fn two_copies_of_a_part_are_two_matches_of_its_group() {
+    let cfg = LinemodConfig::default();
+    let templates: Vec<_> = [0.0f32, 20.0, 40.0]
+        .iter()
+        .map(|&deg| {
+            let r = rendered(1, deg, 120);
+            extract_template(r.view(), &r.mask, &cfg).unwrap()
+        })
+        .collect();
+    let frame = scene(30, &[(1, 160.0, 150.0, 0.0), (1, 470.0, 320.0, 40.0)], 3);
+    let mut matcher = Matcher::new(cfg);
+    matcher.prepare(frame.view());
+    let mut out = Vec::new();
+    matcher.match_groups(&templates, &[0..3], 2, &mut out);
+    assert_eq!(out.len(), 2, "{out:?}");
+    let mut templates_found: Vec<_> = out.iter().map(|m| m.template).collect();
+    templates_found.sort_unstable();
+    assert_eq!(templates_found, [0, 2], "{out:?}");
+    assert!(
+        out.iter().all(|m| m.similarity > 90.0 && m.group == 0),
+        "{out:?}"
+    );
+    assert!(out[0].similarity >= out[1].similarity);
+}
