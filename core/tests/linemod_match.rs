@@ -196,3 +196,76 @@ fn templates_round_trip_through_json() {
     let back: Template = serde_json::from_str(&json).unwrap();
     assert_eq!(back, template);
 }
+
+#[test]
+fn a_matcher_reused_across_frame_sizes_equals_a_fresh_one() {
+    let r = rendered(0, 0.0, 120);
+    let template = extract_template(r.view(), &r.mask, &LinemodConfig::default()).unwrap();
+    let big = scene(12, &[(0, 300.0, 200.0, 0.0)], 2);
+    let mut small = Canvas::textured(203, 157, 13);
+    part(&mut small, 0, 90.0, 70.0, 0.0);
+    let mut reused = Matcher::new(lenient());
+    let first = best(&mut reused, std::slice::from_ref(&template), &big);
+    let small_reused = best(&mut reused, std::slice::from_ref(&template), &small);
+    let again = best(&mut reused, std::slice::from_ref(&template), &big);
+    assert_eq!(first, again);
+    assert_eq!(first.len(), 1);
+    let small_fresh = best(
+        &mut Matcher::new(lenient()),
+        std::slice::from_ref(&template),
+        &small,
+    );
+    assert_eq!(small_reused, small_fresh);
+    assert!(small_fresh[0].similarity > 90.0, "{small_fresh:?}");
+}
+
+#[test]
+fn every_offset_within_a_coarse_cell_is_found_to_the_pixel() {
+    let cfg = LinemodConfig::default();
+    let r = rendered(2, 10.0, 120);
+    let template = extract_template(r.view(), &r.mask, &cfg).unwrap();
+    let (ox, oy) = mask_origin(&r.mask);
+    let mut matcher = Matcher::new(cfg);
+    // Level-1 cells are 16 level-0 pixels wide: try every offset within one, both axes.
+    for k in 0..16 {
+        let (cx, cy) = (240 + k, 180 + (k * 7) % 16);
+        let frame = scene(20 + k as u64, &[(2, cx as f32, cy as f32, 10.0)], 3);
+        let found = best(&mut matcher, std::slice::from_ref(&template), &frame);
+        let want = (cx - 60 + ox, cy - 60 + oy);
+        assert_eq!(found.len(), 1, "offset {k}");
+        let m = found[0];
+        assert!(
+            (m.x - want.0).abs() <= 1 && (m.y - want.1).abs() <= 1,
+            "offset {k}: found ({}, {}), expected {want:?}",
+            m.x,
+            m.y
+        );
+        assert!(m.similarity > 90.0, "offset {k}: {m:?}");
+    }
+}
+
+#[test]
+fn two_copies_of_a_part_are_two_matches_of_its_group() {
+    let cfg = LinemodConfig::default();
+    let templates: Vec<_> = [0.0f32, 20.0, 40.0]
+        .iter()
+        .map(|&deg| {
+            let r = rendered(1, deg, 120);
+            extract_template(r.view(), &r.mask, &cfg).unwrap()
+        })
+        .collect();
+    let frame = scene(30, &[(1, 160.0, 150.0, 0.0), (1, 470.0, 320.0, 40.0)], 3);
+    let mut matcher = Matcher::new(cfg);
+    matcher.prepare(frame.view());
+    let mut out = Vec::new();
+    matcher.match_groups(&templates, &[0..3], 2, &mut out);
+    assert_eq!(out.len(), 2, "{out:?}");
+    let mut templates_found: Vec<_> = out.iter().map(|m| m.template).collect();
+    templates_found.sort_unstable();
+    assert_eq!(templates_found, [0, 2], "{out:?}");
+    assert!(
+        out.iter().all(|m| m.similarity > 90.0 && m.group == 0),
+        "{out:?}"
+    );
+    assert!(out[0].similarity >= out[1].similarity);
+}

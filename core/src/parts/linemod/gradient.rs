@@ -27,7 +27,7 @@ impl Rgb {
     pub(crate) fn load(&mut self, view: ImageView<'_>) {
         let (w, h) = (view.width() as usize, view.height() as usize);
         for p in &mut self.planes {
-            p.reset(w, h, 0);
+            resize(p, w, h);
         }
         let [r, g, b] = &mut self.planes;
         let rows = r
@@ -98,7 +98,7 @@ fn smooth_plane(p: &mut Plane<u8>, s: &mut SmoothScratch) {
     if w == 0 || h == 0 {
         return;
     }
-    s.horizontal.reset(w, h, 0);
+    resize(&mut s.horizontal, w, h);
     s.padded.clear();
     s.padded.resize(w + 4, 0);
     for (src, dst) in p
@@ -156,18 +156,32 @@ pub(crate) fn pyramid(
 pub(crate) fn half_plane(src: &Plane<u8>, dst: &mut Plane<u8>, f: impl Fn(u8, u8, u8, u8) -> u8) {
     let (w, h) = (src.width, src.height);
     let (w2, h2) = (w.div_ceil(2), h.div_ceil(2));
-    dst.reset(w2, h2, 0);
+    resize(dst, w2, h2);
     if w == 0 || h == 0 {
         return;
     }
     for (y2, out) in dst.data.chunks_exact_mut(w2).enumerate() {
         let r0 = row(src, 2 * y2);
         let r1 = row(src, (2 * y2 + 1).min(h - 1));
-        for (x2, o) in out.iter_mut().enumerate() {
-            let (x0, x1) = (2 * x2, (2 * x2 + 1).min(w - 1));
-            let at = |r: &[u8], x: usize| r.get(x).copied().unwrap_or(0);
-            *o = f(at(r0, x0), at(r0, x1), at(r1, x0), at(r1, x1));
+        let pairs = r0.chunks_exact(2).zip(r1.chunks_exact(2));
+        for (o, (a, b)) in out.iter_mut().zip(pairs) {
+            *o = f(a[0], a[1], b[0], b[1]);
         }
+        if w % 2 == 1 {
+            let (a, b) = (r0.last().copied(), r1.last().copied());
+            if let (Some(o), Some(a), Some(b)) = (out.last_mut(), a, b) {
+                *o = f(a, a, b, b);
+            }
+        }
+    }
+}
+
+/// Sizes `p` to `w × h`, filling it with zeros only when the size changes: every caller
+/// overwrites all values, or leaves some never written (padding), which then stay zero.
+/// Saves clearing megabytes per frame.
+pub(crate) fn resize<T: Copy + Default>(p: &mut Plane<T>, w: usize, h: usize) {
+    if p.width != w || p.height != h || p.data.len() != w * h {
+        p.reset(w, h, T::default());
     }
 }
 
@@ -188,31 +202,32 @@ pub(crate) const TAN_67_5: i32 = 158_217;
 #[inline]
 #[must_use]
 pub(crate) fn orientation_bin(dx: i32, dy: i32) -> u8 {
-    let flip = dy < 0 || (dy == 0 && dx < 0);
+    // Branch-free (selects only), so that the per-row loop vectorises.
+    let flip = (dy < 0) | ((dy == 0) & (dx < 0));
     let (dx, dy) = if flip { (-dx, -dy) } else { (dx, dy) };
     let ax = dx.abs();
     let ys = dy << 16;
-    if dx > 0 {
-        // Angle in [0°, 90°): each boundary the gradient lies below lowers the bin.
-        3 - ((ys < ax * TAN_22_5) as u8 + (dy < ax) as u8 + (ys < ax * TAN_67_5) as u8)
-    } else {
-        // Angle in [90°, 180°): 180° − angle below each boundary raises the bin.
-        4 + ((ys <= ax * TAN_22_5) as u8 + (dy <= ax) as u8 + (ys <= ax * TAN_67_5) as u8)
-    }
+    let (a1, a3) = (ax * TAN_22_5, ax * TAN_67_5);
+    // Angle in [0°, 90°): each boundary the gradient lies below lowers the bin from 3.
+    let right = 3 - ((ys < a1) as i32 + (dy < ax) as i32 + (ys < a3) as i32);
+    // Angle in [90°, 180°): 180° − angle below each boundary raises the bin from 4.
+    let left = 4 + ((ys <= a1) as i32 + (dy <= ax) as i32 + (ys <= a3) as i32);
+    (if dx > 0 { right } else { left }) as u8
 }
 
 /// Row buffers of the gradient pass, kept between frames.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct GradientScratch {
     /// Vertical smoothing `u + 2m + d` of the current channel, padded by one each side.
-    vs: Vec<i32>,
+    vs: Vec<i16>,
     /// Vertical difference `d − u`, padded likewise.
-    vd: Vec<i32>,
-    dx: Vec<i32>,
-    dy: Vec<i32>,
+    vd: Vec<i16>,
+    dx: Vec<i16>,
+    dy: Vec<i16>,
     mag: Vec<i32>,
     /// Of the channel with the largest magnitude so far: dx, dy, magnitude².
-    best: [Vec<i32>; 3],
+    best_d: [Vec<i16>; 2],
+    best_mag: Vec<i32>,
     /// Unfiltered orientation bitmask (`1 << bin`, 0 for a zero gradient).
     raw: Plane<u8>,
     /// 1 where the magnitude² exceeds the weak threshold².
@@ -236,52 +251,62 @@ pub(crate) fn quantised_orientations(
     mut mag: Option<&mut Plane<u32>>,
 ) {
     let (w, h) = (rgb.width(), rgb.height());
-    let weak_sq = i64::from(weak) * i64::from(weak);
-    s.raw.reset(w, h, 0);
-    s.strong.reset(w, h, 0);
+    // Magnitudes² stay below 2²² (|dx|, |dy| ≤ 1020), so a larger threshold never passes.
+    let weak_sq = weak.min(4096).pow(2) as i32;
+    resize(&mut s.raw, w, h);
+    resize(&mut s.strong, w, h);
     if let Some(m) = mag.as_deref_mut() {
-        m.reset(w, h, 0);
+        resize(m, w, h);
     }
     for v in [&mut s.vs, &mut s.vd] {
         v.clear();
         v.resize(w + 2, 0);
     }
-    for v in [&mut s.dx, &mut s.dy, &mut s.mag] {
+    for v in [&mut s.dx, &mut s.dy] {
         v.clear();
         v.resize(w, 0);
     }
-    for v in &mut s.best {
+    s.mag.clear();
+    s.mag.resize(w, 0);
+    for v in &mut s.best_d {
         v.clear();
         v.resize(w, 0);
     }
+    s.best_mag.clear();
+    s.best_mag.resize(w, 0);
     if w == 0 || h == 0 {
-        out.reset(w, h, 0);
+        resize(out, w, h);
         return;
     }
     for y in 0..h {
         for (c, plane) in rgb.planes.iter().enumerate() {
             sobel_row(plane, y, s);
-            let [bdx, bdy, bmag] = &mut s.best;
+            let ([bdx, bdy], bmag) = (&mut s.best_d, &mut s.best_mag);
+            if c == 0 {
+                bdx.copy_from_slice(&s.dx);
+                bdy.copy_from_slice(&s.dy);
+                bmag.copy_from_slice(&s.mag);
+                continue;
+            }
             let cols = bdx.iter_mut().zip(bdy.iter_mut()).zip(bmag.iter_mut());
             let new = s.dx.iter().zip(&s.dy).zip(&s.mag);
             for (((bx, by), bm), ((&dx, &dy), &m)) in cols.zip(new) {
-                let take = c == 0 || m > *bm;
-                *bx = if take { dx } else { *bx };
-                *by = if take { dy } else { *by };
-                *bm = if take { m } else { *bm };
+                // All ones where this channel is stronger: masks rather than branches.
+                let take = -i32::from(m > *bm);
+                let t16 = take as i16;
+                *bx = (dx & t16) | (*bx & !t16);
+                *by = (dy & t16) | (*by & !t16);
+                *bm = (m & take) | (*bm & !take);
             }
         }
         let raw = s.raw.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
         let strong = s.strong.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
-        let [bdx, bdy, bmag] = &s.best;
+        let ([bdx, bdy], bmag) = (&s.best_d, &s.best_mag);
         let px = raw.iter_mut().zip(strong.iter_mut());
         for ((r, st), ((&dx, &dy), &m)) in px.zip(bdx.iter().zip(bdy).zip(bmag)) {
-            *r = if m > 0 {
-                1 << orientation_bin(dx, dy)
-            } else {
-                0
-            };
-            *st = u8::from(i64::from(m) > weak_sq);
+            let bit = 1u32 << orientation_bin(dx.into(), dy.into());
+            *r = if m > 0 { bit as u8 } else { 0 };
+            *st = u8::from(m > weak_sq);
         }
         if let Some(m) = mag.as_deref_mut() {
             let dst = m.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
@@ -293,7 +318,14 @@ pub(crate) fn quantised_orientations(
     majority(s, out);
 }
 
-/// Sobel dx, dy and magnitude² of row `y` of `p` (borders replicated) into `s.dx/dy/mag`.
+/// `v[k..k + w]`, empty if `v` is shorter.
+#[inline(always)]
+fn shifted<T>(v: &[T], k: usize, w: usize) -> &[T] {
+    v.get(k..k + w).unwrap_or(&[])
+}
+
+/// Sobel dx, dy and magnitude² of row `y` of `p` (borders replicated) into `s.dx/dy/mag`,
+/// in `i16` lanes (|dx|, |dy| ≤ 4 · 255) but for the magnitude².
 fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
     let w = p.width;
     let up = row(p, y.saturating_sub(1));
@@ -301,7 +333,7 @@ fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
     let dn = row(p, (y + 1).min(p.height - 1));
     let inner = s.vs.iter_mut().skip(1).zip(s.vd.iter_mut().skip(1));
     for ((vs, vd), ((&u, &m), &d)) in inner.zip(up.iter().zip(mid).zip(dn)) {
-        let (u, m, d) = (i32::from(u), i32::from(m), i32::from(d));
+        let (u, m, d) = (i16::from(u), i16::from(m), i16::from(d));
         *vs = u + 2 * m + d;
         *vd = d - u;
     }
@@ -316,57 +348,71 @@ fn sobel_row(p: &Plane<u8>, y: usize, s: &mut GradientScratch) {
             }
         }
     }
-    let vs = s.vs.iter().zip(s.vs.iter().skip(2));
-    let vd = s.vd.windows(3);
+    let (vl, vr) = (shifted(&s.vs, 0, w), shifted(&s.vs, 2, w));
+    let (dl, dm, dr) = (
+        shifted(&s.vd, 0, w),
+        shifted(&s.vd, 1, w),
+        shifted(&s.vd, 2, w),
+    );
     let out = s.dx.iter_mut().zip(s.dy.iter_mut()).zip(s.mag.iter_mut());
-    for (((dx, dy), mag), ((&l, &r), d)) in out.zip(vs.zip(vd)) {
+    let taps = vl.iter().zip(vr).zip(dl.iter().zip(dm).zip(dr));
+    for (((dx, dy), mag), ((&l, &r), ((&a, &b), &c))) in out.zip(taps) {
         *dx = r - l;
-        *dy = d[0] + 2 * d[1] + d[2];
-        *mag = *dx * *dx + *dy * *dy;
+        *dy = a + 2 * b + c;
+        let (x, y) = (i32::from(*dx), i32::from(*dy));
+        *mag = x * x + y * y;
     }
 }
 
-/// Bit `4·b` for orientation bitmask `1 << b`: one 4-bit vote counter per orientation.
-const VOTES: [u32; 256] = {
-    let mut t = [0u32; 256];
-    let mut b = 0;
-    while b < 8 {
-        t[1 << b] = 1 << (4 * b);
-        b += 1;
-    }
-    t
-};
+/// Moves bit i of a byte to bit 4·i: one 4-bit vote counter per orientation.
+#[inline(always)]
+fn to_nibbles(m: u8) -> u32 {
+    let x = u32::from(m);
+    let x = (x | (x << 12)) & 0x000F_000F;
+    let x = (x | (x << 6)) & 0x0303_0303;
+    (x | (x << 3)) & 0x1111_1111
+}
+
+/// The inverse of [`to_nibbles`] on bits 4·i.
+#[inline(always)]
+fn from_nibbles(x: u32) -> u8 {
+    let x = x & 0x1111_1111;
+    let x = (x | (x >> 3)) & 0x0303_0303;
+    let x = (x | (x >> 6)) & 0x000F_000F;
+    ((x | (x >> 12)) & 0xFF) as u8
+}
 
 /// The 3×3 majority filter of `s.raw` (gated by `s.strong`) into `out`. Votes of the nine
 /// neighbours (those inside the image) are summed as eight nibble counters in one `u32`
 /// (at most 9 in all, so no carries); adding 3 to every nibble sets its top bit exactly
-/// where the count is at least 5, and at most one orientation can reach 5 of 9.
+/// where the count is at least 5, and at most one orientation can reach 5 of 9, so the
+/// flags folded back into a byte are that orientation's bitmask.
 fn majority(s: &mut GradientScratch, out: &mut Plane<u8>) {
     let (w, h) = (s.raw.width, s.raw.height);
-    out.reset(w, h, 0);
-    s.votes.reset(w, h, 0);
-    for (v, &r) in s.votes.data.iter_mut().zip(&s.raw.data) {
-        *v = VOTES[usize::from(r)];
+    resize(out, w, h);
+    resize(&mut s.votes, w, h + 2);
+    for (v, &r) in s.votes.data.iter_mut().skip(w).zip(&s.raw.data) {
+        *v = to_nibbles(r);
     }
     s.vsum.clear();
     s.vsum.resize(w + 2, 0);
     for y in 0..h {
-        let mid = row(&s.votes, y);
-        let up = if y > 0 { row(&s.votes, y - 1) } else { &[] };
-        let dn = row(&s.votes, y + 1);
-        for (i, v) in s.vsum.iter_mut().skip(1).take(w).enumerate() {
-            let at = |r: &[u32]| r.get(i).copied().unwrap_or(0);
-            *v = at(up) + at(mid) + at(dn);
+        // Rows y − 1, y, y + 1 of the image are rows y, y + 1, y + 2 of the padded votes.
+        let (up, mid, dn) = (row(&s.votes, y), row(&s.votes, y + 1), row(&s.votes, y + 2));
+        let cols = up.iter().zip(mid).zip(dn);
+        for (v, ((&a, &b), &c)) in s.vsum.iter_mut().skip(1).zip(cols) {
+            *v = a + b + c;
         }
+        let (l, m, r) = (
+            shifted(&s.vsum, 0, w),
+            shifted(&s.vsum, 1, w),
+            shifted(&s.vsum, 2, w),
+        );
         let dst = out.data.chunks_exact_mut(w).nth(y).unwrap_or(&mut []);
         let strong = row(&s.strong, y);
-        for ((o, &st), v) in dst.iter_mut().zip(strong).zip(s.vsum.windows(3)) {
-            let flags = (v[0] + v[1] + v[2] + 0x3333_3333) & 0x8888_8888;
-            *o = if st != 0 && flags != 0 {
-                1 << (flags.trailing_zeros() / 4)
-            } else {
-                0
-            };
+        for ((o, &st), ((&l, &m), &r)) in dst.iter_mut().zip(strong).zip(l.iter().zip(m).zip(r)) {
+            let flags = (l + m + r + 0x3333_3333) & 0x8888_8888;
+            *o = from_nibbles(flags >> 3) & st.wrapping_neg();
         }
     }
 }
@@ -375,8 +421,8 @@ fn majority(s: &mut GradientScratch, out: &mut Plane<u8>) {
 /// the image (OpenCV's `spread`); separable: a horizontal pass into `tmp`, then vertical.
 pub(crate) fn spread(src: &Plane<u8>, t: usize, tmp: &mut Plane<u8>, out: &mut Plane<u8>) {
     let (w, h) = (src.width, src.height);
-    tmp.reset(w, h, 0);
-    out.reset(w, h, 0);
+    resize(tmp, w, h);
+    resize(out, w, h);
     if w == 0 {
         return;
     }
@@ -389,7 +435,8 @@ pub(crate) fn spread(src: &Plane<u8>, t: usize, tmp: &mut Plane<u8>, out: &mut P
         }
     }
     for (y, dst) in out.data.chunks_exact_mut(w).enumerate() {
-        for i in 0..t.min(h - y) {
+        dst.copy_from_slice(row(tmp, y));
+        for i in 1..t.min(h - y) {
             for (d, &v) in dst.iter_mut().zip(row(tmp, y + i)) {
                 *d |= v;
             }

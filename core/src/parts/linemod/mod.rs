@@ -2,24 +2,29 @@
 //! Maps for Real-Time Detection of Texture-Less Objects", PAMI 2012), after OpenCV's
 //! `linemod` with a final one-pixel refinement.
 //!
-//! * **Orientations** ([`gradient`]): integer 3×3 Sobel on R, G and B; the channel with the
-//!   largest magnitude² decides; the direction, sign ignored, falls in one of 8 bins of 22.5°
-//!   (fixed-point tangent comparisons); a pixel keeps an orientation only if its magnitude
-//!   exceeds [`LinemodConfig::weak_threshold`] and that orientation holds 5 of the 9 votes
-//!   of its 3×3 neighbourhood. A pixel's orientation is the bitmask `1 << bin`.
+//! * **Orientations** (`gradient.rs`): the colour image is smoothed (5×5 binomial, as
+//!   OpenCV smooths with a 7×7 Gaussian); integer 3×3 Sobel on R, G and B; the channel with
+//!   the largest magnitude² decides; the direction, sign ignored, falls in one of 8 bins of
+//!   22.5° (fixed-point tangent comparisons, no `atan2`); a pixel keeps an orientation only
+//!   if its magnitude exceeds [`LinemodConfig::weak_threshold`] and that orientation holds
+//!   5 of the 9 votes of its 3×3 neighbourhood. A pixel's orientation is the bitmask
+//!   `1 << bin`.
 //! * **Spread**: the OR of the bitmasks over the T×T block starting at each pixel.
-//! * **Responses** ([`response`]): for each of the 8 template orientations, the best
-//!   similarity (OpenCV's table: 4 same bin, 3 neighbouring bin, 0 else) of the orientations
-//!   in the spread byte, by two 16-entry tables on its nibbles.
+//! * **Responses** (`response.rs`): for each of the 8 template orientations, the best
+//!   similarity (OpenCV's `SIMILARITY_LUT`: 4 same bin, 3 neighbouring bin, 0 else) of the
+//!   orientations in the spread byte, by two 16-entry tables on its nibbles, the larger of
+//!   the two (the paper's trick; at level 1 computed by equivalent bit tests, which SSE2
+//!   can vectorise without `pshufb` — tested equal for all 256 bytes × 8 orientations).
 //! * **Linear memories**: at the coarse level the responses are rearranged into T² rows per
 //!   orientation, so that one feature adds one contiguous slice to the scores of all grid
 //!   positions (step T) at once, in `u8` lanes the compiler vectorises.
 //! * **Coarse to fine**: every template is scored over the whole half-size frame
 //!   (level 1, T = 8 by default); the best grid positions of each group are refined on the
-//!   full-size frame (level 0, T = 4) by scoring the level-0 spread responses at steps of
-//!   T around twice the coarse position, then at every pixel around the best, where ties
-//!   of the spread score (whose plateau is T pixels wide) are broken by the unspread
-//!   orientations' score, so positions are exact to the pixel on clean views.
+//!   full-size frame (level 0, T = 4; responses looked up from the spread image) by
+//!   scoring at steps of T around twice the coarse position, then at every pixel around the
+//!   best. The spread score has a plateau T pixels wide, so the pixel chosen is the one with
+//!   the largest sum of the spread and the unspread orientations' scores: exact to a pixel
+//!   on clean views. The similarity reported is the spread score there.
 //!
 //! Everything is integer arithmetic up to the final percentage, so results are identical on
 //! every target.
@@ -210,7 +215,6 @@ pub struct Matcher {
     tmp: Plane<u8>,
     /// Level-1 linear memories.
     memories: LinearMemories,
-    chunk: Vec<u8>,
     acc: Vec<u16>,
     top: Vec<Coarse>,
     candidates: Vec<Coarse>,
@@ -262,7 +266,17 @@ fn bounds(t: &Template, x: i32, y: i32) -> (i32, i32, i32, i32) {
 /// Σ responses of `features` at top-left (x, y) of `plane` (spread or unspread
 /// orientations), or `None` when a feature falls outside.
 fn sum_at(plane: &Plane<u8>, features: &[Feature], x: i32, y: i32) -> Option<u32> {
-    let (mx, my) = extent(features);
+    sum_within(plane, features, extent(features), x, y)
+}
+
+/// [`sum_at`] given the features' [`extent`].
+fn sum_within(
+    plane: &Plane<u8>,
+    features: &[Feature],
+    (mx, my): (usize, usize),
+    x: i32,
+    y: i32,
+) -> Option<u32> {
     let (w, h) = (plane.width as i64, plane.height as i64);
     if x < 0 || y < 0 || i64::from(x) + mx as i64 >= w || i64::from(y) + my as i64 >= h {
         return None;
@@ -413,7 +427,7 @@ impl Matcher {
         }
         let (max_gx, max_gy) = (gw - 1 - mx / tc, gh - 1 - my / tc);
         let positions = max_gy * gw + max_gx + 1;
-        score_grid(mem, features, positions, &mut self.chunk, &mut self.acc);
+        score_grid(mem, features, positions, &mut self.acc);
         let threshold =
             raw_threshold(self.config.coarse_threshold, n).min(u32::from(u16::MAX)) as u16;
         if self.acc.iter().copied().max().unwrap_or(0) < threshold {
@@ -421,7 +435,12 @@ impl Matcher {
         }
         let keep = self.config.candidates_per_template.max(1);
         self.top.clear();
-        for (j, &s) in self.acc.iter().enumerate() {
+        // Blocks of 16 whose (vectorised) maximum misses the threshold are skipped whole.
+        let blocks = self.acc.chunks(16).enumerate();
+        let above = blocks.filter(|(_, b)| b.iter().copied().max().unwrap_or(0) >= threshold);
+        let positions =
+            above.flat_map(|(k, b)| b.iter().enumerate().map(move |(i, &s)| (16 * k + i, s)));
+        for (j, s) in positions {
             if s < threshold || j % gw > max_gx {
                 continue;
             }
@@ -504,7 +523,7 @@ impl Matcher {
                     (bx + kx * t0).clamp(0, last_x),
                     (by + ky * t0).clamp(0, last_y),
                 );
-                if let Some(s) = sum_at(spread0, features, x, y) {
+                if let Some(s) = sum_within(spread0, features, (mx, my), x, y) {
                     if best.is_none_or(|b| s > b.0) {
                         best = Some((s, x, y));
                     }
@@ -515,10 +534,10 @@ impl Matcher {
         let mut fine: Option<(u32, u32, i32, i32)> = None;
         for y in (ay - 1).max(0)..=(ay + t0).min(last_y) {
             for x in (ax - 1).max(0)..=(ax + t0).min(last_x) {
-                let Some(s) = sum_at(spread0, features, x, y) else {
+                let Some(s) = sum_within(spread0, features, (mx, my), x, y) else {
                     continue;
                 };
-                let e = sum_at(ori0, features, x, y).unwrap_or(0);
+                let e = sum_within(ori0, features, (mx, my), x, y).unwrap_or(0);
                 if fine.is_none_or(|f| (s + e, s) > (f.0 + f.1, f.0)) {
                     fine = Some((s, e, x, y));
                 }
