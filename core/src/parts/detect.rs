@@ -278,6 +278,8 @@ pub struct PartDetector {
     config: DetectorConfig,
     matcher: Matcher,
     matches: Vec<Match>,
+    /// (yaw, similarity) of the templates compared when the yaw is refined.
+    yaw_scores: Vec<(f32, f32)>,
 }
 
 impl PartDetector {
@@ -288,6 +290,7 @@ impl PartDetector {
             matcher: Matcher::new(config.linemod.clone()),
             config,
             matches: Vec::new(),
+            yaw_scores: Vec::new(),
         }
     }
 
@@ -347,8 +350,11 @@ impl PartDetector {
                 m.x + i32::from(t.width),
                 m.y + i32::from(t.height),
             ];
+            // The scratch is moved out and back so the matcher can be borrowed meanwhile.
+            let mut scores = core::mem::take(&mut self.yaw_scores);
             let pose = calibration.and_then(|c| {
                 self.table_pose(
+                    &mut scores,
                     library,
                     group.clone(),
                     m,
@@ -356,6 +362,7 @@ impl PartDetector {
                     library.yaw_periods.get(part).copied().flatten(),
                 )
             });
+            self.yaw_scores = scores;
             let visibility = visibility_of.of(m.similarity);
             out.push(Detection {
                 part,
@@ -371,8 +378,10 @@ impl PartDetector {
     }
 
     /// The table pose from the best match, the yaw refined between in-plane neighbours.
+    #[allow(clippy::too_many_arguments)]
     fn table_pose(
         &self,
+        scores: &mut Vec<(f32, f32)>,
         library: &PartLibrary,
         group: Range<usize>,
         m: &Match,
@@ -391,30 +400,30 @@ impl PartDetector {
             let d = a - o;
             Some((Vec2::new(c.x, c.y), libm::atan2f(d.y, d.x).to_degrees()))
         };
-        let (position, yaw) = yaw_of(entry, at)?;
-        let mut refined = yaw;
-        // The in-plane neighbours: same viewpoint and distance, roll one step either side.
-        let neighbour = |sign: f32| -> Option<(f32, f32)> {
-            let (best_i, _) = library
-                .entries
-                .get(group.clone())?
-                .iter()
-                .enumerate()
-                .filter(|(_, e)| {
-                    e.pose.view.view == entry.pose.view.view
-                        && e.pose.view.distance_mm == entry.pose.view.distance_mm
-                })
-                .map(|(i, e)| {
-                    let d = angle_diff(e.pose.view.roll_deg, entry.pose.view.roll_deg);
-                    (i, d)
-                })
-                .filter(|(_, d)| d * sign > 0.0)
-                .min_by(|a, b| (a.1.abs()).total_cmp(&b.1.abs()))?;
-            let e = library.entries.get(group.start + best_i)?;
-            // Align its origin with the best template's, then look a pixel around.
-            let base = at + Vec2::from(entry.pose.origin_px) - Vec2::from(e.pose.origin_px);
-            let mut s = 0.0f32;
+        let (position, _) = yaw_of(entry, at)?;
+        // Every template of the same viewpoint and distance, placed so that its part centre
+        // falls on the best one's and scored a pixel around: their yaws (modulo the part's
+        // period) sample the similarity finer than one template's step for a symmetric
+        // part, and a parabola through the best and its nearest neighbour on each side
+        // places the yaw between them.
+        let reduce = |y: f32| match period {
+            Some(p) if p > 0.0 && p < 360.0 => super::rem_euclid(y, p),
+            _ => wrap_deg(y),
+        };
+        let span = match period {
+            Some(p) if p > 0.0 && p < 360.0 => p,
+            _ => 360.0,
+        };
+        scores.clear();
+        for e in library.entries.get(group)? {
+            if e.pose.view.view != entry.pose.view.view
+                || e.pose.view.distance_mm != entry.pose.view.distance_mm
+            {
+                continue;
+            }
+            let base = at + Vec2::from(entry.pose.centre_px) - Vec2::from(e.pose.centre_px);
             let tl = base + e.offset;
+            let mut s = 0.0f32;
             for dy in -1..=1 {
                 for dx in -1..=1 {
                     let x = libm::roundf(tl.x) as i32 + dx;
@@ -422,28 +431,38 @@ impl PartDetector {
                     s = s.max(self.matcher.similarity_at(&e.template, x, y));
                 }
             }
-            let (_, y) = yaw_of(e, base)?;
-            Some((s, y))
-        };
-        if let (Some((s_minus, y_minus)), Some((s_plus, y_plus))) =
-            (neighbour(-1.0), neighbour(1.0))
-        {
-            let s0 = self.matcher.similarity_at(&entry.template, m.x, m.y);
-            let curvature = s_minus - 2.0 * s0 + s_plus;
-            if curvature < 0.0 {
-                let delta = (0.5 * (s_minus - s_plus) / curvature).clamp(-0.5, 0.5);
-                let step = if delta > 0.0 {
-                    angle_diff(y_plus, yaw)
-                } else {
-                    angle_diff(yaw, y_minus)
-                };
-                refined = yaw + delta * step;
+            if let Some((_, y)) = yaw_of(e, base) {
+                scores.push((reduce(y), s));
             }
         }
-        let yaw_deg = match period {
-            Some(p) if p > 0.0 && p < 360.0 => super::rem_euclid(refined, p),
-            _ => wrap_deg(refined),
+        let &(yaw, s0) = scores.iter().max_by(|a, b| a.1.total_cmp(&b.1))?;
+        // Signed distance from the best yaw on the period's circle.
+        let offset = |y: f32| {
+            let d = super::rem_euclid(y - yaw, span);
+            if d > span * 0.5 {
+                d - span
+            } else {
+                d
+            }
         };
+        let nearest = |sign: f32| {
+            scores
+                .iter()
+                .map(|&(y, s)| (offset(y), s))
+                .filter(|(d, _)| d * sign > 1e-3)
+                .min_by(|a, b| a.0.abs().total_cmp(&b.0.abs()))
+        };
+        let mut refined = yaw;
+        if let (Some((d_minus, s_minus)), Some((d_plus, s_plus))) = (nearest(-1.0), nearest(1.0)) {
+            // The vertex of the parabola through (d−, s−), (0, s0), (d+, s+).
+            let num = s_minus * d_plus * d_plus - s_plus * d_minus * d_minus
+                + s0 * (d_minus * d_minus - d_plus * d_plus);
+            let den = 2.0 * (s_minus * d_plus - s_plus * d_minus + s0 * (d_minus - d_plus));
+            if den.abs() > 1e-6 && s0 >= s_minus && s0 >= s_plus {
+                refined = yaw + (num / den).clamp(d_minus * 0.5, d_plus * 0.5);
+            }
+        }
+        let yaw_deg = reduce(refined);
         Some(TablePose {
             x_mm: position.x,
             y_mm: position.y,
