@@ -233,7 +233,7 @@ pub(crate) struct GradientScratch {
     /// 1 where the magnitude² exceeds the weak threshold².
     strong: Plane<u8>,
     /// `raw` expanded to one vote counter per nibble.
-    votes: Plane<u32>,
+    votes: [Vec<u32>; 3],
     /// Vertical sums of `votes`, padded by one each side.
     vsum: Vec<u32>,
 }
@@ -390,15 +390,19 @@ fn from_nibbles(x: u32) -> u8 {
 fn majority(s: &mut GradientScratch, out: &mut Plane<u8>) {
     let (w, h) = (s.raw.width, s.raw.height);
     resize(out, w, h);
-    resize(&mut s.votes, w, h + 2);
-    for (v, &r) in s.votes.data.iter_mut().skip(w).zip(&s.raw.data) {
-        *v = to_nibbles(r);
+    // Vote rows y − 1, y, y + 1 (zeros outside the image), rotated as y advances: three
+    // rows stay in the L1 cache where a whole plane of u32 would not.
+    for v in &mut s.votes {
+        v.clear();
+        v.resize(w, 0);
     }
+    expand_votes(row(&s.raw, 0), &mut s.votes[1]);
     s.vsum.clear();
     s.vsum.resize(w + 2, 0);
     for y in 0..h {
-        // Rows y − 1, y, y + 1 of the image are rows y, y + 1, y + 2 of the padded votes.
-        let (up, mid, dn) = (row(&s.votes, y), row(&s.votes, y + 1), row(&s.votes, y + 2));
+        let next = if y + 1 < h { row(&s.raw, y + 1) } else { &[] };
+        expand_votes(next, &mut s.votes[2]);
+        let [up, mid, dn] = &s.votes;
         let cols = up.iter().zip(mid).zip(dn);
         for (v, ((&a, &b), &c)) in s.vsum.iter_mut().skip(1).zip(cols) {
             *v = a + b + c;
@@ -414,6 +418,15 @@ fn majority(s: &mut GradientScratch, out: &mut Plane<u8>) {
             let flags = (l + m + r + 0x3333_3333) & 0x8888_8888;
             *o = from_nibbles(flags >> 3) & st.wrapping_neg();
         }
+        s.votes.rotate_left(1);
+    }
+}
+
+/// `dst[x] = to_nibbles(raw[x])`; zeros where `raw` is shorter (rows outside the image).
+fn expand_votes(raw: &[u8], dst: &mut [u32]) {
+    dst.fill(0);
+    for (v, &r) in dst.iter_mut().zip(raw) {
+        *v = to_nibbles(r);
     }
 }
 
