@@ -147,7 +147,9 @@ impl PartLibrary {
             yaw_period_deg,
             visibility,
         } = part;
-        let template = extract_template(image, mask, config)?;
+        // Features on the outline and the rims of holes only, as OpenCV's LINEMOD takes
+        // them: the shading edges inside a part change with the lighting.
+        let template = extract_template(image, &border_of(mask), config)?;
         let offset = mask_origin(mask);
         let (chroma, samples) = colour_samples(image, mask, offset);
         if self.names.last().map(String::as_str) != Some(name) {
@@ -190,6 +192,23 @@ impl PartLibrary {
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
     }
+}
+
+/// The mask's border: its pixels with a 4-neighbour outside it (the outline and the rims of
+/// holes), where a part's edges do not depend on the lighting.
+fn border_of(mask: &Plane<u8>) -> Plane<u8> {
+    let (w, h) = (mask.width, mask.height);
+    let at = |x: isize, y: isize| mask.get(x, y).unwrap_or(0) != 0;
+    let mut out = Plane::default();
+    out.reset(w, h, 0);
+    for y in 0..h as isize {
+        for x in 0..w as isize {
+            if at(x, y) && !(at(x - 1, y) && at(x + 1, y) && at(x, y - 1) && at(x, y + 1)) {
+                out.set(x as usize, y as usize, 255);
+            }
+        }
+    }
+    out
 }
 
 /// The top-left of the mask's non-zero pixels.
