@@ -65,7 +65,7 @@ fn parts_are_found_and_placed_on_judged_seeds() {
         score.visible >= 200,
         "too few visible parts to judge: {score:?}"
     );
-    // Judged 85.9 % found and 1.0 % false visible (seeds 5000–5119; docs/measurements.md).
-    assert!(score.found_rate() >= 0.83, "{score:?}");
-    assert!(score.false_visible_rate() <= 0.03, "{score:?}");
+    // Judged 95.7 % found and 1.9 % false visible (seeds 5000–5119; docs/measurements.md).
+    assert!(score.found_rate() >= 0.93, "{score:?}");
+    assert!(score.false_visible_rate() <= 0.035, "{score:?}");
 }

@@ -85,7 +85,7 @@ impl PartKind {
     pub fn visibility(self) -> crate::parts::detect::Visibility {
         let threshold = match self {
             PartKind::Gear => 60.0,
-            PartKind::Shaft => 72.0,
+            PartKind::Shaft => 80.0,
             PartKind::Base => 60.0,
         };
         crate::parts::detect::Visibility {

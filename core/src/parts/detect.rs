@@ -17,7 +17,9 @@ use glam::Vec2;
 
 use super::camera::CameraCalibration;
 use super::linemod::{extract_template, LinemodConfig, LinemodError, Match, Matcher, Template};
+use super::mesh::Mesh;
 use super::templates::TemplatePose;
+use super::verify::Verifier;
 use crate::image::plane::Plane;
 use crate::image::ImageView;
 
@@ -112,6 +114,8 @@ pub struct PartLibrary {
     names: Vec<String>,
     yaw_periods: Vec<Option<f32>>,
     visibility: Vec<Visibility>,
+    /// The mesh and colour of each part, when known: the render-and-compare refinement.
+    models: Vec<Option<(Mesh, [f32; 3])>>,
     groups: Vec<Range<usize>>,
     entries: Vec<Entry>,
     templates: Vec<Template>,
@@ -159,6 +163,7 @@ impl PartLibrary {
             self.names.push(String::from(name));
             self.yaw_periods.push(yaw_period_deg);
             self.visibility.push(visibility);
+            self.models.push(None);
             self.groups.push(self.entries.len()..self.entries.len());
         }
         self.templates.push(template.clone());
@@ -173,6 +178,20 @@ impl PartLibrary {
             g.end = self.entries.len();
         }
         Ok(())
+    }
+
+    /// Gives part `name` its mesh and colour, so that a found pose is refined by rendering
+    /// it (see [`super::verify`]); false when no part has that name.
+    pub fn set_model(&mut self, name: &str, mesh: Mesh, colour: [f32; 3]) -> bool {
+        match self.names.iter().position(|n| n == name) {
+            Some(i) => {
+                if let Some(slot) = self.models.get_mut(i) {
+                    *slot = Some((mesh, colour));
+                }
+                true
+            }
+            None => false,
+        }
     }
 
     /// The part names, in group order.
@@ -196,7 +215,7 @@ impl PartLibrary {
 
 /// The mask's border: its pixels with a 4-neighbour outside it (the outline and the rims of
 /// holes), where a part's edges do not depend on the lighting.
-fn border_of(mask: &Plane<u8>) -> Plane<u8> {
+pub(crate) fn border_of(mask: &Plane<u8>) -> Plane<u8> {
     let (w, h) = (mask.width, mask.height);
     let at = |x: isize, y: isize| mask.get(x, y).unwrap_or(0) != 0;
     let mut out = Plane::default();
@@ -269,6 +288,8 @@ pub struct DetectorConfig {
     /// match to count: LINEMOD sees shapes only, and a can on the table has the shaft's
     /// outline but not its colour.
     pub max_chroma_distance: f32,
+    /// Refine each found pose by rendering the part there (parts with a model only).
+    pub refine: bool,
     /// Matches per part LINEMOD returns, of which the best one that passes the colour
     /// check is the part.
     pub candidates: usize,
@@ -285,6 +306,7 @@ impl Default for DetectorConfig {
                 ..LinemodConfig::default()
             },
             max_chroma_distance: 0.05,
+            refine: true,
             candidates: 4,
         }
     }
@@ -299,6 +321,7 @@ pub struct PartDetector {
     matches: Vec<Match>,
     /// (yaw, similarity) of the templates compared when the yaw is refined.
     yaw_scores: Vec<(f32, f32)>,
+    verifier: Verifier,
 }
 
 impl PartDetector {
@@ -310,6 +333,7 @@ impl PartDetector {
             config,
             matches: Vec::new(),
             yaw_scores: Vec::new(),
+            verifier: Verifier::default(),
         }
     }
 
@@ -382,10 +406,35 @@ impl PartDetector {
                 )
             });
             self.yaw_scores = scores;
-            let visibility = visibility_of.of(m.similarity);
+            let mut similarity = m.similarity;
+            let mut pose = pose;
+            let mut box_px = box_px;
+            let period = library.yaw_periods.get(part).copied().flatten();
+            if let (true, Some(c), Some(p), Some(Some((mesh, colour)))) = (
+                self.config.refine,
+                calibration,
+                pose,
+                library.models.get(part),
+            ) {
+                let cfg = &self.config.linemod;
+                if let Some(r) = self
+                    .verifier
+                    .refine(&self.matcher, mesh, *colour, c, p, cfg)
+                {
+                    if r.similarity > similarity {
+                        similarity = r.similarity;
+                        box_px = r.box_px;
+                        pose = Some(TablePose {
+                            yaw_deg: reduce_yaw(r.pose.yaw_deg, period),
+                            ..r.pose
+                        });
+                    }
+                }
+            }
+            let visibility = visibility_of.of(similarity);
             out.push(Detection {
                 part,
-                similarity: m.similarity,
+                similarity,
                 visibility,
                 visible: visibility >= 0.5,
                 box_px,
@@ -425,10 +474,7 @@ impl PartDetector {
         // period) sample the similarity finer than one template's step for a symmetric
         // part, and a parabola through the best and its nearest neighbour on each side
         // places the yaw between them.
-        let reduce = |y: f32| match period {
-            Some(p) if p > 0.0 && p < 360.0 => super::rem_euclid(y, p),
-            _ => wrap_deg(y),
-        };
+        let reduce = |y: f32| reduce_yaw(y, period);
         let span = match period {
             Some(p) if p > 0.0 && p < 360.0 => p,
             _ => 360.0,
@@ -510,6 +556,14 @@ fn chroma_distance(frame: ImageView<'_>, e: &Entry, x: i32, y: i32) -> f32 {
         return f32::INFINITY;
     }
     (chromaticity(sum) - e.chroma).length()
+}
+
+/// A yaw modulo the part's period (in [0, period)), or wrapped to (−180, 180] without one.
+fn reduce_yaw(yaw: f32, period: Option<f32>) -> f32 {
+    match period {
+        Some(p) if p > 0.0 && p < 360.0 => super::rem_euclid(yaw, p),
+        _ => wrap_deg(yaw),
+    }
 }
 
 /// a − b wrapped to (−180, 180].

@@ -25,3 +25,4 @@ pub(crate) fn rem_euclid(a: f32, m: f32) -> f32 {
         r
     }
 }
+mod verify;

@@ -196,7 +196,8 @@ impl Framebuffer {
         }
     }
 
-    /// Averages `factor × factor` blocks (supersampled rendering to anti-aliased pixels):
+    /// Averages `factor × factor` blocks (supersampled rendering to anti-aliased pixels;
+    /// factors above 8 count only the first 64 ids of a block):
     /// colour is averaged, the id is the block's most common one, depth the nearest.
     #[must_use]
     pub fn downsampled(&self, factor: usize) -> Framebuffer {
@@ -209,7 +210,8 @@ impl Framebuffer {
             for x in 0..w {
                 let mut sum = [0.0f32; 3];
                 let mut depth = 0.0f32;
-                let mut counts = [0u16; 256];
+                let mut ids = [0u8; 64];
+                let mut n = 0;
                 for dy in 0..f {
                     for dx in 0..f {
                         let i = (y * f + dy) * self.width + x * f + dx;
@@ -217,7 +219,10 @@ impl Framebuffer {
                             *s += c;
                         }
                         depth = depth.max(self.inv_depth[i]);
-                        counts[self.id[i] as usize] += 1;
+                        if n < ids.len() {
+                            ids[n] = self.id[i];
+                            n += 1;
+                        }
                     }
                 }
                 let o = y * w + x;
@@ -225,14 +230,23 @@ impl Framebuffer {
                     out.colour[3 * o + k] = s * norm;
                 }
                 out.inv_depth[o] = depth;
-                // Ties go to the lower id, so NO_ID wins a half-covered pixel's tie.
-                let mut best = 0;
-                for (k, &c) in counts.iter().enumerate() {
-                    if c > counts[best] {
-                        best = k;
+                // The most common id; ties go to the lower id, so NO_ID wins a half-covered
+                // pixel's tie.
+                let block = &mut ids[..n];
+                block.sort_unstable();
+                let (mut best, mut best_count, mut run) = (NO_ID, 0, 0);
+                for (k, &v) in block.iter().enumerate() {
+                    run = if k > 0 && block[k - 1] == v {
+                        run + 1
+                    } else {
+                        1
+                    };
+                    if run > best_count {
+                        best = v;
+                        best_count = run;
                     }
                 }
-                out.id[o] = best as u8;
+                out.id[o] = best;
             }
         }
         out

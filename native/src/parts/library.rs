@@ -31,6 +31,13 @@ pub fn built_in(parts: &[PartKind], config: &LinemodConfig) -> Result<PartLibrar
             let _ = library.add(part.info(), image, &mask, t.pose, config);
         }
     }
+    for &part in parts {
+        library.set_model(
+            part.name(),
+            part.mesh().context("building a built-in part")?,
+            part.colour(),
+        );
+    }
     if library.is_empty() {
         bail!("no template of the built-in parts had enough features; check the template spec");
     }
@@ -104,6 +111,16 @@ pub fn add_directory(
     }
     if added == 0 {
         bail!("{}: no usable template", list.display());
+    }
+    // Templates of a built-in part get its model, for the render-and-compare refinement.
+    for kind in PartKind::ALL {
+        if library.names().iter().any(|n| n == kind.name()) {
+            library.set_model(
+                kind.name(),
+                kind.mesh().context("building a built-in part")?,
+                kind.colour(),
+            );
+        }
     }
     Ok(added)
 }
