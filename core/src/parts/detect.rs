@@ -253,6 +253,12 @@ pub struct Detection {
     pub box_px: [i32; 4],
     /// Where the part's origin appears, pixels.
     pub origin_px: Vec2,
+    /// Where the best template's part centre appears, pixels (zeros when nothing matched).
+    pub centre_px: Vec2,
+    /// Image-space rotation of the best template, degrees in (−180, 180]: the direction of
+    /// its origin → x-axis image (y down, so positive turns clockwise on screen). For
+    /// templates taught from a photo, the photo's turn.
+    pub rotation_deg: f32,
     /// The pose on the table, when a calibration was given and a template matched.
     pub pose: Option<TablePose>,
     /// Index of the best template in the library.
@@ -352,6 +358,8 @@ impl PartDetector {
                     visible: false,
                     box_px: [0; 4],
                     origin_px: Vec2::ZERO,
+                    centre_px: Vec2::ZERO,
+                    rotation_deg: 0.0,
                     pose: None,
                     template: None,
                 });
@@ -362,6 +370,8 @@ impl PartDetector {
             };
             let at = Vec2::new(m.x as f32, m.y as f32) - entry.offset;
             let origin_px = at + Vec2::from(entry.pose.origin_px);
+            let axis = Vec2::from(entry.pose.x_axis_px) - Vec2::from(entry.pose.origin_px);
+            let rotation_deg = wrap_deg(libm::atan2f(axis.y, axis.x).to_degrees());
             let t = &entry.template;
             let box_px = [
                 m.x,
@@ -390,6 +400,8 @@ impl PartDetector {
                 visible: visibility >= 0.5,
                 box_px,
                 origin_px,
+                centre_px: at + Vec2::from(entry.pose.centre_px),
+                rotation_deg,
                 pose,
                 template: Some(m.template),
             });

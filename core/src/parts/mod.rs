@@ -6,12 +6,14 @@
 //! * [`mesh`] — triangle meshes in millimetres, checked once when built.
 //! * [`linemod`] — LINEMOD (Hinterstoisser et al., PAMI 2012): quantised gradient
 //!   orientations, spread, response maps, linearised memories, coarse-to-fine matching.
+//! * [`photo`] — templates taught from a photo of a part and its mask, turned and scaled.
 pub mod builtin;
 pub mod camera;
 pub mod detect;
 pub mod evaluate;
 pub mod linemod;
 pub mod mesh;
+pub mod photo;
 pub mod render;
 pub mod scene;
 pub mod templates;

@@ -4,6 +4,7 @@ use crate::parts::mesh_file;
 use anyhow::{bail, Context, Result};
 use hrc_core::parts::builtin::PartKind;
 use hrc_core::parts::mesh::Mesh;
+use hrc_core::parts::photo::PhotoSpec;
 use hrc_core::parts::templates::{render_template, template_views, RenderedTemplate, TemplateSpec};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -49,15 +50,23 @@ pub struct DetectArgs {
 /// Arguments of `parts templates`.
 #[derive(clap::Args, Debug)]
 pub struct TemplatesArgs {
-    /// gear, shaft, base, or a CAD file (binary/ASCII STL or OBJ, millimetres).
-    #[arg(long, required_unless_present = "image", conflicts_with = "image")]
+    /// gear, shaft, base, or a CAD file (binary/ASCII STL or OBJ, millimetres); with
+    /// --image, the part's name [default: the photo's file stem].
+    #[arg(long, required_unless_present = "image")]
     part: Option<String>,
-    /// A photo of the part, for a user without CAD (with --mask).
+    /// A photo of the part, for a user without CAD (with --mask): templates are the photo
+    /// turned in-plane and scaled about the mask's centroid.
     #[arg(long, requires = "mask")]
     image: Option<PathBuf>,
-    /// The photo's mask: non-zero on the part.
+    /// The photo's mask, the photo's size: non-zero (grey level) on the part.
     #[arg(long, requires = "image")]
     mask: Option<PathBuf>,
+    /// With --image: in-plane rotation step over the full turn, degrees.
+    #[arg(long, default_value_t = PhotoSpec::default().rotation_step_deg)]
+    rotation_step: f32,
+    /// With --image: scales of the photo, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = PhotoSpec::default().scales)]
+    scales: Vec<f32>,
     /// Output directory (created): NNNN.png, NNNN_mask.png, templates.jsonl.
     #[arg(long)]
     out: PathBuf,
@@ -113,10 +122,17 @@ fn part_mesh(value: &str, scale: f32) -> Result<(String, Mesh, [f32; 3])> {
 
 fn templates(args: TemplatesArgs) -> Result<ExitCode> {
     if let (Some(image), Some(mask)) = (&args.image, &args.mask) {
-        bail!(
-            "teaching templates from a photo ({} with {}) is not available in this build yet",
-            image.display(),
-            mask.display()
+        let spec = PhotoSpec {
+            rotation_step_deg: args.rotation_step,
+            scales: args.scales.clone(),
+            ..PhotoSpec::default()
+        };
+        return crate::parts::photo::write_templates(
+            image,
+            mask,
+            args.part.as_deref(),
+            &spec,
+            &args.out,
         );
     }
     let Some(part) = args.part.as_deref() else {
@@ -172,7 +188,8 @@ fn templates(args: TemplatesArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_template(
+/// Writes one template as `NNNN.png`, `NNNN_mask.png` and its `templates.jsonl` line.
+pub(crate) fn write_template(
     dir: &Path,
     index: usize,
     part: &str,

@@ -165,6 +165,10 @@ fn json_line(
                 v["x_mm"] = serde_json::json!(round(p.x_mm));
                 v["y_mm"] = serde_json::json!(round(p.y_mm));
                 v["yaw_deg"] = serde_json::json!(round(p.yaw_deg));
+            } else if d.template.is_some() {
+                // No table pose: where and how turned the part is in the image.
+                v["centre_px"] = serde_json::json!([round(d.centre_px.x), round(d.centre_px.y)]);
+                v["rotation_deg"] = serde_json::json!(round(d.rotation_deg));
             }
             v
         })
