@@ -145,6 +145,9 @@ pub struct WasmSession {
     reset_tracking: TypedFunc<(), ()>,
     set_background: TypedFunc<(u32, u32, u32, u32, u32), i32>,
     clear_background: TypedFunc<(), ()>,
+    parts_load: TypedFunc<(u32, u32), u32>,
+    parts_detect: TypedFunc<(u32, u32, u32, u32, u32, u32, u32), u32>,
+    parts_scene: TypedFunc<(u64, u32, u32), u32>,
     output_ptr: TypedFunc<(), u32>,
 }
 
@@ -178,6 +181,9 @@ impl WasmSession {
             reset_tracking: instance.get_typed_func(&mut store, "hrc_reset_tracking")?,
             set_background: instance.get_typed_func(&mut store, "hrc_set_background")?,
             clear_background: instance.get_typed_func(&mut store, "hrc_clear_background")?,
+            parts_load: instance.get_typed_func(&mut store, "hrc_parts_load")?,
+            parts_detect: instance.get_typed_func(&mut store, "hrc_parts_detect")?,
+            parts_scene: instance.get_typed_func(&mut store, "hrc_parts_scene")?,
             output_ptr: instance.get_typed_func(&mut store, "hrc_output_ptr")?,
             memory,
             store,
@@ -256,6 +262,64 @@ impl WasmSession {
         self.with_input(input, |s, ptr, len| {
             Ok(s.arm.call(&mut s.store, (ptr, len))?)
         })
+    }
+
+    /// `hrc_parts_load` on one JSON library input: the JSON it returned.
+    pub fn parts_load(&mut self, input: &[u8]) -> Result<Vec<u8>> {
+        self.with_input(input, |s, ptr, len| {
+            Ok(s.parts_load.call(&mut s.store, (ptr, len))?)
+        })
+    }
+
+    /// `hrc_parts_detect` on a packed frame and a camera calibration's JSON (empty: none):
+    /// the JSON it returned.
+    pub fn parts_detect(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+        format: u32,
+        camera: &[u8],
+    ) -> Result<Vec<u8>> {
+        let clen = u32::try_from(camera.len()).context("calibration larger than 4 GiB")?;
+        let cptr = self.alloc.call(&mut self.store, clen)?;
+        if cptr == 0 && clen > 0 {
+            bail!("hrc_alloc({clen}) returned null");
+        }
+        self.memory.write(&mut self.store, cptr as usize, camera)?;
+        let out = self.with_input(data, |s, ptr, len| {
+            Ok(s.parts_detect
+                .call(&mut s.store, (ptr, len, width, height, format, cptr, clen))?)
+        })?;
+        self.free.call(&mut self.store, (cptr, clen))?;
+        Ok(out)
+    }
+
+    /// `hrc_parts_detect` with pointers and lengths the host makes up (for bad-input tests).
+    #[allow(clippy::too_many_arguments)]
+    pub fn parts_detect_raw(
+        &mut self,
+        ptr: u32,
+        len: u32,
+        width: u32,
+        height: u32,
+        format: u32,
+        camera_ptr: u32,
+        camera_len: u32,
+    ) -> Result<Vec<u8>> {
+        let n = self.parts_detect.call(
+            &mut self.store,
+            (ptr, len, width, height, format, camera_ptr, camera_len),
+        )?;
+        self.output(n)
+    }
+
+    /// `hrc_parts_scene`: the bytes it returned (header length, header JSON, RGB, depth).
+    pub fn parts_scene(&mut self, seed: u64, width: u32, height: u32) -> Result<Vec<u8>> {
+        let n = self
+            .parts_scene
+            .call(&mut self.store, (seed, width, height))?;
+        self.output(n)
     }
 
     /// `hrc_load_model` on a model file's bytes: `Ok(None)` when installed, else the error

@@ -6,6 +6,9 @@
 //! read against a reference of the empty scene (`hrc_set_background`): used, out of date
 //! (the light changed), of another size, refused, cleared. The servo packets of the
 //! planner's arm commands (`hrc_arm_packets`) must be byte-identical too, refusals included.
+//! So must the assembly-parts path: the library of the built-in parts (`hrc_parts_load`),
+//! the parts found in synthetic table scenes (`hrc_parts_detect`, every float exact) and the
+//! scenes themselves (`hrc_parts_scene`).
 
 use hrc_core::arm::{JointAngles, ServoProfile};
 use hrc_core::image::ImageView;
@@ -1170,4 +1173,321 @@ fn wasm_native_time_ratio() {
             tw.as_secs_f64() / tn.as_secs_f64()
         );
     }
+}
+
+/// The template spec of the parts parity test: the three built-in parts, the default
+/// viewpoints (the zenith and a ring 15° from it) but a 30° in-plane step, 6 × 12 = 72
+/// templates per part, so that both sides build their libraries in seconds.
+const PARTS_SPEC: &str =
+    r#"{"parts":["gear","shaft","base"],"subdivisions":2,"max_tilt_deg":24,"inplane_step_deg":30}"#;
+
+/// Seeds of the synthetic table scenes both sides detect parts in (640 × 480, the size of
+/// the default table camera the templates are rendered for).
+const PARTS_SEEDS: [u64; 6] = [3, 17, 101, 2024, 5003, 77_777];
+
+/// FNV-1a, 64 bits: a short name for a frame's bytes in the test log.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The assembly-parts path: the library of the built-in parts rendered from the same small
+/// template spec (`hrc_parts_load` vs the core's `PartLibrary::built_in`, which the native
+/// `parts detect` uses), then the parts found in synthetic table scenes with their camera
+/// calibration (and one without), in RGB, RGBA and BGRA: the same JSON, every float exact,
+/// from the native core and from the wasm module. Bad inputs give the same error objects,
+/// and a refused library input keeps the loaded library.
+#[test]
+fn parts_wasm_matches_native_byte_for_byte() {
+    use hrc_core::parts::detect::{DetectorConfig, PartDetector, PartLibrary};
+    use hrc_core::parts::scene::{PartMeshes, TableScene};
+    use hrc_wasm::parts::{detect_parts, library_summary, load_library, parts_output};
+    use std::time::Instant;
+
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    let started = Instant::now();
+    let mut tally = Tally::default();
+    let config = DetectorConfig::default();
+    let report = |e: CallError| serde_json::to_vec(&e.report()).unwrap();
+
+    // Before any library: the same refusal.
+    let mut detector = PartDetector::new(config.clone());
+    let mut found = Vec::new();
+    let native = match detect_parts(&mut detector, None, &mut found, &[7; 48], 4, 4, 0, b"") {
+        Ok(_) => panic!("detected parts without a library"),
+        Err(e) => report(e),
+    };
+    let w = wasm.parts_detect(&[7; 48], 4, 4, FORMAT_RGB8, b"").unwrap();
+    assert!(String::from_utf8_lossy(&w).contains("\"no_library\""));
+    tally.compare("detect before a library", &native, &w);
+
+    // The library: the core's builder natively, hrc_parts_load in the module.
+    let t = Instant::now();
+    let input: hrc_wasm::parts::PartsLoadInput = serde_json::from_str(PARTS_SPEC).unwrap();
+    let kinds = input.kinds().unwrap();
+    let library =
+        PartLibrary::built_in(&kinds, |_, mesh| input.spec_for(mesh), &config.linemod).unwrap();
+    let native_load_ms = t.elapsed().as_secs_f64() * 1e3;
+    let native = serde_json::to_vec(&library_summary(&library)).unwrap();
+    let t = Instant::now();
+    let w = wasm.parts_load(PARTS_SPEC.as_bytes()).unwrap();
+    let wasm_load_ms = t.elapsed().as_secs_f64() * 1e3;
+    tally.compare("library summary", &native, &w);
+    println!(
+        "parts library: {} (native {native_load_ms:.0} ms, wasm {wasm_load_ms:.0} ms)",
+        String::from_utf8_lossy(&w)
+    );
+    for i in 0..library.names().len() {
+        assert!(library.templates_of(i) > 0, "{:?}", library.names());
+    }
+
+    // Frames: the scenes rendered natively, read with and without their camera.
+    let meshes = PartMeshes::built_in().unwrap();
+    let mut frames = Vec::new();
+    for (i, &seed) in PARTS_SEEDS.iter().enumerate() {
+        let scene = TableScene::sample(seed, 640, 480);
+        let frame = scene.render(&meshes);
+        let camera = serde_json::to_vec(&scene.camera).unwrap();
+        let format = [
+            FORMAT_RGB8,
+            FORMAT_RGB8,
+            FORMAT_RGBA8,
+            FORMAT_RGB8,
+            FORMAT_BGRA8,
+            FORMAT_RGB8,
+        ][i];
+        let data = match format {
+            FORMAT_RGBA8 => rgb_to_4(&frame.rgb, false),
+            FORMAT_BGRA8 => rgb_to_4(&frame.rgb, true),
+            _ => frame.rgb.clone(),
+        };
+        let camera = if i == 3 { Vec::new() } else { camera };
+        frames.push((
+            seed,
+            format,
+            data,
+            frame.width,
+            frame.height,
+            camera,
+            frame.truth,
+        ));
+    }
+    let (mut native_ms, mut wasm_ms, mut visible, mut posed) = (0.0, 0.0, 0, 0);
+    let mut native_outputs = Vec::new();
+    for (seed, format, data, width, height, camera, truth) in &frames {
+        let t = Instant::now();
+        let view = hrc_core::image::ImageView::packed(
+            data,
+            *width,
+            *height,
+            format_from_code(*format).unwrap(),
+        )
+        .unwrap();
+        let calibration: Option<hrc_core::parts::camera::CameraCalibration> =
+            (!camera.is_empty()).then(|| serde_json::from_slice(camera).unwrap());
+        detector.detect(view, &library, calibration.as_ref(), &mut found);
+        let native = serde_json::to_vec(&parts_output(&library, &found)).unwrap();
+        native_ms += t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let w = wasm
+            .parts_detect(data, *width, *height, *format, camera)
+            .unwrap();
+        wasm_ms += t.elapsed().as_secs_f64() * 1e3;
+        tally.compare(&format!("parts of seed {seed} fmt {format}"), &native, &w);
+        visible += found.iter().filter(|d| d.visible).count();
+        posed += found.iter().filter(|d| d.pose.is_some()).count();
+        println!(
+            "seed {seed:>5} fmt {format}: {} of {} truly visible parts found visible, rgb {:016x}",
+            found.iter().filter(|d| d.visible).count(),
+            truth.iter().filter(|t| t.visible).count(),
+            fnv1a(data)
+        );
+        native_outputs.push(native);
+    }
+    // What was compared holds real findings: parts seen and placed on the table.
+    assert!(visible >= 3, "only {visible} parts found visible");
+    assert!(posed >= 3, "only {posed} parts placed");
+    let sample: serde_json::Value = serde_json::from_slice(&native_outputs[0]).unwrap();
+    assert_eq!(
+        sample["parts"].as_array().map(Vec::len),
+        Some(3),
+        "{sample}"
+    );
+
+    // Bad library inputs: the same error objects, and the library is kept.
+    for (what, bad) in [
+        ("truncated JSON", &br#"{"parts":["gear""#[..]),
+        ("unknown part", &br#"{"parts":["wheel"]}"#[..]),
+        ("a part twice", &br#"{"parts":["gear","gear"]}"#[..]),
+        ("too many subdivisions", &br#"{"subdivisions":9}"#[..]),
+        ("a zero step", &br#"{"inplane_step_deg":0}"#[..]),
+        ("an unknown field", &br#"{"colour":"red"}"#[..]),
+        ("empty input", &b""[..]),
+    ] {
+        let native = match serde_json::from_slice(bad)
+            .map_err(|e| CallError::BadJson(e.to_string()))
+            .and_then(|i| load_library(&i, &config.linemod))
+        {
+            Ok(_) => panic!("{what}: accepted"),
+            Err(e) => report(e),
+        };
+        let w = wasm.parts_load(bad).unwrap();
+        assert!(
+            String::from_utf8_lossy(&w).starts_with("{\"error\":"),
+            "{what}"
+        );
+        tally.compare(&format!("library input: {what}"), &native, &w);
+    }
+    let (_, format, data, width, height, camera, _) = &frames[0];
+    let w = wasm
+        .parts_detect(data, *width, *height, *format, camera)
+        .unwrap();
+    tally.compare("parts after refused library inputs", &native_outputs[0], &w);
+
+    // Bad frames and calibrations.
+    let mut crooked: hrc_core::parts::camera::CameraCalibration =
+        serde_json::from_slice(camera).unwrap();
+    crooked.rotation[0][0] *= 1.5;
+    let crooked = serde_json::to_vec(&crooked).unwrap();
+    let good_camera = camera.clone();
+    let rgb = &frames[0].2;
+    for (what, data, width, height, format, camera) in [
+        ("empty frame", &[][..], 0, 0, FORMAT_RGB8, &good_camera[..]),
+        (
+            "truncated frame",
+            &rgb[..rgb.len() - 1],
+            640,
+            480,
+            FORMAT_RGB8,
+            &good_camera[..],
+        ),
+        ("unknown format", &rgb[..], 640, 480, 9, &good_camera[..]),
+        (
+            "bad camera JSON",
+            &rgb[..],
+            640,
+            480,
+            FORMAT_RGB8,
+            &br#"{"intrinsics":"#[..],
+        ),
+        (
+            "not a rotation",
+            &rgb[..],
+            640,
+            480,
+            FORMAT_RGB8,
+            &crooked[..],
+        ),
+    ] {
+        let native = match detect_parts(
+            &mut detector,
+            Some(&library),
+            &mut found,
+            data,
+            width,
+            height,
+            format,
+            camera,
+        ) {
+            Ok(_) => panic!("{what}: accepted"),
+            Err(e) => report(e),
+        };
+        let w = wasm
+            .parts_detect(data, width, height, format, camera)
+            .unwrap();
+        assert!(
+            String::from_utf8_lossy(&w).starts_with("{\"error\":"),
+            "{what}"
+        );
+        tally.compare(&format!("detect: {what}"), &native, &w);
+    }
+    let w = wasm.parts_detect_raw(0, 12, 2, 2, 0, 0, 0).unwrap();
+    tally.compare(
+        "detect: null frame",
+        &report(CallError::NullInput { len: 12 }),
+        &w,
+    );
+    let w = wasm.parts_detect_raw(0, 0, 0, 0, 0, 0, 5).unwrap();
+    tally.compare(
+        "detect: null camera",
+        &report(CallError::NullInput { len: 5 }),
+        &w,
+    );
+    tally.assert_identical();
+    println!(
+        "parts parity: {} outputs byte-identical; detection over {} frames: native {:.0} ms, \
+         wasm {:.0} ms; {visible} visible, {posed} placed; test body {:.1} s",
+        tally.identical,
+        frames.len(),
+        native_ms,
+        wasm_ms,
+        started.elapsed().as_secs_f64()
+    );
+}
+
+/// The synthetic instrument of the parts path: `hrc_parts_scene` renders the same table
+/// scenes (RGB, depth, camera, placements, ground truth) byte for byte as the native core,
+/// whose frames the parts parity test detects in; sizes it refuses give the same error.
+#[test]
+fn parts_scenes_wasm_match_native_byte_for_byte() {
+    use hrc_core::parts::scene::{PartMeshes, TableScene};
+    use hrc_wasm::parts::{scene_bytes, SceneHeader};
+    use std::time::Instant;
+
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    let started = Instant::now();
+    let meshes = PartMeshes::built_in().unwrap();
+    let mut tally = Tally::default();
+    let sizes = PARTS_SEEDS.iter().map(|&s| (s, 640, 480)).chain([
+        (8, 320, 240),
+        (9, 320, 240),
+        (u64::MAX, 200, 150),
+    ]);
+    for (seed, width, height) in sizes {
+        let mut native = Vec::new();
+        scene_bytes(&meshes, seed, width, height, &mut native).unwrap();
+        let w = wasm.parts_scene(seed, width, height).unwrap();
+        tally.compare(&format!("scene {seed} {width}x{height}"), &native, &w);
+        // The bytes are the core's frame: its RGB (what the parts parity test detects in)
+        // and its ground truth.
+        let n = u32::from_le_bytes(w[..4].try_into().unwrap()) as usize;
+        let header: SceneHeader = serde_json::from_slice(&w[4..4 + n]).unwrap();
+        let rgb = &w[4 + n..4 + n + header.rgb_bytes];
+        assert_eq!(w.len(), 4 + n + header.rgb_bytes + header.depth_bytes);
+        let scene = TableScene::sample(seed, width, height);
+        let frame = scene.render(&meshes);
+        assert!(rgb == frame.rgb.as_slice(), "seed {seed}: RGB differs");
+        assert_eq!(header.truth, frame.truth, "seed {seed}");
+        assert_eq!(header.camera, scene.camera, "seed {seed}");
+        println!(
+            "scene {seed} {width}x{height}: rgb {:016x} (core {:016x}), all {:016x}, {} of {} parts visible",
+            fnv1a(rgb),
+            fnv1a(&frame.rgb),
+            fnv1a(&w),
+            header.truth.iter().filter(|t| t.visible).count(),
+            header.truth.len()
+        );
+    }
+    for (width, height) in [(0, 0), (5000, 10), (2048, 2048), (15, 480)] {
+        let mut native = Vec::new();
+        let e = scene_bytes(&meshes, 1, width, height, &mut native).unwrap_err();
+        let w = wasm.parts_scene(1, width, height).unwrap();
+        assert!(String::from_utf8_lossy(&w).contains("\"bad_size\""));
+        tally.compare(
+            &format!("scene size {width}x{height}"),
+            &serde_json::to_vec(&e.report()).unwrap(),
+            &w,
+        );
+    }
+    tally.assert_identical();
+    println!(
+        "scene parity: {} outputs byte-identical; test body {:.1} s",
+        tally.identical,
+        started.elapsed().as_secs_f64()
+    );
 }

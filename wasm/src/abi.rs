@@ -10,6 +10,10 @@
 //! `hrc_set_background` takes a frame (as `hrc_process` takes it) as the reference of the
 //! empty scene for every later `hrc_process`, `hrc_clear_background` forgets it.
 //!
+//! The assembly-parts path: `hrc_parts_load` builds a library of the built-in parts from a
+//! JSON template spec, `hrc_parts_detect` finds its parts in a frame (with an optional
+//! camera calibration), `hrc_parts_scene` renders a synthetic table scene to test them on.
+//!
 //! `hrc_load_model` installs the learned second stage (a `hand_landmark_*.hrcnn` file's
 //! bytes) for every later `hrc_process`; without it the recogniser is the classical
 //! pipeline alone, as before. `hrc_reset_tracking` makes the next frame a fresh search.
@@ -215,6 +219,66 @@ pub unsafe extern "C" fn hrc_arm_packets(ptr: *const u8, len: u32) -> u32 {
         Ok(d) => s.arm_packets(d),
         Err(e) => s.fail(&e),
     })
+}
+
+/// Builds the parts library from one JSON [`crate::parts::PartsLoadInput`] held at `ptr`
+/// (`{"parts": ["gear", "shaft", "base"], "subdivisions": 2, "max_tilt_deg": 24,
+/// "inplane_step_deg": 30}`): the built-in parts' templates rendered by the core exactly as
+/// the native `parts detect` renders them. The output is the
+/// [`crate::parts::LibrarySummary`] JSON (templates per part) or an error report (kinds
+/// `bad_json`, `unknown_part`, `bad_spec`, `empty_library`, `null_input`), which keeps the
+/// library as it was. Returns the output's length.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_parts_load(ptr: *const u8, len: u32) -> u32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    with_session(|s| match data {
+        Ok(d) => s.parts_load(d),
+        Err(e) => s.fail(&e),
+    })
+}
+
+/// Finds the loaded library's parts in a packed frame held at `ptr` (`width`, `height`,
+/// `format` as for [`hrc_process`]); `camera_ptr` holds `camera_len` bytes of camera
+/// calibration JSON (the `camera.json` of `assembly render`; a zero length: none, so no
+/// table poses). The output is the [`crate::parts::PartsOutput`] JSON, every float exact
+/// (equal bytes mean equal bits), or an error report (kinds `bad_frame`, `unknown_format`,
+/// `bad_json`, `bad_camera`, `no_library`, `null_input`). Returns the output's length.
+///
+/// # Safety
+/// `ptr` and `camera_ptr` must each be null or valid for reads of `len` and `camera_len`
+/// bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_parts_detect(
+    ptr: *const u8,
+    len: u32,
+    width: u32,
+    height: u32,
+    format: u32,
+    camera_ptr: *const u8,
+    camera_len: u32,
+) -> u32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    // SAFETY: forwarded contract.
+    let camera = unsafe { input(camera_ptr, camera_len) };
+    with_session(|s| match (data, camera) {
+        (Ok(d), Ok(c)) => s.parts_detect(d, width, height, format, c),
+        (Err(e), _) | (_, Err(e)) => s.fail(&e),
+    })
+}
+
+/// Renders the synthetic table scene `TableScene::sample(seed, width, height)` of the
+/// core: the output is a u32 little-endian length, that many bytes of
+/// [`crate::parts::SceneHeader`] JSON (camera, placements, ground truth), the RGB8 pixels,
+/// the depth (u16 little-endian millimetres); or an error report (kind `bad_size`).
+/// Returns the output's length.
+#[no_mangle]
+pub extern "C" fn hrc_parts_scene(seed: u64, width: u32, height: u32) -> u32 {
+    with_session(|s| s.parts_scene(seed, width, height))
 }
 
 /// Where the output of the last call starts (its length was that call's return value).

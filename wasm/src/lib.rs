@@ -2,7 +2,7 @@
 //!
 //! One module, two faces over the same [`session`] code:
 //! * a plain C ABI ([`abi`]: `hrc_alloc`, `hrc_free`, `hrc_load_model`, `hrc_reset_tracking`,
-//!   `hrc_set_background`, `hrc_clear_background`, `hrc_process`, `hrc_protocol_step`, `hrc_training_step`, `hrc_arm_packets`, `hrc_output_ptr`) that exchanges JSON through the module's memory and never calls into
+//!   `hrc_set_background`, `hrc_clear_background`, `hrc_process`, `hrc_protocol_step`, `hrc_training_step`, `hrc_arm_packets`, `hrc_parts_load`, `hrc_parts_detect`, `hrc_parts_scene`, `hrc_output_ptr`) that exchanges JSON through the module's memory and never calls into
 //!   JavaScript, so wasmtime can run the very `.wasm` file the browser loads in the parity
 //!   tests (its wasm-bindgen imports defined as traps);
 //! * on wasm32, a wasm-bindgen API (`WasmRecognizer` with its calibration, learned second
@@ -17,6 +17,7 @@ pub mod abi;
 #[cfg(target_arch = "wasm32")]
 mod bindgen;
 pub mod overlay;
+pub mod parts;
 pub mod session;
 
 #[cfg(target_arch = "wasm32")]

@@ -8,6 +8,9 @@ use hrc_core::arm::{
 };
 use hrc_core::image::skin::SkinModelError;
 use hrc_core::image::{ImageView, PixelFormat, ViewError};
+use hrc_core::parts::camera::CalibrationError;
+use hrc_core::parts::detect::{BuiltInError, Detection, DetectorConfig, PartDetector, PartLibrary};
+use hrc_core::parts::scene::PartMeshes;
 use hrc_core::planner::ArmCommand;
 use hrc_core::pose::{DecisionThresholds, Pose};
 use hrc_core::protocol::{prompt_text, Event, Phase, ProtocolConfig, Reading, TwoPose};
@@ -20,6 +23,8 @@ use hrc_core::servo::EncodeError;
 use hrc_core::time::Millis;
 use hrc_core::training::{PoseScore, Progress, TrainingError, TrainingSession};
 use serde::{Deserialize, Serialize};
+
+use crate::parts::{detect_parts, library_summary, load_library, scene_bytes, PartsLoadInput};
 
 /// Format code of [`PixelFormat::Rgb8`] in the C ABI.
 pub const FORMAT_RGB8: u32 = 0;
@@ -81,6 +86,23 @@ pub enum CallError {
     ArmRefused(CommandRefused),
     /// An arm command's packet cannot be encoded (a servo ID outside 0..=252).
     Encode(EncodeError),
+    /// Not the name of a built-in part.
+    UnknownPart(String),
+    /// A template spec outside what the module renders (see [`crate::parts::PartsLoadInput`]).
+    BadSpec(String),
+    /// The built-in parts gave no library.
+    Library(BuiltInError),
+    /// `hrc_parts_detect` before a library was loaded with `hrc_parts_load`.
+    NoLibrary,
+    /// A camera calibration that fails its checks.
+    BadCamera(CalibrationError),
+    /// A synthetic scene size outside what the module renders.
+    BadSize {
+        /// The width asked for.
+        width: u32,
+        /// The height asked for.
+        height: u32,
+    },
 }
 
 impl CallError {
@@ -100,6 +122,12 @@ impl CallError {
             CallError::Model(_) => "bad_model",
             CallError::ArmRefused(_) => "refused",
             CallError::Encode(_) => "encode",
+            CallError::UnknownPart(_) => "unknown_part",
+            CallError::BadSpec(_) => "bad_spec",
+            CallError::Library(_) => "empty_library",
+            CallError::NoLibrary => "no_library",
+            CallError::BadCamera(_) => "bad_camera",
+            CallError::BadSize { .. } => "bad_size",
         }
     }
 
@@ -128,6 +156,21 @@ impl CallError {
             CallError::Model(e) => e.to_string(),
             CallError::ArmRefused(e) => e.to_string(),
             CallError::Encode(e) => format!("cannot encode the servo packet: {e}; check the IDs"),
+            CallError::UnknownPart(name) => format!(
+                "unknown part {name:?}; the built-in parts are gear, shaft, base"
+            ),
+            CallError::BadSpec(why) => format!("the template spec is refused: {why}"),
+            CallError::Library(e) => e.to_string(),
+            CallError::NoLibrary => {
+                String::from("no parts library is loaded; call hrc_parts_load first")
+            }
+            CallError::BadCamera(e) => e.to_string(),
+            CallError::BadSize { width, height } => format!(
+                "a synthetic table scene of {width}×{height} is refused; width and height \
+                 must be 16 … {max} with at most {px} pixels",
+                max = crate::parts::MAX_SCENE_SIDE,
+                px = crate::parts::MAX_SCENE_PIXELS
+            ),
         }
     }
 
@@ -179,7 +222,7 @@ pub fn process_frame<'r>(
 }
 
 /// A packed frame (stride = width × bytes per pixel) of format code `format` as a view.
-fn packed_view(
+pub(crate) fn packed_view(
     data: &[u8],
     width: u32,
     height: u32,
@@ -633,14 +676,18 @@ pub fn training_step(
     })
 }
 
-/// The state behind the C ABI: one recogniser, one protocol, one practice session and the
-/// output buffer.
+/// The state behind the C ABI: one recogniser, one protocol, one practice session, one
+/// parts library and detector, and the output buffer.
 #[derive(Debug)]
 pub struct Session {
     recognizer: Recognizer,
     processed: bool,
     protocol: TwoPose,
     practice: Practice,
+    parts: Option<PartLibrary>,
+    part_detector: PartDetector,
+    part_meshes: Option<PartMeshes>,
+    found: Vec<Detection>,
     out: Vec<u8>,
 }
 
@@ -651,6 +698,10 @@ impl Default for Session {
             processed: false,
             protocol: TwoPose::new(ProtocolConfig::default()),
             practice: Practice::default(),
+            parts: None,
+            part_detector: PartDetector::new(DetectorConfig::default()),
+            part_meshes: None,
+            found: Vec::new(),
             out: Vec::new(),
         }
     }
@@ -759,6 +810,70 @@ impl Session {
             }
         };
         self.finish(written)
+    }
+
+    /// Builds the parts library of one JSON [`PartsLoadInput`] (see
+    /// [`crate::parts::load_library`]); the output becomes the [`crate::parts::LibrarySummary`]'s JSON or
+    /// an [`ErrorReport`], which leaves the library as it was. Returns the output's length.
+    pub fn parts_load(&mut self, input: &[u8]) -> usize {
+        let result = serde_json::from_slice::<PartsLoadInput>(input)
+            .map_err(|e| CallError::BadJson(e.to_string()))
+            .and_then(|i| load_library(&i, &self.part_detector.config().linemod));
+        self.out.clear();
+        let written = match result {
+            Ok(library) => {
+                let w = serde_json::to_writer(&mut self.out, &library_summary(&library));
+                self.parts = Some(library);
+                w
+            }
+            Err(e) => serde_json::to_writer(&mut self.out, &e.report()),
+        };
+        self.finish(written)
+    }
+
+    /// The parts of the loaded library in a packed frame, `camera` a calibration's JSON or
+    /// empty (see [`crate::parts::detect_parts`]); the output becomes the
+    /// [`crate::parts::PartsOutput`]'s JSON or an [`ErrorReport`]. Returns the output's length.
+    pub fn parts_detect(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+        format: u32,
+        camera: &[u8],
+    ) -> usize {
+        let result = detect_parts(
+            &mut self.part_detector,
+            self.parts.as_ref(),
+            &mut self.found,
+            data,
+            width,
+            height,
+            format,
+            camera,
+        );
+        self.out.clear();
+        let written = match result {
+            Ok(found) => serde_json::to_writer(&mut self.out, &found),
+            Err(e) => serde_json::to_writer(&mut self.out, &e.report()),
+        };
+        self.finish(written)
+    }
+
+    /// Renders a synthetic table scene (see [`crate::parts::scene_bytes`]) as the output,
+    /// or an [`ErrorReport`]. Returns the output's length.
+    pub fn parts_scene(&mut self, seed: u64, width: u32, height: u32) -> usize {
+        if self.part_meshes.is_none() {
+            self.part_meshes = PartMeshes::built_in();
+        }
+        let result = match &self.part_meshes {
+            Some(m) => scene_bytes(m, seed, width, height, &mut self.out),
+            None => Err(CallError::Library(BuiltInError::NoTemplates)),
+        };
+        match result {
+            Ok(()) => self.out.len(),
+            Err(e) => self.fail(&e),
+        }
     }
 
     /// Sets the output to the report of `e`. Returns its length.

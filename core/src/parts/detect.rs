@@ -15,11 +15,13 @@ use alloc::vec::Vec;
 use core::ops::Range;
 use glam::Vec2;
 
+use super::builtin::PartKind;
 use super::camera::CameraCalibration;
 use super::linemod::{extract_template, LinemodConfig, LinemodError, Match, Matcher, Template};
-use super::templates::TemplatePose;
+use super::mesh::{Mesh, MeshError};
+use super::templates::{render_template, template_views, TemplatePose, TemplateSpec};
 use crate::image::plane::Plane;
-use crate::image::ImageView;
+use crate::image::{ImageView, PixelFormat};
 
 /// The logistic that turns a similarity into a visibility.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -106,6 +108,23 @@ pub enum LibraryError {
 /// Most parts in one library.
 pub const MAX_PARTS: usize = 64;
 
+/// Why [`PartLibrary::built_in`] made no library.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BuiltInError {
+    /// A built-in part's mesh failed its checks (never for the parts as shipped).
+    #[error("building the built-in {part} mesh: {error}")]
+    Mesh {
+        /// The part's name.
+        part: &'static str,
+        /// What was wrong.
+        error: MeshError,
+    },
+    /// No rendered template had enough features.
+    #[error("no template of the built-in parts had enough features; check the template spec")]
+    NoTemplates,
+}
+
 /// The templates of all parts to look for, grouped by part.
 #[derive(Debug, Clone, Default)]
 pub struct PartLibrary {
@@ -173,6 +192,56 @@ impl PartLibrary {
             g.end = self.entries.len();
         }
         Ok(())
+    }
+
+    /// The library of the built-in `parts` (in that order), each rendered from the views
+    /// of `spec_of(part, mesh)` (e.g. [`TemplateSpec::for_mesh`]) and added with `config`.
+    /// A view that cannot be rendered or has too few features (a thin edge-on silhouette)
+    /// is skipped. The native `parts detect` and the wasm module both build their
+    /// libraries of built-in parts here, so the two run the very same code.
+    ///
+    /// # Errors
+    /// [`BuiltInError`] when a mesh fails its checks or no template was usable.
+    pub fn built_in(
+        parts: &[PartKind],
+        spec_of: impl Fn(PartKind, &Mesh) -> TemplateSpec,
+        config: &LinemodConfig,
+    ) -> Result<PartLibrary, BuiltInError> {
+        let mut library = PartLibrary::default();
+        for &part in parts {
+            let mesh = part.mesh().map_err(|error| BuiltInError::Mesh {
+                part: part.name(),
+                error,
+            })?;
+            let spec = spec_of(part, &mesh);
+            for view in &template_views(&spec) {
+                let Some(t) = render_template(&mesh, part.colour(), view, spec.focal_px) else {
+                    continue;
+                };
+                let Ok(image) = ImageView::packed(&t.rgb, t.width, t.height, PixelFormat::Rgb8)
+                else {
+                    continue;
+                };
+                let mask = Plane {
+                    width: t.width as usize,
+                    height: t.height as usize,
+                    data: t.mask,
+                };
+                // Too few features: skipped, as `parts templates` users would expect of a
+                // view that cannot be matched.
+                let _ = library.add(part.info(), image, &mask, t.pose, config);
+            }
+        }
+        if library.is_empty() {
+            return Err(BuiltInError::NoTemplates);
+        }
+        Ok(library)
+    }
+
+    /// Templates of part `part` (an index into [`PartLibrary::names`]); 0 if there is none.
+    #[must_use]
+    pub fn templates_of(&self, part: usize) -> usize {
+        self.groups.get(part).map_or(0, |g| g.len())
     }
 
     /// The part names, in group order.

@@ -193,25 +193,44 @@ pub struct RenderedTemplate {
     pub pose: TemplatePose,
 }
 
-/// The viewpoints of `spec`, in a fixed order: view by view, then distance, then roll.
-#[must_use]
-pub fn template_views(spec: &TemplateSpec) -> Vec<TemplateView> {
-    let min_z = libm::cosf(spec.max_tilt_deg.clamp(0.0, 90.0).to_radians()) - 1e-4;
-    let mut dirs: Vec<Vec3> = icosphere(spec.subdivisions)
-        .into_iter()
-        .filter(|v| v.z >= min_z)
-        .collect();
-    // Zenith first, then by tilt and azimuth: stable for any subdivision.
-    dirs.sort_by(|a, b| {
-        let key = |v: &Vec3| (-(v.z * 1e4) as i64, (libm::atan2f(v.y, v.x) * 1e4) as i64);
-        key(a).cmp(&key(b))
-    });
+/// The in-plane step and the number of rolls of `spec`.
+fn rolls(spec: &TemplateSpec) -> (f32, u32) {
     let step = if spec.inplane_step_deg > 0.0 {
         spec.inplane_step_deg
     } else {
         360.0
     };
-    let rolls = ((360.0 / step) as u32).clamp(1, 3600);
+    (step, ((360.0 / step) as u32).clamp(1, 3600))
+}
+
+/// The viewing directions of `spec` (unsorted).
+fn directions(spec: &TemplateSpec) -> Vec<Vec3> {
+    let min_z = libm::cosf(spec.max_tilt_deg.clamp(0.0, 90.0).to_radians()) - 1e-4;
+    icosphere(spec.subdivisions)
+        .into_iter()
+        .filter(|v| v.z >= min_z)
+        .collect()
+}
+
+/// How many views [`template_views`] gives for `spec`, without making them.
+#[must_use]
+pub fn template_view_count(spec: &TemplateSpec) -> usize {
+    directions(spec)
+        .len()
+        .saturating_mul(spec.distances_mm.len())
+        .saturating_mul(rolls(spec).1 as usize)
+}
+
+/// The viewpoints of `spec`, in a fixed order: view by view, then distance, then roll.
+#[must_use]
+pub fn template_views(spec: &TemplateSpec) -> Vec<TemplateView> {
+    let mut dirs = directions(spec);
+    // Zenith first, then by tilt and azimuth: stable for any subdivision.
+    dirs.sort_by(|a, b| {
+        let key = |v: &Vec3| (-(v.z * 1e4) as i64, (libm::atan2f(v.y, v.x) * 1e4) as i64);
+        key(a).cmp(&key(b))
+    });
+    let (step, rolls) = rolls(spec);
     let mut out = Vec::new();
     for (view, d) in dirs.iter().enumerate() {
         let tilt_deg = libm::acosf(d.z.clamp(-1.0, 1.0)).to_degrees();
@@ -344,6 +363,20 @@ impl TemplatePose {
 mod tests {
     use super::*;
     use crate::parts::builtin::PartKind;
+
+    #[test]
+    fn view_count_is_that_of_the_views() {
+        for (sub, tilt, step, d) in [(2, 24.0, 30.0, 1), (1, 90.0, 7.0, 2), (0, 0.0, 0.0, 3)] {
+            let spec = TemplateSpec {
+                subdivisions: sub,
+                max_tilt_deg: tilt,
+                inplane_step_deg: step,
+                distances_mm: alloc::vec![500.0; d],
+                ..TemplateSpec::default()
+            };
+            assert_eq!(template_view_count(&spec), template_views(&spec).len());
+        }
+    }
 
     #[test]
     fn icosphere_counts_and_unit_length() {

@@ -7,34 +7,17 @@ use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::parts::builtin::PartKind;
 use hrc_core::parts::detect::{PartInfo, PartLibrary};
 use hrc_core::parts::linemod::LinemodConfig;
-use hrc_core::parts::templates::{render_template, template_views, TemplatePose, TemplateSpec};
+use hrc_core::parts::templates::{TemplatePose, TemplateSpec};
 use std::path::Path;
 
-/// The library of built-in `parts`, each rendered with [`TemplateSpec::for_mesh`].
+/// The library of built-in `parts`, each rendered with [`TemplateSpec::for_mesh`]
+/// ([`PartLibrary::built_in`], the code the wasm module runs too).
 pub fn built_in(parts: &[PartKind], config: &LinemodConfig) -> Result<PartLibrary> {
-    let mut library = PartLibrary::default();
-    for &part in parts {
-        let mesh = part.mesh().context("building a built-in part")?;
-        let spec = TemplateSpec::for_mesh(&mesh);
-        for view in &template_views(&spec) {
-            let Some(t) = render_template(&mesh, part.colour(), view, spec.focal_px) else {
-                continue;
-            };
-            let image = ImageView::packed(&t.rgb, t.width, t.height, PixelFormat::Rgb8)?;
-            let mask = Plane {
-                width: t.width as usize,
-                height: t.height as usize,
-                data: t.mask,
-            };
-            // A view with too few features (a thin edge-on silhouette) is skipped, as
-            // `parts templates` users would expect of a view that cannot be matched.
-            let _ = library.add(part.info(), image, &mask, t.pose, config);
-        }
-    }
-    if library.is_empty() {
-        bail!("no template of the built-in parts had enough features; check the template spec");
-    }
-    Ok(library)
+    Ok(PartLibrary::built_in(
+        parts,
+        |_, mesh| TemplateSpec::for_mesh(mesh),
+        config,
+    )?)
 }
 
 /// One line of `templates.jsonl`.
