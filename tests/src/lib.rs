@@ -131,6 +131,10 @@ pub fn locate_or_build_module() -> Result<Option<ModuleChoice>> {
     }))
 }
 
+/// `hrc_parts_detect`'s parameters: frame pointer, length, width, height, format, camera
+/// JSON pointer and length.
+type PartsDetectArgs = (u32, u32, u32, u32, u32, u32, u32);
+
 /// One instance of the hrc-wasm module and its C ABI.
 pub struct WasmSession {
     store: Store<()>,
@@ -146,7 +150,7 @@ pub struct WasmSession {
     set_background: TypedFunc<(u32, u32, u32, u32, u32), i32>,
     clear_background: TypedFunc<(), ()>,
     parts_load: TypedFunc<(u32, u32), u32>,
-    parts_detect: TypedFunc<(u32, u32, u32, u32, u32, u32, u32), u32>,
+    parts_detect: TypedFunc<PartsDetectArgs, u32>,
     parts_scene: TypedFunc<(u64, u32, u32), u32>,
     output_ptr: TypedFunc<(), u32>,
 }
@@ -190,17 +194,25 @@ impl WasmSession {
         })
     }
 
-    fn with_input(
-        &mut self,
-        bytes: &[u8],
-        call: impl FnOnce(&mut Self, u32, u32) -> Result<u32>,
-    ) -> Result<Vec<u8>> {
-        let len = u32::try_from(bytes.len()).context("input larger than 4 GiB")?;
+    /// Copies `bytes` into a buffer from `hrc_alloc`: its pointer and length (free it
+    /// with `hrc_free`).
+    fn write_input(&mut self, bytes: &[u8], what: &str) -> Result<(u32, u32)> {
+        let len =
+            u32::try_from(bytes.len()).with_context(|| format!("{what} larger than 4 GiB"))?;
         let ptr = self.alloc.call(&mut self.store, len)?;
         if ptr == 0 && len > 0 {
             bail!("hrc_alloc({len}) returned null");
         }
         self.memory.write(&mut self.store, ptr as usize, bytes)?;
+        Ok((ptr, len))
+    }
+
+    fn with_input(
+        &mut self,
+        bytes: &[u8],
+        call: impl FnOnce(&mut Self, u32, u32) -> Result<u32>,
+    ) -> Result<Vec<u8>> {
+        let (ptr, len) = self.write_input(bytes, "input")?;
         let n = call(self, ptr, len)?;
         let out = self.output(n)?;
         self.free.call(&mut self.store, (ptr, len))?;
@@ -281,12 +293,7 @@ impl WasmSession {
         format: u32,
         camera: &[u8],
     ) -> Result<Vec<u8>> {
-        let clen = u32::try_from(camera.len()).context("calibration larger than 4 GiB")?;
-        let cptr = self.alloc.call(&mut self.store, clen)?;
-        if cptr == 0 && clen > 0 {
-            bail!("hrc_alloc({clen}) returned null");
-        }
-        self.memory.write(&mut self.store, cptr as usize, camera)?;
+        let (cptr, clen) = self.write_input(camera, "calibration")?;
         let out = self.with_input(data, |s, ptr, len| {
             Ok(s.parts_detect
                 .call(&mut s.store, (ptr, len, width, height, format, cptr, clen))?)
@@ -325,12 +332,7 @@ impl WasmSession {
     /// `hrc_load_model` on a model file's bytes: `Ok(None)` when installed, else the error
     /// report's JSON.
     pub fn load_model(&mut self, bytes: &[u8]) -> Result<Option<Vec<u8>>> {
-        let len = u32::try_from(bytes.len()).context("model larger than 4 GiB")?;
-        let ptr = self.alloc.call(&mut self.store, len)?;
-        if ptr == 0 && len > 0 {
-            bail!("hrc_alloc({len}) returned null");
-        }
-        self.memory.write(&mut self.store, ptr as usize, bytes)?;
+        let (ptr, len) = self.write_input(bytes, "model")?;
         let n = self.load_model.call(&mut self.store, (ptr, len))?;
         self.free.call(&mut self.store, (ptr, len))?;
         match u32::try_from(n) {
@@ -349,12 +351,7 @@ impl WasmSession {
         height: u32,
         format: u32,
     ) -> Result<Option<Vec<u8>>> {
-        let len = u32::try_from(data.len()).context("frame larger than 4 GiB")?;
-        let ptr = self.alloc.call(&mut self.store, len)?;
-        if ptr == 0 && len > 0 {
-            bail!("hrc_alloc({len}) returned null");
-        }
-        self.memory.write(&mut self.store, ptr as usize, data)?;
+        let (ptr, len) = self.write_input(data, "frame")?;
         let n = self
             .set_background
             .call(&mut self.store, (ptr, len, width, height, format))?;

@@ -123,23 +123,14 @@ fn check_spec(spec: &TemplateSpec) -> Result<(), String> {
             spec.subdivisions
         ));
     }
-    if !within(spec.max_tilt_deg, 0.0, 90.0) {
-        return Err(format!(
-            "max_tilt_deg {} is not within 0 … 90",
-            spec.max_tilt_deg
-        ));
-    }
-    if !within(spec.inplane_step_deg, 1.0, 360.0) {
-        return Err(format!(
-            "inplane_step_deg {} is not within 1 … 360",
-            spec.inplane_step_deg
-        ));
-    }
-    if !within(spec.focal_px, 100.0, 2000.0) {
-        return Err(format!(
-            "focal_px {} is not within 100 … 2000",
-            spec.focal_px
-        ));
+    for (name, v, lo, hi) in [
+        ("max_tilt_deg", spec.max_tilt_deg, 0.0, 90.0),
+        ("inplane_step_deg", spec.inplane_step_deg, 1.0, 360.0),
+        ("focal_px", spec.focal_px, 100.0, 2000.0),
+    ] {
+        if !within(v, lo, hi) {
+            return Err(format!("{name} {v} is not within {lo} … {hi}"));
+        }
     }
     if spec.distances_mm.is_empty() || spec.distances_mm.len() > MAX_DISTANCES {
         return Err(format!(
