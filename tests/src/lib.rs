@@ -131,6 +131,10 @@ pub fn locate_or_build_module() -> Result<Option<ModuleChoice>> {
     }))
 }
 
+/// `hrc_parts_detect`'s parameters: frame pointer, length, width, height, format, camera
+/// JSON pointer and length.
+type PartsDetectArgs = (u32, u32, u32, u32, u32, u32, u32);
+
 /// One instance of the hrc-wasm module and its C ABI.
 pub struct WasmSession {
     store: Store<()>,
@@ -145,6 +149,9 @@ pub struct WasmSession {
     reset_tracking: TypedFunc<(), ()>,
     set_background: TypedFunc<(u32, u32, u32, u32, u32), i32>,
     clear_background: TypedFunc<(), ()>,
+    parts_load: TypedFunc<(u32, u32), u32>,
+    parts_detect: TypedFunc<PartsDetectArgs, u32>,
+    parts_scene: TypedFunc<(u64, u32, u32), u32>,
     output_ptr: TypedFunc<(), u32>,
 }
 
@@ -178,10 +185,26 @@ impl WasmSession {
             reset_tracking: instance.get_typed_func(&mut store, "hrc_reset_tracking")?,
             set_background: instance.get_typed_func(&mut store, "hrc_set_background")?,
             clear_background: instance.get_typed_func(&mut store, "hrc_clear_background")?,
+            parts_load: instance.get_typed_func(&mut store, "hrc_parts_load")?,
+            parts_detect: instance.get_typed_func(&mut store, "hrc_parts_detect")?,
+            parts_scene: instance.get_typed_func(&mut store, "hrc_parts_scene")?,
             output_ptr: instance.get_typed_func(&mut store, "hrc_output_ptr")?,
             memory,
             store,
         })
+    }
+
+    /// Copies `bytes` into a buffer from `hrc_alloc`: its pointer and length (free it
+    /// with `hrc_free`).
+    fn write_input(&mut self, bytes: &[u8], what: &str) -> Result<(u32, u32)> {
+        let len =
+            u32::try_from(bytes.len()).with_context(|| format!("{what} larger than 4 GiB"))?;
+        let ptr = self.alloc.call(&mut self.store, len)?;
+        if ptr == 0 && len > 0 {
+            bail!("hrc_alloc({len}) returned null");
+        }
+        self.memory.write(&mut self.store, ptr as usize, bytes)?;
+        Ok((ptr, len))
     }
 
     fn with_input(
@@ -189,12 +212,7 @@ impl WasmSession {
         bytes: &[u8],
         call: impl FnOnce(&mut Self, u32, u32) -> Result<u32>,
     ) -> Result<Vec<u8>> {
-        let len = u32::try_from(bytes.len()).context("input larger than 4 GiB")?;
-        let ptr = self.alloc.call(&mut self.store, len)?;
-        if ptr == 0 && len > 0 {
-            bail!("hrc_alloc({len}) returned null");
-        }
-        self.memory.write(&mut self.store, ptr as usize, bytes)?;
+        let (ptr, len) = self.write_input(bytes, "input")?;
         let n = call(self, ptr, len)?;
         let out = self.output(n)?;
         self.free.call(&mut self.store, (ptr, len))?;
@@ -258,15 +276,63 @@ impl WasmSession {
         })
     }
 
+    /// `hrc_parts_load` on one JSON library input: the JSON it returned.
+    pub fn parts_load(&mut self, input: &[u8]) -> Result<Vec<u8>> {
+        self.with_input(input, |s, ptr, len| {
+            Ok(s.parts_load.call(&mut s.store, (ptr, len))?)
+        })
+    }
+
+    /// `hrc_parts_detect` on a packed frame and a camera calibration's JSON (empty: none):
+    /// the JSON it returned.
+    pub fn parts_detect(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+        format: u32,
+        camera: &[u8],
+    ) -> Result<Vec<u8>> {
+        let (cptr, clen) = self.write_input(camera, "calibration")?;
+        let out = self.with_input(data, |s, ptr, len| {
+            Ok(s.parts_detect
+                .call(&mut s.store, (ptr, len, width, height, format, cptr, clen))?)
+        })?;
+        self.free.call(&mut self.store, (cptr, clen))?;
+        Ok(out)
+    }
+
+    /// `hrc_parts_detect` with pointers and lengths the host makes up (for bad-input tests).
+    #[allow(clippy::too_many_arguments)]
+    pub fn parts_detect_raw(
+        &mut self,
+        ptr: u32,
+        len: u32,
+        width: u32,
+        height: u32,
+        format: u32,
+        camera_ptr: u32,
+        camera_len: u32,
+    ) -> Result<Vec<u8>> {
+        let n = self.parts_detect.call(
+            &mut self.store,
+            (ptr, len, width, height, format, camera_ptr, camera_len),
+        )?;
+        self.output(n)
+    }
+
+    /// `hrc_parts_scene`: the bytes it returned (header length, header JSON, RGB, depth).
+    pub fn parts_scene(&mut self, seed: u64, width: u32, height: u32) -> Result<Vec<u8>> {
+        let n = self
+            .parts_scene
+            .call(&mut self.store, (seed, width, height))?;
+        self.output(n)
+    }
+
     /// `hrc_load_model` on a model file's bytes: `Ok(None)` when installed, else the error
     /// report's JSON.
     pub fn load_model(&mut self, bytes: &[u8]) -> Result<Option<Vec<u8>>> {
-        let len = u32::try_from(bytes.len()).context("model larger than 4 GiB")?;
-        let ptr = self.alloc.call(&mut self.store, len)?;
-        if ptr == 0 && len > 0 {
-            bail!("hrc_alloc({len}) returned null");
-        }
-        self.memory.write(&mut self.store, ptr as usize, bytes)?;
+        let (ptr, len) = self.write_input(bytes, "model")?;
         let n = self.load_model.call(&mut self.store, (ptr, len))?;
         self.free.call(&mut self.store, (ptr, len))?;
         match u32::try_from(n) {
@@ -285,12 +351,7 @@ impl WasmSession {
         height: u32,
         format: u32,
     ) -> Result<Option<Vec<u8>>> {
-        let len = u32::try_from(data.len()).context("frame larger than 4 GiB")?;
-        let ptr = self.alloc.call(&mut self.store, len)?;
-        if ptr == 0 && len > 0 {
-            bail!("hrc_alloc({len}) returned null");
-        }
-        self.memory.write(&mut self.store, ptr as usize, data)?;
+        let (ptr, len) = self.write_input(data, "frame")?;
         let n = self
             .set_background
             .call(&mut self.store, (ptr, len, width, height, format))?;
