@@ -199,7 +199,7 @@ impl PartLibrary {
     }
 
     /// Gives part `name` its mesh and colour, so that a found pose is refined by rendering
-    /// it (see [`super::verify`]); false when no part has that name.
+    /// it there (the render-and-compare refinement); false when no part has that name.
     pub fn set_model(&mut self, name: &str, mesh: Mesh, colour: [f32; 3]) -> bool {
         match self.names.iter().position(|n| n == name) {
             Some(i) => {
