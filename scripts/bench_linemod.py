@@ -301,7 +301,8 @@ def main():
             p.add_argument("--agree-px", type=float, default=8.0)
             p.add_argument("--target", type=float, default=3.0)
             p.add_argument("--our-ts", default="4,8")
-            p.add_argument("--our-gradient", default="30/63/60")
+            # hrc_core::parts::detect::DetectorConfig::default(): weak 15, 63 features, strong 45.
+            p.add_argument("--our-gradient", default="15/63/45")
     args = ap.parse_args()
     if args.cmd == "opencv":
         run_opencv(args)
