@@ -49,6 +49,23 @@ impl Pose {
         }
     }
 
+    /// The transform from a rotation's rows and a translation, as files store them.
+    #[must_use]
+    pub fn from_rows(rows: [[f32; 3]; 3], translation: [f32; 3]) -> Pose {
+        Pose {
+            rotation: Mat3::from_cols(rows[0].into(), rows[1].into(), rows[2].into()).transpose(),
+            translation: translation.into(),
+        }
+    }
+
+    /// The rotation's rows, as files store them.
+    #[must_use]
+    pub fn rotation_rows(&self) -> [[f32; 3]; 3] {
+        // The columns of Rᵀ are the rows of R.
+        let r = self.rotation.transpose();
+        [r.x_axis.into(), r.y_axis.into(), r.z_axis.into()]
+    }
+
     /// A part lying on the table at (x, y) turned by `yaw_deg` about the table normal:
     /// the part-to-table transform.
     #[must_use]
@@ -181,10 +198,9 @@ impl CameraCalibration {
         target: Vec3,
     ) -> Option<CameraCalibration> {
         let pose = Pose::look_at(eye, target, Vec3::Y, 0.0)?;
-        let r = pose.rotation.transpose(); // columns of Rᵀ are the rows of R
         Some(CameraCalibration {
             intrinsics,
-            rotation: [r.x_axis.into(), r.y_axis.into(), r.z_axis.into()],
+            rotation: pose.rotation_rows(),
             translation_mm: pose.translation.into(),
         })
     }
@@ -255,15 +271,7 @@ impl CameraCalibration {
     /// The table-to-camera transform.
     #[must_use]
     pub fn table_to_camera(&self) -> Pose {
-        Pose {
-            rotation: Mat3::from_cols(
-                self.rotation[0].into(),
-                self.rotation[1].into(),
-                self.rotation[2].into(),
-            )
-            .transpose(),
-            translation: self.translation_mm.into(),
-        }
+        Pose::from_rows(self.rotation, self.translation_mm)
     }
 
     /// Where a table-frame point appears in the image.

@@ -324,7 +324,6 @@ pub fn render_template(
     let origin = intrinsics.project(pose.apply(Vec3::ZERO))?;
     let axis = intrinsics.project(pose.apply(Vec3::new(AXIS_MM, 0.0, 0.0)))?;
     let centre_px = intrinsics.project(pose.apply(centre))?;
-    let r = pose.rotation.transpose();
     Some(RenderedTemplate {
         width: w as u32,
         height: h as u32,
@@ -332,7 +331,7 @@ pub fn render_template(
         mask,
         pose: TemplatePose {
             view: *view,
-            rotation: [r.x_axis.into(), r.y_axis.into(), r.z_axis.into()],
+            rotation: pose.rotation_rows(),
             translation_mm: pose.translation.into(),
             focal_px,
             origin_px: origin.into(),
@@ -347,15 +346,7 @@ impl TemplatePose {
     /// The part-to-camera transform.
     #[must_use]
     pub fn part_to_camera(&self) -> Pose {
-        Pose {
-            rotation: Mat3::from_cols(
-                self.rotation[0].into(),
-                self.rotation[1].into(),
-                self.rotation[2].into(),
-            )
-            .transpose(),
-            translation: self.translation_mm.into(),
-        }
+        Pose::from_rows(self.rotation, self.translation_mm)
     }
 }
 
