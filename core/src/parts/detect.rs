@@ -17,7 +17,9 @@ use glam::Vec2;
 
 use super::builtin::PartKind;
 use super::camera::CameraCalibration;
-use super::linemod::{extract_template, LinemodConfig, LinemodError, Match, Matcher, Template};
+use super::linemod::{
+    bounding_box, extract_template, LinemodConfig, LinemodError, Match, Matcher, Template,
+};
 use super::mesh::{Mesh, MeshError};
 use super::templates::{render_template, template_views, TemplatePose, TemplateSpec};
 use super::verify::Verifier;
@@ -172,7 +174,8 @@ impl PartLibrary {
         // Features on the outline and the rims of holes only, as OpenCV's LINEMOD takes
         // them: the shading edges inside a part change with the lighting.
         let template = extract_template(image, &border_of(mask), config)?;
-        let offset = mask_origin(mask);
+        // The LINEMOD template's origin; extraction above proved the mask is not empty.
+        let offset = bounding_box(mask).map_or(Vec2::ZERO, |b| Vec2::new(b[0] as f32, b[1] as f32));
         let (chroma, samples) = colour_samples(image, mask, offset);
         if self.names.last().map(String::as_str) != Some(name) {
             if self.names.len() >= MAX_PARTS {
@@ -297,22 +300,6 @@ pub(crate) fn border_of(mask: &Plane<u8>) -> Plane<u8> {
         }
     }
     out
-}
-
-/// The top-left of the mask's non-zero pixels.
-fn mask_origin(mask: &Plane<u8>) -> Vec2 {
-    let (mut x0, mut y0) = (usize::MAX, usize::MAX);
-    for (i, &m) in mask.data.iter().enumerate() {
-        if m != 0 && mask.width > 0 {
-            x0 = x0.min(i % mask.width);
-            y0 = y0.min(i / mask.width);
-        }
-    }
-    if x0 == usize::MAX {
-        Vec2::ZERO
-    } else {
-        Vec2::new(x0 as f32, y0 as f32)
-    }
 }
 
 /// A part's pose on the table.

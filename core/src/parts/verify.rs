@@ -15,7 +15,7 @@ use glam::Vec2;
 
 use super::camera::{CameraCalibration, Intrinsics, Pose};
 use super::detect::{border_of, TablePose};
-use super::linemod::{extract_template, LinemodConfig, Matcher};
+use super::linemod::{bounding_box, extract_template, LinemodConfig, Matcher};
 use super::mesh::Mesh;
 use super::render::{Framebuffer, Lighting};
 use crate::image::plane::Plane;
@@ -98,8 +98,8 @@ impl Verifier {
         };
         let view = ImageView::packed(&self.rgb, w as u32, h as u32, PixelFormat::Rgb8).ok()?;
         let template = extract_template(view, &border_of(&self.mask), config).ok()?;
-        let origin = mask_origin(&self.mask)?;
-        let (ex, ey) = (x0 as i32 + origin.0, y0 as i32 + origin.1);
+        let origin = bounding_box(&self.mask)?;
+        let (ex, ey) = (x0 as i32 + origin[0] as i32, y0 as i32 + origin[1] as i32);
         let mut best = (f32::MIN, 0, 0);
         for dy in -SEARCH_PX..=SEARCH_PX {
             for dx in -SEARCH_PX..=SEARCH_PX {
@@ -131,16 +131,4 @@ impl Verifier {
             ],
         })
     }
-}
-
-/// Top-left of the mask's non-zero pixels.
-fn mask_origin(mask: &Plane<u8>) -> Option<(i32, i32)> {
-    let (mut x0, mut y0) = (usize::MAX, usize::MAX);
-    for (i, &m) in mask.data.iter().enumerate() {
-        if m != 0 {
-            x0 = x0.min(i % mask.width.max(1));
-            y0 = y0.min(i / mask.width.max(1));
-        }
-    }
-    (x0 != usize::MAX).then_some((x0 as i32, y0 as i32))
 }

@@ -44,6 +44,7 @@ use crate::image::ImageView;
 use gradient::{pyramid, quantised_orientations, spread, GradientScratch, Rgb, SmoothScratch};
 use response::{score_grid, LinearMemories, RESPONSE};
 
+pub(crate) use template::bounding_box;
 pub use template::extract_template;
 
 /// Matching parameters.

@@ -7,8 +7,9 @@ use super::{Feature, LinemodConfig, LinemodError, Template};
 use crate::image::plane::Plane;
 use crate::image::ImageView;
 
-/// The inclusive bounding box `[x0, y0, x1, y1]` of the non-zero pixels of `mask`.
-fn bounding_box(mask: &Plane<u8>) -> Option<[usize; 4]> {
+/// The inclusive bounding box `[x0, y0, x1, y1]` of the non-zero pixels of `mask`; its
+/// top-left is a template's origin.
+pub(crate) fn bounding_box(mask: &Plane<u8>) -> Option<[usize; 4]> {
     let mut b: Option<[usize; 4]> = None;
     for (y, r) in mask.data.chunks_exact(mask.width.max(1)).enumerate() {
         let (Some(first), Some(last)) = (
