@@ -62,26 +62,17 @@ pub fn library_for(options: &DetectOptions, config: &DetectorConfig) -> Result<P
     library::built_in(&kinds, &config.linemod)
 }
 
-/// Image files named directly or found in the given directories (sorted).
+/// Image files named directly or found in the given directories, as `classify` finds them,
+/// without the depth images `assembly render --depth` writes beside the frames.
 pub fn image_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in inputs {
         if p.is_dir() {
-            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("listing {}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| {
-                    let ext = f
-                        .extension()
-                        .and_then(|e| e.to_str())
-                        .unwrap_or("")
-                        .to_ascii_lowercase();
-                    matches!(ext.as_str(), "png" | "jpg" | "jpeg")
-                        && !f.to_string_lossy().contains("depth_")
-                })
-                .collect();
-            found.sort();
-            out.extend(found);
+            let found = crate::classify::expand(std::slice::from_ref(p))?;
+            out.extend(found.into_iter().filter(|f| {
+                !f.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with("depth_"))
+            }));
         } else {
             out.push(p.clone());
         }
