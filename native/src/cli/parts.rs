@@ -1,11 +1,12 @@
 //! `hrc-station parts`: templates of the assembly parts, and finding the parts in images.
 
+use crate::parts::library::write_template;
 use crate::parts::mesh_file;
 use anyhow::{bail, Context, Result};
 use hrc_core::parts::builtin::PartKind;
 use hrc_core::parts::mesh::Mesh;
 use hrc_core::parts::photo::PhotoSpec;
-use hrc_core::parts::templates::{render_template, template_views, RenderedTemplate, TemplateSpec};
+use hrc_core::parts::templates::{render_template, template_views, TemplateSpec};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -186,42 +187,6 @@ fn templates(args: TemplatesArgs) -> Result<ExitCode> {
         args.out.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// Writes one template as `NNNN.png`, `NNNN_mask.png` and its `templates.jsonl` line.
-pub(crate) fn write_template(
-    dir: &Path,
-    index: usize,
-    part: &str,
-    t: &RenderedTemplate,
-    jsonl: &mut impl Write,
-) -> Result<()> {
-    let file = format!("{index:04}.png");
-    let mask = format!("{index:04}_mask.png");
-    image::save_buffer(
-        dir.join(&file),
-        &t.rgb,
-        t.width,
-        t.height,
-        image::ExtendedColorType::Rgb8,
-    )
-    .with_context(|| format!("writing {}", dir.join(&file).display()))?;
-    image::save_buffer(
-        dir.join(&mask),
-        &t.mask,
-        t.width,
-        t.height,
-        image::ExtendedColorType::L8,
-    )
-    .with_context(|| format!("writing {}", dir.join(&mask).display()))?;
-    let mut line = serde_json::json!({ "file": file, "mask": mask, "part": part, "width": t.width, "height": t.height });
-    if let (Some(obj), serde_json::Value::Object(pose)) =
-        (line.as_object_mut(), serde_json::to_value(t.pose)?)
-    {
-        obj.extend(pose);
-    }
-    writeln!(jsonl, "{line}")?;
-    Ok(())
 }
 
 impl From<DetectArgs> for crate::parts::detect::DetectOptions {

@@ -7,7 +7,9 @@ use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::parts::builtin::PartKind;
 use hrc_core::parts::detect::{PartInfo, PartLibrary};
 use hrc_core::parts::linemod::LinemodConfig;
+use hrc_core::parts::templates::RenderedTemplate;
 use hrc_core::parts::templates::{TemplatePose, TemplateSpec};
+use std::io::Write;
 use std::path::Path;
 
 /// The library of built-in `parts`, each rendered with [`TemplateSpec::for_mesh`]
@@ -99,4 +101,32 @@ pub fn add_directory(
         }
     }
     Ok(added)
+}
+
+/// Writes one template as `NNNN.png`, `NNNN_mask.png` and its `templates.jsonl` line: the
+/// files [`add_directory`] reads.
+pub fn write_template(
+    dir: &Path,
+    index: usize,
+    part: &str,
+    t: &RenderedTemplate,
+    jsonl: &mut impl Write,
+) -> Result<()> {
+    let file = format!("{index:04}.png");
+    let mask = format!("{index:04}_mask.png");
+    let save = |name: &str, data: &[u8], colour| {
+        let path = dir.join(name);
+        image::save_buffer(&path, data, t.width, t.height, colour)
+            .with_context(|| format!("writing {}", path.display()))
+    };
+    save(&file, &t.rgb, image::ExtendedColorType::Rgb8)?;
+    save(&mask, &t.mask, image::ExtendedColorType::L8)?;
+    let mut line = serde_json::json!({ "file": file, "mask": mask, "part": part, "width": t.width, "height": t.height });
+    if let (Some(obj), serde_json::Value::Object(pose)) =
+        (line.as_object_mut(), serde_json::to_value(t.pose)?)
+    {
+        obj.extend(pose);
+    }
+    writeln!(jsonl, "{line}")?;
+    Ok(())
 }

@@ -78,7 +78,7 @@ pub fn write_templates(
         std::fs::File::create(&list).with_context(|| format!("creating {}", list.display()))?,
     );
     for (i, t) in templates.iter().enumerate() {
-        crate::cli::parts::write_template(out, i, &name, t, &mut jsonl)?;
+        super::library::write_template(out, i, &name, t, &mut jsonl)?;
     }
     jsonl.flush()?;
     eprintln!(
