@@ -24,6 +24,7 @@ extern crate alloc;
 extern crate std;
 
 pub mod arm;
+pub mod assembly;
 pub mod image;
 pub mod nn;
 pub mod parts;

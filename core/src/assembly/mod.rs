@@ -1,0 +1,49 @@
+//! Assembly understanding: what a person demonstrating the gear unit is doing, frame by
+//! frame (Screw / Insert / Other), from the hand's motion and the parts' state.
+//!
+//! * `pca` — the first principal axis of a chunk of 3-D points (symmetric eigen solver).
+//! * `motion` — the motion histogram of a track: chunk axes, their normals, θ to the
+//!   base's axis.
+//! * `fusion` — the per-class Gaussian likelihoods and their naive-Bayes fusion.
+//! * `params` — the fitted likelihood parameters, a small versioned JSON file.
+//! * `temporal` — the HMM forward filter over per-frame posteriors, and the segmenter.
+use serde::{Deserialize, Serialize};
+
+/// What the demonstrating person is doing at one moment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Action {
+    /// The shaft turned into the base plate.
+    Screw,
+    /// The gear pushed onto the shaft.
+    Insert,
+    /// Reaching, holding, resting: anything else.
+    Other,
+}
+
+impl Action {
+    /// The three classes in a fixed order (the order of every per-class array).
+    pub const ALL: [Action; 3] = [Action::Screw, Action::Insert, Action::Other];
+
+    /// Lower-case name, as in JSON and on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Action::Screw => "screw",
+            Action::Insert => "insert",
+            Action::Other => "other",
+        }
+    }
+
+    /// Parses a lower-case name.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Action> {
+        Action::ALL.into_iter().find(|a| a.name() == name)
+    }
+
+    /// Position in [`Action::ALL`].
+    #[must_use]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
