@@ -1,12 +1,12 @@
 //! Assembly understanding: what a person demonstrating the gear unit is doing, frame by
 //! frame (Screw / Insert / Other), from the hand's motion and the parts' state.
 //!
-//! * `pca` — the first principal axis of a chunk of 3-D points (symmetric eigen solver).
-//! * `motion` — the motion histogram of a track: chunk axes, their normals, θ to the
+//! * [`pca`] — the first principal axis of a chunk of 3-D points (symmetric eigen solver).
+//! * [`motion`] — the motion histogram of a track: chunk axes, their normals, θ to the
 //!   base's axis.
-//! * `fusion` — the per-class Gaussian likelihoods and their naive-Bayes fusion.
-//! * `params` — the fitted likelihood parameters, a small versioned JSON file.
-//! * `temporal` — the HMM forward filter over per-frame posteriors, and the segmenter.
+//! * [`fusion`] — the per-class Gaussian likelihoods and their naive-Bayes fusion.
+//! * [`params`] — the fitted likelihood parameters, a small versioned JSON file.
+//! * [`temporal`] — the HMM forward filter over per-frame posteriors, and the segmenter.
 use serde::{Deserialize, Serialize};
 
 /// What the demonstrating person is doing at one moment.
@@ -47,3 +47,9 @@ impl Action {
         self as usize
     }
 }
+
+pub mod fusion;
+pub mod motion;
+pub mod params;
+pub mod pca;
+pub mod temporal;
