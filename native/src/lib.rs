@@ -8,6 +8,7 @@
 //! batch classification of image files ([`classify`]), synthetic sample frames
 //! ([`samples`]), the servo bus ([`bus`]) and the training page's server ([`serve`]).
 
+pub mod assembly;
 pub mod bus;
 pub mod camera;
 pub mod classify;

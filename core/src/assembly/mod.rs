@@ -7,6 +7,7 @@
 //! * [`fusion`] — the per-class Gaussian likelihoods and their naive-Bayes fusion.
 //! * [`params`] — the fitted likelihood parameters, a small versioned JSON file.
 //! * [`temporal`] — the HMM forward filter over per-frame posteriors, and the segmenter.
+//! * [`tracks`] — point-track files (`hand-tracks/tracks.csv` and its like).
 use serde::{Deserialize, Serialize};
 
 /// What the demonstrating person is doing at one moment.
@@ -53,3 +54,4 @@ pub mod motion;
 pub mod params;
 pub mod pca;
 pub mod temporal;
+pub mod tracks;

@@ -69,8 +69,11 @@ impl HandModel {
     }
 
     /// Fits the likelihoods from labelled tracks, choosing `still_extent` among
-    /// `still_candidates` by accuracy on the same tracks (ties: the first). Other keeps
-    /// the design's flat reference. Tracks too short for the window are skipped.
+    /// `still_candidates` (ascending) by accuracy on the same tracks: the candidate whose
+    /// worst accuracy over itself and its neighbours is highest (ties: the first), since a
+    /// threshold at the edge of a cliff does not carry over to new data. Other keeps the
+    /// design's flat reference. Tracks too short for the window are skipped. Returns the
+    /// model and its accuracy on the tracks.
     ///
     /// # Errors
     /// [`FitError`] when the base config is bad or a class has no usable track.
@@ -81,49 +84,74 @@ impl HandModel {
         still_candidates: &[f32],
     ) -> Result<(HandModel, f32), FitError> {
         base.validate().map_err(FitError::Motion)?;
-        let mut best: Option<(HandModel, f32)> = None;
         let candidates: Vec<f32> = if still_candidates.is_empty() {
             alloc::vec![base.still_extent]
         } else {
             still_candidates.to_vec()
         };
+        let mut fitted: Vec<(HandModel, f32)> = Vec::with_capacity(candidates.len());
         for still in candidates {
             let motion = MotionConfig {
                 still_extent: still,
                 ..base
             };
             motion.validate().map_err(FitError::Motion)?;
-            let samples: Vec<(Action, Vec<f32>)> = tracks
+            fitted.push(HandModel::fit_with(tracks, reference, motion)?);
+        }
+        let worst_near = |k: usize| {
+            let lo = k.saturating_sub(1);
+            let hi = (k + 1).min(fitted.len() - 1);
+            fitted[lo..=hi]
                 .iter()
-                .filter_map(|(c, t)| {
-                    let start = t.len().saturating_sub(motion.window);
-                    motion_histogram(&t[start..], reference, &motion)
-                        .ok()
-                        .map(|h| (*c, h))
-                })
-                .collect();
-            let likelihoods = ClassLikelihoods::fit(&samples, VAR_FLOOR, Some(FLAT_OTHER))
-                .ok_or(FitError::MissingClass)?;
-            let right = samples
-                .iter()
-                .filter(|(c, h)| {
-                    likelihoods
-                        .log_likelihoods(h)
-                        .is_some_and(|l| argmax(&l) == *c)
-                })
-                .count();
-            let accuracy = right as f32 / samples.len().max(1) as f32;
-            if best.as_ref().is_none_or(|(_, a)| accuracy > *a) {
-                best = Some((
-                    HandModel {
-                        motion,
-                        likelihoods,
-                    },
-                    accuracy,
-                ));
+                .map(|(_, a)| *a)
+                .fold(f32::INFINITY, f32::min)
+        };
+        let mut best = 0;
+        for k in 1..fitted.len() {
+            if worst_near(k) > worst_near(best) {
+                best = k;
             }
         }
-        best.ok_or(FitError::MissingClass)
+        Ok(fitted.swap_remove(best))
+    }
+
+    /// Fits the likelihoods for one motion config; returns the model and its accuracy on
+    /// the tracks.
+    ///
+    /// # Errors
+    /// [`FitError::MissingClass`] when a class has no usable track.
+    pub fn fit_with(
+        tracks: &[(Action, Vec<Vec3>)],
+        reference: Vec3,
+        motion: MotionConfig,
+    ) -> Result<(HandModel, f32), FitError> {
+        let samples: Vec<(Action, Vec<f32>)> = tracks
+            .iter()
+            .filter_map(|(c, t)| {
+                let start = t.len().saturating_sub(motion.window);
+                motion_histogram(&t[start..], reference, &motion)
+                    .ok()
+                    .map(|h| (*c, h))
+            })
+            .collect();
+        let likelihoods = ClassLikelihoods::fit(&samples, VAR_FLOOR, Some(FLAT_OTHER))
+            .ok_or(FitError::MissingClass)?;
+        let right = samples
+            .iter()
+            .filter(|(c, h)| {
+                likelihoods
+                    .log_likelihoods(h)
+                    .is_some_and(|l| argmax(&l) == *c)
+            })
+            .count();
+        let accuracy = right as f32 / samples.len().max(1) as f32;
+        Ok((
+            HandModel {
+                motion,
+                likelihoods,
+            },
+            accuracy,
+        ))
     }
 
     fn check(&self, which: &'static str) -> Result<(), ParamsError> {
@@ -250,7 +278,19 @@ pub enum FitError {
     Motion(MotionError),
 }
 
+/// The parameter file shipped with this build (`core/assets/assembly-params.json`, written
+/// by `scripts/fit-assembly.sh`).
+pub const SHIPPED_PARAMS: &str = include_str!("../../assets/assembly-params.json");
+
 impl AssemblyParams {
+    /// The shipped parameters.
+    ///
+    /// # Errors
+    /// Only if the shipped file were broken (a test guards it).
+    pub fn shipped() -> Result<AssemblyParams, ParamsError> {
+        AssemblyParams::from_json(SHIPPED_PARAMS)
+    }
+
     /// Parses and checks a parameter file.
     ///
     /// # Errors
@@ -358,6 +398,13 @@ mod tests {
             Action::Insert
         );
         assert_eq!(model.classify(&still(9), Vec3::Z).unwrap().1, Action::Other);
+    }
+
+    #[test]
+    fn the_shipped_file_loads_and_has_a_tracks_model() {
+        let p = AssemblyParams::shipped().unwrap();
+        assert!(p.tracks.is_some());
+        assert_eq!(AssemblyParams::from_json(&p.to_json()).unwrap(), p);
     }
 
     #[test]

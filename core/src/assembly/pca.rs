@@ -66,6 +66,7 @@ pub fn principal_axes(points: &[Vec3]) -> Option<PrincipalAxes> {
 /// Eigenvalues and eigenvectors (the columns of the second result) of a symmetric 3 × 3
 /// matrix, by cyclic Jacobi sweeps until the off-diagonal vanishes.
 #[must_use]
+#[allow(clippy::needless_range_loop)] // the index form is the textbook's
 pub fn symmetric_eigen(mut a: [[f32; 3]; 3]) -> ([f32; 3], [[f32; 3]; 3]) {
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     let scale = a.iter().flatten().fold(0.0f32, |m, x| m.max(x.abs()));

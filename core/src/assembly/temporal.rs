@@ -159,15 +159,12 @@ pub fn segments(classes: &[Action], min_segment: usize) -> Vec<Segment> {
             }),
         }
     }
-    loop {
-        let Some((k, _)) = runs
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.len() < min_segment)
-            .min_by_key(|(_, r)| r.len())
-        else {
-            break;
-        };
+    while let Some((k, _)) = runs
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.len() < min_segment)
+        .min_by_key(|(_, r)| r.len())
+    {
         if runs.len() < 2 {
             break;
         }

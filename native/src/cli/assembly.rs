@@ -19,6 +19,10 @@ pub struct Args {
 enum Command {
     /// Render synthetic table scenes of the three parts with their ground truth.
     Render(RenderArgs),
+    /// Classify point tracks (one per row, columns x0,y0,x1,y1,…): screw, insert, other.
+    Motion(super::assembly_tracks::MotionArgs),
+    /// Fit the likelihoods from labelled tracks and write the parameter file.
+    Fit(super::assembly_fit::FitArgs),
 }
 
 /// Arguments of `assembly render`.
@@ -44,6 +48,8 @@ pub struct RenderArgs {
 pub fn run(args: Args) -> Result<ExitCode> {
     match args.command {
         Command::Render(a) => render(a),
+        Command::Motion(a) => super::assembly_tracks::motion(a),
+        Command::Fit(a) => super::assembly_fit::fit(a),
     }
 }
 

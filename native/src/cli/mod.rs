@@ -2,6 +2,8 @@
 //! runs it; the work is in the modules they call.
 
 pub mod assembly;
+pub mod assembly_fit;
+pub mod assembly_tracks;
 pub mod background;
 pub mod bus;
 pub mod calibrate;
