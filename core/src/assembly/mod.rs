@@ -8,6 +8,8 @@
 //! * [`params`] — the fitted likelihood parameters, a small versioned JSON file.
 //! * [`temporal`] — the HMM forward filter over per-frame posteriors, and the segmenter.
 //! * [`tracks`] — point-track files (`hand-tracks/tracks.csv` and its like).
+//! * [`understand`] — the streaming classifier: observations in, per-frame results and
+//!   task segments out.
 use serde::{Deserialize, Serialize};
 
 /// What the demonstrating person is doing at one moment.
@@ -55,3 +57,4 @@ pub mod params;
 pub mod pca;
 pub mod temporal;
 pub mod tracks;
+pub mod understand;
