@@ -141,6 +141,122 @@ pub enum UnderstandError {
     MissingModel(&'static str),
 }
 
+/// One frame's features, `delay` frames after it went in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameFeatures {
+    /// The frame's index.
+    pub frame: usize,
+    /// The tracked joint's positions in the base plate's frame over the window centred on
+    /// the frame (frames without a hand left out).
+    pub track: Vec<Vec3>,
+    /// The parts' visibility vector, when the parts half ran.
+    pub parts: Option<[f32; 3]>,
+}
+
+/// The feature half of the classifier: windows of the tracked joint in the base plate's
+/// frame, and the parts' visibility, aligned frame by frame. `assembly fit` takes the
+/// same features as `understand`.
+#[derive(Debug, Clone)]
+pub struct FeatureStream {
+    window_len: usize,
+    /// The last `window_len` observations: (frame, tracked joint in the base frame).
+    window: VecDeque<(usize, Option<Vec3>)>,
+    /// Parts evidence waiting for its frame's turn (the hand's is judged `delay` late).
+    pending_parts: VecDeque<Option<[f32; 3]>>,
+    base_pose: Option<PlanarPose>,
+    /// Per frame: the known table poses of the parts.
+    poses: Vec<Vec<Option<PlanarPose>>>,
+    next_in: usize,
+    next_out: usize,
+}
+
+impl FeatureStream {
+    /// A stream of windows of `window_len` frames (1: no hand motion, no delay).
+    #[must_use]
+    pub fn new(window_len: usize) -> FeatureStream {
+        FeatureStream {
+            window_len: window_len.max(1),
+            window: VecDeque::new(),
+            pending_parts: VecDeque::new(),
+            base_pose: None,
+            poses: Vec::new(),
+            next_in: 0,
+            next_out: 0,
+        }
+    }
+
+    /// Frames between an observation going in and its features coming out.
+    #[must_use]
+    pub fn delay(&self) -> usize {
+        self.window_len / 2
+    }
+
+    /// Takes the next frame's observation; returns the features of the frame `delay`
+    /// earlier once there are some.
+    pub fn push(&mut self, obs: &Observation) -> Option<FrameFeatures> {
+        let frame = self.next_in;
+        self.next_in += 1;
+        let sightings = obs.parts.as_deref().unwrap_or(&[]);
+        if let Some(base) = sightings.get(2).and_then(|s| s.pose) {
+            self.base_pose = Some(base);
+        }
+        self.poses.push(sightings.iter().map(|s| s.pose).collect());
+        let joint = obs
+            .joints
+            .and_then(|j| j.get(TRACKED_JOINT).copied())
+            .map(Vec3::from_array)
+            .filter(|p| p.is_finite())
+            .map(|p| self.base_pose.map_or(p, |b| b.to_local(p)));
+        self.window.push_back((frame, joint));
+        while self.window.len() > self.window_len {
+            self.window.pop_front();
+        }
+        let x = obs.parts.as_ref().and_then(|s| {
+            let v: Vec<f32> = s.iter().map(|s| s.visibility).collect();
+            <[f32; 3]>::try_from(v.as_slice()).ok()
+        });
+        self.pending_parts.push_back(x);
+        (frame >= self.delay()).then(|| self.emit())
+    }
+
+    /// The features of the frames still held back (the end of the video: their windows
+    /// are cut short).
+    pub fn flush(&mut self) -> Vec<FrameFeatures> {
+        let mut out = Vec::new();
+        while self.next_out < self.next_in {
+            // Drop the oldest positions as the window's centre moves past the last frame.
+            let centre = self.next_out;
+            let half = self.delay();
+            while self.window.front().is_some_and(|(f, _)| *f + half < centre) {
+                self.window.pop_front();
+            }
+            out.push(self.emit());
+        }
+        out
+    }
+
+    fn emit(&mut self) -> FrameFeatures {
+        let frame = self.next_out;
+        self.next_out += 1;
+        FrameFeatures {
+            frame,
+            track: self.window.iter().filter_map(|(_, p)| *p).collect(),
+            parts: self.pending_parts.pop_front().flatten(),
+        }
+    }
+
+    /// For each part, its pose in the nearest frame (in `frames` order) that has one.
+    fn poses_near(&self, frames: impl Iterator<Item = usize> + Clone) -> Vec<Option<PlanarPose>> {
+        (0..3)
+            .map(|k| {
+                frames
+                    .clone()
+                    .find_map(|f| self.poses.get(f).and_then(|p| p.get(k).copied().flatten()))
+            })
+            .collect()
+    }
+}
+
 /// The streaming classifier.
 #[derive(Debug, Clone)]
 pub struct Understanding {
@@ -148,16 +264,8 @@ pub struct Understanding {
     parts: Option<PartsModel>,
     temporal: TemporalConfig,
     filter: ForwardFilter,
-    /// The last `window` observations: (frame, tracked joint in the base frame).
-    window: VecDeque<(usize, Option<Vec3>)>,
-    /// Parts evidence waiting for its frame's turn (the hand's is judged `delay` late).
-    pending_parts: VecDeque<Option<[f32; 3]>>,
-    base_pose: Option<PlanarPose>,
-    /// Per frame: the known table poses of the parts.
-    poses: Vec<Vec<Option<PlanarPose>>>,
+    features: FeatureStream,
     classes: Vec<Action>,
-    next_in: usize,
-    next_out: usize,
 }
 
 impl Understanding {
@@ -187,103 +295,54 @@ impl Understanding {
                     .ok_or(UnderstandError::MissingModel("parts"))?,
             ),
         };
+        let window = hand.as_ref().map_or(1, |h| h.motion.window);
         Ok(Understanding {
             hand,
             parts,
             temporal: params.temporal,
             filter: ForwardFilter::new(&params.temporal),
-            window: VecDeque::new(),
-            pending_parts: VecDeque::new(),
-            base_pose: None,
-            poses: Vec::new(),
+            features: FeatureStream::new(window),
             classes: Vec::new(),
-            next_in: 0,
-            next_out: 0,
         })
     }
 
     /// Frames between an observation going in and its result coming out.
     #[must_use]
     pub fn delay(&self) -> usize {
-        self.hand.as_ref().map_or(0, |h| h.motion.window / 2)
-    }
-
-    fn window_len(&self) -> usize {
-        self.hand.as_ref().map_or(1, |h| h.motion.window)
+        self.features.delay()
     }
 
     /// Takes the next frame's observation; returns the result of the frame `delay` earlier
     /// once there is one.
     pub fn push(&mut self, obs: &Observation) -> Option<FrameResult> {
-        let frame = self.next_in;
-        self.next_in += 1;
-        let sightings = obs.parts.as_deref().unwrap_or(&[]);
-        if let Some(base) = sightings.get(2).and_then(|s| s.pose) {
-            self.base_pose = Some(base);
-        }
-        self.poses.push(sightings.iter().map(|s| s.pose).collect());
-        let joint = obs
-            .joints
-            .and_then(|j| j.get(TRACKED_JOINT).copied())
-            .map(Vec3::from_array)
-            .filter(|p| p.is_finite())
-            .map(|p| self.base_pose.map_or(p, |b| b.to_local(p)));
-        self.window.push_back((frame, joint));
-        while self.window.len() > self.window_len() {
-            self.window.pop_front();
-        }
-        let x = obs.parts.as_ref().and_then(|s| {
-            let v: Vec<f32> = s.iter().map(|s| s.visibility).collect();
-            <[f32; 3]>::try_from(v.as_slice()).ok()
-        });
-        self.pending_parts.push_back(x);
-        if frame >= self.delay() {
-            Some(self.emit())
-        } else {
-            None
-        }
+        let f = self.features.push(obs)?;
+        Some(self.classify(&f))
     }
 
-    /// The results of the frames still held back (the end of the video: their windows are
-    /// cut short).
+    /// The results of the frames still held back.
     pub fn flush(&mut self) -> Vec<FrameResult> {
-        let mut out = Vec::new();
-        while self.next_out < self.next_in {
-            // Drop the oldest positions as the window's centre moves past the last frame.
-            let centre = self.next_out;
-            let half = self.delay();
-            while self.window.front().is_some_and(|(f, _)| *f + half < centre) {
-                self.window.pop_front();
-            }
-            out.push(self.emit());
-        }
-        out
+        let held = self.features.flush();
+        held.iter().map(|f| self.classify(f)).collect()
     }
 
-    fn emit(&mut self) -> FrameResult {
-        let frame = self.next_out;
-        self.next_out += 1;
-        let x = self.pending_parts.pop_front().flatten();
-        let mut logs: Vec<[f32; 3]> = Vec::with_capacity(2);
+    fn classify(&mut self, f: &FrameFeatures) -> FrameResult {
+        let mut sum = [0.0f32; 3];
         let mut hand_used = false;
         if let Some(h) = &self.hand {
-            let track: Vec<Vec3> = self.window.iter().filter_map(|(_, p)| *p).collect();
-            if let Ok(l) = h.log_likelihoods(&track, Vec3::Z) {
-                logs.push(l.map(|v| v * self.temporal.hand_weight));
+            if let Ok(l) = h.log_likelihoods(&f.track, Vec3::Z) {
+                for k in 0..3 {
+                    sum[k] += l[k] * self.temporal.hand_weight;
+                }
                 hand_used = true;
             }
         }
         let mut parts_used = false;
-        if let (Some(m), Some(x)) = (&self.parts, x) {
+        if let (Some(m), Some(x)) = (&self.parts, f.parts) {
             if let Some(l) = m.likelihoods.log_likelihoods(&x) {
-                logs.push(l.map(|v| v * self.temporal.parts_weight));
+                for k in 0..3 {
+                    sum[k] += l[k] * self.temporal.parts_weight;
+                }
                 parts_used = true;
-            }
-        }
-        let mut sum = [0.0f32; 3];
-        for l in &logs {
-            for k in 0..3 {
-                sum[k] += l[k];
             }
         }
         let instant = softmax(sum);
@@ -291,7 +350,7 @@ impl Understanding {
         let class = argmax(&p);
         self.classes.push(class);
         FrameResult {
-            frame,
+            frame: f.frame,
             p,
             instant,
             class,
@@ -315,8 +374,10 @@ impl Understanding {
             Action::Insert => &[0, 1],
             Action::Other => &[],
         };
-        let before = self.poses_near((0..s.start).rev());
-        let after = self.poses_near(s.end + 1..self.poses.len());
+        let before = self.features.poses_near((0..s.start).rev());
+        let after = self
+            .features
+            .poses_near(s.end + 1..self.features.poses.len());
         let describe = |poses: &[Option<PlanarPose>]| -> Vec<PartPose> {
             let base = poses.get(2).copied().flatten();
             involved
@@ -350,17 +411,6 @@ impl Understanding {
             before: describe(&before),
             after: describe(&after),
         }
-    }
-
-    /// For each part, its pose in the nearest frame (in `frames` order) that has one.
-    fn poses_near(&self, frames: impl Iterator<Item = usize> + Clone) -> Vec<Option<PlanarPose>> {
-        (0..3)
-            .map(|k| {
-                frames
-                    .clone()
-                    .find_map(|f| self.poses.get(f).and_then(|p| p.get(k).copied().flatten()))
-            })
-            .collect()
     }
 }
 
