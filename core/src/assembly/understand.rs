@@ -316,16 +316,19 @@ impl Understanding {
     /// once there is one.
     pub fn push(&mut self, obs: &Observation) -> Option<FrameResult> {
         let f = self.features.push(obs)?;
-        Some(self.classify(&f))
+        Some(self.push_features(&f))
     }
 
     /// The results of the frames still held back.
     pub fn flush(&mut self) -> Vec<FrameResult> {
         let held = self.features.flush();
-        held.iter().map(|f| self.classify(f)).collect()
+        held.iter().map(|f| self.push_features(f)).collect()
     }
 
-    fn classify(&mut self, f: &FrameFeatures) -> FrameResult {
+    /// Classifies one frame's features (what [`Understanding::push`] does once the
+    /// features are out): for replaying features taken once, as `assembly fit` does when
+    /// it chooses the temporal settings.
+    pub fn push_features(&mut self, f: &FrameFeatures) -> FrameResult {
         let mut sum = [0.0f32; 3];
         let mut hand_used = false;
         if let Some(h) = &self.hand {

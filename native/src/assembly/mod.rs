@@ -1,6 +1,8 @@
 //! The assembly understanding's file side: the parameter file, track files, and fitting
 //! the likelihoods from labelled data. The maths is in `hrc_core::assembly`.
 
+pub mod observe;
+pub mod plot;
 pub mod tracks;
 
 use anyhow::{Context, Result};

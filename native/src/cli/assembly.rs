@@ -21,8 +21,11 @@ enum Command {
     Render(RenderArgs),
     /// Classify point tracks (one per row, columns x0,y0,x1,y1,…): screw, insert, other.
     Motion(super::assembly_tracks::MotionArgs),
-    /// Fit the likelihoods from labelled tracks and write the parameter file.
+    /// Fit the likelihoods from labelled tracks and demonstrations; write the parameter file.
     Fit(super::assembly_fit::FitArgs),
+    /// Classify a demonstration video frame by frame (Screw / Insert / Other) into task
+    /// segments with the parts' poses.
+    Understand(super::assembly_understand::UnderstandArgs),
 }
 
 /// Arguments of `assembly render`.
@@ -50,6 +53,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Command::Render(a) => render(a),
         Command::Motion(a) => super::assembly_tracks::motion(a),
         Command::Fit(a) => super::assembly_fit::fit(a),
+        Command::Understand(a) => super::assembly_understand::understand(a),
     }
 }
 

@@ -4,6 +4,7 @@
 pub mod assembly;
 pub mod assembly_fit;
 pub mod assembly_tracks;
+pub mod assembly_understand;
 pub mod background;
 pub mod bus;
 pub mod calibrate;
