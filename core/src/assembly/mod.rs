@@ -7,6 +7,11 @@
 //! * `fusion` — the per-class Gaussian likelihoods and their naive-Bayes fusion.
 //! * `params` — the fitted likelihood parameters, a small versioned JSON file.
 //! * `temporal` — the HMM forward filter over per-frame posteriors, and the segmenter.
+//! * [`demo`] — synthetic demonstration videos: a scripted take of the assembly, rendered
+//!   with its truth (class, part poses, the working hand's joints).
+
+pub mod demo;
+
 use serde::{Deserialize, Serialize};
 
 /// What the demonstrating person is doing at one moment.

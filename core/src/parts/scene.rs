@@ -8,7 +8,7 @@ use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 use super::builtin::PartKind;
-use super::camera::{CameraCalibration, Pose};
+use super::camera::{CameraCalibration, Intrinsics, Pose};
 use super::mesh::{Mesh, MeshBuilder};
 use super::render::{encode_srgb, Framebuffer, Lighting, NO_ID};
 use crate::synth::rng::SplitMix64;
@@ -117,12 +117,75 @@ pub struct TableScene {
     pub camera: CameraCalibration,
     /// The parts on the table (absent parts are not listed).
     pub placements: Vec<Placement>,
+    backdrop: Backdrop,
+    seed: u64,
+}
+
+/// How a scene looks apart from its parts: clutter (and arms) on the table, the lights,
+/// the table's colour and the sensor's noise.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Backdrop {
+    /// Boxes, cans and arms.
     props: Vec<Prop>,
     lighting: Lighting,
     table_colour: [f32; 3],
     /// Per-pixel noise, 8-bit levels (standard deviation).
     noise: f32,
-    seed: u64,
+}
+
+impl Backdrop {
+    /// Clutter away from `footprints` (each a centre and radius on the table; the clutter's
+    /// own are added), then the look: lights, table colour, noise.
+    pub(crate) fn sample(rng: &mut SplitMix64, footprints: &mut Vec<(Vec2, f32)>) -> Backdrop {
+        let props = sample_clutter(rng, footprints);
+        Backdrop::with_props(rng, props)
+    }
+
+    /// Lights, table colour and noise drawn from `rng` for these props.
+    fn with_props(rng: &mut SplitMix64, props: Vec<Prop>) -> Backdrop {
+        let az = rng.range(0.0, core::f32::consts::TAU);
+        let el = rng.range(0.9, 1.35);
+        let lighting = Lighting {
+            key_direction: Vec3::new(
+                libm::cosf(el) * libm::cosf(az),
+                libm::cosf(el) * libm::sinf(az),
+                libm::sinf(el),
+            ),
+            key: rng.range(0.55, 0.85),
+            ambient: rng.range(0.2, 0.4),
+        };
+        let grey = rng.range(0.35, 0.8);
+        let table_colour = [
+            grey * rng.range(0.85, 1.1),
+            grey * rng.range(0.85, 1.0),
+            grey * rng.range(0.75, 0.95),
+        ];
+        Backdrop {
+            props,
+            lighting,
+            table_colour,
+            noise: rng.range(1.0, 5.0),
+        }
+    }
+}
+
+/// A mesh in the table frame drawn into a scene as an arm or hand: it hides parts, it is
+/// not one.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Extra<'a> {
+    /// The surface, table frame.
+    pub(crate) mesh: &'a Mesh,
+    /// Linear RGB, 0–1.
+    pub(crate) colour: [f32; 3],
+}
+
+/// How much of a part a rendered frame shows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Coverage {
+    /// See [`PartTruth::visible_fraction`].
+    pub(crate) fraction: f32,
+    /// See [`PartTruth::box_px`].
+    pub(crate) box_px: [u32; 4],
 }
 
 /// Ground truth of one part in a rendered frame.
@@ -209,43 +272,7 @@ impl TableScene {
             }
         }
 
-        let mut props = Vec::new();
-        for _ in 0..rng.below(5) {
-            let c = Vec2::new(rng.range(-260.0, 260.0), rng.range(-200.0, 190.0));
-            let colour = [
-                rng.range(0.1, 0.9),
-                rng.range(0.1, 0.9),
-                rng.range(0.1, 0.9),
-            ];
-            let radius = rng.range(12.0, 35.0);
-            if footprints
-                .iter()
-                .any(|(o, r)| (*o - c).length() < r + radius + 4.0)
-            {
-                continue;
-            }
-            footprints.push((c, radius));
-            if rng.chance(0.5) {
-                let half = Vec3::new(
-                    radius * 0.7,
-                    radius * rng.range(0.3, 0.7),
-                    rng.range(2.0, 20.0),
-                );
-                props.push(Prop::Block {
-                    centre: c,
-                    half,
-                    yaw_deg: rng.range(0.0, 180.0),
-                    colour,
-                });
-            } else {
-                props.push(Prop::Can {
-                    centre: c,
-                    radius,
-                    height: rng.range(10.0, 80.0),
-                    colour,
-                });
-            }
-        }
+        let mut props = sample_clutter(&mut rng, &mut footprints);
         // An arm reaching in from the operator's side (−y) or a side, over a part or not.
         if rng.chance(0.4) {
             let target = match placements.get(rng.below(placements.len() as u32 + 1) as usize) {
@@ -275,30 +302,11 @@ impl TableScene {
             });
         }
 
-        let az = rng.range(0.0, core::f32::consts::TAU);
-        let el = rng.range(0.9, 1.35);
-        let lighting = Lighting {
-            key_direction: Vec3::new(
-                libm::cosf(el) * libm::cosf(az),
-                libm::cosf(el) * libm::sinf(az),
-                libm::sinf(el),
-            ),
-            key: rng.range(0.55, 0.85),
-            ambient: rng.range(0.2, 0.4),
-        };
-        let grey = rng.range(0.35, 0.8);
-        let table_colour = [
-            grey * rng.range(0.85, 1.1),
-            grey * rng.range(0.85, 1.0),
-            grey * rng.range(0.75, 0.95),
-        ];
+        let backdrop = Backdrop::with_props(&mut rng, props);
         TableScene {
             camera,
             placements,
-            props,
-            lighting,
-            table_colour,
-            noise: rng.range(1.0, 5.0),
+            backdrop,
             seed,
         }
     }
@@ -306,177 +314,316 @@ impl TableScene {
     /// Renders the scene and its ground truth.
     #[must_use]
     pub fn render(&self, meshes: &PartMeshes) -> TableFrame {
-        let intr = self.camera.intrinsics;
-        let (w, h) = (intr.width as usize, intr.height as usize);
-        let big = intr.scaled(SUPERSAMPLE as f32);
-        let table_to_camera = self.camera.table_to_camera();
-        let mut fb = Framebuffer::default();
-        fb.reset(w * SUPERSAMPLE, h * SUPERSAMPLE, [0.0; 3]);
-        let light = &self.lighting;
-        if let Some(table) = table_mesh() {
+        let posed: Vec<(PartKind, Pose)> = self
+            .placements
+            .iter()
+            .map(|p| (p.part, Pose::on_table(p.x_mm, p.y_mm, p.yaw_deg)))
+            .collect();
+        let noise_seed = self.seed ^ 0x0015_E000_0000_0001;
+        let (mut frame, coverage) = render_scene(
+            &self.camera,
+            &self.backdrop,
+            &posed,
+            &[],
+            meshes,
+            noise_seed,
+            TruthCanvas::Padded,
+        );
+        frame.truth = PartKind::ALL
+            .iter()
+            .map(|&part| {
+                let found = self
+                    .placements
+                    .iter()
+                    .zip(&coverage)
+                    .find(|(p, _)| p.part == part);
+                match found {
+                    Some((p, c)) => PartTruth {
+                        part,
+                        visible: c.fraction >= VISIBLE_FRACTION,
+                        present: true,
+                        visible_fraction: c.fraction,
+                        x_mm: p.x_mm,
+                        y_mm: p.y_mm,
+                        yaw_deg: p.yaw_deg,
+                        box_px: c.box_px,
+                    },
+                    None => PartTruth {
+                        part,
+                        visible: false,
+                        present: false,
+                        visible_fraction: 0.0,
+                        x_mm: 0.0,
+                        y_mm: 0.0,
+                        yaw_deg: 0.0,
+                        box_px: [0; 4],
+                    },
+                }
+            })
+            .collect();
+        frame
+    }
+}
+
+/// Renders `parts` (each at its part-to-table pose) and `extras` over `backdrop` through
+/// `camera`: the frame (its `truth` left empty) and each part's [`Coverage`], in the order
+/// of `parts`. `noise_seed` fixes the sensor noise.
+pub(crate) fn render_scene(
+    camera: &CameraCalibration,
+    backdrop: &Backdrop,
+    parts: &[(PartKind, Pose)],
+    extras: &[Extra<'_>],
+    meshes: &PartMeshes,
+    noise_seed: u64,
+    canvas: TruthCanvas,
+) -> (TableFrame, Vec<Coverage>) {
+    let intr = camera.intrinsics;
+    let (w, h) = (intr.width as usize, intr.height as usize);
+    let big = intr.scaled(SUPERSAMPLE as f32);
+    let table_to_camera = camera.table_to_camera();
+    let mut fb = Framebuffer::default();
+    fb.reset(w * SUPERSAMPLE, h * SUPERSAMPLE, [0.0; 3]);
+    let light = &backdrop.lighting;
+    if let Some(table) = table_mesh() {
+        fb.draw_mesh(
+            &table,
+            &table_to_camera,
+            &table_to_camera,
+            &big,
+            backdrop.table_colour,
+            light,
+            TABLE_ID,
+        );
+    }
+    for prop in &backdrop.props {
+        if let Some((mesh, colour, id)) = prop_mesh(prop) {
             fb.draw_mesh(
-                &table,
+                &mesh,
                 &table_to_camera,
                 &table_to_camera,
                 &big,
-                self.table_colour,
+                colour,
                 light,
-                TABLE_ID,
+                id,
             );
-        }
-        for prop in &self.props {
-            if let Some((mesh, colour, id)) = prop_mesh(prop) {
-                fb.draw_mesh(
-                    &mesh,
-                    &table_to_camera,
-                    &table_to_camera,
-                    &big,
-                    colour,
-                    light,
-                    id,
-                );
-            }
-        }
-        for p in &self.placements {
-            let to_cam = table_to_camera.then_after(&Pose::on_table(p.x_mm, p.y_mm, p.yaw_deg));
-            fb.draw_mesh(
-                meshes.get(p.part),
-                &to_cam,
-                &table_to_camera,
-                &big,
-                p.part.colour(),
-                light,
-                part_id(p.part),
-            );
-        }
-
-        // Truth: each part alone on a canvas larger than the frame by PAD on every side, to
-        // count the pixels it would cover unoccluded (outside the frame counts as hidden).
-        let pad = PAD * SUPERSAMPLE;
-        let (bw, bh) = (w * SUPERSAMPLE, h * SUPERSAMPLE);
-        let mut padded = big;
-        padded.cx += pad as f32;
-        padded.cy += pad as f32;
-        let mut truth = Vec::new();
-        let mut alone = Framebuffer::default();
-        for part in PartKind::ALL {
-            let Some(p) = self.placements.iter().find(|p| p.part == part) else {
-                truth.push(PartTruth {
-                    part,
-                    visible: false,
-                    present: false,
-                    visible_fraction: 0.0,
-                    x_mm: 0.0,
-                    y_mm: 0.0,
-                    yaw_deg: 0.0,
-                    box_px: [0; 4],
-                });
-                continue;
-            };
-            alone.reset(bw + 2 * pad, bh + 2 * pad, [0.0; 3]);
-            let to_cam = table_to_camera.then_after(&Pose::on_table(p.x_mm, p.y_mm, p.yaw_deg));
-            alone.draw_mesh(
-                meshes.get(part),
-                &to_cam,
-                &table_to_camera,
-                &padded,
-                [1.0; 3],
-                light,
-                1,
-            );
-            let id = part_id(part);
-            let (mut total, mut seen) = (0u32, 0u32);
-            let mut bx = [u32::MAX, u32::MAX, 0, 0];
-            for (i, &a) in alone.ids().iter().enumerate() {
-                if a != 1 {
-                    continue;
-                }
-                total += 1;
-                let (x, y) = (i % (bw + 2 * pad), i / (bw + 2 * pad));
-                if x < pad || y < pad || x >= pad + bw || y >= pad + bh {
-                    continue;
-                }
-                let (x, y) = (x - pad, y - pad);
-                seen += u32::from(fb.ids().get(y * bw + x) == Some(&id));
-                let (x, y) = (x as u32, y as u32);
-                bx = [
-                    bx[0].min(x),
-                    bx[1].min(y),
-                    bx[2].max(x + 1),
-                    bx[3].max(y + 1),
-                ];
-            }
-            let fraction = if total > 0 {
-                seen as f32 / total as f32
-            } else {
-                0.0
-            };
-            let ss = SUPERSAMPLE as u32;
-            let box_px = if bx[0] != u32::MAX {
-                [
-                    bx[0] / ss,
-                    bx[1] / ss,
-                    bx[2].div_ceil(ss),
-                    bx[3].div_ceil(ss),
-                ]
-            } else {
-                [0; 4]
-            };
-            truth.push(PartTruth {
-                part,
-                visible: fraction >= VISIBLE_FRACTION,
-                present: true,
-                visible_fraction: fraction,
-                x_mm: p.x_mm,
-                y_mm: p.y_mm,
-                yaw_deg: p.yaw_deg,
-                box_px,
-            });
-        }
-
-        let fb = fb.downsampled(SUPERSAMPLE);
-        let mut rgb = Vec::with_capacity(w * h * 3);
-        let mut rng = SplitMix64::new(self.seed ^ 0x0015_E000_0000_0001);
-        let mut depth_mm = Vec::with_capacity(w * h);
-        for y in 0..h {
-            for x in 0..w {
-                let i = y * w + x;
-                let mut c = [
-                    fb.colour()[3 * i],
-                    fb.colour()[3 * i + 1],
-                    fb.colour()[3 * i + 2],
-                ];
-                if fb.ids()[i] == TABLE_ID {
-                    // Wood-like grain along the table's x axis, in table coordinates.
-                    if let Some(p) = self
-                        .camera
-                        .table_point(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), 0.0)
-                    {
-                        let g = 1.0 + 0.06 * libm::sinf(p.y * 0.21 + 2.0 * libm::sinf(p.x * 0.013));
-                        c = c.map(|v| v * g);
-                    }
-                }
-                for v in &mut c {
-                    let n = (rng.unit() + rng.unit() + rng.unit() - 1.5) * 2.0 * self.noise;
-                    *v = (encode_srgb(*v) as f32 + n).clamp(0.0, 255.0);
-                }
-                rgb.extend(c.iter().map(|&v| (v + 0.5) as u8));
-                let d = fb.depth_mm(x, y).unwrap_or(0.0);
-                depth_mm.push(if fb.ids()[i] == NO_ID {
-                    0
-                } else {
-                    (d + 0.5).min(65535.0) as u16
-                });
-            }
-        }
-        TableFrame {
-            width: w as u32,
-            height: h as u32,
-            rgb,
-            depth_mm,
-            truth,
         }
     }
+    for e in extras {
+        fb.draw_mesh(
+            e.mesh,
+            &table_to_camera,
+            &table_to_camera,
+            &big,
+            e.colour,
+            light,
+            ARM_ID,
+        );
+    }
+    for (part, pose) in parts {
+        let to_cam = table_to_camera.then_after(pose);
+        fb.draw_mesh(
+            meshes.get(*part),
+            &to_cam,
+            &table_to_camera,
+            &big,
+            part.colour(),
+            light,
+            part_id(*part),
+        );
+    }
+
+    // Truth: each part alone on a canvas larger than the frame by PAD on every side, to
+    // count the pixels it would cover unoccluded (outside the frame counts as hidden).
+    let pad = PAD * SUPERSAMPLE;
+    let (bw, bh) = (w * SUPERSAMPLE, h * SUPERSAMPLE);
+    let mut padded = big;
+    padded.cx += pad as f32;
+    padded.cy += pad as f32;
+    let mut coverage = Vec::with_capacity(parts.len());
+    let mut alone = Framebuffer::default();
+    let (pw, ph) = (bw + 2 * pad, bh + 2 * pad);
+    for (part, pose) in parts {
+        let to_cam = table_to_camera.then_after(pose);
+        let mesh = meshes.get(*part);
+        // The canvas: the whole padded one, or the part's box in it.
+        let (ox, oy, cw, ch) = match canvas {
+            TruthCanvas::Padded => None,
+            TruthCanvas::Cropped => projected_box(mesh, &to_cam, &padded, pw, ph),
+        }
+        .unwrap_or((0, 0, pw, ph));
+        let mut crop = padded;
+        if (ox, oy) != (0, 0) {
+            crop.cx -= ox as f32;
+            crop.cy -= oy as f32;
+        }
+        alone.reset(cw, ch, [0.0; 3]);
+        alone.draw_mesh(mesh, &to_cam, &table_to_camera, &crop, [1.0; 3], light, 1);
+        let id = part_id(*part);
+        let (mut total, mut seen) = (0u32, 0u32);
+        let mut bx = [u32::MAX, u32::MAX, 0, 0];
+        for (i, &a) in alone.ids().iter().enumerate() {
+            if a != 1 {
+                continue;
+            }
+            total += 1;
+            let (x, y) = (i % cw + ox, i / cw + oy);
+            if x < pad || y < pad || x >= pad + bw || y >= pad + bh {
+                continue;
+            }
+            let (x, y) = (x - pad, y - pad);
+            seen += u32::from(fb.ids().get(y * bw + x) == Some(&id));
+            let (x, y) = (x as u32, y as u32);
+            bx = [
+                bx[0].min(x),
+                bx[1].min(y),
+                bx[2].max(x + 1),
+                bx[3].max(y + 1),
+            ];
+        }
+        let fraction = if total > 0 {
+            seen as f32 / total as f32
+        } else {
+            0.0
+        };
+        let ss = SUPERSAMPLE as u32;
+        let box_px = if bx[0] != u32::MAX {
+            [
+                bx[0] / ss,
+                bx[1] / ss,
+                bx[2].div_ceil(ss),
+                bx[3].div_ceil(ss),
+            ]
+        } else {
+            [0; 4]
+        };
+        coverage.push(Coverage { fraction, box_px });
+    }
+
+    let fb = fb.downsampled(SUPERSAMPLE);
+    let mut rgb = Vec::with_capacity(w * h * 3);
+    let mut rng = SplitMix64::new(noise_seed);
+    let mut depth_mm = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let mut c = [
+                fb.colour()[3 * i],
+                fb.colour()[3 * i + 1],
+                fb.colour()[3 * i + 2],
+            ];
+            if fb.ids()[i] == TABLE_ID {
+                // Wood-like grain along the table's x axis, in table coordinates.
+                if let Some(p) = camera.table_point(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), 0.0)
+                {
+                    let g = 1.0 + 0.06 * libm::sinf(p.y * 0.21 + 2.0 * libm::sinf(p.x * 0.013));
+                    c = c.map(|v| v * g);
+                }
+            }
+            for v in &mut c {
+                let n = (rng.unit() + rng.unit() + rng.unit() - 1.5) * 2.0 * backdrop.noise;
+                *v = (encode_srgb(*v) as f32 + n).clamp(0.0, 255.0);
+            }
+            rgb.extend(c.iter().map(|&v| (v + 0.5) as u8));
+            let d = fb.depth_mm(x, y).unwrap_or(0.0);
+            depth_mm.push(if fb.ids()[i] == NO_ID {
+                0
+            } else {
+                (d + 0.5).min(65535.0) as u16
+            });
+        }
+    }
+    let frame = TableFrame {
+        width: w as u32,
+        height: h as u32,
+        rgb,
+        depth_mm,
+        truth: Vec::new(),
+    };
+    (frame, coverage)
+}
+
+/// Where [`render_scene`] renders each part alone to count the pixels it would cover.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum TruthCanvas {
+    /// The frame padded by [`PAD`] on every side: the table scenes' truth, bit for bit.
+    Padded,
+    /// Only the part's projected box within that padded frame: the same count up to the
+    /// rounding of a shifted principal point, and far less to clear per part.
+    Cropped,
+}
+
+/// The box `(x0, y0, width, height)` of `mesh`'s projected vertices within a `pw × ph`
+/// canvas, a pixel of margin around; `None` when a vertex is behind the camera or nothing
+/// falls in the canvas (the caller then uses the whole canvas).
+fn projected_box(
+    mesh: &Mesh,
+    to_cam: &Pose,
+    intrinsics: &Intrinsics,
+    pw: usize,
+    ph: usize,
+) -> Option<(usize, usize, usize, usize)> {
+    let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
+    for p in mesh.positions() {
+        let c = to_cam.apply(*p);
+        if c.z < 1.0 {
+            return None;
+        }
+        let uv = intrinsics.project(c)?;
+        lo = lo.min(uv);
+        hi = hi.max(uv);
+    }
+    let x0 = libm::floorf(lo.x - 1.0).max(0.0);
+    let y0 = libm::floorf(lo.y - 1.0).max(0.0);
+    let x1 = libm::ceilf(hi.x + 1.0).min(pw as f32);
+    let y1 = libm::ceilf(hi.y + 1.0).min(ph as f32);
+    if !(x1 > x0 && y1 > y0) {
+        return None;
+    }
+    // All four are in [0, pw] × [0, ph]: the casts are in range.
+    let (x0, y0) = (x0 as usize, y0 as usize);
+    Some((x0, y0, x1 as usize - x0, y1 as usize - y0))
+}
+
+/// Up to four boxes and cans on the table away from `footprints` (theirs are added).
+fn sample_clutter(rng: &mut SplitMix64, footprints: &mut Vec<(Vec2, f32)>) -> Vec<Prop> {
+    let mut props = Vec::new();
+    for _ in 0..rng.below(5) {
+        let c = Vec2::new(rng.range(-260.0, 260.0), rng.range(-200.0, 190.0));
+        let colour = [
+            rng.range(0.1, 0.9),
+            rng.range(0.1, 0.9),
+            rng.range(0.1, 0.9),
+        ];
+        let radius = rng.range(12.0, 35.0);
+        if footprints
+            .iter()
+            .any(|(o, r)| (*o - c).length() < r + radius + 4.0)
+        {
+            continue;
+        }
+        footprints.push((c, radius));
+        if rng.chance(0.5) {
+            let half = Vec3::new(
+                radius * 0.7,
+                radius * rng.range(0.3, 0.7),
+                rng.range(2.0, 20.0),
+            );
+            props.push(Prop::Block {
+                centre: c,
+                half,
+                yaw_deg: rng.range(0.0, 180.0),
+                colour,
+            });
+        } else {
+            props.push(Prop::Can {
+                centre: c,
+                radius,
+                height: rng.range(10.0, 80.0),
+                colour,
+            });
+        }
+    }
+    props
 }
 
 /// The table top: a large flat square at z = 0.
