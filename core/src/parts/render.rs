@@ -279,6 +279,43 @@ pub fn encode_srgb(c: f32) -> u8 {
     (v as u32).min(255) as u8
 }
 
+/// [`encode_srgb`] by table: the smallest input of each of the 255 steps up, found once by
+/// bisecting on the bits of `f32`, so every input gives exactly `encode_srgb`'s value (the
+/// mapping is monotone) at a few comparisons instead of a `powf`.
+#[derive(Debug, Clone)]
+pub(crate) struct SrgbTable {
+    /// `steps[k]`: the smallest input encoded as `k + 1` or more.
+    steps: [f32; 255],
+}
+
+impl SrgbTable {
+    pub(crate) fn new() -> SrgbTable {
+        let mut steps = [1.0f32; 255];
+        for (k, step) in steps.iter_mut().enumerate() {
+            let target = k as u32 + 1;
+            // Non-negative floats order as their bits; 0.0 encodes as 0, 1.0 as 255.
+            let (mut lo, mut hi) = (0.0f32.to_bits(), 1.0f32.to_bits());
+            while lo < hi {
+                let mid = lo + (hi - lo) / 2;
+                if u32::from(encode_srgb(f32::from_bits(mid))) >= target {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            *step = f32::from_bits(lo);
+        }
+        SrgbTable { steps }
+    }
+
+    /// The same as [`encode_srgb`]`(c)`.
+    pub(crate) fn encode(&self, c: f32) -> u8 {
+        let c = c.clamp(0.0, 1.0);
+        // At most 255 steps: the count fits a u8.
+        self.steps.partition_point(|&t| t <= c) as u8
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -409,6 +446,29 @@ mod tests {
             shades.len() >= 3,
             "top, walls and hub get different shades: {shades:?}"
         );
+    }
+
+    #[test]
+    fn the_srgb_table_encodes_exactly_as_powf() {
+        let table = SrgbTable::new();
+        let near_steps = table.steps.iter().flat_map(|t| {
+            let b = t.to_bits();
+            (b.saturating_sub(3000)..b + 3000).map(f32::from_bits)
+        });
+        let sweep = (0..=200_000).map(|k| k as f32 / 200_000.0);
+        let odd = [
+            -1.0,
+            -0.0,
+            0.0,
+            1.0,
+            1.5,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for c in near_steps.chain(sweep).chain(odd) {
+            assert_eq!(table.encode(c), encode_srgb(c), "{c:e}");
+        }
     }
 
     #[test]

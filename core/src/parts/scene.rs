@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::builtin::PartKind;
 use super::camera::{CameraCalibration, Intrinsics, Pose};
 use super::mesh::{Mesh, MeshBuilder};
-use super::render::{encode_srgb, Framebuffer, Lighting, NO_ID};
+use super::render::{Framebuffer, Lighting, SrgbTable, NO_ID};
 use crate::synth::rng::SplitMix64;
 
 /// The region of the table parts are placed in (table frame, millimetres): seen at most
@@ -500,6 +500,8 @@ pub(crate) fn render_scene(
     }
 
     let fb = fb.downsampled(SUPERSAMPLE);
+    let srgb = SrgbTable::new();
+    let cam_to_table = camera.table_to_camera().inverse();
     let mut rgb = Vec::with_capacity(w * h * 3);
     let mut rng = SplitMix64::new(noise_seed);
     let mut depth_mm = Vec::with_capacity(w * h);
@@ -513,15 +515,15 @@ pub(crate) fn render_scene(
             ];
             if fb.ids()[i] == TABLE_ID {
                 // Wood-like grain along the table's x axis, in table coordinates.
-                if let Some(p) = camera.table_point(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), 0.0)
-                {
+                let uv = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                if let Some(p) = table_point(&cam_to_table, &intr, uv) {
                     let g = 1.0 + 0.06 * libm::sinf(p.y * 0.21 + 2.0 * libm::sinf(p.x * 0.013));
                     c = c.map(|v| v * g);
                 }
             }
             for v in &mut c {
                 let n = (rng.unit() + rng.unit() + rng.unit() - 1.5) * 2.0 * backdrop.noise;
-                *v = (encode_srgb(*v) as f32 + n).clamp(0.0, 255.0);
+                *v = (srgb.encode(*v) as f32 + n).clamp(0.0, 255.0);
             }
             rgb.extend(c.iter().map(|&v| (v + 0.5) as u8));
             let d = fb.depth_mm(x, y).unwrap_or(0.0);
@@ -540,6 +542,18 @@ pub(crate) fn render_scene(
         truth: Vec::new(),
     };
     (frame, coverage)
+}
+
+/// [`CameraCalibration::table_point`] at height 0 with the camera-to-table transform
+/// computed once: the same operations, the same bits.
+fn table_point(cam_to_table: &Pose, intrinsics: &Intrinsics, uv: Vec2) -> Option<Vec3> {
+    let origin = cam_to_table.translation;
+    let dir = cam_to_table.rotation * intrinsics.ray(uv);
+    if dir.z.abs() < 1e-6 {
+        return None;
+    }
+    let s = (0.0 - origin.z) / dir.z;
+    (s > 0.0).then(|| origin + dir * s)
 }
 
 /// Where [`render_scene`] renders each part alone to count the pixels it would cover.
