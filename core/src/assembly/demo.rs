@@ -152,8 +152,8 @@ const RIGHT_SHOULDER: Vec2 = Vec2::new(200.0, -480.0);
 const LEFT_SHOULDER: Vec2 = Vec2::new(-200.0, -480.0);
 /// The shaft is held this far above its origin (on the shank, below its top at 60).
 const SHAFT_GRIP_MM: f32 = 42.0;
-/// The gear is held this far above its origin (just over the hub's top at 12).
-const GEAR_GRIP_MM: f32 = 14.0;
+/// The gear is held this far above its origin (over the hub, whose top is at 12).
+const GEAR_GRIP_MM: f32 = 19.0;
 /// The shaft's origin height when it first stands in the hole, and when turned fully in.
 const SHAFT_Z_START: f32 = 6.5;
 const SHAFT_Z_END: f32 = 0.5;
@@ -480,14 +480,14 @@ impl Demonstration {
     fn script(&mut self, rng: &mut SplitMix64) {
         let plan = [
             (Phase::Rest, 1.4, 2.0),
-            (Phase::ReachShaft, 1.0, 1.5),
+            (Phase::ReachShaft, 1.2, 1.7),
             (Phase::CarryShaft, 1.2, 1.8),
             (Phase::Screw, 2.0, 4.0),
             (Phase::Rest, 1.5, 2.5),
             (Phase::ReachGear, 1.2, 1.8),
             (Phase::CarryGear, 1.2, 1.8),
             (Phase::Insert, 1.0, 2.0),
-            (Phase::Rest, 1.5, 2.5),
+            (Phase::Rest, 1.5, 2.4),
         ];
         let fps = self.spec.fps as f32;
         let mut first = 0;
@@ -563,9 +563,9 @@ impl Demonstration {
         // Let go, lift, back to rest.
         let s = next();
         let open = HandKey { close: 0.2, ..down };
-        r.go(s.0, lerp(s, 0.15), open);
-        r.go(lerp(s, 0.15), lerp(s, 0.4), up(open, 60.0));
-        r.go(lerp(s, 0.4), lerp(s, 0.8), rest);
+        r.go(s.0, lerp(s, 0.1), open);
+        r.go(lerp(s, 0.1), lerp(s, 0.3), up(open, 60.0));
+        r.go(lerp(s, 0.3), lerp(s, 0.9), rest);
         r.push(s.1, rest);
         // Reach for the gear: over it, then straight down (like inserting), open wide.
         let s = next();
@@ -597,9 +597,9 @@ impl Demonstration {
             close: 0.0,
             ..seated
         };
-        r.go(s.0, lerp(s, 0.15), open);
-        r.go(lerp(s, 0.15), lerp(s, 0.45), up(open, 70.0));
-        r.go(lerp(s, 0.45), lerp(s, 0.8), rest);
+        r.go(s.0, lerp(s, 0.1), open);
+        r.go(lerp(s, 0.1), lerp(s, 0.3), up(open, 70.0));
+        r.go(lerp(s, 0.3), lerp(s, 0.9), rest);
         r.push(s.1, rest);
 
         // The left hand: over the gear while screwing, on the plate while inserting.
@@ -954,6 +954,191 @@ fn capsule(m: &mut MeshBuilder, a: Vec3, b: Vec3, ra: f32, rb: f32) {
             let n = (k + 1) % N;
             m.triangle(pa, first[n], first[k]);
             m.triangle(pb, last[k], last[n]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small() -> DemoSpec {
+        DemoSpec {
+            width: 160,
+            height: 120,
+            fps: 30,
+        }
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_bytes() {
+        let m = PartMeshes::built_in().unwrap();
+        let (a, b) = (
+            Demonstration::sample(7, &small()),
+            Demonstration::sample(7, &small()),
+        );
+        assert_eq!(a, b);
+        let screw = a.phases()[3].first_frame + 5;
+        for i in [0, screw] {
+            assert_eq!(a.render_frame(i, &m), b.render_frame(i, &m));
+        }
+        let c = Demonstration::sample(8, &small());
+        assert_ne!(a.render_frame(0, &m).rgb, c.render_frame(0, &m).rgb);
+    }
+
+    #[test]
+    fn every_phase_comes_in_order_and_labels_its_frames() {
+        use Phase::*;
+        let script = [
+            Rest, ReachShaft, CarryShaft, Screw, Rest, ReachGear, CarryGear, Insert, Rest,
+        ];
+        for seed in 0..20 {
+            let d = Demonstration::sample(seed, &DemoSpec::default());
+            let phases: Vec<Phase> = d.phases().iter().map(|p| p.phase).collect();
+            assert_eq!(phases, script);
+            let mut next = 0;
+            for span in d.phases() {
+                assert_eq!(span.first_frame, next);
+                next += span.frames;
+                for i in span.first_frame..span.first_frame + span.frames {
+                    assert_eq!(d.class(i), span.phase.class());
+                }
+            }
+            let seconds = d.frames() as f32 / 30.0;
+            assert!((12.0..=20.5).contains(&seconds), "{seconds} s");
+            let screw = d.phases()[3].frames as f32 / 30.0;
+            let insert = d.phases()[7].frames as f32 / 30.0;
+            assert!((2.0..=4.0).contains(&screw) && (1.0..=2.0).contains(&insert));
+        }
+    }
+
+    #[test]
+    fn the_hand_is_a_plausible_hand_and_moves_continuously() {
+        for seed in 0..10 {
+            let d = Demonstration::sample(seed, &DemoSpec::default());
+            let mut last: Option<[[f32; 3]; 21]> = None;
+            for i in 0..d.frames() {
+                let j = d.joints(i).map(Vec3::from);
+                let palm = (j[9] - j[0]).length();
+                assert!((80.0..=90.0).contains(&palm), "palm {palm}");
+                for f in 0..4 {
+                    let b = 5 + 4 * f;
+                    let len: f32 = (0..3).map(|k| (j[b + k + 1] - j[b + k]).length()).sum();
+                    assert!((55.0..=85.0).contains(&len), "finger {f}: {len}");
+                }
+                let low = j.iter().fold(f32::MAX, |m, p| m.min(p.z));
+                let phase = d.phase(i);
+                assert!(
+                    low > -2.0,
+                    "seed {seed} frame {i} ({phase:?}): a joint at z {low}"
+                );
+                if let Some(prev) = last {
+                    let jump = j
+                        .iter()
+                        .zip(prev.map(Vec3::from))
+                        .map(|(a, b)| (*a - b).length())
+                        .fold(0.0f32, f32::max);
+                    assert!(
+                        jump < 45.0,
+                        "seed {seed} frame {i}: a joint moved {jump} mm"
+                    );
+                }
+                last = Some(d.joints(i));
+            }
+        }
+    }
+
+    #[test]
+    fn screwing_turns_the_fingertips_back_and_forth_about_the_hole() {
+        for seed in 0..10 {
+            let d = Demonstration::sample(seed, &DemoSpec::default());
+            let hole = d.screw_hole().truncate();
+            let span = d.phases()[3];
+            for tip in [4, 8, 12] {
+                let (mut angles, mut radii) = (Vec::new(), Vec::new());
+                for i in span.first_frame..span.first_frame + span.frames {
+                    let p = Vec3::from(d.joints(i)[tip]).truncate() - hole;
+                    angles.push(libm::atan2f(p.y, p.x));
+                    radii.push(p.length());
+                }
+                let a0 = angles[0];
+                let rel: Vec<f32> = angles
+                    .iter()
+                    .map(|a| {
+                        crate::parts::rem_euclid(a - a0 + core::f32::consts::PI, TAU)
+                            - core::f32::consts::PI
+                    })
+                    .collect();
+                let changes = rel
+                    .windows(2)
+                    .filter(|w| (w[0] > 0.05 && w[1] <= 0.05) || (w[0] < -0.05 && w[1] >= -0.05))
+                    .count();
+                assert!(changes >= 4, "seed {seed} tip {tip}: {changes} reversals");
+                let peak = rel.iter().fold(0.0f32, |m, a| m.max(a.abs())).to_degrees();
+                assert!((45.0..=125.0).contains(&peak), "twist {peak}°");
+                let mean = radii.iter().sum::<f32>() / radii.len() as f32;
+                assert!(radii.iter().all(|r| (r - mean).abs() < 0.1 * mean + 1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn inserting_moves_the_hand_straight_down() {
+        for seed in 0..10 {
+            let d = Demonstration::sample(seed, &DemoSpec::default());
+            for phase in [Phase::Insert, Phase::ReachGear] {
+                let span = d.phases().iter().find(|p| p.phase == phase).unwrap();
+                // The last part of the reach is its straight descent.
+                let first = if phase == Phase::ReachGear {
+                    span.first_frame + span.frames * 6 / 10
+                } else {
+                    span.first_frame
+                };
+                let a = Vec3::from(d.joints(first)[0]);
+                let b = Vec3::from(d.joints(span.first_frame + span.frames - 1)[0]);
+                let (dz, dxy) = ((b.z - a.z).abs(), (b - a).truncate().length());
+                assert!(dz > 20.0 && dxy < 0.2 * dz, "{phase:?}: dz {dz}, dxy {dxy}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_gear_is_hidden_while_screwing_and_all_lie_in_view_at_rest() {
+        let m = PartMeshes::built_in().unwrap();
+        let spec = DemoSpec {
+            width: 320,
+            height: 240,
+            fps: 30,
+        };
+        for seed in [1, 2] {
+            let d = Demonstration::sample(seed, &spec);
+            let first = d.render_frame(0, &m);
+            assert!(
+                first.truth.parts.iter().all(|p| p.truth.visible),
+                "{first:?}"
+            );
+            let span = d.phases()[3];
+            let frames: Vec<usize> = (span.first_frame..span.first_frame + span.frames)
+                .step_by(6)
+                .collect();
+            let hidden = frames
+                .iter()
+                .filter(|&&i| d.render_frame(i, &m).truth.parts[0].truth.visible_fraction < 0.3)
+                .count();
+            assert!(
+                hidden * 10 >= frames.len() * 8,
+                "{hidden} of {}",
+                frames.len()
+            );
+            let end = d.render_frame(d.frames() - 1, &m).truth;
+            let hole = d.screw_hole();
+            let (gear, shaft) = (end.parts[0], end.parts[1]);
+            assert!(gear.truth.present && shaft.truth.present);
+            assert!((gear.z_mm - (SHAFT_Z_END + GEAR_ON_SHAFT_MM)).abs() < 1e-3);
+            assert!(
+                (Vec2::new(gear.truth.x_mm, gear.truth.y_mm) - hole.truncate()).length() < 1e-3
+            );
+            assert!(gear.truth.visible);
         }
     }
 }
