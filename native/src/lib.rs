@@ -6,7 +6,8 @@
 //! run (the reference of the empty scene and the skin calibration: [`setup`]), the
 //! simulation ([`sim`]), the station run loop ([`station`]), the subcommands ([`cli`]),
 //! batch classification of image files ([`classify`]), synthetic sample frames
-//! ([`samples`]), the servo bus ([`bus`]) and the training page's server ([`serve`]).
+//! ([`samples`]), the servo bus ([`bus`]), the training page's server ([`serve`]) and
+//! y4m video files ([`video`]).
 
 pub mod bus;
 pub mod camera;
@@ -24,6 +25,7 @@ pub mod setup;
 pub mod sim;
 pub mod startup;
 pub mod station;
+pub mod video;
 
 /// Writes `bytes` to `path` through `path` + `.tmp` and a rename, so a file the station
 /// reads at start (a skin calibration, a reference of the empty scene) is never left half

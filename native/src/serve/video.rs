@@ -7,6 +7,7 @@
 //! Colour: BT.601 limited ("studio") range, the matrix browsers assume for untagged I420
 //! camera frames; chroma is the mean of each 2 × 2 block (centred siting, hence `C420jpeg`).
 
+use crate::video::y4m::{rgb_to_420, YuvRange};
 use anyhow::{bail, Context, Result};
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::pose::Pose;
@@ -39,36 +40,8 @@ pub fn rgb_to_i420(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>> {
     if w % 2 != 0 || h % 2 != 0 || w == 0 || h == 0 {
         bail!("4:2:0 needs an even, non-zero width and height; got {width} × {height}");
     }
-    if rgb.len() != w * h * 3 {
-        bail!(
-            "RGB buffer has {} bytes; {width} × {height} needs {}",
-            rgb.len(),
-            w * h * 3
-        );
-    }
-    let (cw, ch) = (w / 2, h / 2);
-    let mut out = vec![0u8; w * h + 2 * cw * ch];
-    let (y_plane, uv) = out.split_at_mut(w * h);
-    let (u_plane, v_plane) = uv.split_at_mut(cw * ch);
-    for (px, y) in rgb.chunks_exact(3).zip(y_plane.iter_mut()) {
-        let (r, g, b) = (f32::from(px[0]), f32::from(px[1]), f32::from(px[2]));
-        *y = clamp_u8(16.0 + (65.481 * r + 128.553 * g + 24.966 * b) / 255.0);
-    }
-    for cy in 0..ch {
-        for cx in 0..cw {
-            let mut s = [0.0f32; 3];
-            for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                let o = ((2 * cy + dy) * w + 2 * cx + dx) * 3;
-                for (k, acc) in s.iter_mut().enumerate() {
-                    *acc += f32::from(rgb[o + k]);
-                }
-            }
-            let (r, g, b) = (s[0] / 4.0, s[1] / 4.0, s[2] / 4.0);
-            u_plane[cy * cw + cx] =
-                clamp_u8(128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0);
-            v_plane[cy * cw + cx] = clamp_u8(128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0);
-        }
-    }
+    let mut out = Vec::new();
+    rgb_to_420(rgb, width, height, YuvRange::Limited, &mut out)?;
     Ok(out)
 }
 

@@ -1,0 +1,4 @@
+//! Video files: [`y4m`], the YUV4MPEG2 writer and streaming reader of the assembly
+//! demonstrations.
+
+pub mod y4m;
