@@ -4,6 +4,8 @@
 //! * [`pca`] — the first principal axis of a chunk of 3-D points (symmetric eigen solver).
 //! * [`motion`] — the motion histogram of a track: chunk axes, their normals, θ to the
 //!   base's axis.
+//! * [`demo`] — synthetic demonstration videos: a scripted take of the assembly, rendered
+//!   with its truth (class, part poses, the working hand's joints).
 //! * [`fusion`] — the per-class Gaussian likelihoods and their naive-Bayes fusion.
 //! * [`params`] — the fitted likelihood parameters, a small versioned JSON file.
 //! * [`temporal`] — the HMM forward filter over per-frame posteriors, and the segmenter.
@@ -51,6 +53,7 @@ impl Action {
     }
 }
 
+pub mod demo;
 pub mod fusion;
 pub mod motion;
 pub mod params;

@@ -50,8 +50,12 @@ impl PartsObserver {
     pub fn observe(&mut self, rgb: &[u8], width: u32, height: u32) -> Result<Vec<PartSighting>> {
         let view = ImageView::packed(rgb, width, height, PixelFormat::Rgb8)
             .map_err(|e| anyhow::anyhow!("frame {width}×{height}: {e}"))?;
-        self.detector
-            .detect(view, &self.library, self.calibration.as_ref(), &mut self.found);
+        self.detector.detect(
+            view,
+            &self.library,
+            self.calibration.as_ref(),
+            &mut self.found,
+        );
         Ok(PART_ORDER
             .iter()
             .map(|kind| {
@@ -63,11 +67,14 @@ impl PartsObserver {
                     .and_then(|i| self.found.iter().find(|d| d.part == i));
                 PartSighting {
                     visibility: d.map_or(0.0, |d| d.visibility),
-                    pose: d.filter(|d| d.visible).and_then(|d| d.pose).map(|p| PlanarPose {
-                        x_mm: p.x_mm,
-                        y_mm: p.y_mm,
-                        yaw_deg: p.yaw_deg,
-                    }),
+                    pose: d
+                        .filter(|d| d.visible)
+                        .and_then(|d| d.pose)
+                        .map(|p| PlanarPose {
+                            x_mm: p.x_mm,
+                            y_mm: p.y_mm,
+                            yaw_deg: p.yaw_deg,
+                        }),
                 }
             })
             .collect())
@@ -90,7 +97,11 @@ pub struct TruthFrame {
 pub fn read_truth(path: &Path) -> Result<Vec<TruthFrame>> {
     let text = read_text(path)?;
     let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+    for (i, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
         let at = || format!("{} line {}", path.display(), i + 1);
         let v: serde_json::Value = serde_json::from_str(line).with_context(at)?;
         let class = v["class"]

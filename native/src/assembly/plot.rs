@@ -29,7 +29,11 @@ pub fn probability_plot(
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(s, r#"<text x="{left}" y="20" font-size="14">{}</text>"#, escape(title));
+    let _ = writeln!(
+        s,
+        r#"<text x="{left}" y="20" font-size="14">{}</text>"#,
+        escape(title)
+    );
     // Axes and grid.
     for k in 0..=4 {
         let v = k as f32 / 4.0;
@@ -62,7 +66,13 @@ pub fn probability_plot(
     for (k, class) in Action::ALL.iter().enumerate() {
         let mut d = String::new();
         for (i, v) in p.iter().enumerate() {
-            let _ = write!(d, "{}{:.1},{:.1}", if i == 0 { "M" } else { " L" }, x_of(i), y_of(v[k]));
+            let _ = write!(
+                d,
+                "{}{:.1},{:.1}",
+                if i == 0 { "M" } else { " L" },
+                x_of(i),
+                y_of(v[k])
+            );
         }
         let _ = writeln!(
             s,
@@ -74,7 +84,12 @@ pub fn probability_plot(
     // Bands: predicted, then truth.
     let mut y = top + plot_h + 30.0;
     let band = |s: &mut String, classes: &[Action], label: &str, y: f32| {
-        let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="end">{label}</text>"#, left - 6.0, y + 13.0);
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="end">{label}</text>"#,
+            left - 6.0,
+            y + 13.0
+        );
         let mut i = 0;
         while i < classes.len() {
             let c = classes[i];
@@ -117,7 +132,9 @@ pub fn probability_plot(
 }
 
 fn escape(t: &str) -> String {
-    t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 #[cfg(test)]
@@ -128,7 +145,9 @@ mod tests {
     fn the_plot_has_three_curves_and_both_bands() {
         let p = vec![[0.8, 0.1, 0.1]; 30];
         let pred = vec![Action::Screw; 30];
-        let truth: Vec<Action> = (0..30).map(|i| if i < 10 { Action::Other } else { Action::Screw }).collect();
+        let truth: Vec<Action> = (0..30)
+            .map(|i| if i < 10 { Action::Other } else { Action::Screw })
+            .collect();
         let svg = probability_plot(&p, &pred, Some(&truth), 30.0, "take <1>");
         assert_eq!(svg.matches("<path").count(), 3);
         assert!(svg.contains(">truth<") && svg.contains(">found<"));

@@ -11,7 +11,7 @@ use glam::Vec3;
 use hrc_core::assembly::motion::MotionConfig;
 use hrc_core::assembly::params::{AssemblyParams, HandModel, PartsModel, PARAMS_VERSION};
 use hrc_core::assembly::temporal::TemporalConfig;
-use hrc_core::assembly::understand::{FeatureStream, FrameFeatures, Features, Understanding};
+use hrc_core::assembly::understand::{FeatureStream, Features, FrameFeatures, Understanding};
 use hrc_core::assembly::Action;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -48,26 +48,28 @@ pub struct FitArgs {
 pub fn fit(args: FitArgs) -> Result<ExitCode> {
     let frame = super::assembly::parse_size(&args.frame)?;
     let mut params = load_params(args.params.as_deref())?;
-    let (mut tracks, mut others) = (Vec::new(), Vec::new());
+    let (mut tracks, mut demos) = (Vec::new(), Vec::new());
     for input in &args.inputs {
         if input
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
         {
             tracks.push(input.clone());
+        } else if input.is_dir() || input.extension().is_some_and(|e| e == "y4m") {
+            demos.push(DemoFiles::find(input)?);
         } else {
-            others.push(input.clone());
+            bail!(
+                "{}: give labelled track files (.csv) or demonstration directories (video.y4m + truth.jsonl)",
+                input.display()
+            );
         }
-    }
-    if let Some(o) = others.first() {
-        bail!(
-            "{}: give labelled track files (.csv); fitting from demonstration videos is not built yet",
-            o.display()
-        );
     }
     let mut notes = Vec::new();
     if !tracks.is_empty() {
         notes.push(fit_tracks(&mut params, &tracks, args.rows, frame)?);
+    }
+    if !demos.is_empty() {
+        notes.extend(fit_demos(&mut params, &demos, args.noise_seed)?);
     }
     if let Some(n) = args.note {
         params.fitted_on = n;
@@ -92,8 +94,15 @@ const STAYS: [f32; 3] = [0.9, 0.95, 0.98];
 
 /// Fits the `joints` hand model, the `parts` model and the temporal weights from labelled
 /// demonstrations, through the same observation path `understand --joints truth` takes.
-fn fit_demos(params: &mut AssemblyParams, demos: &[DemoFiles], noise_seed: u64) -> Result<Vec<String>> {
-    let base_motion = params.joints.as_ref().map_or(MotionConfig::default(), |m| m.motion);
+fn fit_demos(
+    params: &mut AssemblyParams,
+    demos: &[DemoFiles],
+    noise_seed: u64,
+) -> Result<Vec<String>> {
+    let base_motion = params
+        .joints
+        .as_ref()
+        .map_or(MotionConfig::default(), |m| m.motion);
     let options = ObserveOptions {
         parts: true,
         joints: Some(JointSource::Truth),
@@ -105,7 +114,10 @@ fn fit_demos(params: &mut AssemblyParams, demos: &[DemoFiles], noise_seed: u64) 
     let mut videos: Vec<(Vec<FrameFeatures>, Vec<Action>)> = Vec::new();
     for d in demos {
         if d.truth.is_none() {
-            bail!("{}: fitting needs truth.jsonl beside the video", d.video.display());
+            bail!(
+                "{}: fitting needs truth.jsonl beside the video",
+                d.video.display()
+            );
         }
         let observed = observe_video(d, &options, |_, _| Ok(()))?;
         let labels: Vec<Action> = observed

@@ -10,7 +10,9 @@ use crate::parts::detect::read_calibration;
 use crate::video::y4m::Y4mReader;
 use anyhow::{bail, Context, Result};
 use hrc_core::assembly::temporal::{segment_f1, segments, Segment};
-use hrc_core::assembly::understand::{Features, FrameResult, Observation, TaskSegment, Understanding};
+use hrc_core::assembly::understand::{
+    Features, FrameResult, Observation, TaskSegment, Understanding,
+};
 use hrc_core::assembly::Action;
 use serde_json::json;
 use std::io::{IsTerminal, Write};
@@ -158,13 +160,20 @@ pub fn observe_video(
     let mut reader = Y4mReader::open(&files.video)
         .with_context(|| format!("opening {}", files.video.display()))?;
     let (num, den) = reader.fps();
-    let fps = if den > 0 { num as f32 / den as f32 } else { 30.0 };
+    let fps = if den > 0 {
+        num as f32 / den as f32
+    } else {
+        30.0
+    };
     let truth = files.truth.as_deref().map(read_truth).transpose()?;
     let calibration_path = options
         .camera_calibration
         .clone()
         .or_else(|| files.camera.clone());
-    let calibration = calibration_path.as_deref().map(read_calibration).transpose()?;
+    let calibration = calibration_path
+        .as_deref()
+        .map(read_calibration)
+        .transpose()?;
     if options.parts && calibration.is_none() {
         eprintln!(
             "NOTICE: no camera calibration (camera.json beside the video or --camera-calibration): parts are found but not posed, so segments carry no poses"
@@ -189,10 +198,13 @@ pub fn observe_video(
     let mut observations = Vec::new();
     let mut work = 0.0f64;
     let started = Instant::now();
-    while let Some(frame) = reader
-        .next_frame()
-        .with_context(|| format!("reading frame {} of {}", observations.len(), files.video.display()))?
-    {
+    while let Some(frame) = reader.next_frame().with_context(|| {
+        format!(
+            "reading frame {} of {}",
+            observations.len(),
+            files.video.display()
+        )
+    })? {
         let i = observations.len();
         let t0 = Instant::now();
         let mut obs = Observation::default();
@@ -279,7 +291,7 @@ pub fn understand(args: UnderstandArgs) -> Result<ExitCode> {
     let mut results: Vec<FrameResult> = Vec::new();
     let mut out = std::io::stdout().lock();
     let json = args.json;
-    let mut print = |r: &FrameResult, out: &mut dyn Write| -> Result<()> {
+    let print = |r: &FrameResult, out: &mut dyn Write| -> Result<()> {
         if json {
             writeln!(out, "{}", frame_line(r))?;
         }
