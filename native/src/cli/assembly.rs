@@ -1,8 +1,11 @@
 //! `hrc-station assembly`: synthetic table scenes (the test instrument of the parts
-//! detector) and, later, the understanding of assembly demonstrations.
+//! detector), synthetic assembly demonstration videos (`render --demo`) and, later, the
+//! understanding of assembly demonstrations.
 
+use crate::video::y4m::Y4mWriter;
 use anyhow::{bail, Context, Result};
-use hrc_core::parts::scene::{PartMeshes, TableFrame, TableScene};
+use hrc_core::assembly::demo::{DemoSpec, DemoTruth, Demonstration};
+use hrc_core::parts::scene::{PartMeshes, PartTruth, TableFrame, TableScene};
 use serde_json::json;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -17,25 +20,32 @@ pub struct Args {
 
 #[derive(clap::Subcommand, Debug)]
 enum Command {
-    /// Render synthetic table scenes of the three parts with their ground truth.
+    /// Render synthetic table scenes of the three parts with their ground truth, or with
+    /// --demo a synthetic video of a person assembling them.
     Render(RenderArgs),
 }
 
 /// Arguments of `assembly render`.
 #[derive(clap::Args, Debug)]
 pub struct RenderArgs {
-    /// First seed; frame k uses seed + k.
+    /// First seed; frame k uses seed + k. With --demo: the demonstration's seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Number of frames.
-    #[arg(long, default_value_t = 10)]
-    frames: u64,
-    /// Output directory (created): frame_NNNN.png, truth.jsonl, camera.json.
+    /// Number of frames (default 10; not with --demo, whose script sets its length).
+    #[arg(long)]
+    frames: Option<u64>,
+    /// Output directory (created): frame_NNNN.png, truth.jsonl, camera.json; with --demo
+    /// video.y4m, truth.jsonl, camera.json.
     #[arg(long)]
     out: PathBuf,
-    /// Also write depth_NNNN.png (16-bit, millimetres along the optical axis).
+    /// Also write depth_NNNN.png (16-bit, millimetres along the optical axis); with --demo
+    /// into DIR/depth/.
     #[arg(long)]
     depth: bool,
+    /// Render a demonstration of the assembly (30 fps y4m video and per-frame truth:
+    /// class, part poses, the working hand's 21 joints) instead of separate scenes.
+    #[arg(long)]
+    demo: bool,
     /// Frame size WxH.
     #[arg(long, default_value = "640x480")]
     size: String,
@@ -60,8 +70,15 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32)> {
 
 fn render(args: RenderArgs) -> Result<ExitCode> {
     let (w, h) = parse_size(&args.size)?;
-    if args.frames == 0 || args.frames > 100_000 {
-        bail!("--frames {}: give 1–100000 frames", args.frames);
+    if args.demo {
+        if args.frames.is_some() {
+            bail!("--frames does not go with --demo: the demonstration's script sets its length");
+        }
+        return render_demo(&args, w, h);
+    }
+    let frames = args.frames.unwrap_or(10);
+    if frames == 0 || frames > 100_000 {
+        bail!("--frames {frames}: give 1–100000 frames");
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating the output directory {}", args.out.display()))?;
@@ -72,14 +89,15 @@ fn render(args: RenderArgs) -> Result<ExitCode> {
             .with_context(|| format!("creating {}", truth_path.display()))?,
     );
     let mut camera = None;
-    for k in 0..args.frames {
+    for k in 0..frames {
         let scene = TableScene::sample(args.seed.wrapping_add(k), w, h);
         camera.get_or_insert(scene.camera);
         let frame = scene.render(&meshes);
         let name = format!("frame_{k:04}.png");
         write_frame(&args.out, &name, &frame)?;
         if args.depth {
-            write_depth(&args.out.join(format!("depth_{k:04}.png")), &frame)?;
+            let path = args.out.join(format!("depth_{k:04}.png"));
+            write_depth(&path, frame.width, frame.height, &frame.depth_mm)?;
         }
         writeln!(truth, "{}", truth_line(&name, &frame))?;
     }
@@ -90,8 +108,7 @@ fn render(args: RenderArgs) -> Result<ExitCode> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     eprintln!(
-        "wrote {} frames, {} and camera.json to {}",
-        args.frames,
+        "wrote {frames} frames, {} and camera.json to {}",
         truth_path.display(),
         args.out.display()
     );
@@ -109,12 +126,103 @@ fn write_frame(dir: &Path, name: &str, frame: &TableFrame) -> Result<()> {
     .with_context(|| format!("writing {}", dir.join(name).display()))
 }
 
-fn write_depth(path: &Path, frame: &TableFrame) -> Result<()> {
+fn write_depth(path: &Path, width: u32, height: u32, depth_mm: &[u16]) -> Result<()> {
     let img: image::ImageBuffer<image::Luma<u16>, Vec<u16>> =
-        image::ImageBuffer::from_raw(frame.width, frame.height, frame.depth_mm.clone())
+        image::ImageBuffer::from_raw(width, height, depth_mm.to_vec())
             .context("depth buffer size")?;
     img.save(path)
         .with_context(|| format!("writing {}", path.display()))
+}
+
+/// `assembly render --demo`: DIR/video.y4m, DIR/truth.jsonl and DIR/camera.json (and
+/// DIR/depth/depth_NNNN.png). Video and truth are written under temporary names and
+/// renamed when every frame is in, so a failure leaves no half-written truth.
+fn render_demo(args: &RenderArgs, w: u32, h: u32) -> Result<ExitCode> {
+    let fps = 30;
+    let out = &args.out;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("creating the output directory {}", out.display()))?;
+    let depth_dir = out.join("depth");
+    if args.depth {
+        std::fs::create_dir_all(&depth_dir)
+            .with_context(|| format!("creating {}", depth_dir.display()))?;
+    }
+    let meshes = PartMeshes::built_in().context("building the built-in part meshes")?;
+    let spec = DemoSpec {
+        width: w,
+        height: h,
+        fps,
+    };
+    let demo = Demonstration::sample(args.seed, &spec);
+    let (video_path, truth_path) = (out.join("video.y4m"), out.join("truth.jsonl"));
+    let (video_tmp, truth_tmp) = (out.join("video.y4m.tmp"), out.join("truth.jsonl.tmp"));
+    let create = |path: &Path| {
+        std::fs::File::create(path)
+            .map(std::io::BufWriter::new)
+            .with_context(|| format!("creating {}", path.display()))
+    };
+    let mut video = Y4mWriter::new(create(&video_tmp)?, w, h, fps)?;
+    let mut truth = create(&truth_tmp)?;
+    let n = demo.frames();
+    let started = std::time::Instant::now();
+    for i in 0..n {
+        let frame = demo.render_frame(i, &meshes);
+        video
+            .write_frame(&frame.rgb)
+            .with_context(|| format!("writing {}", video_tmp.display()))?;
+        if args.depth {
+            let path = depth_dir.join(format!("depth_{i:04}.png"));
+            write_depth(&path, frame.width, frame.height, &frame.depth_mm)?;
+        }
+        writeln!(truth, "{}", demo_truth_line(&frame.truth))
+            .with_context(|| format!("writing {}", truth_tmp.display()))?;
+        if i % 15 == 0 || i + 1 == n {
+            eprint!("\rdemo seed {}: frame {}/{n}", args.seed, i + 1);
+        }
+    }
+    eprintln!();
+    let video = video.finish()?;
+    for (file, path) in [(video, &video_tmp), (truth, &truth_tmp)] {
+        file.into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all())
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    let camera = serde_json::to_string_pretty(demo.camera())? + "\n";
+    crate::write_replacing(&out.join("camera.json"), camera.as_bytes())
+        .with_context(|| format!("writing {}", out.join("camera.json").display()))?;
+    std::fs::rename(&video_tmp, &video_path)
+        .with_context(|| format!("renaming {} to video.y4m", video_tmp.display()))?;
+    std::fs::rename(&truth_tmp, &truth_path)
+        .with_context(|| format!("renaming {} to truth.jsonl", truth_tmp.display()))?;
+    let secs = started.elapsed().as_secs_f64();
+    eprintln!(
+        "wrote {n} frames ({:.1} s of video at {fps} fps) in {secs:.1} s ({:.1} ms a frame): {}, {} and camera.json in {}",
+        n as f64 / f64::from(fps),
+        1000.0 * secs / n.max(1) as f64,
+        video_path.display(),
+        truth_path.display(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One line of a demonstration's truth.jsonl: frame, class, parts (as [`truth_line`]'s,
+/// with the pose of held parts too, plus `z_mm`), the working hand's 21 joints (millimetres, table frame, 0.01 mm).
+pub(crate) fn demo_truth_line(t: &DemoTruth) -> serde_json::Value {
+    let parts: Vec<serde_json::Value> = t
+        .parts
+        .iter()
+        .map(|p| {
+            // Every part of a demonstration is somewhere in the scene: lying, held or
+            // assembled; its pose is given whether or not it is `present` (on the table).
+            let mut v = part_json(&p.truth, true);
+            v["z_mm"] = json!(round(p.z_mm, 2));
+            v
+        })
+        .collect();
+    let joints: Vec<[f64; 3]> = t.joints.iter().map(|j| j.map(|v| round(v, 2))).collect();
+    json!({ "frame": t.frame, "class": t.class.name(), "parts": parts, "joints": joints })
 }
 
 /// One line of truth.jsonl; pose fields only for parts on the table.
@@ -122,23 +230,26 @@ pub(crate) fn truth_line(name: &str, frame: &TableFrame) -> serde_json::Value {
     let parts: Vec<serde_json::Value> = frame
         .truth
         .iter()
-        .map(|t| {
-            let mut v = json!({
-                "part": t.part.name(),
-                "visible": t.visible,
-                "present": t.present,
-                "visible_fraction": round(t.visible_fraction, 3),
-            });
-            if t.present {
-                v["x_mm"] = json!(round(t.x_mm, 2));
-                v["y_mm"] = json!(round(t.y_mm, 2));
-                v["yaw_deg"] = json!(round(t.yaw_deg, 2));
-                v["box"] = json!(t.box_px);
-            }
-            v
-        })
+        .map(|t| part_json(t, t.present))
         .collect();
     json!({ "frame": name, "parts": parts })
+}
+
+/// A part's truth as JSON, with its pose fields when `pose`.
+fn part_json(t: &PartTruth, pose: bool) -> serde_json::Value {
+    let mut v = json!({
+        "part": t.part.name(),
+        "visible": t.visible,
+        "present": t.present,
+        "visible_fraction": round(t.visible_fraction, 3),
+    });
+    if pose {
+        v["x_mm"] = json!(round(t.x_mm, 2));
+        v["y_mm"] = json!(round(t.y_mm, 2));
+        v["yaw_deg"] = json!(round(t.yaw_deg, 2));
+        v["box"] = json!(t.box_px);
+    }
+    v
 }
 
 fn round(v: f32, digits: i32) -> f64 {
