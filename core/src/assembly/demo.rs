@@ -24,7 +24,7 @@
 //! the table or on another part (the shaft standing in the hole counts, while it is turned
 //! in); a part lifted by the hand is not present, but its pose is still where it is and its
 //! visible fraction is counted as for any part. `visible` is `present` and at least
-//! [`VISIBLE_FRACTION`](crate::parts::scene::VISIBLE_FRACTION) seen. Joints are in the table
+//! [`VISIBLE_FRACTION`] seen. Joints are in the table
 //! frame, millimetres, z up, in MediaPipe's order.
 
 use alloc::vec::Vec;
