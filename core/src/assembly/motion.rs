@@ -37,6 +37,11 @@ pub struct MotionConfig {
     pub parallel_deg: f32,
     /// Bins of θ over [0°, 90°] (θ is folded: an axis has no sign).
     pub theta_bins: usize,
+    /// Half-width of the centred moving average the track is smoothed with first (0: not
+    /// smoothed): a landmark net's per-frame jitter would otherwise turn a slow straight
+    /// motion into noise.
+    #[serde(default)]
+    pub smooth: usize,
 }
 
 impl Default for MotionConfig {
@@ -49,6 +54,7 @@ impl Default for MotionConfig {
             still_extent: 3.0,
             parallel_deg: 20.0,
             theta_bins: 3,
+            smooth: 0,
         }
     }
 }
@@ -105,6 +111,9 @@ impl MotionConfig {
         if self.theta_bins == 0 || self.theta_bins > 18 {
             return Err(bad("theta_bins must be 1–18"));
         }
+        if self.smooth > 16 {
+            return Err(bad("smooth must be 0–16 frames"));
+        }
         Ok(())
     }
 
@@ -150,7 +159,8 @@ pub fn motion_histogram(
         return Err(MotionError::NonFinite { index });
     }
     let reference = reference.try_normalize().ok_or(MotionError::BadReference)?;
-    let chunks: Vec<(Vec3, f32)> = track
+    let smoothed = smoothed(track, config.smooth);
+    let chunks: Vec<(Vec3, f32)> = smoothed
         .windows(config.chunk)
         .filter_map(principal_axes)
         .map(|pa| (pa.first(), pa.extent()))
@@ -181,6 +191,21 @@ pub fn motion_histogram(
         *h /= total;
     }
     Ok(histogram)
+}
+
+/// The centred moving average of `track` with half-width `half` (shorter at the ends).
+#[must_use]
+pub fn smoothed(track: &[Vec3], half: usize) -> Vec<Vec3> {
+    if half == 0 {
+        return track.to_vec();
+    }
+    (0..track.len())
+        .map(|i| {
+            let lo = i.saturating_sub(half);
+            let hi = (i + half + 1).min(track.len());
+            track[lo..hi].iter().fold(Vec3::ZERO, |a, p| a + *p) / (hi - lo) as f32
+        })
+        .collect()
 }
 
 /// A point track of image positions (pixels, y down) as 3-D points on the image plane,
@@ -236,6 +261,19 @@ mod tests {
             .collect();
         let h = motion_histogram(&still, Vec3::Z, &c).unwrap();
         assert_eq!(h[c.still_bin()], 1.0, "{h:?}");
+    }
+
+    #[test]
+    fn smoothing_keeps_a_line_and_shrinks_jitter() {
+        let line: Vec<Vec3> = (0..9).map(|k| Vec3::new(k as f32, 0.0, 0.0)).collect();
+        let s = smoothed(&line, 2);
+        assert_eq!(s[4], line[4]);
+        assert_eq!(s[0], Vec3::new(1.0, 0.0, 0.0));
+        let jitter: Vec<Vec3> = (0..9)
+            .map(|k| Vec3::new(0.0, (k % 2) as f32 * 2.0 - 1.0, 0.0))
+            .collect();
+        assert!(smoothed(&jitter, 2)[4].y.abs() < 0.21);
+        assert_eq!(smoothed(&line, 0), line);
     }
 
     #[test]

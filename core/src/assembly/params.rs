@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::fusion::{argmax, softmax, ClassLikelihoods, Gaussian};
 use super::motion::{motion_histogram, MotionConfig, MotionError};
 use super::temporal::TemporalConfig;
+use super::understand::TrackedPoint;
 use super::Action;
 
 /// The file format's version: a file of another version is refused with a message.
@@ -32,6 +33,9 @@ pub const FLAT_OTHER: f32 = 0.5;
 pub struct HandModel {
     /// The histogram's shape.
     pub motion: MotionConfig,
+    /// Which point of the hand is tracked (for joints; image tracks are one point already).
+    #[serde(default)]
+    pub point: TrackedPoint,
     /// p(y | c).
     pub likelihoods: ClassLikelihoods,
 }
@@ -148,6 +152,7 @@ impl HandModel {
         Ok((
             HandModel {
                 motion,
+                point: TrackedPoint::default(),
                 likelihoods,
             },
             accuracy,

@@ -20,8 +20,50 @@ use super::temporal::{segments, ForwardFilter, Segment, TemporalConfig};
 use super::Action;
 use crate::recognizer::landmarks::LANDMARKS;
 
-/// The landmark whose motion is classified: the index fingertip (as in the real tracks).
-pub const TRACKED_JOINT: usize = 8;
+/// Which point of the hand's 21 landmarks is tracked for its motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackedPoint {
+    /// The index fingertip (as in the real tracks).
+    #[default]
+    IndexTip,
+    /// The wrist.
+    Wrist,
+    /// The middle finger's knuckle: far from a screwing grip's axis, so it sweeps widest.
+    MiddleKnuckle,
+    /// The mean of the wrist and the four knuckles.
+    PalmCentre,
+    /// The mean of the thumb, index and middle fingertips.
+    Grip,
+}
+
+impl TrackedPoint {
+    /// Every choice, for fitting.
+    pub const ALL: [TrackedPoint; 5] = [
+        TrackedPoint::IndexTip,
+        TrackedPoint::Wrist,
+        TrackedPoint::MiddleKnuckle,
+        TrackedPoint::PalmCentre,
+        TrackedPoint::Grip,
+    ];
+
+    /// The point of `joints`.
+    #[must_use]
+    pub fn of(self, joints: &[[f32; 3]; LANDMARKS]) -> Vec3 {
+        let mean = |idx: &[usize]| {
+            idx.iter()
+                .fold(Vec3::ZERO, |a, &i| a + Vec3::from_array(joints[i]))
+                / idx.len() as f32
+        };
+        match self {
+            TrackedPoint::IndexTip => Vec3::from_array(joints[8]),
+            TrackedPoint::Wrist => Vec3::from_array(joints[0]),
+            TrackedPoint::MiddleKnuckle => Vec3::from_array(joints[9]),
+            TrackedPoint::PalmCentre => mean(&[0, 5, 9, 13, 17]),
+            TrackedPoint::Grip => mean(&[4, 8, 12]),
+        }
+    }
+}
 
 /// Which features the classifier uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -159,6 +201,7 @@ pub struct FrameFeatures {
 #[derive(Debug, Clone)]
 pub struct FeatureStream {
     window_len: usize,
+    point: TrackedPoint,
     /// The last `window_len` observations: (frame, tracked joint in the base frame).
     window: VecDeque<(usize, Option<Vec3>)>,
     /// Parts evidence waiting for its frame's turn (the hand's is judged `delay` late).
@@ -171,11 +214,12 @@ pub struct FeatureStream {
 }
 
 impl FeatureStream {
-    /// A stream of windows of `window_len` frames (1: no hand motion, no delay).
+    /// A stream of windows of `window_len` frames (1: no hand motion, no delay) of `point`.
     #[must_use]
-    pub fn new(window_len: usize) -> FeatureStream {
+    pub fn new(window_len: usize, point: TrackedPoint) -> FeatureStream {
         FeatureStream {
             window_len: window_len.max(1),
+            point,
             window: VecDeque::new(),
             pending_parts: VecDeque::new(),
             base_pose: None,
@@ -203,8 +247,7 @@ impl FeatureStream {
         self.poses.push(sightings.iter().map(|s| s.pose).collect());
         let joint = obs
             .joints
-            .and_then(|j| j.get(TRACKED_JOINT).copied())
-            .map(Vec3::from_array)
+            .map(|j| self.point.of(&j))
             .filter(|p| p.is_finite())
             .map(|p| self.base_pose.map_or(p, |b| b.to_local(p)));
         self.window.push_back((frame, joint));
@@ -243,17 +286,6 @@ impl FeatureStream {
             track: self.window.iter().filter_map(|(_, p)| *p).collect(),
             parts: self.pending_parts.pop_front().flatten(),
         }
-    }
-
-    /// For each part, its pose in the nearest frame (in `frames` order) that has one.
-    fn poses_near(&self, frames: impl Iterator<Item = usize> + Clone) -> Vec<Option<PlanarPose>> {
-        (0..3)
-            .map(|k| {
-                frames
-                    .clone()
-                    .find_map(|f| self.poses.get(f).and_then(|p| p.get(k).copied().flatten()))
-            })
-            .collect()
     }
 }
 
@@ -296,12 +328,13 @@ impl Understanding {
             ),
         };
         let window = hand.as_ref().map_or(1, |h| h.motion.window);
+        let point = hand.as_ref().map_or(TrackedPoint::default(), |h| h.point);
         Ok(Understanding {
             hand,
             parts,
             temporal: params.temporal,
             filter: ForwardFilter::new(&params.temporal),
-            features: FeatureStream::new(window),
+            features: FeatureStream::new(window, point),
             classes: Vec::new(),
         })
     }
@@ -362,43 +395,74 @@ impl Understanding {
         }
     }
 
-    /// The segments of every frame emitted so far, with the parts and their poses.
+    /// The segments of every frame emitted so far, with the parts and their poses: a
+    /// part's pose before a segment is its median over the segment before it (after: the
+    /// segment after it), so a passing false match does not become the task.
     #[must_use]
     pub fn segments(&self, part_names: &[&str]) -> Vec<TaskSegment> {
-        segments(&self.classes, self.temporal.min_segment)
-            .into_iter()
-            .map(|s| self.task(&s, part_names))
+        let segs = segments(&self.classes, self.temporal.min_segment);
+        (0..segs.len())
+            .map(|k| {
+                let s = &segs[k];
+                let before = k
+                    .checked_sub(1)
+                    .map_or(0..0, |j| segs[j].start..segs[j].end + 1);
+                let after = segs.get(k + 1).map_or(0..0, |n| n.start..n.end + 1);
+                self.task(s, before, after, part_names)
+            })
             .collect()
     }
 
-    fn task(&self, s: &Segment, names: &[&str]) -> TaskSegment {
+    fn task(
+        &self,
+        s: &Segment,
+        before: core::ops::Range<usize>,
+        after: core::ops::Range<usize>,
+        names: &[&str],
+    ) -> TaskSegment {
         let involved: &[usize] = match s.class {
             Action::Screw => &[1, 2],
             Action::Insert => &[0, 1],
             Action::Other => &[],
         };
-        let before = self.features.poses_near((0..s.start).rev());
-        let after = self
-            .features
-            .poses_near(s.end + 1..self.features.poses.len());
-        let describe = |poses: &[Option<PlanarPose>]| -> Vec<PartPose> {
-            let base = poses.get(2).copied().flatten();
+        let describe = |frames: core::ops::Range<usize>| -> Vec<PartPose> {
             involved
                 .iter()
                 .filter_map(|&k| {
-                    let pose = poses.get(k).copied().flatten()?;
                     let name = String::from(*names.get(k)?);
-                    Some(match (k, base) {
-                        (2, _) | (_, None) => PartPose {
+                    let seen = |k: usize, f: usize| {
+                        self.features
+                            .poses
+                            .get(f)
+                            .and_then(|p| p.get(k).copied().flatten())
+                    };
+                    if k == 2 {
+                        let poses: Vec<PlanarPose> =
+                            frames.clone().filter_map(|f| seen(2, f)).collect();
+                        return Some(PartPose {
                             part: name,
                             frame: String::from("table"),
-                            pose,
-                        },
-                        (_, Some(b)) => PartPose {
+                            pose: median_pose(&poses)?,
+                        });
+                    }
+                    // Relative to the base in the same frame, where both were seen.
+                    let relative: Vec<PlanarPose> = frames
+                        .clone()
+                        .filter_map(|f| Some(seen(2, f)?.relative(&seen(k, f)?)))
+                        .collect();
+                    if let Some(pose) = median_pose(&relative) {
+                        return Some(PartPose {
                             part: name,
                             frame: String::from("base"),
-                            pose: b.relative(&pose),
-                        },
+                            pose,
+                        });
+                    }
+                    let table: Vec<PlanarPose> =
+                        frames.clone().filter_map(|f| seen(k, f)).collect();
+                    Some(PartPose {
+                        part: name,
+                        frame: String::from("table"),
+                        pose: median_pose(&table)?,
                     })
                 })
                 .collect()
@@ -411,10 +475,34 @@ impl Understanding {
                 .iter()
                 .filter_map(|&k| names.get(k).map(|n| String::from(*n)))
                 .collect(),
-            before: describe(&before),
-            after: describe(&after),
+            before: describe(before),
+            after: describe(after),
         }
     }
+}
+
+/// The per-coordinate median of poses (yaw about the first one's, so the wrap at ±180°
+/// does not split them); `None` when empty.
+fn median_pose(poses: &[PlanarPose]) -> Option<PlanarPose> {
+    let first = poses.first()?;
+    let median = |mut v: Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    let wrap = crate::parts::detect::wrap_deg;
+    Some(PlanarPose {
+        x_mm: median(poses.iter().map(|p| p.x_mm).collect()),
+        y_mm: median(poses.iter().map(|p| p.y_mm).collect()),
+        yaw_deg: wrap(
+            first.yaw_deg
+                + median(
+                    poses
+                        .iter()
+                        .map(|p| wrap(p.yaw_deg - first.yaw_deg))
+                        .collect(),
+                ),
+        ),
+    })
 }
 
 #[cfg(test)]
@@ -435,6 +523,7 @@ mod tests {
             fitted_on: String::new(),
             tracks: None,
             joints: Some(HandModel {
+                point: TrackedPoint::IndexTip,
                 motion: MotionConfig {
                     still_extent: 2.0,
                     ..MotionConfig::default()
@@ -479,7 +568,7 @@ mod tests {
         let mut v = Vec::new();
         let hand = |p: Vec3| {
             let mut j = [[0.0; 3]; LANDMARKS];
-            j[TRACKED_JOINT] = p.to_array();
+            j[8] = p.to_array();
             Some(j)
         };
         for k in 0..30 {

@@ -11,7 +11,9 @@ use glam::Vec3;
 use hrc_core::assembly::motion::MotionConfig;
 use hrc_core::assembly::params::{AssemblyParams, HandModel, PartsModel, PARAMS_VERSION};
 use hrc_core::assembly::temporal::TemporalConfig;
-use hrc_core::assembly::understand::{FeatureStream, Features, FrameFeatures, Understanding};
+use hrc_core::assembly::understand::{
+    FeatureStream, Features, FrameFeatures, Observation, TrackedPoint, Understanding,
+};
 use hrc_core::assembly::Action;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -85,12 +87,18 @@ pub fn fit(args: FitArgs) -> Result<ExitCode> {
 }
 
 /// The still-extent candidates for joints in the base frame (millimetres).
-const STILL_CANDIDATES_MM: [f32; 7] = [1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 16.0];
+const STILL_CANDIDATES_MM: [f32; 9] = [1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 16.0, 24.0, 32.0];
+
+/// The window shapes tried for joints (window, chunk, offset), frames.
+const WINDOWS: [(usize, usize, usize); 4] = [(16, 5, 2), (24, 8, 3), (32, 10, 4), (48, 14, 6)];
+
+/// The smoothing half-widths tried for joints, frames.
+const SMOOTHING: [usize; 2] = [0, 2];
 
 /// The temporal settings tried (hand weight, parts weight, stay).
 const HAND_WEIGHTS: [f32; 4] = [0.1, 0.25, 0.5, 1.0];
 const PARTS_WEIGHTS: [f32; 4] = [0.1, 0.25, 0.5, 1.0];
-const STAYS: [f32; 3] = [0.9, 0.95, 0.98];
+const STAYS: [f32; 4] = [0.8, 0.9, 0.95, 0.98];
 
 /// Fits the `joints` hand model, the `parts` model and the temporal weights from labelled
 /// demonstrations, through the same observation path `understand --joints truth` takes.
@@ -110,8 +118,8 @@ fn fit_demos(
         noise_seed,
         progress: false,
     };
-    // Per video: the features of every frame and the frame labels.
-    let mut videos: Vec<(Vec<FrameFeatures>, Vec<Action>)> = Vec::new();
+    // Per video: the observations and the frame labels, read once.
+    let mut videos: Vec<(Vec<Observation>, Vec<Action>)> = Vec::new();
     for d in demos {
         if d.truth.is_none() {
             bail!(
@@ -125,38 +133,82 @@ fn fit_demos(
             .as_ref()
             .map(|t| t.iter().map(|f| f.class).collect())
             .unwrap_or_default();
-        let mut stream = FeatureStream::new(base_motion.window);
-        let mut features: Vec<FrameFeatures> = observed
-            .observations
-            .iter()
-            .filter_map(|o| stream.push(o))
-            .collect();
-        features.extend(stream.flush());
-        eprintln!("  {}: {} frames", d.video.display(), features.len());
-        videos.push((features, labels));
+        eprintln!("  {}: {} frames", d.video.display(), labels.len());
+        videos.push((observed.observations, labels));
     }
+    let features_of =
+        |window: usize, point: TrackedPoint| -> Vec<(Vec<FrameFeatures>, &[Action])> {
+            videos
+                .iter()
+                .map(|(obs, labels)| {
+                    let mut stream = FeatureStream::new(window, point);
+                    let mut fs: Vec<FrameFeatures> =
+                        obs.iter().filter_map(|o| stream.push(o)).collect();
+                    fs.extend(stream.flush());
+                    (fs, labels.as_slice())
+                })
+                .collect()
+        };
     let label_of = |labels: &[Action], f: &FrameFeatures| labels.get(f.frame).copied();
-    let hand_samples: Vec<(Action, Vec<Vec3>)> = videos
-        .iter()
-        .flat_map(|(fs, labels)| {
-            fs.iter()
-                .filter_map(move |f| Some((label_of(labels, f)?, f.track.clone())))
-        })
-        .collect();
-    let parts_samples: Vec<(Action, Vec<f32>)> = videos
+
+    // The hand model: the tracked point, window shape and smoothing with the best
+    // per-window accuracy (each fit chooses its still extent itself).
+    let mut best_hand: Option<(HandModel, f32)> = None;
+    for point in TrackedPoint::ALL {
+        for (window, chunk, offset) in WINDOWS {
+            let feats = features_of(window, point);
+            let samples: Vec<(Action, Vec<Vec3>)> = feats
+                .iter()
+                .flat_map(|(fs, labels)| {
+                    fs.iter()
+                        .filter_map(move |f| Some((label_of(labels, f)?, f.track.clone())))
+                })
+                .collect();
+            for smooth in SMOOTHING {
+                let motion = MotionConfig {
+                    window,
+                    chunk,
+                    offset,
+                    smooth,
+                    ..base_motion
+                };
+                let (mut model, acc) =
+                    HandModel::fit(&samples, Vec3::Z, motion, &STILL_CANDIDATES_MM)?;
+                model.point = point;
+                if best_hand.as_ref().is_none_or(|(_, a)| acc > *a) {
+                    best_hand = Some((model, acc));
+                }
+            }
+        }
+    }
+    let Some((hand, hand_accuracy)) = best_hand else {
+        bail!("no hand model could be fitted");
+    };
+    let feats = features_of(hand.motion.window, hand.point);
+    let hand_windows = feats.iter().map(|(fs, _)| fs.len()).sum::<usize>();
+    let parts_samples: Vec<(Action, Vec<f32>)> = feats
         .iter()
         .flat_map(|(fs, labels)| {
             fs.iter()
                 .filter_map(move |f| Some((label_of(labels, f)?, f.parts?.to_vec())))
         })
         .collect();
-    let (hand, hand_accuracy) =
-        HandModel::fit(&hand_samples, Vec3::Z, base_motion, &STILL_CANDIDATES_MM)?;
     let parts = PartsModel::fit(
         PART_ORDER.iter().map(|k| k.name().to_string()).collect(),
         &parts_samples,
     )?;
     params.version = PARAMS_VERSION;
+    let hand_note = format!(
+        "joints: {hand_windows} labelled windows from {} demonstrations; point {:?}, window {}, chunk {}, offset {}, smooth {}, still_extent {} mm: {:.1} % right on them (hand alone, per window)",
+        demos.len(),
+        hand.point,
+        hand.motion.window,
+        hand.motion.chunk,
+        hand.motion.offset,
+        hand.motion.smooth,
+        hand.motion.still_extent,
+        100.0 * hand_accuracy
+    );
     params.joints = Some(hand);
     params.parts = Some(parts);
 
@@ -177,7 +229,7 @@ fn fit_demos(
                 };
                 let mut right = 0usize;
                 let mut total = 0usize;
-                for (fs, labels) in &videos {
+                for (fs, labels) in &feats {
                     let mut u = Understanding::new(&trial, Features::Both)?;
                     for f in fs {
                         let r = u.push_features(f);
@@ -192,13 +244,7 @@ fn fit_demos(
             }
         }
     }
-    let mut notes = vec![format!(
-        "joints: {} labelled windows from {} demonstrations, still_extent {} mm, {:.1} % right on them (hand alone, per window)",
-        hand_samples.len(),
-        demos.len(),
-        params.joints.as_ref().map_or(0.0, |j| j.motion.still_extent),
-        100.0 * hand_accuracy
-    )];
+    let mut notes = vec![hand_note];
     notes.push(format!("parts: {} labelled frames", parts_samples.len()));
     if let Some((t, acc)) = best {
         params.temporal = t;
