@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Refits the shipped assembly parameters (core/assets/assembly-params.json) from the fitting
-# half of the labelled data only, so the other half stays for judging:
-#   * the `tracks` hand model from the even rows of ../shared/data/hand-tracks/tracks.csv
-#     (the odd rows judge it: `hrc-station assembly motion --rows odd TRACKS`).
+# data only, so the rest stays for judging (scripts/judge-assembly.sh):
+#   * `tracks`: the even rows of ../shared/data/hand-tracks/tracks.csv;
+#   * `joints`, `parts`, `temporal`: synthetic demonstrations of seeds FIT_SEEDS (1–8).
 #
-#   HRC_STATION: a prebuilt hrc-station binary to use instead of building one.
+#   FIT_SEEDS ("1 2 3 4 5 6 7 8")   HRC_STATION: a prebuilt hrc-station binary.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/cache-env.sh
+source scripts/demos.sh
 
 tracks=../shared/data/hand-tracks/tracks.csv
 if [[ ! -f "$tracks" ]]; then
@@ -19,8 +20,12 @@ if [[ -z "$station" ]]; then
     cargo build --release -q -p hrc-station
     station="$CARGO_TARGET_DIR/release/hrc-station"
 fi
+seeds="${FIT_SEEDS:-1 2 3 4 5 6 7 8}"
+dirs=()
+for s in $seeds; do dirs+=("$(demo_dir "$s")"); done
 out=core/assets/assembly-params.json
 "$station" assembly fit --rows even --out "$out.new" \
-    --note "tracks: even rows of hand-tracks/tracks.csv (scripts/fit-assembly.sh)" "$tracks"
+    --note "tracks: even rows of hand-tracks/tracks.csv; joints, parts, temporal: demonstrations of seeds $seeds, joints from truth with the net's noise (scripts/fit-assembly.sh)" \
+    "$tracks" "${dirs[@]}"
 mv "$out.new" "$out"
 echo "fit-assembly: wrote $out"

@@ -1,0 +1,253 @@
+//! `assembly understand` end to end on a synthetic demonstration of a seed never used for
+//! fitting: per-frame JSON lines and segments, the fused classifier ahead of each half, the
+//! shaft's pose after screwing at the plate's hole; bad videos and truth files refused with
+//! a message and no plot half-written.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn station() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hrc-station"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hrc-understand-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The demonstration of seed 201 (fitting uses 1–8, judging 101–110), rendered once.
+fn demo() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch("demo201");
+        let out = station()
+            .args(["assembly", "render", "--demo", "--seed", "201", "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        dir
+    })
+}
+
+fn failed(out: Output) -> String {
+    assert!(
+        !out.status.success(),
+        "succeeded: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+struct Run {
+    frames: Vec<serde_json::Value>,
+    segments: Vec<serde_json::Value>,
+    accuracy: f64,
+}
+
+fn understand(features: &str) -> Run {
+    let out = station()
+        .args([
+            "assembly",
+            "understand",
+            "--json",
+            "--joints",
+            "truth",
+            "--features",
+            features,
+        ])
+        .arg(demo())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{err}");
+    let (mut frames, mut segments) = (Vec::new(), Vec::new());
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        if v.get("segment").is_some() {
+            segments.push(v["segment"].clone());
+        } else {
+            assert!(segments.is_empty(), "frame lines come before segment lines");
+            frames.push(v);
+        }
+    }
+    let truth: Vec<String> = std::fs::read_to_string(demo().join("truth.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["class"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        })
+        .collect();
+    assert_eq!(frames.len(), truth.len());
+    let right = frames
+        .iter()
+        .zip(&truth)
+        .filter(|(f, t)| f["class"].as_str() == Some(t.as_str()))
+        .count();
+    let accuracy = right as f64 / truth.len() as f64;
+    println!(
+        "{features}: frame accuracy {:.1} % ({err})",
+        100.0 * accuracy
+    );
+    Run {
+        frames,
+        segments,
+        accuracy,
+    }
+}
+
+#[test]
+fn fusion_understands_an_unseen_demonstration_better_than_either_half() {
+    let both = understand("both");
+    for (i, f) in both.frames.iter().enumerate() {
+        assert_eq!(f["frame"], i);
+        let p = &f["p"];
+        let sum: f64 = ["screw", "insert", "other"]
+            .iter()
+            .map(|c| p[c].as_f64().unwrap())
+            .sum();
+        assert!((sum - 1.0).abs() < 0.01, "{f}");
+    }
+    // Judged on seeds 101–110 the fused mean was well above this (the closing note has
+    // the figure); one take varies more, so the floor is lower.
+    assert!(
+        both.accuracy >= 0.88,
+        "fused frame accuracy {:.3}",
+        both.accuracy
+    );
+    let hand = understand("hand");
+    let parts = understand("parts");
+    assert!(
+        both.accuracy > hand.accuracy && both.accuracy > parts.accuracy,
+        "both {:.3}, hand {:.3}, parts {:.3}",
+        both.accuracy,
+        hand.accuracy,
+        parts.accuracy
+    );
+
+    let classes: Vec<&str> = both
+        .segments
+        .iter()
+        .map(|s| s["class"].as_str().unwrap())
+        .collect();
+    assert!(
+        classes.contains(&"screw") && classes.contains(&"insert"),
+        "{classes:?}"
+    );
+    let screw = both
+        .segments
+        .iter()
+        .find(|s| s["class"] == "screw")
+        .unwrap();
+    assert_eq!(screw["parts"], serde_json::json!(["shaft", "base"]));
+    // After screwing, the shaft stands in the plate's hole at (−50, −20) of its frame.
+    let shaft = screw["after"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["part"] == "shaft")
+        .unwrap();
+    assert_eq!(shaft["frame"], "base");
+    let (x, y) = (
+        shaft["x_mm"].as_f64().unwrap(),
+        shaft["y_mm"].as_f64().unwrap(),
+    );
+    assert!(
+        (x + 50.0).abs() < 10.0 && (y + 20.0).abs() < 10.0,
+        "shaft after screwing at {x}, {y}"
+    );
+}
+
+#[test]
+fn the_table_and_the_plot_for_people() {
+    let dir = scratch("plot");
+    let svg = dir.join("p.svg");
+    let out = station()
+        .args(["assembly", "understand", "--joints", "truth", "--plot"])
+        .arg(&svg)
+        .arg(demo().join("video.y4m"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        table.lines().next().unwrap().starts_with("class"),
+        "{table}"
+    );
+    assert!(
+        table.contains("screw") && table.contains("shaft+base"),
+        "{table}"
+    );
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(svg.matches("<path").count(), 3);
+    assert!(svg.contains(">truth<"));
+}
+
+#[test]
+fn bad_videos_and_truth_files_are_refused_and_nothing_is_written() {
+    let dir = scratch("bad");
+    let svg = dir.join("p.svg");
+    let run = |video: &Path| {
+        failed(
+            station()
+                .args(["assembly", "understand", "--joints", "truth", "--plot"])
+                .arg(&svg)
+                .arg(video)
+                .output()
+                .unwrap(),
+        )
+    };
+    // Not a video.
+    let junk = dir.join("junk.y4m");
+    std::fs::write(&junk, b"this is not a video\n").unwrap();
+    let err = run(&junk);
+    assert!(err.contains("junk.y4m"), "{err}");
+    // A directory without a video.
+    assert!(run(&dir).contains("no video"));
+    // Truncated: half of the second frame.
+    let cut = scratch("cut");
+    let bytes = std::fs::read(demo().join("video.y4m")).unwrap();
+    let frame = 640 * 480 * 3 / 2 + 6;
+    let header = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    std::fs::write(cut.join("video.y4m"), &bytes[..header + frame + frame / 2]).unwrap();
+    for f in ["truth.jsonl", "camera.json"] {
+        std::fs::copy(demo().join(f), cut.join(f)).unwrap();
+    }
+    let err = run(&cut);
+    assert!(err.contains("frame 1"), "{err}");
+    // A truth file of another length, and one with a broken line.
+    let short = scratch("short");
+    std::fs::copy(demo().join("camera.json"), short.join("camera.json")).unwrap();
+    std::fs::write(short.join("video.y4m"), &bytes[..header + 2 * frame]).unwrap();
+    std::fs::write(
+        short.join("truth.jsonl"),
+        "{\"frame\":0,\"class\":\"other\"}\n",
+    )
+    .unwrap();
+    let err = run(&short);
+    assert!(err.contains("truth.jsonl"), "{err}");
+    std::fs::write(
+        short.join("truth.jsonl"),
+        "{\"frame\":0,\"class\":\"spin\"}\n{}\n",
+    )
+    .unwrap();
+    let err = run(&short);
+    assert!(err.contains("line 1"), "{err}");
+    assert!(!svg.exists(), "no plot after a failure");
+}
