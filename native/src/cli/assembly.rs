@@ -30,6 +30,8 @@ enum Command {
     /// Classify a demonstration video frame by frame (Screw / Insert / Other) into task
     /// segments with the parts' poses.
     Understand(super::assembly_understand::UnderstandArgs),
+    /// Understand a demonstration live from a V4L2 camera (Ctrl-C ends the take).
+    Live(super::assembly_live::LiveArgs),
 }
 
 /// Arguments of `assembly render`.
@@ -64,6 +66,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Command::Motion(a) => super::assembly_tracks::motion(a),
         Command::Fit(a) => super::assembly_fit::fit(a),
         Command::Understand(a) => super::assembly_understand::understand(a),
+        Command::Live(a) => super::assembly_live::live(a),
     }
 }
 

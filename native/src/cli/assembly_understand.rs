@@ -121,6 +121,41 @@ impl DemoFiles {
     }
 }
 
+/// Where frames come from: a y4m file or a V4L2 camera.
+pub trait Frames {
+    /// The next RGB8 frame (`rgb`, width, height) into `buf`; `None` at the end.
+    ///
+    /// # Errors
+    /// A read error that ends the stream.
+    fn next_into(&mut self, buf: &mut Vec<u8>) -> Result<Option<(u32, u32)>>;
+}
+
+impl<R: std::io::Read> Frames for Y4mReader<R> {
+    fn next_into(&mut self, buf: &mut Vec<u8>) -> Result<Option<(u32, u32)>> {
+        Ok(self.next_frame()?.map(|f| {
+            *buf = f.rgb;
+            (f.width, f.height)
+        }))
+    }
+}
+
+impl Frames for crate::camera::Camera {
+    fn next_into(&mut self, buf: &mut Vec<u8>) -> Result<Option<(u32, u32)>> {
+        loop {
+            match self.next_frame() {
+                Ok(f) => {
+                    buf.clear();
+                    buf.extend_from_slice(f.data);
+                    return Ok(Some((f.width, f.height)));
+                }
+                // One bad frame: skip it, as the station does.
+                Err(e) if e.is_transient() => continue,
+                Err(e) => return Err(e.into()),
+            }
+        }
+    }
+}
+
 /// Everything `understand` and `fit` need per frame, read in one pass over the video.
 pub struct ObservedVideo {
     /// One observation per frame.
@@ -155,7 +190,7 @@ pub struct ObserveOptions {
 pub fn observe_video(
     files: &DemoFiles,
     options: &ObserveOptions,
-    mut each: impl FnMut(usize, &Observation) -> Result<()>,
+    each: impl FnMut(usize, &Observation) -> Result<()>,
 ) -> Result<ObservedVideo> {
     let mut reader = Y4mReader::open(&files.video)
         .with_context(|| format!("opening {}", files.video.display()))?;
@@ -166,14 +201,54 @@ pub fn observe_video(
         30.0
     };
     let truth = files.truth.as_deref().map(read_truth).transpose()?;
-    let calibration_path = options
+    let calibration = options
         .camera_calibration
         .clone()
         .or_else(|| files.camera.clone());
-    let calibration = calibration_path
-        .as_deref()
-        .map(read_calibration)
-        .transpose()?;
+    if options.joints == Some(JointSource::Truth) && truth.is_none() {
+        bail!(
+            "--joints truth needs truth.jsonl beside {} (synthetic demonstrations have one)",
+            files.video.display()
+        );
+    }
+    let name = files.video.display().to_string();
+    let mut observed = observe_frames(
+        &mut reader,
+        &name,
+        calibration.as_deref(),
+        options,
+        truth.as_deref(),
+        None,
+        each,
+    )?;
+    if let Some(t) = &truth {
+        if t.len() != observed.observations.len() {
+            bail!(
+                "truth.jsonl has {} lines but the video {} frames; they must be one line per frame",
+                t.len(),
+                observed.observations.len()
+            );
+        }
+    }
+    observed.truth = truth;
+    observed.fps = fps;
+    Ok(observed)
+}
+
+/// Observes frames from `frames` until it ends or `stop` is set.
+///
+/// # Errors
+/// A frame cannot be read, the calibration cannot be read, or the truth is shorter.
+pub fn observe_frames(
+    frames: &mut dyn Frames,
+    name: &str,
+    calibration: Option<&Path>,
+    options: &ObserveOptions,
+    truth: Option<&[TruthFrame]>,
+    stop: Option<&std::sync::atomic::AtomicBool>,
+    mut each: impl FnMut(usize, &Observation) -> Result<()>,
+) -> Result<ObservedVideo> {
+    let calibration = calibration.map(read_calibration).transpose()?;
     if options.parts && calibration.is_none() {
         eprintln!(
             "NOTICE: no camera calibration (camera.json beside the video or --camera-calibration): parts are found but not posed, so segments carry no poses"
@@ -184,35 +259,33 @@ pub fn observe_video(
     } else {
         None
     };
-    let truth_joints = options.joints == Some(JointSource::Truth);
-    if truth_joints && truth.is_none() {
-        bail!(
-            "--joints truth needs truth.jsonl beside {} (synthetic demonstrations have one)",
-            files.video.display()
-        );
-    }
     if options.joints == Some(JointSource::Net) {
         bail!("--joints net: the landmark-net hand tracker is not wired into `understand` yet; use --joints truth on synthetic demonstrations");
     }
+    let truth_joints = options.joints == Some(JointSource::Truth);
     let mut noise = NormalDraws::new(options.noise_seed);
     let mut observations = Vec::new();
     let mut work = 0.0f64;
     let started = Instant::now();
-    while let Some(frame) = reader.next_frame().with_context(|| {
-        format!(
-            "reading frame {} of {}",
-            observations.len(),
-            files.video.display()
-        )
-    })? {
+    let mut rgb = Vec::new();
+    loop {
+        if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst)) {
+            break;
+        }
         let i = observations.len();
+        let Some((width, height)) = frames
+            .next_into(&mut rgb)
+            .with_context(|| format!("reading frame {i} of {name}"))?
+        else {
+            break;
+        };
         let t0 = Instant::now();
         let mut obs = Observation::default();
         if let Some(p) = &mut parts {
-            obs.parts = Some(p.observe(&frame.rgb, frame.width, frame.height)?);
+            obs.parts = Some(p.observe(&rgb, width, height)?);
         }
         if truth_joints {
-            let t = truth.as_ref().and_then(|t| t.get(i)).with_context(|| {
+            let t = truth.and_then(|t| t.get(i)).with_context(|| {
                 format!("truth.jsonl has fewer lines than the video has frames ({i})")
             })?;
             obs.joints = t
@@ -235,20 +308,11 @@ pub fn observe_video(
     if options.progress {
         eprintln!();
     }
-    if let Some(t) = &truth {
-        if t.len() != observations.len() {
-            bail!(
-                "truth.jsonl has {} lines but the video {} frames; they must be one line per frame",
-                t.len(),
-                observations.len()
-            );
-        }
-    }
     Ok(ObservedVideo {
         ms_per_frame: 1e3 * work / observations.len().max(1) as f64,
         observations,
-        truth,
-        fps,
+        truth: None,
+        fps: 30.0,
     })
 }
 
@@ -360,7 +424,7 @@ fn round3(v: f32) -> f64 {
     (f64::from(v) * 1000.0).round() / 1000.0
 }
 
-fn frame_line(r: &FrameResult) -> serde_json::Value {
+pub(crate) fn frame_line(r: &FrameResult) -> serde_json::Value {
     json!({
         "frame": r.frame,
         "p": {"screw": round3(r.p[0]), "insert": round3(r.p[1]), "other": round3(r.p[2])},
@@ -368,7 +432,7 @@ fn frame_line(r: &FrameResult) -> serde_json::Value {
     })
 }
 
-fn print_table(out: &mut dyn Write, tasks: &[TaskSegment], fps: f32) -> Result<()> {
+pub(crate) fn print_table(out: &mut dyn Write, tasks: &[TaskSegment], fps: f32) -> Result<()> {
     writeln!(
         out,
         "{:<7} {:>6} {:>6} {:>8}  parts          after (base frame: x, y mm, yaw °)",

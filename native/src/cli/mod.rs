@@ -3,6 +3,7 @@
 
 pub mod assembly;
 pub mod assembly_fit;
+pub mod assembly_live;
 pub mod assembly_tracks;
 pub mod assembly_understand;
 pub mod background;
