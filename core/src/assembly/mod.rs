@@ -4,6 +4,8 @@
 //! * [`pca`] — the first principal axis of a chunk of 3-D points (symmetric eigen solver).
 //! * [`motion`] — the motion histogram of a track: chunk axes, their normals, θ to the
 //!   base's axis.
+//! * [`hand`] — the hand's 21 landmarks: MediaPipe's net found and tracked over the frame,
+//!   lifted to the table frame; the net's measured error for synthetic joints.
 //! * [`fusion`] — the per-class Gaussian likelihoods and their naive-Bayes fusion.
 //! * [`params`] — the fitted likelihood parameters, a small versioned JSON file.
 //! * [`temporal`] — the HMM forward filter over per-frame posteriors, and the segmenter.
@@ -52,6 +54,7 @@ impl Action {
 }
 
 pub mod fusion;
+pub mod hand;
 pub mod motion;
 pub mod params;
 pub mod pca;

@@ -196,6 +196,19 @@ impl LandmarkNet {
         self.model.macs()
     }
 
+    /// Runs the net once on `roi` of `frame`: the 21 landmarks in frame pixels (`z`
+    /// relative to the wrist, scaled to pixels like `x` and `y`; larger is farther from the
+    /// camera) and the hand-presence score. `None` when the ROI is unusable
+    /// ([`Roi::is_sane`]) or the net's output is not finite. The same run the recogniser
+    /// makes, for callers outside it (the assembly hand tracker).
+    pub fn landmarks(
+        &mut self,
+        frame: &ImageView<'_>,
+        roi: Roi,
+    ) -> Option<([[f32; 3]; LANDMARKS], f32)> {
+        self.run(frame, roi, None).map(|r| (r.points, r.presence))
+    }
+
     /// Runs the net on `roi` of `frame`; `None` when the ROI is unusable.
     pub(crate) fn run(
         &mut self,
