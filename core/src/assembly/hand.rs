@@ -19,7 +19,9 @@
 use crate::image::ImageView;
 use crate::parts::camera::CameraCalibration;
 use crate::recognizer::landmarks::{Roi, FINGER_MCP, LANDMARKS, WRIST};
-use crate::recognizer::{LandmarkNet, Recognizer, RecognizerConfig, Verdict};
+use crate::recognizer::{
+    CloserLookConfig, LandmarkNet, Recognizer, RecognizerConfig, Verdict, VerifierConfig,
+};
 use alloc::vec::Vec;
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
@@ -74,12 +76,20 @@ impl HandTrackerConfig {
     /// frame's) and no learned stage.
     #[must_use]
     pub fn search_config(&self) -> RecognizerConfig {
-        let mut c = RecognizerConfig::default();
-        c.work_width = self.search_work_width;
-        c.work_height = self.search_work_height;
-        c.closer_look.max_palm_px = 0.0;
-        c.landmarks.enabled = false;
-        c
+        let base = RecognizerConfig::default();
+        RecognizerConfig {
+            work_width: self.search_work_width,
+            work_height: self.search_work_height,
+            closer_look: CloserLookConfig {
+                max_palm_px: 0.0,
+                ..base.closer_look
+            },
+            landmarks: VerifierConfig {
+                enabled: false,
+                ..base.landmarks
+            },
+            ..base
+        }
     }
 }
 
@@ -332,7 +342,7 @@ fn landmark_depths(
     width: u32,
 ) -> Option<[Option<f32>; LANDMARKS]> {
     let w = width as usize;
-    if w == 0 || data.len() % w != 0 {
+    if w == 0 || !data.len().is_multiple_of(w) {
         return None;
     }
     let h = data.len() / w;
@@ -427,8 +437,8 @@ mod tests {
     fn hand_at(cx: f32, cy: f32) -> Joints {
         let mut p = [[0.0f32; 3]; LANDMARKS];
         p[WRIST] = [cx, cy + 40.0, 0.0];
-        for j in 1..=4 {
-            p[j] = [cx - 20.0 - 8.0 * j as f32, cy + 30.0 - 12.0 * j as f32, 0.0];
+        for (j, q) in p.iter_mut().enumerate().take(5).skip(1) {
+            *q = [cx - 20.0 - 8.0 * j as f32, cy + 30.0 - 12.0 * j as f32, 0.0];
         }
         for (k, &mcp) in FINGER_MCP.iter().enumerate() {
             let x = cx - 15.0 + 10.0 * k as f32;

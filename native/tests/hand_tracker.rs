@@ -1,0 +1,129 @@
+//! `hrc_core::assembly::hand::HandTracker` with the real landmark model on the real webcam
+//! photos of ../shared/data: the hand found by the whole-frame search lies in its labelled
+//! box on most photos, and a frame shown again and again is tracked, not searched, and its
+//! landmarks settle. Skipped with a NOTICE when the model (scripts/fetch-model.sh) or the
+//! data is absent. `cargo test --release -p hrc-station --test hand_tracker -- --nocapture`
+//! prints the figures.
+
+use hrc_core::assembly::hand::{HandTracker, HandTrackerConfig, TrackedHand};
+use hrc_core::image::{ImageView, PixelFormat};
+use hrc_core::recognizer::landmarks::palm_length;
+use std::path::{Path, PathBuf};
+
+fn inputs() -> Option<(HandTracker, PathBuf)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = root.join("../models/hand_landmark_full.hrcnn");
+    let data = root.join("../../shared/data/webcam-scenes");
+    if !model.is_file() {
+        println!(
+            "NOTICE: skipped: {} is absent; run scripts/fetch-model.sh",
+            model.display()
+        );
+        return None;
+    }
+    if !data.is_dir() {
+        println!("NOTICE: skipped: {} is absent", data.display());
+        return None;
+    }
+    let net = hrc_station::model::load(&model).expect("the model loads");
+    Some((HandTracker::new(net, HandTrackerConfig::default()), data))
+}
+
+/// `(image, hand box)` per labelled photo.
+fn photos(dir: &Path) -> Vec<(image::RgbImage, [f32; 4])> {
+    let text = std::fs::read_to_string(dir.join("labels.csv")).unwrap();
+    text.lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let img = image::open(dir.join(f[0])).unwrap().to_rgb8();
+            let b = [f[2], f[3], f[4], f[5]].map(|v| v.trim().parse::<f32>().unwrap());
+            (img, b)
+        })
+        .collect()
+}
+
+fn view(img: &image::RgbImage) -> ImageView<'_> {
+    ImageView::packed(img.as_raw(), img.width(), img.height(), PixelFormat::Rgb8).unwrap()
+}
+
+/// Fraction of the landmarks inside `b` grown by 15 % of its longer side.
+fn inside(hand: &TrackedHand, b: [f32; 4]) -> f32 {
+    let m = 0.15 * (b[2] - b[0]).max(b[3] - b[1]);
+    let n = hand
+        .points_px
+        .iter()
+        .filter(|p| p[0] >= b[0] - m && p[0] <= b[2] + m && p[1] >= b[1] - m && p[1] <= b[3] + m)
+        .count();
+    n as f32 / hand.points_px.len() as f32
+}
+
+#[test]
+fn the_search_finds_the_labelled_hand_and_tracking_a_still_frame_is_stable() {
+    let Some((mut tracker, dir)) = inputs() else {
+        return;
+    };
+    let photos = photos(&dir);
+    let (mut found, mut on_hand) = (0, 0);
+    let mut stable_checked = 0;
+    let mut worst_settle = 0.0f32;
+    let mut worst_spread = 0.0f32;
+    let mut kept = 0;
+    for (img, b) in &photos {
+        tracker.reset();
+        let Some(first) = tracker.track(view(img)) else {
+            continue;
+        };
+        assert!(first.reacquired);
+        found += 1;
+        let ok = inside(&first, *b) >= 0.8;
+        on_hand += usize::from(ok);
+        // The same frame 10 more times, on every 8th hand found in its box.
+        if !ok || found % 8 != 1 {
+            continue;
+        }
+        stable_checked += 1;
+        let palm = palm_length(&first.points_px);
+        let mut readings = Vec::new();
+        for _ in 0..10 {
+            match tracker.track(view(img)) {
+                Some(h) if !h.reacquired => readings.push(h.points_px),
+                _ => break,
+            }
+        }
+        if readings.len() < 10 {
+            continue;
+        }
+        kept += 1;
+        let moved = |a: &[[f32; 3]; 21], b: &[[f32; 3]; 21]| {
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())
+                .fold(0.0f32, f32::max)
+                / palm
+        };
+        worst_settle = worst_settle.max(moved(&readings[8], &readings[9]));
+        for r in &readings[5..] {
+            worst_spread = worst_spread.max(moved(r, &readings[9]));
+        }
+    }
+    let n = photos.len();
+    println!(
+        "webcam-scenes: hand found by the search on {found}/{n} photos ({:.1} %), \
+         ≥ 80 % of its landmarks in the labelled box (+15 %) on {on_hand}/{n} ({:.1} %)",
+        100.0 * found as f32 / n as f32,
+        100.0 * on_hand as f32 / n as f32
+    );
+    println!(
+        "a still frame tracked 10 times: {kept}/{stable_checked} kept throughout; largest \
+         landmark move between the last two readings {worst_settle:.4} palm lengths, over \
+         the last five {worst_spread:.4}"
+    );
+    assert!(on_hand as f32 >= 0.85 * n as f32, "{on_hand}/{n}");
+    assert!(
+        kept as f32 >= 0.9 * stable_checked as f32,
+        "{kept}/{stable_checked}"
+    );
+    assert!(worst_settle < 0.05, "{worst_settle}");
+}
