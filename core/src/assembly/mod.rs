@@ -6,6 +6,8 @@
 //!   base's axis.
 //! * [`demo`] — synthetic demonstration videos: a scripted take of the assembly, rendered
 //!   with its truth (class, part poses, the working hand's joints).
+//! * [`hand`] — the hand's 21 landmarks: MediaPipe's net found and tracked over the frame,
+//!   lifted to the table frame; the net's measured error for synthetic joints.
 //! * [`fusion`] — the per-class Gaussian likelihoods and their naive-Bayes fusion.
 //! * [`params`] — the fitted likelihood parameters, a small versioned JSON file.
 //! * [`temporal`] — the HMM forward filter over per-frame posteriors, and the segmenter.
@@ -55,6 +57,7 @@ impl Action {
 
 pub mod demo;
 pub mod fusion;
+pub mod hand;
 pub mod motion;
 pub mod params;
 pub mod pca;

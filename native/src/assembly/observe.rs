@@ -167,24 +167,3 @@ impl NormalDraws {
         r * a.cos()
     }
 }
-
-// TEMPORARY until the hand tracker lands: the net's noise model.
-/// Standard deviation of the net's landmark error, palm lengths.
-pub const NET_NOISE_PALM: f32 = 0.05;
-
-/// NET_NOISE_PALM × the joints' palm length, millimetres.
-#[must_use]
-pub fn net_noise_mm(j: &[[f32; 3]; LANDMARKS]) -> f32 {
-    let d = [j[9][0] - j[0][0], j[9][1] - j[0][1], j[9][2] - j[0][2]];
-    NET_NOISE_PALM * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
-}
-
-/// The joints with independent Gaussian noise of `sigma_mm` per coordinate.
-#[must_use]
-pub fn noisy_joints(
-    truth: &[[f32; 3]; LANDMARKS],
-    noise: &mut impl FnMut() -> f32,
-    sigma_mm: f32,
-) -> [[f32; 3]; LANDMARKS] {
-    truth.map(|p| p.map(|v| v + sigma_mm * noise()))
-}

@@ -117,6 +117,8 @@ fn fit_demos(
         camera_calibration: None,
         noise_seed,
         progress: false,
+        depth: None,
+        model: None,
     };
     // Per video: the observations and the frame labels, read once.
     let mut videos: Vec<(Vec<Observation>, Vec<Action>)> = Vec::new();

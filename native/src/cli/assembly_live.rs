@@ -61,6 +61,8 @@ pub fn live(args: LiveArgs) -> Result<ExitCode> {
         camera_calibration: args.camera_calibration.clone(),
         noise_seed: 0,
         progress: false,
+        depth: None,
+        model: None,
     };
     let json = args.json;
     let mut out = std::io::stdout().lock();

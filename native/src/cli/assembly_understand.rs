@@ -2,18 +2,20 @@
 //! Screw / Insert / Other, then cut into task segments with the parts' poses.
 
 use crate::assembly::load_params;
-use crate::assembly::observe::{
-    net_noise_mm, noisy_joints, read_truth, NormalDraws, PartsObserver, TruthFrame, PART_ORDER,
-};
+use crate::assembly::observe::{read_truth, NormalDraws, PartsObserver, TruthFrame, PART_ORDER};
 use crate::assembly::plot::probability_plot;
 use crate::parts::detect::read_calibration;
 use crate::video::y4m::Y4mReader;
 use anyhow::{bail, Context, Result};
+use hrc_core::assembly::hand::{
+    lift_to_table, net_noise_mm, noisy_joints, HandTracker, HandTrackerConfig,
+};
 use hrc_core::assembly::temporal::{segment_f1, segments, Segment};
 use hrc_core::assembly::understand::{
     Features, FrameResult, Observation, TaskSegment, Understanding,
 };
 use hrc_core::assembly::Action;
+use hrc_core::image::{ImageView, PixelFormat};
 use serde_json::json;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -76,6 +78,10 @@ pub struct UnderstandArgs {
     /// The table calibration [default: camera.json beside the video].
     #[arg(long)]
     camera_calibration: Option<PathBuf>,
+    /// The hand landmark model (--joints net) [default: $HRC_MODEL, else
+    /// models/hand_landmark_full.hrcnn].
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Seed of the synthetic joint noise (--joints truth).
     #[arg(long, default_value_t = 1)]
     noise_seed: u64,
@@ -181,6 +187,10 @@ pub struct ObserveOptions {
     pub noise_seed: u64,
     /// Show a progress line on stderr.
     pub progress: bool,
+    /// Depth frames directory (net joints).
+    pub depth: Option<PathBuf>,
+    /// The landmark model (net joints) [default: found as the station finds it].
+    pub model: Option<PathBuf>,
 }
 
 /// Reads the video and observes every frame, calling `each` as frames are observed.
@@ -259,9 +269,28 @@ pub fn observe_frames(
     } else {
         None
     };
-    if options.joints == Some(JointSource::Net) {
-        bail!("--joints net: the landmark-net hand tracker is not wired into `understand` yet; use --joints truth on synthetic demonstrations");
-    }
+    let mut net_hand = match options.joints {
+        Some(JointSource::Net) => {
+            let Some(calibration) = calibration.clone() else {
+                bail!("--joints net needs the table calibration (camera.json beside the video or --camera-calibration) to place the hand on the table");
+            };
+            let net = match &options.model {
+                Some(p) => crate::model::load(p)?,
+                None => {
+                    let paths = crate::model::default_model_paths();
+                    let Some(p) = paths.iter().find(|p| p.is_file()) else {
+                        bail!("--joints net needs the hand landmark model (run scripts/fetch-model.sh, or give --model); on synthetic demonstrations use --joints truth");
+                    };
+                    crate::model::load(p)?
+                }
+            };
+            Some((
+                HandTracker::new(net, HandTrackerConfig::default()),
+                calibration,
+            ))
+        }
+        _ => None,
+    };
     let truth_joints = options.joints == Some(JointSource::Truth);
     let mut noise = NormalDraws::new(options.noise_seed);
     let mut observations = Vec::new();
@@ -283,6 +312,22 @@ pub fn observe_frames(
         let mut obs = Observation::default();
         if let Some(p) = &mut parts {
             obs.parts = Some(p.observe(&rgb, width, height)?);
+        }
+        if let Some((tracker, calibration)) = &mut net_hand {
+            let view = ImageView::packed(&rgb, width, height, PixelFormat::Rgb8)
+                .map_err(|e| anyhow::anyhow!("frame {i} of {name}: {e}"))?;
+            let depth = match &options.depth {
+                Some(dir) => read_depth(dir, i, width, height)?,
+                None => None,
+            };
+            obs.joints = tracker.track(view).and_then(|hand| {
+                lift_to_table(
+                    &hand.points_px,
+                    calibration,
+                    depth.as_deref().map(|d| (d, width)),
+                    ASSUMED_HAND_HEIGHT_MM,
+                )
+            });
         }
         if truth_joints {
             let t = truth.and_then(|t| t.get(i)).with_context(|| {
@@ -314,6 +359,40 @@ pub fn observe_frames(
         truth: None,
         fps: 30.0,
     })
+}
+
+/// Height of the wrist above the table assumed when there is no depth frame: a hand
+/// working on the plate's parts.
+const ASSUMED_HAND_HEIGHT_MM: f32 = 60.0;
+
+/// The depth frame of frame `i` (`DIR/depth_NNNN.png`, 16-bit millimetres), or `None` when
+/// that file is absent (the hand is then lifted at the assumed height).
+///
+/// # Errors
+/// The file exists but is not a 16-bit grey PNG of the frame's size.
+fn read_depth(dir: &Path, i: usize, width: u32, height: u32) -> Result<Option<Vec<u16>>> {
+    let path = dir.join(format!("depth_{i:04}.png"));
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let img = image::open(&path)
+        .with_context(|| format!("reading the depth frame {}", path.display()))?;
+    let img = match img {
+        image::DynamicImage::ImageLuma16(g) => g,
+        _ => bail!(
+            "{}: a depth frame must be a 16-bit grey PNG (millimetres)",
+            path.display()
+        ),
+    };
+    if img.dimensions() != (width, height) {
+        bail!(
+            "{}: {}×{} where the video is {width}×{height}",
+            path.display(),
+            img.width(),
+            img.height()
+        );
+    }
+    Ok(Some(img.into_raw()))
 }
 
 /// How well a run matches the truth.
@@ -351,6 +430,8 @@ pub fn understand(args: UnderstandArgs) -> Result<ExitCode> {
         camera_calibration: args.camera_calibration.clone(),
         noise_seed: args.noise_seed,
         progress: !args.json && std::io::stderr().is_terminal(),
+        depth: args.depth.clone(),
+        model: args.model.clone(),
     };
     let mut results: Vec<FrameResult> = Vec::new();
     let mut out = std::io::stdout().lock();
