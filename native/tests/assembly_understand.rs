@@ -175,7 +175,8 @@ fn the_table_and_the_plot_for_people() {
     let dir = scratch("plot");
     let svg = dir.join("p.svg");
     let out = station()
-        .args(["assembly", "understand", "--joints", "truth", "--plot"])
+        // The hand alone: no parts detection, so this check stays quick.
+        .args(["assembly", "understand", "--joints", "truth", "--features", "hand", "--plot"])
         .arg(&svg)
         .arg(demo().join("video.y4m"))
         .output()
