@@ -176,7 +176,15 @@ fn the_table_and_the_plot_for_people() {
     let svg = dir.join("p.svg");
     let out = station()
         // The hand alone: no parts detection, so this check stays quick.
-        .args(["assembly", "understand", "--joints", "truth", "--features", "hand", "--plot"])
+        .args([
+            "assembly",
+            "understand",
+            "--joints",
+            "truth",
+            "--features",
+            "hand",
+            "--plot",
+        ])
         .arg(&svg)
         .arg(demo().join("video.y4m"))
         .output()
@@ -251,4 +259,45 @@ fn bad_videos_and_truth_files_are_refused_and_nothing_is_written() {
     let err = run(&short);
     assert!(err.contains("line 1"), "{err}");
     assert!(!svg.exists(), "no plot after a failure");
+}
+
+#[test]
+fn the_net_path_and_the_live_camera_fail_or_run_with_a_reason() {
+    // --joints net on the synthetic take: runs when the model is here (the drawn hands may
+    // not be read), and says what is missing when it is not.
+    let out = station()
+        .args([
+            "assembly",
+            "understand",
+            "--json",
+            "--features",
+            "hand",
+            "--joints",
+            "net",
+        ])
+        .arg(demo())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(!err.contains("panicked"), "{err}");
+    if out.status.success() {
+        assert!(err.contains("hand in"), "{err}");
+    } else {
+        assert!(err.contains("fetch-model"), "{err}");
+    }
+    // A camera that is not there.
+    let err = failed(
+        station()
+            .args([
+                "assembly",
+                "live",
+                "--features",
+                "parts",
+                "--camera",
+                "/dev/hrc-no-such-camera",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("/dev/hrc-no-such-camera"), "{err}");
 }

@@ -172,6 +172,8 @@ pub struct ObservedVideo {
     pub fps: f32,
     /// Milliseconds of observation work (parts + hand) per frame, mean.
     pub ms_per_frame: f64,
+    /// Frames in which the hand's joints were known.
+    pub hand_frames: usize,
 }
 
 /// Options of [`observe_video`].
@@ -355,6 +357,7 @@ pub fn observe_frames(
     }
     Ok(ObservedVideo {
         ms_per_frame: 1e3 * work / observations.len().max(1) as f64,
+        hand_frames: observations.iter().filter(|o| o.joints.is_some()).count(),
         observations,
         truth: None,
         fps: 30.0,
@@ -468,11 +471,12 @@ pub fn understand(args: UnderstandArgs) -> Result<ExitCode> {
         .as_ref()
         .map(|t| t.iter().map(|f| f.class).collect());
     eprintln!(
-        "{} frames, {:.1} ms per frame observing (parts + hand), features {:?}, joints {:?}",
+        "{} frames, {:.1} ms per frame observing (parts + hand), features {:?}, joints {:?}, hand in {} frames",
         results.len(),
         observed.ms_per_frame,
         args.features,
-        args.joints
+        args.joints,
+        observed.hand_frames
     );
     if let Some(t) = &truth {
         let segs: Vec<Segment> = tasks
