@@ -2,8 +2,8 @@
 //! how far its landmarks move when the crop moves as much as tracking moves it.
 //!
 //! Each photo of `webcam-scenes` (from its labelled hand box) and `asl-digits` (the whole
-//! 100 × 100 image) is read and framed on its own landmarks twice, as tracking converges;
-//! that tracking crop is read once (the reference), then from `--draws` crops shifted by up
+//! 100 × 100 image) is read and framed on its own landmarks twice, as tracking converges
+//! (`HandTrackerConfig::default().track_scale`); that tracking crop is read once (the reference), then from `--draws` crops shifted by up
 //! to ±5 % of its side on each axis, scaled by up to ±8 % and turned by up to ±8° (uniform,
 //! seeded). Photos whose reference presence is below 0.5 are left out, and so are draws
 //! below it. Printed, in units of the reference's palm length (wrist to middle knuckle):
@@ -21,14 +21,13 @@
 //! [--draws N] [--seed S] [--every K]` (`scripts/measure-net-noise.sh`).
 
 use anyhow::{bail, Context, Result};
+use hrc_core::assembly::hand::HandTrackerConfig;
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::recognizer::landmarks::{palm_length, Roi, LANDMARKS};
 use hrc_core::recognizer::LandmarkNet;
 use hrc_core::synth::rng::SplitMix64;
 use std::path::{Path, PathBuf};
 
-/// Tracking crop side × the landmarks' extent (`HandTrackerConfig::default().track_scale`).
-const TRACK_SCALE: f32 = 1.3;
 const MIN_PRESENCE: f32 = 0.5;
 
 struct Args {
@@ -162,18 +161,19 @@ fn photo_spread(
     draws: usize,
     rng: &mut SplitMix64,
 ) -> Option<(Sums, usize)> {
+    let scale = HandTrackerConfig::default().track_scale;
     let (mut pts, p) = net.landmarks(frame, start)?;
     if p < MIN_PRESENCE {
         return None;
     }
     for _ in 0..2 {
-        let (next, p) = net.landmarks(frame, Roi::from_landmarks(&pts, TRACK_SCALE))?;
+        let (next, p) = net.landmarks(frame, Roi::from_landmarks(&pts, scale))?;
         if p < MIN_PRESENCE {
             return None;
         }
         pts = next;
     }
-    let base_roi = Roi::from_landmarks(&pts, TRACK_SCALE);
+    let base_roi = Roi::from_landmarks(&pts, scale);
     let (reference, p) = net.landmarks(frame, base_roi)?;
     if p < MIN_PRESENCE {
         return None;

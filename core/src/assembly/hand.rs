@@ -8,7 +8,8 @@
 //!   [`HandTrackerConfig::min_presence`]. Without one it searches: the recogniser's classical
 //!   stage (skin mask, regions, read as hands; [`Recognizer`] without a net) proposes
 //!   regions, the largest [`HandTrackerConfig::max_search_runs`] are cropped
-//!   ([`Roi::around_box`]) and the most present crop above the threshold wins. A search that
+//!   ([`Roi::around_box`]) and the most present crop above the threshold wins; when none is,
+//!   the whole frame is looked at once. A search that
 //!   finds nothing is tried again only every [`HandTrackerConfig::search_every`] frames, so
 //!   an empty table costs one classical pass and a few net runs every K frames.
 //! * [`lift_to_table`] — landmarks (frame pixels) to table millimetres, from a depth frame
@@ -36,7 +37,8 @@ pub struct HandTrackerConfig {
     /// A crop holds the hand when the net's presence score reaches this; a tracked hand is
     /// kept while it does.
     pub min_presence: f32,
-    /// Net runs per search frame: the largest this many candidate regions are looked at.
+    /// Net runs per search frame on candidate regions: the largest this many are looked at
+    /// (plus the whole frame's, see `whole_frame_fallback`).
     pub max_search_runs: usize,
     /// After a search that found nothing, the next one is this many frames later (1 = every
     /// frame; 0 is taken as 1). A hand lost while tracked is searched for at once.
@@ -45,9 +47,9 @@ pub struct HandTrackerConfig {
     pub box_margin: f32,
     /// Tracking crop side = this × the landmarks' extent in the hand's own upright frame.
     pub track_scale: f32,
-    /// Regions the classical stage calls a face (solid, fingerless, with holes) or a strip
-    /// without a palm are not looked at: they would take a net run from a real region.
-    pub skip_non_hands: bool,
+    /// When no region holds a hand, one more run on the whole frame (a hand whose skin
+    /// merged with the background, or that the mask missed).
+    pub whole_frame_fallback: bool,
     /// The classical stage's working width for the search (as the recogniser's learned
     /// check uses it: the regions need little detail)…
     pub search_work_width: u32,
@@ -62,8 +64,8 @@ impl Default for HandTrackerConfig {
             max_search_runs: 3,
             search_every: 5,
             box_margin: 1.5,
-            track_scale: 1.3,
-            skip_non_hands: true,
+            track_scale: 1.5,
+            whole_frame_fallback: true,
             search_work_width: 160,
             search_work_height: 120,
         }
@@ -148,12 +150,12 @@ impl HandTracker {
             state,
             boxes,
         } = self;
-        let skip = config.skip_non_hands;
         state.step(
             config,
+            (frame.width(), frame.height()),
             boxes,
             |roi| net.landmarks(&frame, roi),
-            |out| candidate_boxes(finder, &frame, skip, out),
+            |out| candidate_boxes(finder, &frame, out),
         )
     }
 
@@ -164,21 +166,13 @@ impl HandTracker {
 }
 
 /// The classical stage's regions in `frame` that may be the hand, largest first, into `out`.
-fn candidate_boxes(
-    finder: &mut Recognizer,
-    frame: &ImageView<'_>,
-    skip_non_hands: bool,
-    out: &mut Vec<[u32; 4]>,
-) {
+fn candidate_boxes(finder: &mut Recognizer, frame: &ImageView<'_>, out: &mut Vec<[u32; 4]>) {
     out.clear();
-    // The observation lists the analysed regions largest first (ties by label).
+    // The observation lists the analysed regions largest first (ties by label). Regions it
+    // calls a face or a palmless strip stay: skipping them lost 2.6 % of the webcam hands
+    // (native/tests/hand_tracker.rs, 77.1 against 79.7 % in the box).
     for c in &finder.process(frame).candidates {
-        let hopeless = match c.verdict {
-            Verdict::TooSmall => true,
-            Verdict::FaceLike | Verdict::NoPalm => skip_non_hands,
-            _ => false,
-        };
-        if !hopeless {
+        if c.verdict != Verdict::TooSmall {
             out.push(c.bbox);
         }
     }
@@ -195,11 +189,12 @@ struct TrackState {
 }
 
 impl TrackState {
-    /// One frame: `run` reads a crop (landmarks, presence), `find` lists candidate boxes
-    /// largest first into its argument (`boxes` is its reused buffer).
+    /// One frame of `width × height`: `run` reads a crop (landmarks, presence), `find`
+    /// lists candidate boxes largest first into its argument (`boxes` is its reused buffer).
     fn step(
         &mut self,
         config: &HandTrackerConfig,
+        (width, height): (u32, u32),
         boxes: &mut Vec<[u32; 4]>,
         mut run: impl FnMut(Roi) -> Option<(Joints, f32)>,
         find: impl FnOnce(&mut Vec<[u32; 4]>),
@@ -233,6 +228,23 @@ impl TrackState {
             };
             // The first of equals, so the largest region wins a tie.
             if best.is_none_or(|h| presence > h.presence) {
+                best = Some(TrackedHand {
+                    points_px: points,
+                    presence,
+                    roi,
+                    reacquired: true,
+                });
+            }
+        }
+        let found = |b: &Option<TrackedHand>| b.is_some_and(|h| h.presence >= min);
+        if !found(&best) && config.whole_frame_fallback {
+            let (w, h) = (width as f32, height as f32);
+            let roi = Roi {
+                centre: [w * 0.5, h * 0.5],
+                size: w.max(h),
+                rotation: 0.0,
+            };
+            if let Some((points, presence)) = run(roi) {
                 best = Some(TrackedHand {
                     points_px: points,
                     presence,
@@ -384,20 +396,37 @@ fn median_f32(v: &mut [f32]) -> Option<f32> {
 }
 
 /// The net's landmark error, pooled over landmarks and axes: the standard deviation of one
-/// landmark coordinate across crops of the same hand, in units of the hand's palm length
-/// (wrist to middle-finger knuckle).
+/// landmark coordinate (x or y, frame pixels) across crops of the same hand, in units of
+/// the hand's palm length (wrist to middle-finger knuckle).
 ///
-/// Measured by `scripts/measure-net-noise.sh` (`native/examples/net_noise.rs`, full model):
-/// each real photo of `webcam-scenes` and `asl-digits` is read once from its tracking crop,
-/// then from crops shifted by up to ±5 % of their side, scaled by up to ±8 % and turned by
-/// up to ±8° (uniform, 8 draws each, seed 1); the figure is the RMS over photos, landmarks
-/// and the x and y axes of each landmark's spread across the draws. See [`NET_NOISE_SHAPE`]
-/// for its spread over the landmarks.
-pub const NET_NOISE_PALM: f32 = 0.05;
+/// Measured with `scripts/measure-net-noise.sh` (`native/examples/net_noise.rs`, the full
+/// model, 8 draws per photo, seed 1): each real photo of `webcam-scenes` (from its labelled
+/// box) and `asl-digits` is framed on its own landmarks as tracking frames it, then read
+/// from crops shifted by up to ±5 % of their side, scaled by up to ±8 % and turned by up to
+/// ±8° (uniform). The figure is the RMS over photos, landmarks and the x and y axes of each
+/// landmark's spread across the draws: the part that changes from frame to frame, since
+/// each tracked frame's crop differs from the last by about such a perturbation.
+///
+/// | photos | jitter x/y | relative z jitter | offset x/y |
+/// |---|---|---|---|
+/// | webcam-scenes, 312 with a hand | 0.0356 | 0.0192 | 0.0292 |
+/// | asl-digits, 568 with a hand | 0.0281 | 0.0152 | 0.0180 |
+/// | pooled, 880 | **0.0310** | 0.0167 | 0.0226 |
+///
+/// *Offset* is the RMS of the draws' mean less the tracking crop's own reading: how far the
+/// reading shifts with the framing, which a still hand keeps while its crop stays put (not
+/// the bias against the true joints: these photos have no labelled joints). *Relative z*
+/// is the net's depth relative to the wrist, in the same pixel scale.
+pub const NET_NOISE_PALM: f32 = 0.031;
 
-/// Each landmark's share of [`NET_NOISE_PALM`] (its own spread ÷ the pooled one; the RMS
-/// over the 21 is 1), measured with it. Fingertips move most.
-pub const NET_NOISE_SHAPE: [f32; LANDMARKS] = [1.0; LANDMARKS];
+/// Each landmark's share of [`NET_NOISE_PALM`] (its own x/y spread ÷ the pooled one; the
+/// RMS over the 21 is 1), measured with it on the pooled photos. The wrist, the edge of the
+/// crop's hand, moves most (1.6), then the thumb's base and the ring, little and index
+/// fingertips (1.1–1.3); the finger joints least (0.8–0.9).
+pub const NET_NOISE_SHAPE: [f32; LANDMARKS] = [
+    1.606, 1.278, 0.958, 0.867, 0.989, 1.002, 0.857, 0.881, 1.129, 0.926, 0.806, 0.814, 1.017,
+    0.831, 0.772, 0.933, 1.257, 0.818, 0.778, 0.908, 1.146,
+];
 
 /// The joints' palm length (wrist to middle-finger knuckle, 3-D) × [`NET_NOISE_PALM`]: the
 /// pooled landmark error of the net for a hand of this size, in the joints' unit.
@@ -412,8 +441,9 @@ pub fn net_noise_mm(joints: &Joints) -> f32 {
 /// `sigma_mm × NET_NOISE_SHAPE[i] × noise()`. `noise` gives standard normal draws (the
 /// caller owns the randomness; the core has none); it is called 63 times, landmark by
 /// landmark, x, y, z. With `sigma_mm = net_noise_mm(truth)` the pooled error is the
-/// measured one. The net's z error was not measured (no depth truth); it is taken as
-/// large as x and y.
+/// measured one. The same σ on z: the net's z jitter relative to the wrist measured about
+/// half its x/y jitter, but a hand's absolute depth from one camera is far less certain
+/// than that, and the true depth error was not measured (no depth truth).
 #[must_use]
 pub fn noisy_joints(truth: &Joints, noise: &mut impl FnMut() -> f32, sigma_mm: f32) -> Joints {
     let mut out = *truth;
@@ -431,6 +461,14 @@ mod tests {
     use crate::image::PixelFormat;
     use crate::pose::Pose;
     use crate::synth::{render, Difficulty, SceneSpec};
+
+    /// The default configuration without the whole-frame look, so each run is a box's.
+    fn base() -> HandTrackerConfig {
+        HandTrackerConfig {
+            whole_frame_fallback: false,
+            ..HandTrackerConfig::default()
+        }
+    }
 
     /// A flat open hand around `(cx, cy)`: wrist 60 px below, knuckles 20 px above, fingers
     /// straight up.
@@ -484,6 +522,7 @@ mod tests {
         let mut buf = Vec::new();
         s.step(
             cfg,
+            (640, 480),
             &mut buf,
             |roi| net.run(roi),
             |out| {
@@ -499,7 +538,7 @@ mod tests {
 
     #[test]
     fn a_search_looks_at_the_largest_boxes_and_the_most_present_wins() {
-        let cfg = HandTrackerConfig::default();
+        let cfg = base();
         let mut s = TrackState::default();
         let mut net = FakeNet::new(Some((300.0, 300.0)));
         let mut searches = 0;
@@ -524,7 +563,7 @@ mod tests {
 
     #[test]
     fn a_found_hand_is_tracked_from_its_landmarks_without_searching() {
-        let cfg = HandTrackerConfig::default();
+        let cfg = base();
         let mut s = TrackState::default();
         let mut net = FakeNet::new(Some((300.0, 300.0)));
         let mut searches = 0;
@@ -545,7 +584,7 @@ mod tests {
     fn an_empty_scene_is_searched_every_k_frames() {
         let cfg = HandTrackerConfig {
             search_every: 4,
-            ..HandTrackerConfig::default()
+            ..base()
         };
         let mut s = TrackState::default();
         let mut net = FakeNet::new(None);
@@ -578,7 +617,7 @@ mod tests {
     fn a_lost_hand_is_searched_for_in_the_same_frame_then_every_k() {
         let cfg = HandTrackerConfig {
             search_every: 3,
-            ..HandTrackerConfig::default()
+            ..base()
         };
         let mut s = TrackState::default();
         let mut net = FakeNet::new(Some((300.0, 300.0)));
@@ -612,14 +651,14 @@ mod tests {
     fn presence_below_the_threshold_is_no_hand_and_reset_searches_again() {
         let cfg = HandTrackerConfig {
             min_presence: 0.95,
-            ..HandTrackerConfig::default()
+            ..base()
         };
         let mut s = TrackState::default();
         let mut net = FakeNet::new(Some((300.0, 300.0)));
         let mut searches = 0;
         assert!(step(&mut s, &cfg, &mut net, &BOXES, &mut searches).is_none());
         assert!(s.next.is_none());
-        let cfg = HandTrackerConfig::default();
+        let cfg = base();
         s = TrackState::default();
         assert!(step(&mut s, &cfg, &mut net, &BOXES, &mut searches).is_some());
         assert!(s.next.is_some());
@@ -631,14 +670,37 @@ mod tests {
     }
 
     #[test]
-    fn ties_go_to_the_larger_region() {
+    fn the_whole_frame_is_looked_at_when_no_region_holds_the_hand() {
         let cfg = HandTrackerConfig::default();
+        assert!(cfg.whole_frame_fallback);
+        let mut s = TrackState::default();
+        // The hand is near the centre, away from every box.
+        let mut net = FakeNet::new(Some((330.0, 250.0)));
+        let mut searches = 0;
+        let far = [[0u32, 0, 99, 99]];
+        let got = step(&mut s, &cfg, &mut net, &far, &mut searches).expect("found");
+        assert_eq!(net.asked.len(), 2);
+        assert_eq!(got.roi.centre, [320.0, 240.0]);
+        assert_eq!(got.roi.size, 640.0);
+        assert!(got.reacquired);
+        // Not when a region holds it.
+        let mut s = TrackState::default();
+        net.asked.clear();
+        let near = [[280u32, 200, 379, 299]];
+        step(&mut s, &cfg, &mut net, &near, &mut searches).expect("found");
+        assert_eq!(net.asked.len(), 1);
+    }
+
+    #[test]
+    fn ties_go_to_the_larger_region() {
+        let cfg = base();
         let mut s = TrackState::default();
         let mut buf = Vec::new();
         let mut asked = 0;
         let got = s
             .step(
                 &cfg,
+                (640, 480),
                 &mut buf,
                 |_| {
                     asked += 1;
@@ -658,10 +720,10 @@ mod tests {
         let mut px = Vec::new();
         let truth = render(&spec, &mut px);
         let frame = ImageView::packed(&px, w, h, PixelFormat::Rgb8).expect("frame");
-        let cfg = HandTrackerConfig::default();
+        let cfg = base();
         let mut finder = Recognizer::new(cfg.search_config()).expect("valid");
         let mut boxes = Vec::new();
-        candidate_boxes(&mut finder, &frame, true, &mut boxes);
+        candidate_boxes(&mut finder, &frame, &mut boxes);
         let [x0, y0, x1, y1] = truth.hand_box;
         let (cx, cy) = ((x0 + x1) as f32 * 0.5, (y0 + y1) as f32 * 0.5);
         let first = boxes.first().expect("a region");
@@ -675,7 +737,7 @@ mod tests {
         // A blank frame proposes nothing.
         let grey = alloc::vec![128u8; (w * h * 3) as usize];
         let frame = ImageView::packed(&grey, w, h, PixelFormat::Rgb8).expect("frame");
-        candidate_boxes(&mut finder, &frame, true, &mut boxes);
+        candidate_boxes(&mut finder, &frame, &mut boxes);
         assert!(boxes.is_empty(), "{boxes:?}");
     }
 
