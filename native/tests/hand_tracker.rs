@@ -137,10 +137,10 @@ fn the_search_finds_the_labelled_hand_and_tracking_a_still_frame_is_stable() {
         search_time.as_secs_f64() * 1e3 / n.max(1) as f64,
         track_time.as_secs_f64() * 1e3 / f64::from(tracked_frames.max(1))
     );
-    // Floors a little below the figures measured (80.9 %; 85 of 91 kept).
-    assert!(on_hand as f32 >= 0.78 * n as f32, "{on_hand}/{n}");
+    // Floors a little below the figures measured (87.9 %; 96 of 100 kept, 86 settled).
+    assert!(on_hand as f32 >= 0.85 * n as f32, "{on_hand}/{n}");
     assert!(
-        kept as f32 >= 0.85 * stable_checked as f32,
+        kept as f32 >= 0.9 * stable_checked as f32,
         "{kept}/{stable_checked}"
     );
     assert!(settled as f32 >= 0.8 * kept as f32, "{settled}/{kept}");

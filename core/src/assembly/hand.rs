@@ -9,9 +9,11 @@
 //!   stage (skin mask, regions, read as hands; [`Recognizer`] without a net) proposes
 //!   regions, the largest [`HandTrackerConfig::max_search_runs`] are cropped
 //!   ([`Roi::around_box`]) and the most present crop above the threshold wins; when none is,
-//!   the whole frame is looked at once. A search that
-//!   finds nothing is tried again only every [`HandTrackerConfig::search_every`] frames, so
-//!   an empty table costs one classical pass and a few net runs every K frames.
+//!   the most present is looked at again framed on its own landmarks, then the whole frame
+//!   once. A search that finds nothing is tried again only every
+//!   [`HandTrackerConfig::search_every`] frames, so an empty table costs one classical pass
+//!   and a few net runs every K frames. On the real webcam photos the search puts the hand
+//!   in its labelled box on 87.9 % of them (`native/tests/hand_tracker.rs`).
 //! * [`lift_to_table`] — landmarks (frame pixels) to table millimetres, from a depth frame
 //!   or from an assumed hand height.
 //! * [`NET_NOISE_PALM`], [`net_noise_mm`], [`noisy_joints`] — true joints made to look like
@@ -47,6 +49,10 @@ pub struct HandTrackerConfig {
     pub box_margin: f32,
     /// Tracking crop side = this × the landmarks' extent in the hand's own upright frame.
     pub track_scale: f32,
+    /// When no region's crop reaches the presence threshold, one more run on the most
+    /// present one's landmarks, framed as tracking frames them (a loose box crop often
+    /// holds a hand the net sees only dimly).
+    pub second_look: bool,
     /// When no region holds a hand, one more run on the whole frame (a hand whose skin
     /// merged with the background, or that the mask missed).
     pub whole_frame_fallback: bool,
@@ -65,6 +71,7 @@ impl Default for HandTrackerConfig {
             search_every: 5,
             box_margin: 1.5,
             track_scale: 1.5,
+            second_look: true,
             whole_frame_fallback: true,
             search_work_width: 160,
             search_work_height: 120,
@@ -237,6 +244,17 @@ impl TrackState {
             }
         }
         let found = |b: &Option<TrackedHand>| b.is_some_and(|h| h.presence >= min);
+        if let (false, true, Some(dim)) = (found(&best), config.second_look, best) {
+            let roi = Roi::from_landmarks(&dim.points_px, config.track_scale);
+            if let Some((points, presence)) = run(roi).filter(|r| r.1 > dim.presence) {
+                best = Some(TrackedHand {
+                    points_px: points,
+                    presence,
+                    roi,
+                    reacquired: true,
+                });
+            }
+        }
         if !found(&best) && config.whole_frame_fallback {
             let (w, h) = (width as f32, height as f32);
             let roi = Roi {
@@ -462,9 +480,11 @@ mod tests {
     use crate::pose::Pose;
     use crate::synth::{render, Difficulty, SceneSpec};
 
-    /// The default configuration without the whole-frame look, so each run is a box's.
+    /// The default configuration without the second and whole-frame looks, so each run is
+    /// a box's.
     fn base() -> HandTrackerConfig {
         HandTrackerConfig {
+            second_look: false,
             whole_frame_fallback: false,
             ..HandTrackerConfig::default()
         }
@@ -671,7 +691,10 @@ mod tests {
 
     #[test]
     fn the_whole_frame_is_looked_at_when_no_region_holds_the_hand() {
-        let cfg = HandTrackerConfig::default();
+        let cfg = HandTrackerConfig {
+            second_look: false,
+            ..HandTrackerConfig::default()
+        };
         assert!(cfg.whole_frame_fallback);
         let mut s = TrackState::default();
         // The hand is near the centre, away from every box.
@@ -689,6 +712,35 @@ mod tests {
         let near = [[280u32, 200, 379, 299]];
         step(&mut s, &cfg, &mut net, &near, &mut searches).expect("found");
         assert_eq!(net.asked.len(), 1);
+    }
+
+    #[test]
+    fn a_dim_crop_is_looked_at_again_on_its_landmarks() {
+        let cfg = HandTrackerConfig {
+            whole_frame_fallback: false,
+            ..HandTrackerConfig::default()
+        };
+        let mut s = TrackState::default();
+        let mut buf = Vec::new();
+        let mut asked = Vec::new();
+        let got = s
+            .step(
+                &cfg,
+                (640, 480),
+                &mut buf,
+                |roi| {
+                    asked.push(roi);
+                    // Dim from the box, clear from the landmarks' own crop.
+                    let from_box = roi == Roi::around_box(BOXES[0], cfg.box_margin);
+                    let p = if from_box { 0.3 } else { 0.7 };
+                    Some((hand_at(300.0, 300.0), p))
+                },
+                |out| out.extend_from_slice(&BOXES[..1]),
+            )
+            .expect("found");
+        let want = Roi::from_landmarks(&hand_at(300.0, 300.0), cfg.track_scale);
+        assert_eq!(asked.len(), 2);
+        assert_eq!((got.roi, got.presence), (want, 0.7));
     }
 
     #[test]
