@@ -427,23 +427,24 @@ fn median_f32(v: &mut [f32]) -> Option<f32> {
 ///
 /// | photos | jitter x/y | relative z jitter | offset x/y |
 /// |---|---|---|---|
-/// | webcam-scenes, 312 with a hand | 0.0356 | 0.0192 | 0.0292 |
-/// | asl-digits, 568 with a hand | 0.0281 | 0.0152 | 0.0180 |
-/// | pooled, 880 | **0.0310** | 0.0167 | 0.0226 |
+/// | webcam-scenes, 336 with a hand (4 without) | 0.0296 | 0.0162 | 0.0204 |
+/// | asl-digits, 589 | 0.0166 | 0.0110 | 0.0126 |
+/// | pooled, 925 | **0.0222** | 0.0132 | 0.0159 |
 ///
 /// *Offset* is the RMS of the draws' mean less the tracking crop's own reading: how far the
 /// reading shifts with the framing, which a still hand keeps while its crop stays put (not
 /// the bias against the true joints: these photos have no labelled joints). *Relative z*
-/// is the net's depth relative to the wrist, in the same pixel scale.
-pub const NET_NOISE_PALM: f32 = 0.031;
+/// is the net's depth relative to the wrist, in the same pixel scale. With the crop at 1.3
+/// × the landmarks' extent instead of the tracker's 1.5 the pooled jitter was 0.031.
+pub const NET_NOISE_PALM: f32 = 0.0222;
 
 /// Each landmark's share of [`NET_NOISE_PALM`] (its own x/y spread ÷ the pooled one; the
-/// RMS over the 21 is 1), measured with it on the pooled photos. The wrist, the edge of the
-/// crop's hand, moves most (1.6), then the thumb's base and the ring, little and index
-/// fingertips (1.1–1.3); the finger joints least (0.8–0.9).
+/// RMS over the 21 is 1), measured with it on the pooled photos. The index fingertip (1.43)
+/// and the wrist (1.34, the crop's edge) move most, then the middle and ring fingertips
+/// (1.2); the thumb's middle joints least (0.73–0.76).
 pub const NET_NOISE_SHAPE: [f32; LANDMARKS] = [
-    1.606, 1.278, 0.958, 0.867, 0.989, 1.002, 0.857, 0.881, 1.129, 0.926, 0.806, 0.814, 1.017,
-    0.831, 0.772, 0.933, 1.257, 0.818, 0.778, 0.908, 1.146,
+    1.342, 0.980, 0.732, 0.757, 0.983, 0.989, 0.975, 0.993, 1.431, 0.955, 0.964, 0.920, 1.208,
+    0.875, 0.900, 0.907, 1.194, 0.852, 0.822, 0.860, 1.042,
 ];
 
 /// The joints' palm length (wrist to middle-finger knuckle, 3-D) × [`NET_NOISE_PALM`]: the
