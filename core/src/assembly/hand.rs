@@ -40,7 +40,7 @@ pub struct HandTrackerConfig {
     /// kept while it does.
     pub min_presence: f32,
     /// Net runs per search frame on candidate regions: the largest this many are looked at
-    /// (plus the whole frame's, see `whole_frame_fallback`).
+    /// (at most two more when none holds a hand: `second_look`, `whole_frame_fallback`).
     pub max_search_runs: usize,
     /// After a search that found nothing, the next one is this many frames later (1 = every
     /// frame; 0 is taken as 1). A hand lost while tracked is searched for at once.
