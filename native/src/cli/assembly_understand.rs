@@ -273,7 +273,7 @@ pub fn observe_frames(
     };
     let mut net_hand = match options.joints {
         Some(JointSource::Net) => {
-            let Some(calibration) = calibration.clone() else {
+            let Some(calibration) = calibration else {
                 bail!("--joints net needs the table calibration (camera.json beside the video or --camera-calibration) to place the hand on the table");
             };
             let net = match &options.model {
