@@ -3,8 +3,10 @@
 # rank + material video must complete the station drill with that result, and without a
 # camera the page must fall back to the synthetic frames with no error; a picture of the
 # empty scene taken while a second video shows the empty room must then be in use.
-# Writes target/browser/{drill,reference}.y4m, {drill,nocamera,reference}.png and serve.log.
-# Bounded to about 4 min.
+# Then the Assembly view must understand the first 150 frames of demonstration 3 played as
+# the fake camera (probabilities summing to 1, a class), bounded to about 90 s.
+# Writes target/browser/{drill,reference,assembly}.y4m, {drill,nocamera,reference,assembly}.png
+# and serve.log. Bounded to about 5 min. ONLY=assembly runs the Assembly view's part alone.
 #   RANK=RB MATERIAL=3 SEED=1 DIFFICULTY=clean scripts/browser-test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -39,7 +41,33 @@ fi
 
 nice -n 19 cargo build -q -p hrc-station
 bin="$CARGO_TARGET_DIR/debug/hrc-station"
+ONLY="${ONLY:-}"
 
+# The Assembly view's video: demonstration 3 (from the demo cache when scripts/demos.sh
+# put it there), trimmed to its first 150 frames.
+demo="$HRC_CACHE/demos/s3"
+if [ ! -f "$demo/video.y4m" ]; then
+    demo="$out/demo3"
+    [ -f "$demo/video.y4m" ] || "$bin" assembly render --demo --seed 3 --out "$demo"
+fi
+python3 - "$demo/video.y4m" "$out/assembly.y4m" 150 <<'PY'
+import sys
+src, dst, keep = sys.argv[1], sys.argv[2], int(sys.argv[3])
+with open(src, "rb") as f:
+    header = f.readline()
+    tags = dict((t[:1], t[1:]) for t in header.split()[1:])
+    w, h = int(tags[b"W"]), int(tags[b"H"])
+    size = w * h * 3 // 2 if tags.get(b"C", b"420").startswith(b"420") else w * h * 3
+    with open(dst, "wb") as o:
+        o.write(header)
+        for _ in range(keep):
+            line = f.readline()
+            if not line.startswith(b"FRAME"):
+                break
+            o.write(line + f.read(size))
+PY
+
+if [ "$ONLY" != assembly ]; then
 # The drill video: no hand, the rank, no hand, the material, no hand (Chromium loops it).
 # --check runs the native recogniser on each pose frame after the 4:2:0 round trip.
 if ! "$bin" video --out "$out/drill.y4m" --poses "$RANK,$MATERIAL" --difficulty "$DIFFICULTY" \
@@ -55,6 +83,7 @@ if ! "$bin" video --out "$out/reference.y4m" --poses "$RANK" --difficulty "$DIFF
         --seconds-per-pose 3 --gap-seconds 4 --fps 15 --seed "$SEED" --check; then
     echo "browser-test: the native recogniser misreads $RANK in the reference video" >&2
     exit 1
+fi
 fi
 
 # The learned check is expected exactly when build-wasm.sh put a model into www/pkg.
@@ -122,11 +151,17 @@ if [ -z "$url" ]; then
 fi
 echo "browser-test: page at $url, expecting drill result $RANK-$MATERIAL"
 
-if ! timeout 300 node tests/browser/drill.mjs --url "$url" --y4m "$PWD/$out/drill.y4m" \
+if [ "$ONLY" != assembly ] && ! timeout 300 node tests/browser/drill.mjs --url "$url" --y4m "$PWD/$out/drill.y4m" \
         --expect "$RANK-$MATERIAL" --model "$model" \
         --ref-y4m "$PWD/$out/reference.y4m" --ref-expect "$RANK" \
         "${photo_args[@]}" --out "$out"; then
     echo "browser-test: FAILED (screenshots in $out/)" >&2
     exit 1
 fi
-echo "browser-test: passed; screenshot $out/drill.png"
+[ "$ONLY" = assembly ] || echo "browser-test: drill passed; screenshot $out/drill.png"
+if ! timeout 120 node tests/browser/assembly.mjs --url "$url" --y4m "$PWD/$out/assembly.y4m" \
+        --timeout-ms 75000 --out "$out"; then
+    echo "browser-test: the Assembly view FAILED (screenshot $out/assembly.png)" >&2
+    exit 1
+fi
+echo "browser-test: passed; screenshots $out/drill.png, $out/assembly.png"

@@ -152,6 +152,10 @@ pub struct WasmSession {
     parts_load: TypedFunc<(u32, u32), u32>,
     parts_detect: TypedFunc<PartsDetectArgs, u32>,
     parts_scene: TypedFunc<(u64, u32, u32), u32>,
+    assembly_new: TypedFunc<(u32, u32, u32, u32, u32, u32), u32>,
+    assembly_load_model: TypedFunc<(u32, u32), i32>,
+    assembly_push: TypedFunc<(u32, u32, u32, u32, u32), u32>,
+    assembly_finish: TypedFunc<(), u32>,
     output_ptr: TypedFunc<(), u32>,
 }
 
@@ -188,6 +192,10 @@ impl WasmSession {
             parts_load: instance.get_typed_func(&mut store, "hrc_parts_load")?,
             parts_detect: instance.get_typed_func(&mut store, "hrc_parts_detect")?,
             parts_scene: instance.get_typed_func(&mut store, "hrc_parts_scene")?,
+            assembly_new: instance.get_typed_func(&mut store, "hrc_assembly_new")?,
+            assembly_load_model: instance.get_typed_func(&mut store, "hrc_assembly_load_model")?,
+            assembly_push: instance.get_typed_func(&mut store, "hrc_assembly_push")?,
+            assembly_finish: instance.get_typed_func(&mut store, "hrc_assembly_finish")?,
             output_ptr: instance.get_typed_func(&mut store, "hrc_output_ptr")?,
             memory,
             store,
@@ -329,16 +337,75 @@ impl WasmSession {
         self.output(n)
     }
 
+    /// `hrc_assembly_new` on parameters, features and a camera (each may be empty): the
+    /// JSON it returned.
+    pub fn assembly_new(
+        &mut self,
+        params: &[u8],
+        features: &[u8],
+        camera: &[u8],
+    ) -> Result<Vec<u8>> {
+        let (pp, pl) = self.write_input(params, "params")?;
+        let (fp, fl) = self.write_input(features, "features")?;
+        let (cp, cl) = self.write_input(camera, "camera")?;
+        let n = self
+            .assembly_new
+            .call(&mut self.store, (pp, pl, fp, fl, cp, cl))?;
+        let out = self.output(n)?;
+        for (p, l) in [(pp, pl), (fp, fl), (cp, cl)] {
+            self.free.call(&mut self.store, (p, l))?;
+        }
+        Ok(out)
+    }
+
+    /// `hrc_assembly_load_model`: `Ok(None)` when installed, else the error report's JSON.
+    pub fn assembly_load_model(&mut self, bytes: &[u8]) -> Result<Option<Vec<u8>>> {
+        let f = self.assembly_load_model.clone();
+        self.load_call(&f, bytes, "hrc_assembly_load_model")
+    }
+
+    /// `hrc_assembly_push` on a packed frame: the JSON it returned.
+    pub fn assembly_push(
+        &mut self,
+        data: &[u8],
+        width: u32,
+        height: u32,
+        format: u32,
+    ) -> Result<Vec<u8>> {
+        self.with_input(data, |s, ptr, len| {
+            Ok(s.assembly_push
+                .call(&mut s.store, (ptr, len, width, height, format))?)
+        })
+    }
+
+    /// `hrc_assembly_finish`: the JSON it returned.
+    pub fn assembly_finish(&mut self) -> Result<Vec<u8>> {
+        let n = self.assembly_finish.call(&mut self.store, ())?;
+        self.output(n)
+    }
+
     /// `hrc_load_model` on a model file's bytes: `Ok(None)` when installed, else the error
     /// report's JSON.
     pub fn load_model(&mut self, bytes: &[u8]) -> Result<Option<Vec<u8>>> {
+        let f = self.load_model.clone();
+        self.load_call(&f, bytes, "hrc_load_model")
+    }
+
+    /// A model-loading call on `bytes`: `Ok(None)` when it returned 0, else the error
+    /// report's JSON.
+    fn load_call(
+        &mut self,
+        f: &TypedFunc<(u32, u32), i32>,
+        bytes: &[u8],
+        what: &str,
+    ) -> Result<Option<Vec<u8>>> {
         let (ptr, len) = self.write_input(bytes, "model")?;
-        let n = self.load_model.call(&mut self.store, (ptr, len))?;
+        let n = f.call(&mut self.store, (ptr, len))?;
         self.free.call(&mut self.store, (ptr, len))?;
         match u32::try_from(n) {
             Ok(0) => Ok(None),
             Ok(n) => Ok(Some(self.output(n)?)),
-            Err(_) => bail!("hrc_load_model returned {n}"),
+            Err(_) => bail!("{what} returned {n}"),
         }
     }
 

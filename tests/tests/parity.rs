@@ -1491,3 +1491,136 @@ fn parts_scenes_wasm_match_native_byte_for_byte() {
         started.elapsed().as_secs_f64()
     );
 }
+
+/// Frames of the demonstration the assembly parity runs on.
+const ASSEMBLY_FRAMES: usize = 40;
+
+#[test]
+fn assembly_wasm_matches_native_byte_for_byte() {
+    use hrc_core::assembly::demo::{DemoSpec, Demonstration};
+    use hrc_core::parts::scene::PartMeshes;
+    use hrc_wasm::assembly::AssemblySession;
+    use std::time::Instant;
+
+    let Some(mut wasm) = load() else {
+        return;
+    };
+    let started = Instant::now();
+    let mut tally = Tally::default();
+    let report = |e: CallError| serde_json::to_vec(&e.report()).unwrap();
+
+    // Refusals: before a session, bad features, bad parameters, a bad camera.
+    let w = wasm.assembly_push(&[0; 12], 2, 2, FORMAT_RGB8).unwrap();
+    tally.compare("push before new", &report(CallError::NoAssembly), &w);
+    for (params, features, camera) in [
+        (&b""[..], &b"elbow"[..], &b""[..]),
+        (&b"{"[..], &b"parts"[..], &b""[..]),
+        (&b""[..], &b"parts"[..], &b"{\"x\":1}"[..]),
+    ] {
+        let native = match AssemblySession::new(params, &String::from_utf8_lossy(features), camera)
+        {
+            Ok(_) => panic!("a bad assembly input was taken"),
+            Err(e) => report(e),
+        };
+        let w = wasm.assembly_new(params, features, camera).unwrap();
+        assert!(String::from_utf8_lossy(&w).contains("\"error\""));
+        tally.compare("bad assembly input", &native, &w);
+    }
+
+    let demo = Demonstration::sample(7, &DemoSpec::default());
+    let meshes = PartMeshes::built_in().unwrap();
+    let t = Instant::now();
+    let frames: Vec<_> = (0..ASSEMBLY_FRAMES.min(demo.frames()))
+        .map(|i| demo.render_frame(i, &meshes))
+        .collect();
+    println!(
+        "assembly: {} demonstration frames rendered in {:.1} s",
+        frames.len(),
+        t.elapsed().as_secs_f64()
+    );
+    let camera = serde_json::to_vec(demo.camera()).unwrap();
+    let model = std::fs::read(hrc_tests::workspace_root().join("models/hand_landmark_full.hrcnn"));
+    let runs: Vec<(&str, Option<&[u8]>)> = match &model {
+        Ok(m) => vec![("parts", None), ("both", Some(m.as_slice()))],
+        Err(e) => {
+            println!(
+                "NOTICE: models/hand_landmark_full.hrcnn unreadable ({e}); run \
+                 scripts/fetch-model.sh. Only the parts half of the assembly is checked"
+            );
+            vec![("parts", None)]
+        }
+    };
+    // Each side renders the parts' templates once: a new session takes the last one's.
+    let mut previous: Option<AssemblySession> = None;
+    for (features, model) in runs {
+        // Half the frames with the camera given, half with the default one (the demo's).
+        for given_camera in [true, false] {
+            let cam: &[u8] = if given_camera { &camera } else { b"" };
+            let mut native =
+                AssemblySession::new_reusing(b"", features, cam, previous.as_mut()).unwrap();
+            let n = serde_json::to_vec(&native.info()).unwrap();
+            let w = wasm.assembly_new(b"", features.as_bytes(), cam).unwrap();
+            tally.compare(&format!("assembly {features} info"), &n, &w);
+            if let Some(m) = model {
+                native.load_landmark_model(m).unwrap();
+                assert!(wasm.assembly_load_model(m).unwrap().is_none());
+                // A push of a bad frame is refused alike.
+                let n = report(native.push(&[0; 5], 2, 2, FORMAT_RGB8).unwrap_err());
+                let w = wasm.assembly_push(&[0; 5], 2, 2, FORMAT_RGB8).unwrap();
+                tally.compare("assembly bad frame", &n, &w);
+            }
+            let (mut native_ms, mut wasm_ms, mut results) = (0.0, 0.0, 0);
+            let half = frames.len() / 2;
+            let take = if given_camera {
+                &frames[..half]
+            } else {
+                &frames[half..]
+            };
+            for (i, f) in take.iter().enumerate() {
+                let t = Instant::now();
+                let n = serde_json::to_vec(
+                    &native.push(&f.rgb, f.width, f.height, FORMAT_RGB8).unwrap(),
+                )
+                .unwrap();
+                native_ms += t.elapsed().as_secs_f64() * 1e3;
+                let t = Instant::now();
+                let w = wasm
+                    .assembly_push(&f.rgb, f.width, f.height, FORMAT_RGB8)
+                    .unwrap();
+                wasm_ms += t.elapsed().as_secs_f64() * 1e3;
+                tally.compare(&format!("assembly {features} frame {i}"), &n, &w);
+                let v: serde_json::Value = serde_json::from_slice(&w).unwrap();
+                if !v["result"].is_null() {
+                    results += 1;
+                    let p = &v["result"]["p"];
+                    let sum: f64 = ["screw", "insert", "other"]
+                        .iter()
+                        .map(|k| p[k].as_f64().unwrap())
+                        .sum();
+                    assert!((sum - 1.0).abs() < 0.01, "{v}");
+                }
+            }
+            let n = serde_json::to_vec(&native.finish()).unwrap();
+            let w = wasm.assembly_finish().unwrap();
+            tally.compare(&format!("assembly {features} finish"), &n, &w);
+            let v: serde_json::Value = serde_json::from_slice(&w).unwrap();
+            results += v["results"].as_array().unwrap().len();
+            assert_eq!(results, take.len(), "one result per frame: {v}");
+            println!(
+                "assembly {features} (camera {}): {} frames, native {:.0} ms/frame, wasm {:.0} ms/frame, {} segments",
+                if given_camera { "given" } else { "default" },
+                take.len(),
+                native_ms / take.len() as f64,
+                wasm_ms / take.len() as f64,
+                v["segments"].as_array().unwrap().len()
+            );
+            previous = Some(native);
+        }
+    }
+    println!(
+        "assembly parity: {} outputs identical in {:.1} s",
+        tally.identical,
+        started.elapsed().as_secs_f64()
+    );
+    tally.assert_identical();
+}

@@ -14,6 +14,9 @@
 //! JSON template spec, `hrc_parts_detect` finds its parts in a frame (with an optional
 //! camera calibration), `hrc_parts_scene` renders a synthetic table scene to test them on.
 //!
+//! The assembly understanding: `hrc_assembly_new` (parameters, features, camera),
+//! `hrc_assembly_load_model`, `hrc_assembly_push` per frame, `hrc_assembly_finish`.
+//!
 //! `hrc_load_model` installs the learned second stage (a `hand_landmark_*.hrcnn` file's
 //! bytes) for every later `hrc_process`; without it the recogniser is the classical
 //! pipeline alone, as before. `hrc_reset_tracking` makes the next frame a fresh search.
@@ -75,6 +78,28 @@ unsafe fn input<'a>(ptr: *const u8, len: u32) -> Result<&'a [u8], CallError> {
     Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
 }
 
+/// Runs `load` on the input at `ptr`: 0 when it took, else the error report's length.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes.
+unsafe fn load_call(
+    ptr: *const u8,
+    len: u32,
+    load: impl FnOnce(&mut Session, &[u8]) -> Result<(), usize>,
+) -> i32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    let n = with_session(|s| {
+        let r = match data {
+            Ok(d) => load(s, d),
+            Err(e) => Err(s.fail(&e)),
+        };
+        // An error report is never empty, so 0 can only mean success.
+        r.err().unwrap_or(0)
+    });
+    i32::try_from(n).unwrap_or(i32::MAX)
+}
+
 fn with_session(f: impl FnOnce(&mut Session) -> usize) -> u32 {
     let n = SESSION.with(|s| match s.try_borrow_mut() {
         Ok(mut s) => f(&mut s),
@@ -115,16 +140,7 @@ pub unsafe extern "C" fn hrc_process(
 #[no_mangle]
 pub unsafe extern "C" fn hrc_load_model(ptr: *const u8, len: u32) -> i32 {
     // SAFETY: forwarded contract.
-    let data = unsafe { input(ptr, len) };
-    let n = with_session(|s| {
-        let r = match data {
-            Ok(d) => s.load_model(d),
-            Err(e) => Err(s.fail(&e)),
-        };
-        // An error report is never empty, so 0 can only mean success.
-        r.err().unwrap_or(0)
-    });
-    i32::try_from(n).unwrap_or(i32::MAX)
+    unsafe { load_call(ptr, len, Session::load_model) }
 }
 
 /// Forgets the tracked hand: the next `hrc_process` searches the frame from scratch (call
@@ -279,6 +295,81 @@ pub unsafe extern "C" fn hrc_parts_detect(
 #[no_mangle]
 pub extern "C" fn hrc_parts_scene(seed: u64, width: u32, height: u32) -> u32 {
     with_session(|s| s.parts_scene(seed, width, height))
+}
+
+/// Starts the assembly understanding: `params` (an assembly parameter file's JSON; a zero
+/// length: the shipped one), `features` (`hand`, `parts` or `both`) and `camera` (a camera
+/// calibration's JSON; a zero length: the default table camera scaled to each frame). The
+/// output is `{"features", "delay", "parts"}` or an error report (kinds `bad_params`,
+/// `unknown_features`, `missing_model`, `bad_json`, `bad_camera`, `null_input`); an error
+/// keeps the session there was. Returns the output's length.
+///
+/// # Safety
+/// Each pointer must be null or valid for reads of its length (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_assembly_new(
+    params_ptr: *const u8,
+    params_len: u32,
+    features_ptr: *const u8,
+    features_len: u32,
+    camera_ptr: *const u8,
+    camera_len: u32,
+) -> u32 {
+    // SAFETY: forwarded contract.
+    let params = unsafe { input(params_ptr, params_len) };
+    // SAFETY: forwarded contract.
+    let features = unsafe { input(features_ptr, features_len) };
+    // SAFETY: forwarded contract.
+    let camera = unsafe { input(camera_ptr, camera_len) };
+    with_session(|s| match (params, features, camera) {
+        (Ok(p), Ok(f), Ok(c)) => s.assembly_new(p, f, c),
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => s.fail(&e),
+    })
+}
+
+/// Installs the hand landmark model held at `ptr` in the assembly session. Returns 0 when
+/// it was installed; otherwise the length of an error report (kinds `bad_model`,
+/// `no_assembly`, `null_input`).
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_assembly_load_model(ptr: *const u8, len: u32) -> i32 {
+    // SAFETY: forwarded contract.
+    unsafe { load_call(ptr, len, Session::assembly_load_model) }
+}
+
+/// Pushes the packed frame at `ptr` (`format` as for [`hrc_process`]) to the assembly
+/// session: the output is `{"result": {"class", "frame", "p"} | null, "parts": [{"part",
+/// "visibility", "visible", "box"}], "landmarks": [[x, y], …] | null}` or an error report
+/// (kinds `bad_frame`, `unknown_format`, `no_hand_model`, `no_assembly`, `null_input`).
+/// Returns the output's length.
+///
+/// # Safety
+/// `ptr` must be null or valid for reads of `len` bytes (e.g. from [`hrc_alloc`]).
+#[no_mangle]
+pub unsafe extern "C" fn hrc_assembly_push(
+    ptr: *const u8,
+    len: u32,
+    width: u32,
+    height: u32,
+    format: u32,
+) -> u32 {
+    // SAFETY: forwarded contract.
+    let data = unsafe { input(ptr, len) };
+    with_session(|s| match data {
+        Ok(d) => s.assembly_push(d, width, height, format),
+        Err(e) => s.fail(&e),
+    })
+}
+
+/// Ends the assembly session's take: the output is `{"results": [...], "segments":
+/// [{"segment": …}, …]}` (the held-back frames, the task segments as `assembly understand
+/// --json` prints them) or an error report (kind `no_assembly`); the next push starts a new
+/// take. Returns the output's length.
+#[no_mangle]
+pub extern "C" fn hrc_assembly_finish() -> u32 {
+    with_session(Session::assembly_finish)
 }
 
 /// Where the output of the last call starts (its length was that call's return value).

@@ -2,13 +2,16 @@
 //! speak JSON strings, errors as `JsError`. The same [`crate::session`] code runs behind
 //! the C ABI, so what the page sees is what the parity tests checked.
 
+use crate::assembly::AssemblySession;
 use crate::overlay::{self, canvas, OverlayOptions};
 use crate::session::{
     decision_table, export_calibration, load_calibration, pose_of, process_frame, protocol_step,
     score_rows, set_background_frame, CallError, ProtocolInput, FORMAT_RGB8, FORMAT_RGBA8,
 };
+use hrc_core::assembly::demo::{DemoSpec, Demonstration};
 use hrc_core::image::ImageView;
 use hrc_core::image::PixelFormat;
+use hrc_core::parts::scene::PartMeshes;
 use hrc_core::pose::POSES;
 use hrc_core::protocol::{ProtocolConfig, Reading, TwoPose};
 use hrc_core::recognizer::{LandmarkNet, Recognizer, RecognizerConfig};
@@ -314,6 +317,121 @@ impl WasmProtocol {
         let last = recognizer.processed.then(|| recognizer.inner.observation());
         let out = protocol_step(&mut self.inner, ProtocolInput::Observed { now }, last);
         serde_json::to_string(&out).map_err(js)
+    }
+}
+
+/// The assembly understanding of the page's camera: the same [`AssemblySession`] as
+/// `hrc_assembly_*`, its outputs as JSON strings, its errors thrown with the message of
+/// the C ABI's error object.
+#[wasm_bindgen]
+pub struct WasmAssembly {
+    inner: AssemblySession,
+}
+
+#[wasm_bindgen]
+impl WasmAssembly {
+    /// A session with `params_json` (an assembly parameter file; empty: the shipped one),
+    /// `features` (`hand`, `parts` or `both`) and `camera_json` (a camera calibration;
+    /// empty: the default table camera scaled to the frame). Renders the parts'
+    /// templates, which takes a few seconds.
+    #[wasm_bindgen(constructor)]
+    pub fn new(
+        params_json: &str,
+        features: &str,
+        camera_json: &str,
+    ) -> Result<WasmAssembly, JsError> {
+        console_error_panic_hook::set_once();
+        let inner = AssemblySession::new(params_json.as_bytes(), features, camera_json.as_bytes())
+            .map_err(js)?;
+        Ok(WasmAssembly { inner })
+    }
+
+    /// `{"features", "delay", "parts"}` as JSON.
+    pub fn info_json(&self) -> String {
+        serde_json::to_string(&self.inner.info()).unwrap_or_else(|_| String::from("{}"))
+    }
+
+    /// Installs the hand landmark model (a `hand_landmark_*.hrcnn` file's bytes).
+    pub fn load_landmark_model(&mut self, bytes: &[u8]) -> Result<(), JsError> {
+        self.inner.load_landmark_model(bytes).map_err(js)
+    }
+
+    /// Pushes one RGBA frame (a canvas's `ImageData.data`): `{"result", "parts",
+    /// "landmarks"}` as JSON (see `hrc_assembly_push`).
+    pub fn push_frame(&mut self, rgba: &[u8], width: u32, height: u32) -> Result<String, JsError> {
+        let out = self
+            .inner
+            .push(rgba, width, height, FORMAT_RGBA8)
+            .map_err(js)?;
+        serde_json::to_string(&out).map_err(js)
+    }
+
+    /// The segments so far (`[{"segment": …}]`) as JSON; the last may still grow.
+    pub fn segments_json(&self) -> String {
+        serde_json::to_string(&self.inner.segments()).unwrap_or_else(|_| String::from("[]"))
+    }
+
+    /// Ends the take: `{"results", "segments"}` as JSON; the next frame starts a new one.
+    pub fn finish(&mut self) -> Result<String, JsError> {
+        serde_json::to_string(&self.inner.finish()).map_err(js)
+    }
+}
+
+/// A synthetic assembly demonstration ([`Demonstration`]) rendered by the module, frame by
+/// frame: the Assembly view's source when the page has no camera.
+#[wasm_bindgen]
+pub struct WasmDemonstration {
+    demo: Demonstration,
+    meshes: PartMeshes,
+}
+
+#[wasm_bindgen]
+impl WasmDemonstration {
+    /// The demonstration of `seed` at 640 × 480 (as `hrc-station assembly render --demo`).
+    #[wasm_bindgen(constructor)]
+    pub fn new(seed: u32) -> Result<WasmDemonstration, JsError> {
+        console_error_panic_hook::set_once();
+        let meshes = PartMeshes::built_in()
+            .ok_or_else(|| JsError::new("the built-in part meshes could not be made"))?;
+        let demo = Demonstration::sample(u64::from(seed), &DemoSpec::default());
+        Ok(WasmDemonstration { demo, meshes })
+    }
+
+    /// Frames in the take.
+    pub fn frames(&self) -> u32 {
+        u32::try_from(self.demo.frames()).unwrap_or(u32::MAX)
+    }
+
+    /// Frames per second it is scripted at.
+    pub fn fps(&self) -> u32 {
+        self.demo.fps()
+    }
+
+    /// Frame `i` (wrapped to the take) as RGBA, width × height × 4 bytes.
+    pub fn render_rgba(&self, i: u32) -> Vec<u8> {
+        let n = self.demo.frames().max(1);
+        let frame = self.demo.render_frame(i as usize % n, &self.meshes);
+        let mut rgba = Vec::with_capacity(frame.rgb.len() / 3 * 4);
+        for px in frame.rgb.chunks_exact(3) {
+            rgba.extend_from_slice(&[px[0], px[1], px[2], 255]);
+        }
+        rgba
+    }
+
+    /// The frames' width, pixels.
+    pub fn width(&self) -> u32 {
+        DemoSpec::default().width
+    }
+
+    /// The frames' height, pixels.
+    pub fn height(&self) -> u32 {
+        DemoSpec::default().height
+    }
+
+    /// The true class of frame `i` (wrapped): `screw`, `insert` or `other`.
+    pub fn truth(&self, i: u32) -> String {
+        let n = self.demo.frames().max(1);
+        String::from(self.demo.class(i as usize % n).name())
     }
 }
 

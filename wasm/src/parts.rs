@@ -403,12 +403,9 @@ pub fn scene_bytes(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::session::{ErrorReport, Session};
+    use crate::session::Session;
 
-    fn kind(s: &Session, n: usize) -> String {
-        let r: ErrorReport = serde_json::from_slice(&s.output()[..n]).unwrap();
-        r.error.kind
-    }
+    use crate::session::error_kind as kind;
 
     #[test]
     fn library_inputs_are_checked_before_rendering() {

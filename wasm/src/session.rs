@@ -6,6 +6,7 @@
 use hrc_core::arm::{
     command_writes, hold_position_write, ArmIds, ArmLimits, CommandRefused, CommandWrites,
 };
+use hrc_core::assembly::understand::UnderstandError;
 use hrc_core::image::skin::SkinModelError;
 use hrc_core::image::{ImageView, PixelFormat, ViewError};
 use hrc_core::parts::camera::CalibrationError;
@@ -24,6 +25,7 @@ use hrc_core::time::Millis;
 use hrc_core::training::{PoseScore, Progress, TrainingError, TrainingSession};
 use serde::{Deserialize, Serialize};
 
+use crate::assembly::AssemblySession;
 use crate::parts::{detect_parts, library_summary, load_library, scene_bytes, PartsLoadInput};
 
 /// Format code of [`PixelFormat::Rgb8`] in the C ABI.
@@ -96,6 +98,16 @@ pub enum CallError {
     NoLibrary,
     /// A camera calibration that fails its checks.
     BadCamera(CalibrationError),
+    /// An assembly parameter file that does not parse or fails its checks.
+    BadParams(String),
+    /// Not `hand`, `parts` or `both`.
+    UnknownFeatures(String),
+    /// The parameters lack a model the features need.
+    Understand(UnderstandError),
+    /// The features need the hand, and no landmark model is loaded.
+    NoHandModel,
+    /// An assembly call before `hrc_assembly_new`.
+    NoAssembly,
     /// A synthetic scene size outside what the module renders.
     BadSize {
         /// The width asked for.
@@ -128,6 +140,11 @@ impl CallError {
             CallError::NoLibrary => "no_library",
             CallError::BadCamera(_) => "bad_camera",
             CallError::BadSize { .. } => "bad_size",
+            CallError::BadParams(_) => "bad_params",
+            CallError::UnknownFeatures(_) => "unknown_features",
+            CallError::Understand(_) => "missing_model",
+            CallError::NoHandModel => "no_hand_model",
+            CallError::NoAssembly => "no_assembly",
         }
     }
 
@@ -165,6 +182,18 @@ impl CallError {
                 String::from("no parts library is loaded; call hrc_parts_load first")
             }
             CallError::BadCamera(e) => e.to_string(),
+            CallError::BadParams(why) => format!("the assembly parameters are refused: {why}"),
+            CallError::UnknownFeatures(name) => {
+                format!("unknown features {name:?}; expected hand, parts or both")
+            }
+            CallError::Understand(e) => e.to_string(),
+            CallError::NoHandModel => String::from(
+                "the features use the hand, and no hand landmark model is loaded; load one \
+                 or use the features \"parts\"",
+            ),
+            CallError::NoAssembly => {
+                String::from("no assembly session; call hrc_assembly_new first")
+            }
             CallError::BadSize { width, height } => format!(
                 "a synthetic table scene of {width}×{height} is refused; width and height \
                  must be 16 … {max} with at most {px} pixels",
@@ -677,7 +706,7 @@ pub fn training_step(
 }
 
 /// The state behind the C ABI: one recogniser, one protocol, one practice session, one
-/// parts library and detector, and the output buffer.
+/// parts library and detector, one assembly session, and the output buffer.
 #[derive(Debug)]
 pub struct Session {
     recognizer: Recognizer,
@@ -688,6 +717,7 @@ pub struct Session {
     part_detector: PartDetector,
     part_meshes: Option<PartMeshes>,
     found: Vec<Detection>,
+    assembly: Option<AssemblySession>,
     out: Vec<u8>,
 }
 
@@ -702,6 +732,7 @@ impl Default for Session {
             part_detector: PartDetector::new(DetectorConfig::default()),
             part_meshes: None,
             found: Vec::new(),
+            assembly: None,
             out: Vec::new(),
         }
     }
@@ -876,6 +907,64 @@ impl Session {
         }
     }
 
+    /// Starts an assembly session (see [`AssemblySession::new`]); the output becomes its
+    /// [`crate::assembly::AssemblyInfo`] JSON, or an [`ErrorReport`], which keeps the
+    /// session there was. Returns the output's length.
+    pub fn assembly_new(&mut self, params: &[u8], features: &[u8], camera: &[u8]) -> usize {
+        let result = core::str::from_utf8(features)
+            .map_err(|_| CallError::UnknownFeatures(String::from_utf8_lossy(features).into()))
+            .and_then(|f| AssemblySession::new_reusing(params, f, camera, self.assembly.as_mut()));
+        match result {
+            Ok(a) => {
+                self.out.clear();
+                let written = serde_json::to_writer(&mut self.out, &a.info());
+                self.assembly = Some(a);
+                self.finish(written)
+            }
+            Err(e) => self.fail(&e),
+        }
+    }
+
+    /// Installs the hand landmark model in the assembly session. `Ok` leaves the output as
+    /// it was; an error sets it to the [`ErrorReport`] and gives its length.
+    pub fn assembly_load_model(&mut self, bytes: &[u8]) -> Result<(), usize> {
+        let result = match &mut self.assembly {
+            Some(a) => a.load_landmark_model(bytes),
+            None => Err(CallError::NoAssembly),
+        };
+        result.map_err(|e| self.fail(&e))
+    }
+
+    /// Pushes a packed frame to the assembly session; the output becomes the
+    /// [`crate::assembly::PushOutput`] JSON or an [`ErrorReport`]. Returns its length.
+    pub fn assembly_push(&mut self, data: &[u8], width: u32, height: u32, format: u32) -> usize {
+        let result = match &mut self.assembly {
+            Some(a) => a.push(data, width, height, format),
+            None => Err(CallError::NoAssembly),
+        };
+        match result {
+            Ok(out) => {
+                self.out.clear();
+                let written = serde_json::to_writer(&mut self.out, &out);
+                self.finish(written)
+            }
+            Err(e) => self.fail(&e),
+        }
+    }
+
+    /// Ends the assembly session's take; the output becomes the
+    /// [`crate::assembly::FinishOutput`] JSON or an [`ErrorReport`]. Returns its length.
+    pub fn assembly_finish(&mut self) -> usize {
+        match self.assembly.as_mut().map(AssemblySession::finish) {
+            Some(out) => {
+                self.out.clear();
+                let written = serde_json::to_writer(&mut self.out, &out);
+                self.finish(written)
+            }
+            None => self.fail(&CallError::NoAssembly),
+        }
+    }
+
     /// Sets the output to the report of `e`. Returns its length.
     pub fn fail(&mut self, e: &CallError) -> usize {
         self.out.clear();
@@ -894,6 +983,13 @@ impl Session {
         }
         self.out.len()
     }
+}
+
+/// The `kind` of the error report in the first `n` output bytes (tests of every module).
+#[cfg(test)]
+pub(crate) fn error_kind(s: &Session, n: usize) -> String {
+    let r: ErrorReport = serde_json::from_slice(&s.output()[..n]).expect("an error report");
+    r.error.kind
 }
 
 #[cfg(test)]

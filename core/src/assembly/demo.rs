@@ -297,12 +297,7 @@ impl Demonstration {
             fps: spec.fps.max(1),
         };
         let mut rng = SplitMix64::new(seed ^ 0xDE30_A55E_0B1E_0000);
-        let mut camera = CameraCalibration::default_table_camera();
-        let s = spec.width as f32 / camera.intrinsics.width as f32;
-        camera.intrinsics = camera.intrinsics.scaled(s);
-        camera.intrinsics.width = spec.width;
-        camera.intrinsics.height = spec.height;
-        camera.intrinsics.cy = spec.height as f32 * 0.5;
+        let camera = CameraCalibration::table_camera_for(spec.width, spec.height);
 
         let (base, gear, shaft) = sample_layout(&mut rng);
         let mut footprints = alloc::vec![(base.0, 94.0), (gear.0, 31.0), (shaft.0, 12.0)];

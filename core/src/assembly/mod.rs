@@ -12,6 +12,8 @@
 //! * [`params`] — the fitted likelihood parameters, a small versioned JSON file.
 //! * [`temporal`] — the HMM forward filter over per-frame posteriors, and the segmenter.
 //! * [`tracks`] — point-track files (`hand-tracks/tracks.csv` and its like).
+//! * [`observe`] — one frame's parts matches and hand as an observation (every shell's
+//!   path).
 //! * [`understand`] — the streaming classifier: observations in, per-frame results and
 //!   task segments out.
 use serde::{Deserialize, Serialize};
@@ -59,6 +61,7 @@ pub mod demo;
 pub mod fusion;
 pub mod hand;
 pub mod motion;
+pub mod observe;
 pub mod params;
 pub mod pca;
 pub mod temporal;

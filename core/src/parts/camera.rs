@@ -205,6 +205,20 @@ impl CameraCalibration {
         })
     }
 
+    /// [`CameraCalibration::default_table_camera`] for a frame of `width × height`: its
+    /// intrinsics scaled to the width, the principal point's height at the frame's middle
+    /// (the camera of the synthetic table scenes and demonstrations).
+    #[must_use]
+    pub fn table_camera_for(width: u32, height: u32) -> CameraCalibration {
+        let mut camera = CameraCalibration::default_table_camera();
+        let s = width as f32 / camera.intrinsics.width as f32;
+        camera.intrinsics = camera.intrinsics.scaled(s);
+        camera.intrinsics.width = width;
+        camera.intrinsics.height = height;
+        camera.intrinsics.cy = height as f32 * 0.5;
+        camera
+    }
+
     /// The default table camera of the synthetic scenes: 640×480, 600 px focal length
     /// (a 56° horizontal field, a common webcam), 500 mm above the table and 100 mm in
     /// front of its centre, looking at the centre (79° down from the horizontal).

@@ -232,12 +232,7 @@ impl TableScene {
     #[must_use]
     pub fn sample(seed: u64, width: u32, height: u32) -> TableScene {
         let mut rng = SplitMix64::new(seed ^ 0x7AB1_E5CE_0000_0000);
-        let mut camera = CameraCalibration::default_table_camera();
-        let s = width as f32 / camera.intrinsics.width as f32;
-        camera.intrinsics = camera.intrinsics.scaled(s);
-        camera.intrinsics.width = width;
-        camera.intrinsics.height = height;
-        camera.intrinsics.cy = height as f32 * 0.5;
+        let camera = CameraCalibration::table_camera_for(width, height);
 
         let mut placements: Vec<Placement> = Vec::new();
         let mut footprints: Vec<(Vec2, f32)> = Vec::new();

@@ -5,17 +5,16 @@
 use super::read_text;
 use crate::parts::library;
 use anyhow::{bail, Context, Result};
-use hrc_core::assembly::understand::{PartSighting, PlanarPose};
+use hrc_core::assembly::observe::sightings_from;
+use hrc_core::assembly::understand::PartSighting;
 use hrc_core::assembly::Action;
 use hrc_core::image::{ImageView, PixelFormat};
-use hrc_core::parts::builtin::PartKind;
 use hrc_core::parts::camera::CameraCalibration;
 use hrc_core::parts::detect::{Detection, DetectorConfig, PartDetector, PartLibrary};
 use hrc_core::recognizer::landmarks::LANDMARKS;
 use std::path::Path;
 
-/// The parts in the order of the visibility vector.
-pub const PART_ORDER: [PartKind; 3] = [PartKind::Gear, PartKind::Shaft, PartKind::Base];
+pub use hrc_core::assembly::observe::PART_ORDER;
 
 /// The parts half: the built-in parts found in each frame.
 #[derive(Debug)]
@@ -56,28 +55,7 @@ impl PartsObserver {
             self.calibration.as_ref(),
             &mut self.found,
         );
-        Ok(PART_ORDER
-            .iter()
-            .map(|kind| {
-                let d = self
-                    .library
-                    .names()
-                    .iter()
-                    .position(|n| n == kind.name())
-                    .and_then(|i| self.found.iter().find(|d| d.part == i));
-                PartSighting {
-                    visibility: d.map_or(0.0, |d| d.visibility),
-                    pose: d
-                        .filter(|d| d.visible)
-                        .and_then(|d| d.pose)
-                        .map(|p| PlanarPose {
-                            x_mm: p.x_mm,
-                            y_mm: p.y_mm,
-                            yaw_deg: p.yaw_deg,
-                        }),
-                }
-            })
-            .collect())
+        Ok(sightings_from(&self.library, &self.found))
     }
 }
 

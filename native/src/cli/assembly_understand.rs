@@ -7,9 +7,8 @@ use crate::assembly::plot::probability_plot;
 use crate::parts::detect::read_calibration;
 use crate::video::y4m::Y4mReader;
 use anyhow::{bail, Context, Result};
-use hrc_core::assembly::hand::{
-    lift_to_table, net_noise_mm, noisy_joints, HandTracker, HandTrackerConfig,
-};
+use hrc_core::assembly::hand::{net_noise_mm, noisy_joints, HandTracker, HandTrackerConfig};
+use hrc_core::assembly::observe::{hand_on_table, FrameLine};
 use hrc_core::assembly::temporal::{segment_f1, segments, Segment};
 use hrc_core::assembly::understand::{
     Features, FrameResult, Observation, TaskSegment, Understanding,
@@ -323,11 +322,10 @@ pub fn observe_frames(
                 None => None,
             };
             obs.joints = tracker.track(view).and_then(|hand| {
-                lift_to_table(
+                hand_on_table(
                     &hand.points_px,
                     calibration,
                     depth.as_deref().map(|d| (d, width)),
-                    ASSUMED_HAND_HEIGHT_MM,
                 )
             });
         }
@@ -363,10 +361,6 @@ pub fn observe_frames(
         fps: 30.0,
     })
 }
-
-/// Height of the wrist above the table assumed when there is no depth frame: a hand
-/// working on the plate's parts.
-const ASSUMED_HAND_HEIGHT_MM: f32 = 60.0;
 
 /// The depth frame of frame `i` (`DIR/depth_NNNN.png`, 16-bit millimetres), or `None` when
 /// that file is absent (the hand is then lifted at the assumed height).
@@ -505,16 +499,8 @@ pub fn understand(args: UnderstandArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn round3(v: f32) -> f64 {
-    (f64::from(v) * 1000.0).round() / 1000.0
-}
-
 pub(crate) fn frame_line(r: &FrameResult) -> serde_json::Value {
-    json!({
-        "frame": r.frame,
-        "p": {"screw": round3(r.p[0]), "insert": round3(r.p[1]), "other": round3(r.p[2])},
-        "class": r.class.name(),
-    })
+    serde_json::to_value(FrameLine::of(r)).unwrap_or_default()
 }
 
 pub(crate) fn print_table(out: &mut dyn Write, tasks: &[TaskSegment], fps: f32) -> Result<()> {
