@@ -43,12 +43,13 @@ nice -n 19 cargo build -q -p hrc-station
 bin="$CARGO_TARGET_DIR/debug/hrc-station"
 ONLY="${ONLY:-}"
 
-# The Assembly view's video: demonstration 3 (from the demo cache when scripts/demos.sh
-# put it there), trimmed to its first 150 frames.
+# The Assembly view's video: the first 150 frames of demonstration 3 (trimmed from the demo
+# cache when scripts/demos.sh put it there, else only those frames rendered).
 demo="$HRC_CACHE/demos/s3"
 if [ ! -f "$demo/video.y4m" ]; then
-    demo="$out/demo3"
-    [ -f "$demo/video.y4m" ] || "$bin" assembly render --demo --seed 3 --out "$demo"
+    demo="$out/demo3-150"
+    [ -f "$demo/video.y4m" ] ||
+        "$bin" assembly render --demo --seed 3 --frames 150 --out "$demo"
 fi
 python3 - "$demo/video.y4m" "$out/assembly.y4m" 150 <<'PY'
 import sys

@@ -2,7 +2,8 @@
 # Judges the shipped assembly parameters on data they were not fitted on, and prints the
 # figures: the odd rows of the real hand tracks, and synthetic demonstrations of seeds
 # JUDGE_SEEDS (101–110) with hand alone, parts alone and both fused (frame accuracy and
-# segment F1 per take, and their means), plus ms per frame of observation.
+# segment F1 per take, and their means, from one pass per take), plus ms per frame of
+# observation (parts and hand together).
 #
 #   JUDGE_SEEDS ("101 … 110")   PARAMS (core/assets/assembly-params.json)
 #   HRC_STATION: a prebuilt hrc-station binary.
@@ -30,12 +31,14 @@ n=0
 for s in $seeds; do
     dir="$(demo_dir "$s")"
     n=$((n + 1))
+    # One pass per take: the fused run scores each half beside itself (--compare).
+    log="$("$station" assembly understand --joints truth --compare --params "$params" \
+        --json "$dir" 2>&1 >/dev/null)"
+    ms="$(grep -E 'ms per frame' <<<"$log" | sed -E 's/.*, ([0-9.]+) ms per frame.*/\1/')"
     for f in hand parts both; do
-        line="$("$station" assembly understand --joints truth --features "$f" --params "$params" \
-            --json "$dir" 2>&1 >/dev/null | grep -E 'against truth|ms per frame' | tr '\n' ' ')"
+        line="$(grep -E "^compare: features $f:" <<<"$log")"
         acc="$(sed -E 's/.*frame accuracy ([0-9.]+) %.*/\1/' <<<"$line")"
         f1="$(sed -E 's/.*segment F1 ([0-9.]+).*/\1/' <<<"$line")"
-        ms="$(sed -E 's/.*, ([0-9.]+) ms per frame.*/\1/' <<<"$line")"
         printf '%-6s %-6s %8s%% %7s %9s\n' "$s" "$f" "$acc" "$f1" "$ms"
         acc_sum[$f]="$(python3 -c "print(${acc_sum[$f]:-0} + $acc)")"
         f1_sum[$f]="$(python3 -c "print(${f1_sum[$f]:-0} + $f1)")"

@@ -63,19 +63,37 @@ fn a_demo_renders_a_video_with_a_truth_line_per_frame() {
 }
 
 #[test]
-fn frames_do_not_go_with_demo() {
-    let out = Command::new(env!("CARGO_BIN_EXE_hrc-station"))
-        .args([
-            "assembly",
-            "render",
-            "--demo",
-            "--frames",
-            "3",
-            "--out",
-            "/tmp/unused-demo",
-        ])
-        .output()
-        .unwrap();
+fn frames_with_demo_renders_a_prefix_and_zero_is_refused() {
+    let dir = std::env::temp_dir().join(format!("hrc-demo-prefix-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let render = |frames: &str| {
+        Command::new(env!("CARGO_BIN_EXE_hrc-station"))
+            .args([
+                "assembly", "render", "--demo", "--seed", "4", "--size", "160x120",
+            ])
+            .args(["--frames", frames, "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap()
+    };
+    let out = render("3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let truth = std::fs::read_to_string(dir.join("truth.jsonl")).unwrap();
+    assert_eq!(truth.lines().count(), 3);
+    let mut video = Y4mReader::open(&dir.join("video.y4m")).unwrap();
+    let mut frames = 0;
+    while video.next_frame().unwrap().is_some() {
+        frames += 1;
+    }
+    assert_eq!(frames, 3);
+    let _ = std::fs::remove_dir_all(&dir);
+
+    let out = render("0");
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--frames"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--frames 0"));
+    assert!(!dir.exists(), "a refused render writes nothing");
 }

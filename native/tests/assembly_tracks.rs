@@ -3,19 +3,14 @@
 //! commands load, and bad track or parameter files refused with a message and nothing
 //! written.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod cli_util;
+use cli_util::{failed, station};
 
-fn station() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hrc-station"))
-}
+use std::path::{Path, PathBuf};
+use std::process::Output;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("hrc-assembly-tracks-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    cli_util::scratch("assembly-tracks", name)
 }
 
 fn real_tracks() -> Option<PathBuf> {
@@ -38,17 +33,6 @@ fn ok(out: Output) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8(out.stdout).unwrap()
-}
-
-fn failed(out: Output) -> String {
-    assert!(
-        !out.status.success(),
-        "succeeded: {}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(!err.contains("panicked"), "{err}");
-    err
 }
 
 /// Accuracy of `motion --json` lines that carry a truth.

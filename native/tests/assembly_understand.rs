@@ -3,19 +3,14 @@
 //! shaft's pose after screwing at the plate's hole; bad videos and truth files refused with
 //! a message and no plot half-written.
 
+mod cli_util;
+use cli_util::{failed, station};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-fn station() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hrc-station"))
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hrc-understand-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    cli_util::scratch("understand", name)
 }
 
 /// The demonstration of seed 201 (fitting uses 1–8, judging 101–110), rendered once.
@@ -37,39 +32,37 @@ fn demo() -> &'static Path {
     })
 }
 
-fn failed(out: Output) -> String {
-    assert!(
-        !out.status.success(),
-        "succeeded: {}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(!err.contains("panicked"), "{err}");
-    err
+/// The first `n` frames of the demonstration, with their truth lines and the calibration,
+/// in a scratch directory (for checks that need a real take but not all of it).
+fn demo_prefix(n: usize) -> PathBuf {
+    let dir = scratch(&format!("prefix{n}"));
+    let bytes = std::fs::read(demo().join("video.y4m")).unwrap();
+    let header = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let frame = 640 * 480 * 3 / 2 + 6;
+    std::fs::write(dir.join("video.y4m"), &bytes[..header + n * frame]).unwrap();
+    let truth = std::fs::read_to_string(demo().join("truth.jsonl")).unwrap();
+    let lines: Vec<&str> = truth.lines().take(n).collect();
+    std::fs::write(dir.join("truth.jsonl"), lines.join("\n") + "\n").unwrap();
+    std::fs::copy(demo().join("camera.json"), dir.join("camera.json")).unwrap();
+    dir
 }
 
 struct Run {
     frames: Vec<serde_json::Value>,
     segments: Vec<serde_json::Value>,
     accuracy: f64,
+    stderr: String,
 }
 
-fn understand(features: &str) -> Run {
+fn understand(extra: &[&str]) -> Run {
     let out = station()
-        .args([
-            "assembly",
-            "understand",
-            "--json",
-            "--joints",
-            "truth",
-            "--features",
-            features,
-        ])
+        .args(["assembly", "understand", "--json", "--joints", "truth"])
+        .args(extra)
         .arg(demo())
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(out.status.success(), "{err}");
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{stderr}");
     let (mut frames, mut segments) = (Vec::new(), Vec::new());
     for line in String::from_utf8(out.stdout).unwrap().lines() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
@@ -98,19 +91,32 @@ fn understand(features: &str) -> Run {
         .count();
     let accuracy = right as f64 / truth.len() as f64;
     println!(
-        "{features}: frame accuracy {:.1} % ({err})",
+        "{extra:?}: frame accuracy {:.1} % ({stderr})",
         100.0 * accuracy
     );
     Run {
         frames,
         segments,
         accuracy,
+        stderr,
     }
+}
+
+/// The frame accuracy (a fraction) on the `compare: features NAME:` line of `stderr`.
+fn compared(stderr: &str, name: &str) -> f64 {
+    let prefix = format!("compare: features {name}: frame accuracy ");
+    let line = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix(prefix.as_str()))
+        .unwrap_or_else(|| panic!("no {prefix:?} line in {stderr}"));
+    let percent: f64 = line.split(' ').next().unwrap().parse().unwrap();
+    percent / 100.0
 }
 
 #[test]
 fn fusion_understands_an_unseen_demonstration_better_than_either_half() {
-    let both = understand("both");
+    // One pass over the video: the fused run, with each half's score beside it.
+    let both = understand(&["--compare"]);
     for (i, f) in both.frames.iter().enumerate() {
         assert_eq!(f["frame"], i);
         let p = &f["p"];
@@ -127,14 +133,22 @@ fn fusion_understands_an_unseen_demonstration_better_than_either_half() {
         "fused frame accuracy {:.3}",
         both.accuracy
     );
-    let hand = understand("hand");
-    let parts = understand("parts");
+    let (hand, parts) = (
+        compared(&both.stderr, "hand"),
+        compared(&both.stderr, "parts"),
+    );
+    assert!((compared(&both.stderr, "both") - both.accuracy).abs() < 0.001);
     assert!(
-        both.accuracy > hand.accuracy && both.accuracy > parts.accuracy,
-        "both {:.3}, hand {:.3}, parts {:.3}",
+        both.accuracy > hand && both.accuracy > parts,
+        "both {:.3}, hand {hand:.3}, parts {parts:.3}",
         both.accuracy,
-        hand.accuracy,
-        parts.accuracy
+    );
+    // --compare scores a half as that half's own run would (the hand's run is cheap).
+    let hand_alone = understand(&["--features", "hand"]);
+    assert!(
+        (hand_alone.accuracy - hand).abs() < 0.001,
+        "{hand} vs {}",
+        hand_alone.accuracy
     );
 
     let classes: Vec<&str> = both
@@ -259,6 +273,20 @@ fn bad_videos_and_truth_files_are_refused_and_nothing_is_written() {
     let err = run(&short);
     assert!(err.contains("line 1"), "{err}");
     assert!(!svg.exists(), "no plot after a failure");
+    // --compare runs all three feature sets, against a truth.
+    let compare = |extra: &[&str], video: &Path| {
+        failed(
+            station()
+                .args(["assembly", "understand", "--compare", "--joints", "truth"])
+                .args(extra)
+                .arg(video)
+                .output()
+                .unwrap(),
+        )
+    };
+    assert!(compare(&["--features", "hand"], demo()).contains("leave out --features"));
+    std::fs::remove_file(short.join("truth.jsonl")).unwrap();
+    assert!(compare(&[], &short).contains("truth.jsonl"));
 }
 
 #[test]
@@ -275,7 +303,7 @@ fn the_net_path_and_the_live_camera_fail_or_run_with_a_reason() {
             "--joints",
             "net",
         ])
-        .arg(demo())
+        .arg(demo_prefix(45))
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr).to_string();

@@ -3,19 +3,14 @@
 //! scene, and the place and turn checked against values measured independently. Skips with
 //! a notice when the data is absent (a user's clone). Also the photo path's error messages.
 
+mod cli_util;
+use cli_util::station;
+
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn station() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hrc-station"))
-}
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hrc-part-photos-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    cli_util::scratch("part-photos", name)
 }
 
 /// `parts templates --image IMAGE --mask MASK [EXTRA…] --out OUT`.

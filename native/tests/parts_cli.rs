@@ -2,18 +2,14 @@
 //! truth and camera, `parts templates` writes templates, `parts detect` reads both; bad
 //! files get a message, never a panic.
 
+mod cli_util;
+use cli_util::station;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn station() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hrc-station"))
-}
-
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hrc-parts-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    cli_util::scratch("parts-cli", name)
 }
 
 fn run_ok(cmd: &mut Command) -> String {

@@ -12,6 +12,7 @@ use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::parts::camera::CameraCalibration;
 use hrc_core::parts::detect::{Detection, DetectorConfig, PartDetector, PartLibrary};
 use hrc_core::recognizer::landmarks::LANDMARKS;
+use hrc_core::synth::rng::SplitMix64;
 use std::path::Path;
 
 pub use hrc_core::assembly::observe::PART_ORDER;
@@ -106,10 +107,11 @@ pub fn read_truth(path: &Path) -> Result<Vec<TruthFrame>> {
 }
 
 /// Standard normal draws for the synthetic joint noise (the shell's randomness, seeded so a
-/// run is repeatable).
+/// run is repeatable): Box–Muller on the core's SplitMix64, unbounded tails like the net's
+/// measured error (the core's `gauss` is bounded to ±3.46).
 #[derive(Debug, Clone)]
 pub struct NormalDraws {
-    state: u64,
+    rng: SplitMix64,
     spare: Option<f32>,
 }
 
@@ -118,19 +120,15 @@ impl NormalDraws {
     #[must_use]
     pub fn new(seed: u64) -> NormalDraws {
         NormalDraws {
-            state: seed ^ 0x9E37_79B9_7F4A_7C15,
+            rng: SplitMix64::new(seed ^ 0x9E37_79B9_7F4A_7C15),
             spare: None,
         }
     }
 
+    /// Uniform in (0, 1): the midpoint of the core's 24-bit cell, never 0 (Box–Muller takes
+    /// its logarithm).
     fn uniform(&mut self) -> f32 {
-        // SplitMix64.
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 40) as f32 + 0.5) / (1u64 << 24) as f32
+        self.rng.unit() + 0.5 / 16_777_216.0
     }
 
     /// The next standard normal draw (Box–Muller).
@@ -143,5 +141,33 @@ impl NormalDraws {
         let a = std::f32::consts::TAU * v;
         self.spare = Some(r * a.sin());
         r * a.cos()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_draws_are_standard_repeatable_and_finite() {
+        let draw = |seed| {
+            let mut d = NormalDraws::new(seed);
+            (0..20_000).map(|_| d.next_normal()).collect::<Vec<f32>>()
+        };
+        let a = draw(7);
+        assert_eq!(a, draw(7), "the same seed gives the same draws");
+        assert_ne!(a, draw(8));
+        assert!(a.iter().all(|v| v.is_finite()));
+        let n = a.len() as f64;
+        let mean = a.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
+        let var = a
+            .iter()
+            .map(|&v| (f64::from(v) - mean).powi(2))
+            .sum::<f64>()
+            / n;
+        assert!(mean.abs() < 0.03, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.05, "variance {var}");
+        // Unbounded tails: beyond ±3.5 about 9 in 20 000 draws (bounded noise has none).
+        assert!(a.iter().any(|v| v.abs() > 3.5));
     }
 }

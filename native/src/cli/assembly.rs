@@ -40,7 +40,8 @@ pub struct RenderArgs {
     /// First seed; frame k uses seed + k. With --demo: the demonstration's seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Number of frames (default 10; not with --demo, whose script sets its length).
+    /// Number of frames (default 10). With --demo: only the first N frames of the
+    /// demonstration (default all; its script sets its length).
     #[arg(long)]
     frames: Option<u64>,
     /// Output directory (created): frame_NNNN.png, truth.jsonl, camera.json; with --demo
@@ -83,15 +84,12 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32)> {
 
 fn render(args: RenderArgs) -> Result<ExitCode> {
     let (w, h) = parse_size(&args.size)?;
-    if args.demo {
-        if args.frames.is_some() {
-            bail!("--frames does not go with --demo: the demonstration's script sets its length");
-        }
-        return render_demo(&args, w, h);
-    }
     let frames = args.frames.unwrap_or(10);
     if frames == 0 || frames > 100_000 {
         bail!("--frames {frames}: give 1–100000 frames");
+    }
+    if args.demo {
+        return render_demo(&args, w, h);
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating the output directory {}", args.out.display()))?;
@@ -176,7 +174,10 @@ fn render_demo(args: &RenderArgs, w: u32, h: u32) -> Result<ExitCode> {
     };
     let mut video = Y4mWriter::new(create(&video_tmp)?, w, h, fps)?;
     let mut truth = create(&truth_tmp)?;
-    let n = demo.frames();
+    // A prefix of the script when --frames asks for fewer (a shorter test video).
+    let n = args
+        .frames
+        .map_or(demo.frames(), |k| demo.frames().min(k as usize));
     let started = std::time::Instant::now();
     for i in 0..n {
         let frame = demo.render_frame(i, &meshes);

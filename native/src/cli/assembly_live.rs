@@ -7,7 +7,6 @@ use crate::assembly::observe::PART_ORDER;
 use crate::camera::{Camera, CameraRequest};
 use anyhow::{Context, Result};
 use hrc_core::assembly::understand::{Features, FrameResult, Understanding};
-use serde_json::json;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -105,12 +104,8 @@ pub fn live(args: LiveArgs) -> Result<ExitCode> {
     }
     let names: Vec<&str> = PART_ORDER.iter().map(|k| k.name()).collect();
     let tasks = classifier.segments(&names);
-    if json {
-        for t in &tasks {
-            writeln!(out, "{}", json!({ "segment": t }))?;
-        }
-    } else {
-        super::assembly_understand::print_table(&mut out, &tasks, 30.0)?;
-    }
+    // The table's seconds assume 30 fps, a UVC webcam's rate at 640×480 (the capture does
+    // not negotiate a frame rate).
+    super::assembly_understand::print_segments(&mut out, &tasks, json, 30.0)?;
     Ok(ExitCode::SUCCESS)
 }

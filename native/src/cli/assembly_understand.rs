@@ -9,6 +9,7 @@ use crate::video::y4m::Y4mReader;
 use anyhow::{bail, Context, Result};
 use hrc_core::assembly::hand::{net_noise_mm, noisy_joints, HandTracker, HandTrackerConfig};
 use hrc_core::assembly::observe::{hand_on_table, FrameLine};
+use hrc_core::assembly::params::AssemblyParams;
 use hrc_core::assembly::temporal::{segment_f1, segments, Segment};
 use hrc_core::assembly::understand::{
     Features, FrameResult, Observation, TaskSegment, Understanding,
@@ -84,6 +85,11 @@ pub struct UnderstandArgs {
     /// Seed of the synthetic joint noise (--joints truth).
     #[arg(long, default_value_t = 1)]
     noise_seed: u64,
+    /// Also classify the same observations with the hand alone and the parts alone and
+    /// print all three scores against truth.jsonl on stderr (`compare: features …`): one
+    /// pass over the video instead of three. Needs the fused features (the default).
+    #[arg(long)]
+    compare: bool,
     /// The video (.y4m), or a directory holding video.y4m.
     video: PathBuf,
 }
@@ -418,6 +424,15 @@ pub fn understand(args: UnderstandArgs) -> Result<ExitCode> {
     let features: Features = args.features.into();
     let mut classifier = Understanding::new(&params, features)?;
     let files = DemoFiles::find(&args.video)?;
+    if args.compare && features != Features::Both {
+        bail!("--compare classifies with each half and with both; leave out --features");
+    }
+    if args.compare && files.truth.is_none() {
+        bail!(
+            "--compare scores against truth.jsonl beside {}, and there is none",
+            files.video.display()
+        );
+    }
     if args.depth.is_some() && args.joints == JointSource::Truth {
         eprintln!("NOTICE: --depth is used to lift the net's joints; with --joints truth it is not needed");
     }
@@ -452,13 +467,7 @@ pub fn understand(args: UnderstandArgs) -> Result<ExitCode> {
     }
     let names: Vec<&str> = PART_ORDER.iter().map(|k| k.name()).collect();
     let tasks = classifier.segments(&names);
-    if json {
-        for t in &tasks {
-            writeln!(out, "{}", json!({ "segment": t }))?;
-        }
-    } else {
-        print_table(&mut out, &tasks, observed.fps)?;
-    }
+    print_segments(&mut out, &tasks, json, observed.fps)?;
     let predicted: Vec<Action> = results.iter().map(|r| r.class).collect();
     let truth: Option<Vec<Action>> = observed
         .truth
@@ -473,20 +482,28 @@ pub fn understand(args: UnderstandArgs) -> Result<ExitCode> {
         observed.hand_frames
     );
     if let Some(t) = &truth {
-        let segs: Vec<Segment> = tasks
-            .iter()
-            .map(|s| Segment {
-                class: s.class,
-                start: s.start,
-                end: s.end,
-            })
-            .collect();
+        let segs = spans(&tasks);
         let s = score(&predicted, &segs, t);
         eprintln!(
             "against truth.jsonl: frame accuracy {:.1} %, segment F1 {:.3}",
             100.0 * s.frame_accuracy,
             s.segment_f1
         );
+        if args.compare {
+            for (name, alone) in [("hand", Features::Hand), ("parts", Features::Parts)] {
+                let s = score_alone(&params, alone, &observed.observations, t)?;
+                eprintln!(
+                    "compare: features {name}: frame accuracy {:.1} %, segment F1 {:.3}",
+                    100.0 * s.frame_accuracy,
+                    s.segment_f1
+                );
+            }
+            eprintln!(
+                "compare: features both: frame accuracy {:.1} %, segment F1 {:.3}",
+                100.0 * s.frame_accuracy,
+                s.segment_f1
+            );
+        }
     }
     if let Some(path) = &args.plot {
         let p: Vec<[f32; 3]> = results.iter().map(|r| r.p).collect();
@@ -499,11 +516,74 @@ pub fn understand(args: UnderstandArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Classifies `observations` with one half's features, as `--features hand|parts` would:
+/// the other half's observations are dropped first (the hand alone does not see the plate,
+/// so its joints stay in the table frame).
+fn score_alone(
+    params: &AssemblyParams,
+    features: Features,
+    observations: &[Observation],
+    truth: &[Action],
+) -> Result<Score> {
+    let mut classifier = Understanding::new(params, features)?;
+    let mut predicted = Vec::with_capacity(observations.len());
+    for obs in observations {
+        let alone = match features {
+            Features::Hand => Observation {
+                parts: None,
+                ..obs.clone()
+            },
+            Features::Parts => Observation {
+                joints: None,
+                ..obs.clone()
+            },
+            Features::Both => obs.clone(),
+        };
+        predicted.extend(classifier.push(&alone).map(|r| r.class));
+    }
+    predicted.extend(classifier.flush().iter().map(|r| r.class));
+    let names: Vec<&str> = PART_ORDER.iter().map(|k| k.name()).collect();
+    Ok(score(
+        &predicted,
+        &spans(&classifier.segments(&names)),
+        truth,
+    ))
+}
+
+/// The task segments' frame spans, for scoring.
+fn spans(tasks: &[TaskSegment]) -> Vec<Segment> {
+    tasks
+        .iter()
+        .map(|t| Segment {
+            class: t.class,
+            start: t.start,
+            end: t.end,
+        })
+        .collect()
+}
+
 pub(crate) fn frame_line(r: &FrameResult) -> serde_json::Value {
     serde_json::to_value(FrameLine::of(r)).unwrap_or_default()
 }
 
-pub(crate) fn print_table(out: &mut dyn Write, tasks: &[TaskSegment], fps: f32) -> Result<()> {
+/// The take's task segments: one `{"segment": …}` line each with `json`, else a table.
+pub(crate) fn print_segments(
+    out: &mut dyn Write,
+    tasks: &[TaskSegment],
+    json: bool,
+    fps: f32,
+) -> Result<()> {
+    if json {
+        for t in tasks {
+            writeln!(out, "{}", json!({ "segment": t }))?;
+        }
+        Ok(())
+    } else {
+        print_table(out, tasks, fps)
+    }
+}
+
+fn print_table(out: &mut dyn Write, tasks: &[TaskSegment], fps: f32) -> Result<()> {
     writeln!(
         out,
         "{:<7} {:>6} {:>6} {:>8}  parts          after (base frame: x, y mm, yaw °)",
