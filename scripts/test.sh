@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test command of the README: set-up, formatting, lints (native and wasm32), docs, the
-# wasm module, all tests, the fuzz targets for a bounded time, the browser test. Compiled code
+# wasm module, all tests (scripts/run-tests.py: the test binaries side by side), the fuzz
+# targets for a bounded time (side by side too), the browser test. Compiled code
 # and fetched tools are kept in a per-user cache (scripts/cache-env.sh), so a second run, or a
 # fresh clone on a machine that has built before, compiles only the workspace's own crates.
 # Prints a table of each stage's duration at the end, also when a stage fails.
@@ -57,6 +58,7 @@ stage "docs (broken links are errors)" env RUSTDOCFLAGS="-D warnings" \
     cargo doc --workspace --no-deps -q
 stage "wasm module (www/pkg)" bash scripts/build-wasm.sh
 stage "tests: build" cargo test --workspace --no-run
-stage "tests: run" cargo test --workspace
+# The test binaries two at a time (one per core), longest first; prints each one's time.
+stage "tests: run" python3 scripts/run-tests.py
 stage "fuzz targets (bounded time each)" bash scripts/fuzz.sh
 stage "browser test" bash scripts/browser-test.sh

@@ -209,11 +209,7 @@ impl AssemblySession {
                 .found
                 .iter()
                 .map(|d| PartSeen {
-                    part: library
-                        .names()
-                        .get(d.part)
-                        .cloned()
-                        .unwrap_or_else(|| String::from("?")),
+                    part: library.name_of(d.part).to_owned(),
                     visibility: Exact(d.visibility),
                     visible: d.visible,
                     box_px: d.box_px,

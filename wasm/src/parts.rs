@@ -267,11 +267,7 @@ pub fn parts_output(library: &PartLibrary, found: &[Detection]) -> PartsOutput {
         parts: found
             .iter()
             .map(|d| PartFound {
-                part: library
-                    .names()
-                    .get(d.part)
-                    .cloned()
-                    .unwrap_or_else(|| String::from("?")),
+                part: library.name_of(d.part).to_owned(),
                 visible: d.visible,
                 similarity: Exact(d.similarity),
                 visibility: Exact(d.visibility),

@@ -272,6 +272,13 @@ impl PartLibrary {
         &self.names
     }
 
+    /// The name of part `part` (an index into [`PartLibrary::names`]), or `"?"` for an index
+    /// this library does not have, so a report never fails on a stale detection.
+    #[must_use]
+    pub fn name_of(&self, part: usize) -> &str {
+        self.names.get(part).map_or("?", String::as_str)
+    }
+
     /// Templates in the library.
     #[must_use]
     pub fn len(&self) -> usize {

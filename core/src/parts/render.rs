@@ -145,6 +145,19 @@ impl Framebuffer {
     /// Fills one camera-frame triangle; triangles reaching behind z = 1 mm are skipped
     /// (parts are far in front of the camera).
     fn fill_triangle(&mut self, cam: [Vec3; 3], intrinsics: &Intrinsics, rgb: [f32; 3], id: u8) {
+        self.fill_triangle_rows(cam, intrinsics, rgb, id, true);
+    }
+
+    /// [`Framebuffer::fill_triangle`], testing only each row's [`row_span`] if `clip`, else
+    /// the whole bounding box (the reference the clipped rows must equal, bit for bit).
+    fn fill_triangle_rows(
+        &mut self,
+        cam: [Vec3; 3],
+        intrinsics: &Intrinsics,
+        rgb: [f32; 3],
+        id: u8,
+        clip: bool,
+    ) {
         let mut uv = [Vec2::ZERO; 3];
         for k in 0..3 {
             match intrinsics.project(cam[k]) {
@@ -171,7 +184,12 @@ impl Framebuffer {
         let inv_area = 1.0 / area;
         for y in y0..y1 {
             let py = y as f32 + 0.5;
-            for x in x0..x1 {
+            let (xa, xb) = if clip {
+                row_span(&uv, area, py, x0, x1)
+            } else {
+                (x0, x1)
+            };
+            for x in xa..xb {
                 let p = Vec2::new(x as f32 + 0.5, py);
                 let b0 = edge(uv[1], uv[2], p) * inv_area;
                 let b1 = edge(uv[2], uv[0], p) * inv_area;
@@ -231,8 +249,12 @@ impl Framebuffer {
                 }
                 out.inv_depth[o] = depth;
                 // The most common id; ties go to the lower id, so NO_ID wins a half-covered
-                // pixel's tie.
+                // pixel's tie. Most blocks are all one surface: no sort needed.
                 let block = &mut ids[..n];
+                if block.iter().all(|&v| v == block[0]) {
+                    out.id[o] = block.first().copied().unwrap_or(NO_ID);
+                    continue;
+                }
                 block.sort_unstable();
                 let (mut best, mut best_count, mut run) = (NO_ID, 0, 0);
                 for (k, &v) in block.iter().enumerate() {
@@ -255,7 +277,16 @@ impl Framebuffer {
     /// Gamma-encodes the colour to RGB8 into `out` (resized).
     pub fn to_rgb8(&self, out: &mut Vec<u8>) {
         out.clear();
-        out.extend(self.colour.iter().map(|&c| encode_srgb(c)));
+        // Flat-shaded faces repeat a channel's value pixel after pixel: encode each new value
+        // once (a `powf` costs more than the rest of the rendering of a template).
+        let mut last = [(f32::NAN, 0u8); 3];
+        out.extend(self.colour.iter().enumerate().map(|(i, &c)| {
+            let memo = &mut last[i % 3];
+            if c.to_bits() != memo.0.to_bits() {
+                *memo = (c, encode_srgb(c));
+            }
+            memo.1
+        }));
     }
 
     /// 255 where `id` was drawn, 0 elsewhere.
@@ -268,6 +299,44 @@ impl Framebuffer {
 /// Twice the signed area of (a, b, p).
 fn edge(a: Vec2, b: Vec2, p: Vec2) -> f32 {
     (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+}
+
+/// The pixels `xa..xb` of `x0..x1` on the row of centre `py` that can be inside the triangle
+/// `uv` (of signed double area `area`): a superset, so the exact per-pixel test still decides
+/// each pixel and the result is the same bits as testing the whole bounding box. Each edge
+/// bounds x on one side where it is not nearly horizontal; the bound is widened by a pixel
+/// plus far more than the rounding of [`edge`], and dropped where that margin is not small.
+fn row_span(uv: &[Vec2; 3], area: f32, py: f32, x0: usize, x1: usize) -> (usize, usize) {
+    let (mut lo, mut hi) = (x0 as f32, x1 as f32);
+    for (a, b) in [(uv[1], uv[2]), (uv[2], uv[0]), (uv[0], uv[1])] {
+        let (dx, dy) = (b.x - a.x, b.y - a.y);
+        if !(dx.is_finite() && dy.is_finite() && a.x.is_finite() && a.y.is_finite()) {
+            return (x0, x1);
+        }
+        if dy.abs() < 1e-3 {
+            continue;
+        }
+        // edge(a, b, p) = dx·(py − a.y) − dy·(px − a.x): zero at px = root.
+        let root = a.x + dx * (py - a.y) / dy;
+        let margin =
+            1.0 + 1e-5 * (libm::fabsf(dx * (py - a.y) / dy) + libm::fabsf(a.x) + x1 as f32);
+        if !(root.is_finite() && margin < 64.0) {
+            continue;
+        }
+        // Inside is edge · sign(area) ≥ 0: px ≤ root when dy · area > 0, else px ≥ root.
+        if (dy > 0.0) == (area > 0.0) {
+            hi = hi.min(root + margin);
+        } else {
+            lo = lo.max(root - margin);
+        }
+    }
+    // Pixel x has its centre at x + 0.5; the casts are of values clamped to [x0, x1].
+    let xa = libm::floorf(lo - 0.5).clamp(x0 as f32, x1 as f32) as usize;
+    let xb = libm::ceilf(hi + 0.5).clamp(x0 as f32, x1 as f32) as usize;
+    if xa >= xb {
+        return (x0, x0);
+    }
+    (xa.max(x0), xb.min(x1))
 }
 
 /// Linear 0–1 to an 8-bit value with a 1/2.2 gamma.
@@ -488,5 +557,30 @@ mod tests {
         let small = fb.downsampled(2);
         assert_eq!((small.width(), small.height()), (32, 24));
         assert_eq!(small.ids().iter().filter(|&&v| v == 5).count(), 36);
+    }
+
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Clipping each row to its span changes no pixel: thin, huge, tilted, edge-on and
+        /// off-frame triangles drawn both ways give the same colour, depth and ids, bit for bit.
+        #[test]
+        fn row_spans_draw_exactly_what_the_whole_box_draws(
+            corners in proptest::array::uniform3((-80.0f32..80.0, -80.0f32..80.0, 20.0f32..400.0)),
+            thin in 0.0f32..1.0,
+        ) {
+            let mut cam = corners.map(|(x, y, z)| Vec3::new(x, y, z));
+            // Squash some triangles towards a line, where the spans are narrowest.
+            cam[2] = cam[0].lerp(cam[2], thin * thin);
+            let mut clipped = Framebuffer::default();
+            clipped.reset(64, 48, [0.1; 3]);
+            let mut whole = clipped.clone();
+            clipped.fill_triangle_rows(cam, &camera(), [0.5, 0.6, 0.7], 3, true);
+            whole.fill_triangle_rows(cam, &camera(), [0.5, 0.6, 0.7], 3, false);
+            prop_assert_eq!(clipped.ids(), whole.ids());
+            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&clipped.inv_depth), bits(&whole.inv_depth));
+            prop_assert_eq!(bits(clipped.colour()), bits(whole.colour()));
+        }
     }
 }

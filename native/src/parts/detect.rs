@@ -146,7 +146,7 @@ fn json_line(
         .iter()
         .map(|d| {
             let mut v = serde_json::json!({
-                "part": library.names().get(d.part).map_or("?", String::as_str),
+                "part": library.name_of(d.part),
                 "visible": d.visible,
                 "similarity": round(d.similarity),
                 "visibility": (f64::from(d.visibility) * 1e4).round() / 1e4,
@@ -172,7 +172,7 @@ fn print_rows(file: &Path, library: &PartLibrary, found: &[Detection]) {
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     for d in found {
-        let part = library.names().get(d.part).map_or("?", String::as_str);
+        let part = library.name_of(d.part);
         let (x, y, yaw) = match d.pose {
             Some(p) => (
                 format!("{:.1}", p.x_mm),

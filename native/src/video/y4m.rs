@@ -11,6 +11,7 @@
 //! (The training page's fake-camera videos, `serve::video`, are limited-range 4:2:0 for
 //! Chromium; this module is the full-range, JPEG-matrix file of the demonstrations.)
 
+use hrc_core::image::ycbcr::{planes_to_rgb_into, ChromaPlanes};
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::Path;
@@ -474,38 +475,16 @@ impl<R: Read> Y4mReader<R> {
     }
 }
 
-/// Planar Y, Cb, Cr (or Y alone) to packed RGB8, BT.601 full range.
+/// Planar Y, Cb, Cr (or Y alone) to packed RGB8, BT.601 full range (by the core, optimised
+/// in every build).
 fn planes_to_rgb(planes: &[u8], width: u32, height: u32, chroma: Chroma) -> Vec<u8> {
-    let (w, h) = (width as usize, height as usize);
-    let (cw, ch) = match chroma {
-        Chroma::C420 => (w.div_ceil(2), h.div_ceil(2)),
-        Chroma::C444 | Chroma::Mono => (w, h),
+    let layout = match chroma {
+        Chroma::C420 => ChromaPlanes::Half,
+        Chroma::C444 => ChromaPlanes::Full,
+        Chroma::Mono => ChromaPlanes::None,
     };
-    let mut out = vec![0u8; w * h * 3];
-    let (y_plane, rest) = planes.split_at(planes.len().min(w * h));
-    let (u_plane, v_plane) = rest.split_at(rest.len().min(cw * ch));
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            let luma = f32::from(y_plane.get(i).copied().unwrap_or(0));
-            let c = match chroma {
-                Chroma::C420 => (y / 2) * cw + x / 2,
-                _ => i,
-            };
-            let (u, v) = match chroma {
-                Chroma::Mono => (0.0, 0.0),
-                _ => (
-                    f32::from(u_plane.get(c).copied().unwrap_or(128)) - 128.0,
-                    f32::from(v_plane.get(c).copied().unwrap_or(128)) - 128.0,
-                ),
-            };
-            if let Some(px) = out.get_mut(3 * i..3 * i + 3) {
-                px[0] = clamp_u8(luma + 1.402 * v);
-                px[1] = clamp_u8(luma - 0.344_136 * u - 0.714_136 * v);
-                px[2] = clamp_u8(luma + 1.772 * u);
-            }
-        }
-    }
+    let mut out = Vec::new();
+    planes_to_rgb_into(planes, width as usize, height as usize, layout, &mut out);
     out
 }
 
