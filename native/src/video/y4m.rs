@@ -11,7 +11,7 @@
 //! (The training page's fake-camera videos, `serve::video`, are limited-range 4:2:0 for
 //! Chromium; this module is the full-range, JPEG-matrix file of the demonstrations.)
 
-use hrc_core::image::ycbcr::{planes_to_rgb_into, ChromaPlanes};
+use hrc_core::image::ycbcr::{planes_to_rgb_into, rgb_to_420_into, ChromaPlanes};
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::Path;
@@ -191,40 +191,7 @@ impl<W: Write> Y4mWriter<W> {
     }
 }
 
-fn clamp_u8(v: f32) -> u8 {
-    (v + 0.5).clamp(0.0, 255.0) as u8
-}
-
-/// The range of the Y, Cb, Cr samples (BT.601 matrix either way).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum YuvRange {
-    /// 0–255, the JPEG convention (`C420jpeg` files here).
-    Full,
-    /// Y 16–235, chroma 16–240: "studio" range, what browsers assume for camera frames.
-    Limited,
-}
-
-impl YuvRange {
-    fn luma(self, r: f32, g: f32, b: f32) -> u8 {
-        match self {
-            YuvRange::Full => clamp_u8(0.299 * r + 0.587 * g + 0.114 * b),
-            YuvRange::Limited => clamp_u8(16.0 + (65.481 * r + 128.553 * g + 24.966 * b) / 255.0),
-        }
-    }
-
-    fn chroma(self, r: f32, g: f32, b: f32) -> (u8, u8) {
-        match self {
-            YuvRange::Full => (
-                clamp_u8(128.0 - 0.168_736 * r - 0.331_264 * g + 0.5 * b),
-                clamp_u8(128.0 + 0.5 * r - 0.418_688 * g - 0.081_312 * b),
-            ),
-            YuvRange::Limited => (
-                clamp_u8(128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0),
-                clamp_u8(128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0),
-            ),
-        }
-    }
-}
+pub use hrc_core::image::ycbcr::YuvRange;
 
 /// Packed RGB8 to planar 4:2:0 (Y, Cb, Cr) in `range` into `out`; chroma planes
 /// ⌈w/2⌉ × ⌈h/2⌉, each the mean of the pixels of its block inside the frame.
@@ -248,30 +215,7 @@ pub fn rgb_to_420(
             got: rgb.len(),
         });
     }
-    let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
-    out.clear();
-    out.resize(w * h + 2 * cw * ch, 0);
-    let (y_plane, uv) = out.split_at_mut(w * h);
-    let (u_plane, v_plane) = uv.split_at_mut(cw * ch);
-    for (px, y) in rgb.chunks_exact(3).zip(y_plane.iter_mut()) {
-        *y = range.luma(f32::from(px[0]), f32::from(px[1]), f32::from(px[2]));
-    }
-    for cy in 0..ch {
-        for cx in 0..cw {
-            let (mut s, mut n) = ([0.0f32; 3], 0.0f32);
-            for y in 2 * cy..(2 * cy + 2).min(h) {
-                for x in 2 * cx..(2 * cx + 2).min(w) {
-                    let o = (y * w + x) * 3;
-                    for (k, acc) in s.iter_mut().enumerate() {
-                        *acc += f32::from(rgb[o + k]);
-                    }
-                    n += 1.0;
-                }
-            }
-            let [r, g, b] = s.map(|v| v / n);
-            (u_plane[cy * cw + cx], v_plane[cy * cw + cx]) = range.chroma(r, g, b);
-        }
-    }
+    rgb_to_420_into(rgb, w, h, range, out);
     Ok(())
 }
 
