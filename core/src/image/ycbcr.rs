@@ -15,16 +15,22 @@ pub enum ChromaPlanes {
     None,
 }
 
-/// Converts `planes` (Y, then Cb and Cr as `chroma` says) of a `width × height` frame to
-/// packed RGB8 in `out` (resized to `3 × width × height`). Samples missing from a short
-/// buffer count as black luma and neutral chroma, so no input panics.
+/// Converts `planes` (Y, then Cb and Cr as `chroma` says; samples in `range`) of a
+/// `width × height` frame to packed RGB8 in `out` (resized to `3 × width × height`). Samples
+/// missing from a short buffer count as zero luma and neutral chroma, so no input panics.
 pub fn planes_to_rgb_into(
     planes: &[u8],
     width: usize,
     height: usize,
     chroma: ChromaPlanes,
+    range: YuvRange,
     out: &mut Vec<u8>,
 ) {
+    // R = Y' + kr·Cr, G = Y' − kgu·Cb − kgv·Cr, B = Y' + kb·Cb, Y' = (Y − offset)·scale.
+    let (offset, scale, kr, kgu, kgv, kb) = match range {
+        YuvRange::Full => (0.0, 1.0, 1.402, 0.344_136, 0.714_136, 1.772),
+        YuvRange::Limited => (16.0, 1.164_383, 1.596_027, 0.391_762, 0.812_968, 2.017_232),
+    };
     let (w, h) = (width, height);
     let (cw, ch) = match chroma {
         ChromaPlanes::Half => (w.div_ceil(2), h.div_ceil(2)),
@@ -37,7 +43,7 @@ pub fn planes_to_rgb_into(
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
-            let luma = f32::from(y_plane.get(i).copied().unwrap_or(0));
+            let luma = (f32::from(y_plane.get(i).copied().unwrap_or(0)) - offset) * scale;
             let c = match chroma {
                 ChromaPlanes::Half => (y / 2) * cw + x / 2,
                 _ => i,
@@ -50,9 +56,9 @@ pub fn planes_to_rgb_into(
                 ),
             };
             if let Some(px) = out.get_mut(3 * i..3 * i + 3) {
-                px[0] = clamp_u8(luma + 1.402 * v);
-                px[1] = clamp_u8(luma - 0.344_136 * u - 0.714_136 * v);
-                px[2] = clamp_u8(luma + 1.772 * u);
+                px[0] = clamp_u8(luma + kr * v);
+                px[1] = clamp_u8(luma - kgu * u - kgv * v);
+                px[2] = clamp_u8(luma + kb * u);
             }
         }
     }
@@ -148,13 +154,27 @@ mod tests {
         // 2 × 2 in 4:2:0: one chroma sample for all four pixels.
         let planes = [0, 128, 255, 64, 128, 128];
         let mut out = Vec::new();
-        planes_to_rgb_into(&planes, 2, 2, ChromaPlanes::Half, &mut out);
+        planes_to_rgb_into(&planes, 2, 2, ChromaPlanes::Half, YuvRange::Full, &mut out);
         assert_eq!(out, vec![0, 0, 0, 128, 128, 128, 255, 255, 255, 64, 64, 64]);
         // White with the most red chroma: R saturates at 255, G drops by 0.714 × 127.
-        planes_to_rgb_into(&[255, 128, 255], 1, 1, ChromaPlanes::Full, &mut out);
+        planes_to_rgb_into(
+            &[255, 128, 255],
+            1,
+            1,
+            ChromaPlanes::Full,
+            YuvRange::Full,
+            &mut out,
+        );
         assert_eq!(out, vec![255, 164, 255]);
         // Black with the least: clamps at 0 from below.
-        planes_to_rgb_into(&[0, 0, 128], 1, 1, ChromaPlanes::Full, &mut out);
+        planes_to_rgb_into(
+            &[0, 0, 128],
+            1,
+            1,
+            ChromaPlanes::Full,
+            YuvRange::Full,
+            &mut out,
+        );
         assert_eq!(out, vec![0, 44, 0]);
     }
 
@@ -168,11 +188,21 @@ mod tests {
         assert_eq!(planes.len(), 9 + 8);
         assert!(planes[..9].iter().all(|&v| v == 100));
         assert!(planes[9..].iter().all(|&v| v == 128));
-        planes_to_rgb_into(&planes, 3, 3, ChromaPlanes::Half, &mut back);
+        planes_to_rgb_into(&planes, 3, 3, ChromaPlanes::Half, YuvRange::Full, &mut back);
         assert_eq!(back, rgb);
         rgb_to_420_into(&rgb, 3, 3, YuvRange::Limited, &mut planes);
         // 16 + 219 · 100 / 255 = 101.9.
         assert!(planes[..9].iter().all(|&v| v == 102));
+        // (102 − 16) · 1.164 = 100.1: back to the grey it was.
+        planes_to_rgb_into(
+            &planes,
+            3,
+            3,
+            ChromaPlanes::Half,
+            YuvRange::Limited,
+            &mut back,
+        );
+        assert_eq!(back, rgb);
         // A short buffer: no panic, the missing pixels count as black.
         rgb_to_420_into(&rgb[..5], 3, 3, YuvRange::Full, &mut planes);
         assert_eq!(planes.len(), 17);
@@ -181,11 +211,11 @@ mod tests {
     #[test]
     fn short_buffers_decode_as_black_and_neutral_without_panicking() {
         let mut out = vec![9; 4];
-        planes_to_rgb_into(&[200], 3, 2, ChromaPlanes::Half, &mut out);
+        planes_to_rgb_into(&[200], 3, 2, ChromaPlanes::Half, YuvRange::Full, &mut out);
         assert_eq!(out.len(), 18);
         assert_eq!(&out[..3], &[200, 200, 200]);
         assert!(out[3..].iter().all(|&v| v == 0));
-        planes_to_rgb_into(&[], 0, 5, ChromaPlanes::None, &mut out);
+        planes_to_rgb_into(&[], 0, 5, ChromaPlanes::None, YuvRange::Full, &mut out);
         assert!(out.is_empty());
     }
 }

@@ -9,6 +9,7 @@
 
 use crate::video::y4m::{rgb_to_420, YuvRange};
 use anyhow::{bail, Context, Result};
+use hrc_core::image::ycbcr::{planes_to_rgb_into, ChromaPlanes};
 use hrc_core::image::{ImageView, PixelFormat};
 use hrc_core::pose::Pose;
 use hrc_core::recognizer::Recognizer;
@@ -29,10 +30,6 @@ pub fn y4m_header(width: u32, height: u32, fps: u32) -> String {
     format!("YUV4MPEG2 W{width} H{height} F{fps}:1 Ip A1:1 C420jpeg\n")
 }
 
-fn clamp_u8(v: f32) -> u8 {
-    (v + 0.5).clamp(0.0, 255.0) as u8
-}
-
 /// Converts packed RGB8 (`width` × `height`, both even) to planar I420: Y plane, then U (Cb)
 /// and V (Cr) planes of (width/2) × (height/2). BT.601 limited range.
 pub fn rgb_to_i420(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>> {
@@ -45,27 +42,16 @@ pub fn rgb_to_i420(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>> {
     Ok(out)
 }
 
-/// The inverse of [`rgb_to_i420`] (what a browser shows of the frame), packed RGB8.
+/// The inverse of [`rgb_to_i420`] (what a browser shows of the frame), packed RGB8; all
+/// black when `yuv` is shorter than an I420 frame of `width × height` (both even).
 #[must_use]
 pub fn i420_to_rgb(yuv: &[u8], width: u32, height: u32) -> Vec<u8> {
     let (w, h) = (width as usize, height as usize);
-    let (cw, ch) = (w / 2, h / 2);
     let mut out = vec![0u8; w * h * 3];
-    if yuv.len() < w * h + 2 * cw * ch {
+    if yuv.len() < w * h + 2 * (w / 2) * (h / 2) {
         return out;
     }
-    for y in 0..h {
-        for x in 0..w {
-            let yy = (f32::from(yuv[y * w + x]) - 16.0) * 1.164_383;
-            let ci = (y / 2) * cw + x / 2;
-            let u = f32::from(yuv[w * h + ci]) - 128.0;
-            let v = f32::from(yuv[w * h + cw * ch + ci]) - 128.0;
-            let o = (y * w + x) * 3;
-            out[o] = clamp_u8(yy + 1.596_027 * v);
-            out[o + 1] = clamp_u8(yy - 0.391_762 * u - 0.812_968 * v);
-            out[o + 2] = clamp_u8(yy + 2.017_232 * u);
-        }
-    }
+    planes_to_rgb_into(yuv, w, h, ChromaPlanes::Half, YuvRange::Limited, &mut out);
     out
 }
 

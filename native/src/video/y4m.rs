@@ -428,7 +428,14 @@ fn planes_to_rgb(planes: &[u8], width: u32, height: u32, chroma: Chroma) -> Vec<
         Chroma::Mono => ChromaPlanes::None,
     };
     let mut out = Vec::new();
-    planes_to_rgb_into(planes, width as usize, height as usize, layout, &mut out);
+    planes_to_rgb_into(
+        planes,
+        width as usize,
+        height as usize,
+        layout,
+        YuvRange::Full,
+        &mut out,
+    );
     out
 }
 
