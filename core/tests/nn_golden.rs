@@ -157,3 +157,55 @@ fn nn_runs_are_repeatable_and_workspaces_independent() {
         Err(hrc_core::nn::NnError::InputLength { .. })
     ));
 }
+
+/// Every kernel set this CPU runs gives the same bits on the real nets (the dispatch may
+/// change speed, never a result).
+#[test]
+fn nn_kernel_sets_agree_bit_for_bit() {
+    use hrc_core::nn::Kernels;
+    for variant in ["lite", "full"] {
+        let Some((mut model, golden)) = load_variant(variant) else {
+            return;
+        };
+        let sets: Vec<Kernels> = Kernels::available().collect();
+        println!(
+            "{variant}: kernel sets {sets:?}, default {:?}",
+            model.kernels()
+        );
+        assert_eq!(model.kernels(), Kernels::detect());
+        for case in golden["cases"].as_array().expect("cases") {
+            let input = case_input(&case["input"]);
+            let mut outputs: Vec<Vec<u32>> = Vec::new();
+            for &k in &sets {
+                model.set_kernels(k).expect("an available set");
+                let mut ws = Workspace::new(&model);
+                model.run(&input, &mut ws).expect("run");
+                let names: Vec<String> = model.output_names().map(str::to_owned).collect();
+                let all: Vec<u32> = names
+                    .iter()
+                    .filter_map(|n| model.output_index(n))
+                    .flat_map(|i| ws.output(i).iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+                    .collect();
+                outputs.push(all);
+            }
+            for (k, o) in sets.iter().zip(&outputs) {
+                assert_eq!(
+                    o, &outputs[0],
+                    "{variant}: {k:?} differs from {:?}",
+                    sets[0]
+                );
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn avx2_is_detected_as_std_detects_it() {
+    use hrc_core::nn::Kernels;
+    assert_eq!(
+        Kernels::Avx2.is_available(),
+        std::arch::is_x86_feature_detected!("avx2")
+    );
+    assert!(Kernels::Portable.is_available());
+}

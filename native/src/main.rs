@@ -28,6 +28,8 @@ enum Command {
     Sim(cli::sim::SimArgs),
     /// Recognise the hand pose in image files (PNG/JPEG) or directories of them.
     Classify(cli::classify::Args),
+    /// Time one forward pass of a landmark model (.hrcnn) on a fixed input.
+    NnBench(cli::nn_bench::Args),
     /// Write synthetic frames of the 14 poses with a labels CSV.
     Samples(cli::samples::Args),
     /// Simulated XM430-W350 servos on a pseudo-terminal.
@@ -51,6 +53,7 @@ fn main() -> ExitCode {
         Command::Background(args) => cli::background::run(args),
         Command::Sim(args) => cli::sim::run(args),
         Command::Classify(args) => cli::classify::run(args),
+        Command::NnBench(args) => cli::nn_bench::run(args),
         Command::Samples(args) => cli::samples::run(args),
         Command::SimBus(args) => cli::sim_bus::run(args).map(|()| ExitCode::SUCCESS),
         Command::Bus(args) => cli::bus::run(args).map(|()| ExitCode::SUCCESS),

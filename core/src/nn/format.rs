@@ -87,6 +87,12 @@ pub enum NnError {
         /// Version supported.
         expected: u16,
     },
+    /// [`super::Model::set_kernels`] asked for an instruction set this CPU does not run.
+    #[error("the {name} kernels do not run on this CPU")]
+    KernelsUnavailable {
+        /// The set asked for.
+        name: &'static str,
+    },
     /// A tensor with a zero dimension.
     #[error("tensor {tensor} has a zero dimension")]
     ZeroDimension {
@@ -490,7 +496,9 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Model, NnError> {
                         bias,
                     }
                 } else if geom.is_pointwise() {
-                    scratch_len = scratch_len.max(ops::PX * x.c);
+                    // The whole input, transposed into tiles (the last one padded).
+                    let tiled = (x.h * x.w).div_ceil(ops::PX_MAX) * ops::PX_MAX;
+                    scratch_len = scratch_len.max(tiled.saturating_mul(x.c));
                     Op::Pointwise {
                         weights: ops::pack_weights(&weights, y.c, x.c),
                         bias,
@@ -498,7 +506,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Model, NnError> {
                 } else {
                     // The weight blob was read, so taps·ic ≤ the file length: no overflow.
                     let k = taps * x.c;
-                    scratch_len = scratch_len.max(ops::PX * k);
+                    scratch_len = scratch_len.max(ops::PX_MAX * k);
                     Op::Conv {
                         weights: ops::pack_weights(&weights, y.c, k),
                         geom,
@@ -585,6 +593,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Model, NnError> {
         slot_len,
         scratch_len,
         macs,
+        kernels: ops::Kernels::detect(),
     })
 }
 

@@ -28,6 +28,7 @@ use alloc::vec;
 use alloc::vec::Vec;
 
 pub use format::{NnError, MAX_TENSOR_ELEMENTS};
+pub use ops::Kernels;
 use ops::{Activation, Geometry, Shape};
 
 /// One operation of the net, with its weights in the layout its kernel reads.
@@ -86,6 +87,8 @@ pub struct Model {
     /// Length of the scratch buffer the pointwise kernel transposes input tiles into.
     scratch_len: usize,
     macs: u64,
+    /// The instruction set the convolutions run with ([`Kernels::detect`] at load).
+    kernels: Kernels,
 }
 
 impl Model {
@@ -119,8 +122,29 @@ impl Model {
         self.macs
     }
 
-    /// Values (f32) of all workspace buffers a [`Workspace`] for this model holds, at most
-    /// [`MAX_TENSOR_ELEMENTS`] plus one scratch tile.
+    /// The instruction set the convolutions run with: the fastest this CPU has, unless
+    /// [`Model::set_kernels`] chose another. Every set gives the same bits.
+    pub fn kernels(&self) -> Kernels {
+        self.kernels
+    }
+
+    /// Runs the convolutions with `kernels` (to compare the sets, or to pin the baseline).
+    ///
+    /// Errors: [`NnError::KernelsUnavailable`] if this CPU does not run them; the model is
+    /// unchanged then.
+    pub fn set_kernels(&mut self, kernels: Kernels) -> Result<(), NnError> {
+        if !kernels.is_available() {
+            return Err(NnError::KernelsUnavailable {
+                name: kernels.name(),
+            });
+        }
+        self.kernels = kernels;
+        Ok(())
+    }
+
+    /// Values (f32) of all workspace buffers a [`Workspace`] for this model holds: at most
+    /// [`MAX_TENSOR_ELEMENTS`] plus a scratch buffer the size of the largest convolution
+    /// input (a 1×1 convolution transposes its whole input).
     pub fn workspace_len(&self) -> usize {
         self.slot_len.iter().sum::<usize>() + self.scratch_len
     }
@@ -196,14 +220,22 @@ impl Model {
             Some(out) if x.len() == ishape.len() && y.len() == yshape.len() => {
                 let act = layer.act;
                 match &layer.op {
-                    Op::Pointwise { weights, bias } => {
-                        ops::pointwise(x, ishape.c, weights, bias, act, out, &mut ws.scratch)
-                    }
+                    Op::Pointwise { weights, bias } => ops::pointwise(
+                        self.kernels,
+                        x,
+                        ishape.c,
+                        weights,
+                        bias,
+                        act,
+                        out,
+                        &mut ws.scratch,
+                    ),
                     Op::Conv {
                         geom,
                         weights,
                         bias,
                     } => ops::conv2d(
+                        self.kernels,
                         x,
                         ishape,
                         weights,
@@ -218,7 +250,17 @@ impl Model {
                         geom,
                         weights,
                         bias,
-                    } => ops::depthwise(x, ishape, weights, bias, geom, act, out, oshape),
+                    } => ops::depthwise(
+                        self.kernels,
+                        x,
+                        ishape,
+                        weights,
+                        bias,
+                        geom,
+                        act,
+                        out,
+                        oshape,
+                    ),
                     Op::Add => ops::add(x, y, act, out),
                     Op::MaxPool { geom } => ops::max_pool(x, ishape, geom, act, out, oshape),
                     Op::Mean => ops::mean(x, ishape, out),
@@ -246,6 +288,7 @@ impl core::fmt::Debug for Model {
             .field("tensors", &self.shapes.len())
             .field("outputs", &self.outputs)
             .field("macs", &self.macs)
+            .field("kernels", &self.kernels)
             .field("workspace_len", &self.workspace_len())
             .finish()
     }

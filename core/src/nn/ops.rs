@@ -112,9 +112,14 @@ fn taps(o: usize, s: usize, pad: usize, k_len: usize, n: usize) -> core::ops::Ra
 }
 
 /// Output channels per register block of the matrix kernel.
-pub(crate) const OB: usize = 8;
-/// Pixels per tile of the matrix kernel.
-pub(crate) const PX: usize = 4;
+pub(crate) const OB: usize = 16;
+/// Pixels per tile of the matrix kernel with 128-bit vectors (SSE2, simd128): `PX × OB`
+/// accumulators are 8 registers.
+const PX: usize = 2;
+/// Pixels per tile with 256-bit vectors (AVX2): again 8 accumulator registers, of 8 lanes.
+const PX_WIDE: usize = 6;
+/// The largest tile: the pointwise and conv kernels need `PX_MAX · k` scratch values.
+pub(crate) const PX_MAX: usize = PX_WIDE;
 /// Channels per register block of the depthwise kernel.
 const DB: usize = 16;
 /// Largest kernel (taps) the depthwise fast path handles; larger ones take the plain loop.
@@ -137,62 +142,67 @@ pub(crate) fn pack_weights(w: &[f32], oc: usize, k: usize) -> Vec<f32> {
     packed
 }
 
-/// `P` output pixels of a matrix product: `out[p][o] = act(bias[o] + Σ_i t[i][p]·w[i][o])`,
-/// the sum in `i` order. `t` is `[k][P]` (pixels transposed), `packed` from [`pack_weights`],
-/// `out` holds `P` rows of `bias.len()` values. Accumulators stay in registers: a block of
-/// `P × OB` outputs per pass over `k`.
+/// One register block of a matrix product: `P` pixels × the [`OB`] output channels from
+/// `o0`, `out[p][o] = act(bias[o] + Σ_i t[i][p]·w[i][o])`, the sum in `i` order. `t` is
+/// `[k][P]` (pixels transposed), `wb` this block's `[k][OB]` from [`pack_weights`]; the first
+/// `rows` pixels are written, `out` holding them as rows of `oc` values.
 #[inline(always)]
-fn matrix_tile<const P: usize>(
+#[allow(clippy::too_many_arguments)]
+fn matrix_block<const P: usize>(
     t: &[f32],
-    packed: &[f32],
-    k: usize,
+    wb: &[f32],
     bias: &[f32],
+    o0: usize,
     act: Activation,
     out: &mut [f32],
+    oc: usize,
+    rows: usize,
 ) {
-    let oc = bias.len();
-    if k == 0 {
-        return;
+    let n = OB.min(oc.saturating_sub(o0));
+    // Element loops, not `copy_from_slice`: a runtime-length copy becomes a memcpy call.
+    let mut init = [0.0f32; OB];
+    for (d, &b) in init.iter_mut().zip(&bias[o0..o0 + n]) {
+        *d = b;
     }
-    for (b, wb) in packed.chunks_exact(k * OB).enumerate() {
-        let o0 = b * OB;
-        let n = OB.min(oc.saturating_sub(o0));
-        // Element loops, not `copy_from_slice`: a runtime-length copy becomes a memcpy call.
-        let mut init = [0.0f32; OB];
-        for (d, &b) in init.iter_mut().zip(&bias[o0..o0 + n]) {
-            *d = b;
-        }
-        let mut acc = [init; P];
-        for (wr, xr) in wb.chunks_exact(OB).zip(t.chunks_exact(P)) {
-            let (Ok(wr), Ok(xr)) = (<&[f32; OB]>::try_from(wr), <&[f32; P]>::try_from(xr)) else {
-                continue;
-            };
-            for p in 0..P {
-                let a = xr[p];
-                for j in 0..OB {
-                    acc[p][j] += a * wr[j];
-                }
+    let mut acc = [init; P];
+    for (wr, xr) in wb.chunks_exact(OB).zip(t.chunks_exact(P)) {
+        let (Ok(wr), Ok(xr)) = (<&[f32; OB]>::try_from(wr), <&[f32; P]>::try_from(xr)) else {
+            continue;
+        };
+        for p in 0..P {
+            let a = xr[p];
+            for j in 0..OB {
+                acc[p][j] += a * wr[j];
             }
         }
-        for (p, a) in acc.iter_mut().enumerate() {
-            act.apply_block(a);
-            let dst = &mut out[p * oc + o0..p * oc + o0 + n];
-            if let Ok(dst) = <&mut [f32; OB]>::try_from(&mut *dst) {
-                *dst = *a;
-            } else {
-                for (d, &v) in dst.iter_mut().zip(a.iter()) {
-                    *d = v;
-                }
+    }
+    for (p, a) in acc.iter_mut().enumerate().take(rows) {
+        act.apply_block(a);
+        let Some(dst) = out.get_mut(p * oc + o0..p * oc + o0 + n) else {
+            return;
+        };
+        if let Ok(dst) = <&mut [f32; OB]>::try_from(&mut *dst) {
+            *dst = *a;
+        } else {
+            for (d, &v) in dst.iter_mut().zip(a.iter()) {
+                *d = v;
             }
         }
     }
 }
 
+/// Bytes of packed weights a group of output-channel blocks may take: the group stays in the
+/// L2 cache while every pixel tile passes it (256 KiB is the smallest L2 of current x86 cores
+/// and fits a browser's wasm too).
+const WEIGHT_GROUP_BYTES: usize = 128 << 10;
+
 /// 1×1 convolution: `out[p][o] = act(bias[o] + Σ_i x[p][i]·w[o][i])` (sum in `i` order),
-/// weights from [`pack_weights`]. Pixels go in tiles of [`PX`], transposed into `scratch`
-/// (`≥ PX·ic` values).
-#[inline(never)]
-pub(crate) fn pointwise(
+/// weights from [`pack_weights`]. The whole input is first transposed into tiles of `P`
+/// pixels, `[tile][i][P]` in `scratch` (`≥ ⌈pixels / P⌉·P·ic` values, the last tile
+/// zero-filled); then each group of output-channel blocks that fits in
+/// [`WEIGHT_GROUP_BYTES`] passes over all tiles, so weights are read from memory once.
+#[inline(always)]
+fn pointwise_tiled<const P: usize>(
     x: &[f32],
     ic: usize,
     packed: &[f32],
@@ -206,32 +216,48 @@ pub(crate) fn pointwise(
         return;
     }
     let pixels = (x.len() / ic).min(out.len() / oc);
-    let tiled = pixels / PX * PX;
-    let (xa, xb) = x.split_at(tiled * ic);
-    let (oa, ob) = out.split_at_mut(tiled * oc);
-    let Some(t) = scratch.get_mut(..PX * ic) else {
+    let tiles = pixels.div_ceil(P);
+    let Some(t) = scratch.get_mut(..tiles * P * ic) else {
         return;
     };
-    for (xt, ot) in xa.chunks_exact(PX * ic).zip(oa.chunks_exact_mut(PX * oc)) {
-        for (i, tr) in t.chunks_exact_mut(PX).enumerate() {
-            for (p, v) in tr.iter_mut().enumerate() {
-                *v = xt[p * ic + i];
+    for (tile, tt) in t.chunks_exact_mut(P * ic).enumerate() {
+        let first = tile * P;
+        let rows = P.min(pixels - first);
+        for p in 0..P {
+            if p < rows {
+                let src = &x[(first + p) * ic..][..ic];
+                for (i, &v) in src.iter().enumerate() {
+                    tt[i * P + p] = v;
+                }
+            } else {
+                for i in 0..ic {
+                    tt[i * P + p] = 0.0;
+                }
             }
         }
-        matrix_tile::<PX>(t, packed, ic, bias, act, ot);
     }
-    for (xt, ot) in xb.chunks_exact(ic).zip(ob.chunks_exact_mut(oc)) {
-        matrix_tile::<1>(xt, packed, ic, bias, act, ot);
+    let block_len = ic * OB;
+    let per_group = (WEIGHT_GROUP_BYTES / (block_len * 4)).max(1);
+    for (g, wg) in packed.chunks(per_group * block_len).enumerate() {
+        for (tile, tt) in t.chunks_exact(P * ic).enumerate() {
+            let first = tile * P;
+            let rows = P.min(pixels - first);
+            let ot = &mut out[first * oc..(first + rows) * oc];
+            for (b, wb) in wg.chunks_exact(block_len).enumerate() {
+                let o0 = (g * per_group + b) * OB;
+                matrix_block::<P>(tt, wb, bias, o0, act, ot, oc, rows);
+            }
+        }
     }
 }
 
 /// General convolution, weights from [`pack_weights`] of `[oc][kh][kw][ic]`:
 /// `out = act(bias + Σ_(ky, kx, i) x·w)`, the sum over all `kh·kw·ic` taps in that order with
-/// padded cells read as 0. Each tile of [`PX`] output pixels is unrolled (im2col) into
-/// `scratch` (`≥ PX·kh·kw·ic` values) and goes through the same matrix kernel as 1×1 convs.
+/// padded cells read as 0. Each tile of `P` output pixels is unrolled (im2col) into
+/// `scratch` (`≥ P·kh·kw·ic` values) and goes through the same matrix kernel as 1×1 convs.
 #[allow(clippy::too_many_arguments)]
-#[inline(never)]
-pub(crate) fn conv2d(
+#[inline(always)]
+fn conv2d_tiled<const P: usize>(
     x: &[f32],
     xs: Shape,
     packed: &[f32],
@@ -248,7 +274,7 @@ pub(crate) fn conv2d(
         return;
     }
     let pixels = out.len() / oc;
-    let Some(t) = scratch.get_mut(..PX * k) else {
+    let Some(t) = scratch.get_mut(..P * k) else {
         return;
     };
     // im2col of output pixels `first..first + P` into `t` as `[k][P]`.
@@ -270,16 +296,20 @@ pub(crate) fn conv2d(
             }
         }
     };
-    let tiled = pixels / PX * PX;
+    let tiled = pixels / P * P;
     let (oa, ob) = out.split_at_mut(tiled * oc);
-    for (tile, ot) in oa.chunks_exact_mut(PX * oc).enumerate() {
-        unroll(t, tile * PX, PX);
-        matrix_tile::<PX>(t, packed, k, bias, act, ot);
+    for (tile, ot) in oa.chunks_exact_mut(P * oc).enumerate() {
+        unroll(t, tile * P, P);
+        for (b, wb) in packed.chunks_exact(k * OB).enumerate() {
+            matrix_block::<P>(t, wb, bias, b * OB, act, ot, oc, P);
+        }
     }
     for (j, ot) in ob.chunks_exact_mut(oc).enumerate() {
         let t1 = &mut t[..k];
         unroll(t1, tiled + j, 1);
-        matrix_tile::<1>(t1, packed, k, bias, act, ot);
+        for (b, wb) in packed.chunks_exact(k * OB).enumerate() {
+            matrix_block::<1>(t1, wb, bias, b * OB, act, ot, oc, 1);
+        }
     }
 }
 
@@ -288,8 +318,8 @@ pub(crate) fn conv2d(
 /// order. Per output pixel the in-bounds taps are listed once, then each block of [`DB`]
 /// channels sums over them in registers.
 #[allow(clippy::too_many_arguments)]
-#[inline(never)]
-pub(crate) fn depthwise(
+#[inline(always)]
+fn depthwise_blocks(
     x: &[f32],
     xs: Shape,
     w: &[f32],
@@ -406,6 +436,211 @@ fn depthwise_plain(
             act.apply_all(o);
         }
     }
+}
+
+/// The instruction set the convolution kernels run with. Every set computes the same sums in
+/// the same order (separate multiply and add, no FMA), so the choice changes speed, never bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kernels {
+    /// The target's baseline: SSE2 on x86_64, simd128 on wasm32 (when built with it).
+    Portable,
+    /// 256-bit AVX2 on x86_64, picked at run time when the CPU and the OS support it.
+    Avx2,
+}
+
+impl Kernels {
+    /// The fastest set this CPU runs. No `std` here: on x86_64 it reads CPUID and XCR0 itself.
+    #[must_use]
+    pub fn detect() -> Kernels {
+        if Kernels::Avx2.is_available() {
+            Kernels::Avx2
+        } else {
+            Kernels::Portable
+        }
+    }
+
+    /// Whether this CPU (and its OS, which must save the 256-bit registers) runs this set.
+    #[must_use]
+    pub fn is_available(self) -> bool {
+        match self {
+            Kernels::Portable => true,
+            Kernels::Avx2 => cpu_has_avx2(),
+        }
+    }
+
+    /// Every set this machine runs, baseline first.
+    pub fn available() -> impl Iterator<Item = Kernels> {
+        [Kernels::Portable, Kernels::Avx2]
+            .into_iter()
+            .filter(|k| k.is_available())
+    }
+
+    /// `"portable"` or `"avx2"`, as `hrc-station nn-bench` prints it.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernels::Portable => "portable",
+            Kernels::Avx2 => "avx2",
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+fn cpu_has_avx2() -> bool {
+    use core::arch::x86_64::{__cpuid, __cpuid_count, _xgetbv};
+    // CPUID is on every x86_64 CPU.
+    if __cpuid(0).eax < 7 {
+        return false;
+    }
+    let ecx = __cpuid(1).ecx;
+    let (osxsave, avx) = (ecx & (1 << 27) != 0, ecx & (1 << 28) != 0);
+    if !(osxsave && avx) {
+        return false;
+    }
+    // SAFETY: OSXSAVE is set, so XGETBV is enabled; XCR0 bits 1 and 2: the OS saves the
+    // XMM and YMM state on a context switch.
+    let xcr0 = unsafe { _xgetbv(0) };
+    xcr0 & 0b110 == 0b110 && __cpuid_count(7, 0).ebx & (1 << 5) != 0
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn cpu_has_avx2() -> bool {
+    false
+}
+
+/// One instance of the convolution kernels: a module of them with the pixel tile `tile`, each
+/// function compiled with the attributes after it (the target features).
+macro_rules! kernel_instance {
+    ($(#[$attr:meta])* mod $name:ident; tile $p:expr; $(#[$fattr:meta])*) => {
+        $(#[$attr])*
+        mod $name {
+            use super::*;
+
+            $(#[$fattr])*
+            #[inline(never)]
+            pub(super) fn pointwise(
+                x: &[f32],
+                ic: usize,
+                packed: &[f32],
+                bias: &[f32],
+                act: Activation,
+                out: &mut [f32],
+                scratch: &mut [f32],
+            ) {
+                pointwise_tiled::<{ $p }>(x, ic, packed, bias, act, out, scratch);
+            }
+
+            #[allow(clippy::too_many_arguments)]
+            $(#[$fattr])*
+            #[inline(never)]
+            pub(super) fn conv2d(
+                x: &[f32],
+                xs: Shape,
+                packed: &[f32],
+                bias: &[f32],
+                g: &Geometry,
+                act: Activation,
+                out: &mut [f32],
+                ys: Shape,
+                scratch: &mut [f32],
+            ) {
+                conv2d_tiled::<{ $p }>(x, xs, packed, bias, g, act, out, ys, scratch);
+            }
+
+            #[allow(clippy::too_many_arguments)]
+            $(#[$fattr])*
+            #[inline(never)]
+            pub(super) fn depthwise(
+                x: &[f32],
+                xs: Shape,
+                w: &[f32],
+                bias: &[f32],
+                g: &Geometry,
+                act: Activation,
+                out: &mut [f32],
+                ys: Shape,
+            ) {
+                depthwise_blocks(x, xs, w, bias, g, act, out, ys);
+            }
+        }
+    };
+}
+
+kernel_instance!(
+    /// The kernels for the target's baseline vectors (128-bit).
+    mod portable;
+    tile PX;
+);
+
+kernel_instance!(
+    /// The same kernels compiled for AVX2. Only `avx2` is enabled, not `fma`: LLVM never
+    /// fuses without fast-math flags anyway, and leaving it out keeps that true by
+    /// construction.
+    #[cfg(target_arch = "x86_64")]
+    mod avx2;
+    tile PX_WIDE;
+    #[target_feature(enable = "avx2")]
+);
+
+/// Calls the instance of kernel `$f` for `$k`.
+macro_rules! dispatch {
+    ($k:expr, $f:ident($($arg:expr),* $(,)?)) => {
+        match $k {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: a `Kernels::Avx2` only reaches a kernel through `Model`, which takes it
+            // only when `is_available()` said this CPU runs AVX2.
+            Kernels::Avx2 => unsafe { avx2::$f($($arg),*) },
+            _ => portable::$f($($arg),*),
+        }
+    };
+}
+
+/// [`pointwise_tiled`] with the kernels `k`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn pointwise(
+    k: Kernels,
+    x: &[f32],
+    ic: usize,
+    packed: &[f32],
+    bias: &[f32],
+    act: Activation,
+    out: &mut [f32],
+    scratch: &mut [f32],
+) {
+    dispatch!(k, pointwise(x, ic, packed, bias, act, out, scratch))
+}
+
+/// [`conv2d_tiled`] with the kernels `k`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn conv2d(
+    k: Kernels,
+    x: &[f32],
+    xs: Shape,
+    packed: &[f32],
+    bias: &[f32],
+    g: &Geometry,
+    act: Activation,
+    out: &mut [f32],
+    ys: Shape,
+    scratch: &mut [f32],
+) {
+    dispatch!(k, conv2d(x, xs, packed, bias, g, act, out, ys, scratch))
+}
+
+/// [`depthwise_blocks`] with the kernels `k`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn depthwise(
+    k: Kernels,
+    x: &[f32],
+    xs: Shape,
+    w: &[f32],
+    bias: &[f32],
+    g: &Geometry,
+    act: Activation,
+    out: &mut [f32],
+    ys: Shape,
+) {
+    dispatch!(k, depthwise(x, xs, w, bias, g, act, out, ys))
 }
 
 /// Max pooling over the taps inside the input (padding never wins).
@@ -708,21 +943,67 @@ pub(crate) mod tests {
         assert_eq!(taps(6, 1, 2, 5, 7), 0..3);
     }
 
+    /// Every kernel set's 1×1 convolution against [`naive_conv`], bit for bit.
+    fn check_pointwise(
+        pixels: usize,
+        ic: usize,
+        oc: usize,
+        act: Activation,
+        seed: u64,
+    ) -> Result<(), TestCaseError> {
+        let xs = Shape {
+            h: 1,
+            w: pixels,
+            c: ic,
+        };
+        let ys = Shape {
+            h: 1,
+            w: pixels,
+            c: oc,
+        };
+        let x = values(seed, xs.len());
+        let w = values(seed ^ 1, oc * ic);
+        let b = values(seed ^ 2, oc);
+        let g = Geometry {
+            kh: 1,
+            kw: 1,
+            sh: 1,
+            sw: 1,
+            pt: 0,
+            pb: 0,
+            pl: 0,
+            pr: 0,
+        };
+        let want = bits(&naive_conv(&x, xs, &w, &b, &g, act, ys));
+        let packed = pack_weights(&w, oc, ic);
+        for k in Kernels::available() {
+            let mut out = vec![f32::NAN; ys.len()];
+            let mut scratch = vec![0.0; pixels.div_ceil(PX_MAX) * PX_MAX * ic];
+            pointwise(k, &x, ic, &packed, &b, act, &mut out, &mut scratch);
+            prop_assert_eq!(bits(&out), want.clone(), "{:?}", k);
+        }
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        /// Wide layers: the weights split into several groups of [`WEIGHT_GROUP_BYTES`].
+        #[test]
+        fn pointwise_in_weight_groups_matches_naive(
+            pixels in 1usize..15, ic in 520usize..700, oc in 70usize..130, a in 0u8..3,
+            seed in any::<u64>()
+        ) {
+            prop_assert!(oc.div_ceil(OB) > WEIGHT_GROUP_BYTES / (ic * OB * 4));
+            check_pointwise(pixels, ic, oc, act_of(a), seed)?;
+        }
+    }
+
     proptest! {
         #[test]
         fn pointwise_matches_naive(
             pixels in 1usize..23, ic in 1usize..40, oc in 1usize..40, a in 0u8..3, seed in any::<u64>()
         ) {
-            let xs = Shape { h: 1, w: pixels, c: ic };
-            let ys = Shape { h: 1, w: pixels, c: oc };
-            let x = values(seed, xs.len());
-            let w = values(seed ^ 1, oc * ic);
-            let b = values(seed ^ 2, oc);
-            let g = Geometry { kh: 1, kw: 1, sh: 1, sw: 1, pt: 0, pb: 0, pl: 0, pr: 0 };
-            let mut out = vec![f32::NAN; ys.len()];
-            let mut scratch = vec![0.0; PX * ic];
-            pointwise(&x, ic, &pack_weights(&w, oc, ic), &b, act_of(a), &mut out, &mut scratch);
-            prop_assert_eq!(bits(&out), bits(&naive_conv(&x, xs, &w, &b, &g, act_of(a), ys)));
+            check_pointwise(pixels, ic, oc, act_of(a), seed)?;
         }
 
         #[test]
@@ -737,11 +1018,14 @@ pub(crate) mod tests {
             let x = values(seed, xs.len());
             let w = values(seed ^ 1, oc * k * k * ic);
             let b = values(seed ^ 2, oc);
-            let mut out = vec![f32::NAN; ys.len()];
-            let mut scratch = vec![0.0; PX * k * k * ic];
+            let want = bits(&naive_conv(&x, xs, &w, &b, &g, act_of(a), ys));
             let packed = pack_weights(&w, oc, k * k * ic);
-            conv2d(&x, xs, &packed, &b, &g, act_of(a), &mut out, ys, &mut scratch);
-            prop_assert_eq!(bits(&out), bits(&naive_conv(&x, xs, &w, &b, &g, act_of(a), ys)));
+            for kernels in Kernels::available() {
+                let mut out = vec![f32::NAN; ys.len()];
+                let mut scratch = vec![0.0; PX_MAX * k * k * ic];
+                conv2d(kernels, &x, xs, &packed, &b, &g, act_of(a), &mut out, ys, &mut scratch);
+                prop_assert_eq!(bits(&out), want.clone(), "{:?}", kernels);
+            }
         }
 
         #[test]
@@ -756,10 +1040,13 @@ pub(crate) mod tests {
             let x = values(seed, xs.len());
             let w = values(seed ^ 1, k * k * c);
             let b = values(seed ^ 2, c);
-            let mut out = vec![f32::NAN; ys.len()];
-            // k = 8 has 64 taps: the plain path.
-            depthwise(&x, xs, &w, &b, &g, act_of(a), &mut out, ys);
-            prop_assert_eq!(bits(&out), bits(&naive_depthwise(&x, xs, &w, &b, &g, act_of(a), ys)));
+            let want = bits(&naive_depthwise(&x, xs, &w, &b, &g, act_of(a), ys));
+            for kernels in Kernels::available() {
+                let mut out = vec![f32::NAN; ys.len()];
+                // k = 8 has 64 taps: the plain path.
+                depthwise(kernels, &x, xs, &w, &b, &g, act_of(a), &mut out, ys);
+                prop_assert_eq!(bits(&out), want.clone(), "{:?}", kernels);
+            }
         }
 
         #[test]
@@ -836,18 +1123,22 @@ pub(crate) mod tests {
         // 1e8 + 1 - 1e8 in order is 0 in f32 (1 is lost); any regrouping would give 1.
         let x = [1e8f32, 1.0, -1e8];
         let w = [1.0f32, 1.0, 1.0];
-        let mut out = [f32::NAN; 4];
-        let mut scratch = [0.0; PX * 3];
-        let xs4: Vec<f32> = x.iter().cycle().take(12).copied().collect();
-        pointwise(
-            &xs4,
-            3,
-            &pack_weights(&w, 1, 3),
-            &[0.0],
-            Activation::None,
-            &mut out,
-            &mut scratch,
-        );
-        assert_eq!(out, [0.0; 4]);
+        for k in Kernels::available() {
+            let mut out = [f32::NAN; PX_MAX];
+            let mut scratch = [0.0; PX_MAX * 3];
+            let xs8: Vec<f32> = x.iter().cycle().take(3 * PX_MAX).copied().collect();
+            let packed = pack_weights(&w, 1, 3);
+            pointwise(
+                k,
+                &xs8,
+                3,
+                &packed,
+                &[0.0],
+                Activation::None,
+                &mut out,
+                &mut scratch,
+            );
+            assert_eq!(out, [0.0; PX_MAX], "{k:?}");
+        }
     }
 }

@@ -31,6 +31,10 @@ pub struct Args {
     overlay: Option<PathBuf>,
     #[command(flatten)]
     model: crate::model::ModelArgs,
+    /// Worker threads, each with its own recogniser (default: one per core). The output is
+    /// the same for any number: results are printed in file order.
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
     /// Images (PNG/JPEG) or directories of them.
     #[arg(required = true)]
     paths: Vec<PathBuf>,
@@ -78,100 +82,89 @@ pub fn run(args: Args) -> Result<ExitCode> {
             "file", "pose", "fingers", "thumb", "θmax", "ms"
         )?;
     }
-    for (i, file) in files.iter().enumerate() {
-        if progress {
-            let done = (i + 1) * 30 / files.len();
-            eprint!(
-                "\r[{}{}] {}/{}",
-                "#".repeat(done),
-                " ".repeat(30 - done),
-                i + 1,
-                files.len()
-            );
-        }
-        let name = file.to_string_lossy();
-        let loaded = load_rgb(file);
-        let (data, w, h) = match loaded {
-            Ok(v) => v,
-            Err(e) => {
-                errors += 1;
-                let msg = format!("{e:#}");
-                if args.json {
-                    writeln!(out, "{}", serde_json::json!({ "file": name, "error": msg }))?;
-                } else {
-                    writeln!(out, "{name:<48} error: {msg}")?;
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, files.len().max(1));
+    let wall = Instant::now();
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, Result<Outcome>)>();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let work = Work {
+        files: &files,
+        labels: labels.as_ref(),
+        args: &args,
+    };
+    std::thread::scope(|scope| -> Result<()> {
+        // Each worker has its own recogniser (the core is single-threaded); the images are
+        // unrelated, so which worker reads which image changes nothing in the output.
+        for _ in 0..jobs {
+            let (tx, next, work, mut rec) = (tx.clone(), &next, &work, rec.clone());
+            scope.spawn(move || loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(file) = work.files.get(i) else {
+                    break;
+                };
+                if tx.send((i, work.classify(&mut rec, file))).is_err() {
+                    break;
                 }
-                continue;
-            }
-        };
-        let view = ImageView::packed(&data, w, h, PixelFormat::Rgb8)
-            .with_context(|| format!("{}: bad dimensions", file.display()))?;
-        let t0 = Instant::now();
-        // The images are unrelated: no tracking from one to the next.
-        rec.reset_tracking();
-        rec.process(&view);
-        let obs = rec.observation();
-        let ms = t0.elapsed().as_secs_f64() * 1e3;
-        total_ms += ms;
-        let line = Line::new(&name, obs, ms);
-        let truth = labels.as_ref().and_then(|l| l.get(&normalise(file)));
-        if let Some(dir) = &args.overlay {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            let mut rgb = data.clone();
-            crate::overlay::draw(
-                &mut rgb,
-                w,
-                h,
-                obs,
-                rec.mask(),
-                truth.and_then(|t| t.hand_box),
-            );
-            let stem = file
-                .file_stem()
-                .map_or("frame".into(), |s| s.to_string_lossy().into_owned());
-            let out_path = dir.join(format!("{stem}.png"));
-            image::save_buffer(&out_path, &rgb, w, h, image::ExtendedColorType::Rgb8)
-                .with_context(|| format!("writing {}", out_path.display()))?;
+            });
         }
-        if args.json && args.explain {
-            let mut v = serde_json::to_value(&line)?;
-            v["observation"] = serde_json::to_value(obs)?;
-            serde_json::to_writer(&mut out, &v)?;
-            writeln!(out)?;
-        } else if args.json {
-            serde_json::to_writer(&mut out, &line)?;
-            writeln!(out)?;
-        } else {
-            writeln!(
-                out,
-                "{:<48} {:>5} {:>7} {:>5} {:>7} {:>6.2}",
-                name,
-                line.pose.unwrap_or("-"),
-                line.fingers,
-                if line.thumb { "yes" } else { "no" },
-                line.theta_max_deg
-                    .map_or("-".into(), |t| format!("{t:.0}°")),
-                ms
-            )?;
-        }
-        if let Some(t) = truth {
-            if let Some(f) = t.fingers {
-                fingers.add(f == line.fingers);
-                confusion[f.min(6)][line.fingers.min(6)] += 1;
-            }
-            if let Some(th) = t.thumb {
-                thumb.add(th == line.thumb);
-            }
-            if let Some(Some(p)) = t.pose {
-                pose.add(obs.pose == Some(p));
-                any_pose_label = true;
-                pose_confusion[p.index()][obs.pose.map_or(14, Pose::index)] += 1;
-            }
-            if let Some(b) = t.hand_box {
-                located.add(line.hand_box.is_some_and(|h| iou(h, b) >= 0.3));
+        drop(tx);
+        // Results are printed and scored in file order, whatever order they finish in.
+        let mut pending = std::collections::BTreeMap::new();
+        let mut emitted = 0;
+        for (i, outcome) in rx {
+            pending.insert(i, outcome);
+            while let Some(outcome) = pending.remove(&emitted) {
+                emitted += 1;
+                if progress {
+                    let done = emitted * 30 / files.len();
+                    eprint!(
+                        "\r[{}{}] {}/{}",
+                        "#".repeat(done),
+                        " ".repeat(30 - done),
+                        emitted,
+                        files.len()
+                    );
+                }
+                let done = match outcome {
+                    Ok(Outcome::Unreadable(text)) => {
+                        errors += 1;
+                        writeln!(out, "{text}")?;
+                        continue;
+                    }
+                    Ok(Outcome::Done(done)) => done,
+                    Err(e) => {
+                        // Stop the workers: nothing more is printed after a fatal error.
+                        next.store(files.len(), std::sync::atomic::Ordering::Relaxed);
+                        return Err(e);
+                    }
+                };
+                writeln!(out, "{}", done.text)?;
+                total_ms += done.ms;
+                let Some(t) = done.truth else {
+                    continue;
+                };
+                if let Some(f) = t.fingers {
+                    fingers.add(f == done.fingers);
+                    confusion[f.min(6)][done.fingers.min(6)] += 1;
+                }
+                if let Some(th) = t.thumb {
+                    thumb.add(th == done.thumb);
+                }
+                if let Some(Some(p)) = t.pose {
+                    pose.add(done.pose == Some(p));
+                    any_pose_label = true;
+                    pose_confusion[p.index()][done.pose.map_or(14, Pose::index)] += 1;
+                }
+                if let Some(b) = t.hand_box {
+                    located.add(done.hand_box.is_some_and(|h| iou(h, b) >= 0.3));
+                }
             }
         }
-    }
+        Ok(())
+    })?;
+    let wall_s = wall.elapsed().as_secs_f64();
     if progress {
         eprintln!();
     }
@@ -181,8 +174,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if done > 0 {
         writeln!(
             s,
-            "{done} images, mean {:.3} ms per image",
-            total_ms / done as f64
+            "{done} images, mean {:.3} ms per image; {:.1} s on {jobs} thread(s), {:.1} images/s",
+            total_ms / done as f64,
+            wall_s,
+            done as f64 / wall_s.max(1e-9)
         )?;
     }
     if labels.is_some() {
@@ -238,4 +233,103 @@ pub fn run(args: Args) -> Result<ExitCode> {
         return Ok(ExitCode::FAILURE);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What every worker reads.
+struct Work<'a> {
+    files: &'a [PathBuf],
+    labels: Option<&'a std::collections::BTreeMap<PathBuf, crate::classify::Truth>>,
+    args: &'a Args,
+}
+
+/// One image's result, ready to print and score.
+enum Outcome {
+    /// The file could not be read: the line that says so.
+    Unreadable(String),
+    Done(Done),
+}
+
+struct Done {
+    /// The output line (JSON or a table row).
+    text: String,
+    ms: f64,
+    fingers: usize,
+    thumb: bool,
+    hand_box: Option<[u32; 4]>,
+    pose: Option<Pose>,
+    truth: Option<crate::classify::Truth>,
+}
+
+impl Work<'_> {
+    /// Reads and recognises one image; writes its overlay. An `Err` stops the command.
+    fn classify(&self, rec: &mut Recognizer, file: &std::path::Path) -> Result<Outcome> {
+        let args = self.args;
+        let name = file.to_string_lossy();
+        let (data, w, h) = match load_rgb(file) {
+            Ok(v) => v,
+            Err(e) => {
+                let msg = format!("{e:#}");
+                return Ok(Outcome::Unreadable(if args.json {
+                    serde_json::json!({ "file": name, "error": msg }).to_string()
+                } else {
+                    format!("{name:<48} error: {msg}")
+                }));
+            }
+        };
+        let view = ImageView::packed(&data, w, h, PixelFormat::Rgb8)
+            .with_context(|| format!("{}: bad dimensions", file.display()))?;
+        let t0 = Instant::now();
+        // The images are unrelated: no tracking from one to the next.
+        rec.reset_tracking();
+        rec.process(&view);
+        let obs = rec.observation();
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        let line = Line::new(&name, obs, ms);
+        let truth = self.labels.and_then(|l| l.get(&normalise(file))).cloned();
+        if let Some(dir) = &args.overlay {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            let mut rgb = data.clone();
+            crate::overlay::draw(
+                &mut rgb,
+                w,
+                h,
+                obs,
+                rec.mask(),
+                truth.as_ref().and_then(|t| t.hand_box),
+            );
+            let stem = file
+                .file_stem()
+                .map_or("frame".into(), |s| s.to_string_lossy().into_owned());
+            let out_path = dir.join(format!("{stem}.png"));
+            image::save_buffer(&out_path, &rgb, w, h, image::ExtendedColorType::Rgb8)
+                .with_context(|| format!("writing {}", out_path.display()))?;
+        }
+        let text = if args.json && args.explain {
+            let mut v = serde_json::to_value(&line)?;
+            v["observation"] = serde_json::to_value(obs)?;
+            v.to_string()
+        } else if args.json {
+            serde_json::to_string(&line)?
+        } else {
+            format!(
+                "{:<48} {:>5} {:>7} {:>5} {:>7} {:>6.2}",
+                name,
+                line.pose.unwrap_or("-"),
+                line.fingers,
+                if line.thumb { "yes" } else { "no" },
+                line.theta_max_deg
+                    .map_or("-".into(), |t| format!("{t:.0}°")),
+                ms
+            )
+        };
+        Ok(Outcome::Done(Done {
+            text,
+            ms,
+            fingers: line.fingers,
+            thumb: line.thumb,
+            hand_box: line.hand_box,
+            pose: obs.pose,
+            truth,
+        }))
+    }
 }

@@ -10,6 +10,7 @@ pub mod background;
 pub mod bus;
 pub mod calibrate;
 pub mod classify;
+pub mod nn_bench;
 pub mod parts;
 pub mod run;
 pub mod samples;
