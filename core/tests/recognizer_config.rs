@@ -132,6 +132,7 @@ const FIELDS: &[(&str, Slot)] = slots![
     Usize landmarks.polish,
     F32 landmarks.extra_margin,
     F32 landmarks.min_presence,
+    F32 landmarks.stop_presence,
     Usize landmarks.fallback_grid,
     F32 landmarks.fallback_window,
     F32 landmarks.rules.finger_max_bend_deg,

@@ -911,6 +911,7 @@ impl RecognizerConfig {
         c.int("landmarks.polish", l.polish as i128, RUNS);
         c.float("landmarks.extra_margin", l.extra_margin, RATIO);
         c.float("landmarks.min_presence", l.min_presence, UNIT);
+        c.float("landmarks.stop_presence", l.stop_presence, (0.0, 2.0));
         c.int("landmarks.fallback_grid", l.fallback_grid as i128, RUNS);
         c.float("landmarks.fallback_window", l.fallback_window, UNIT);
         let r = &l.rules;

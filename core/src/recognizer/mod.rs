@@ -801,6 +801,9 @@ impl Recognizer {
                         self.runs.push(run);
                     }
                 }
+                if c.presence.is_some_and(|p| p >= cfg.stop_presence) {
+                    break;
+                }
             }
             let first = self.runs.len();
             self.ranked.clear();

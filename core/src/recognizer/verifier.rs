@@ -58,6 +58,9 @@ pub struct VerifierConfig {
     pub extra_margin: f32,
     /// A crop is a hand when the net's presence score reaches this.
     pub min_presence: f32,
+    /// A candidate crop this present is clearly the hand: the candidates after it are not
+    /// looked at (fewer net runs on a still). Above 1: every candidate is looked at.
+    pub stop_presence: f32,
     /// Look at the whole frame too when no candidate is a hand (close-ups whose skin the
     /// classical stage missed).
     pub whole_frame_fallback: bool,
@@ -87,6 +90,7 @@ impl Default for VerifierConfig {
             polish: 0,
             extra_margin: 0.0,
             min_presence: 0.5,
+            stop_presence: 0.8,
             whole_frame_fallback: true,
             fallback_grid: 3,
             fallback_window: 0.6,
