@@ -126,7 +126,7 @@ const DB: usize = 16;
 const MAX_TAPS: usize = 49;
 
 /// Packs weights `[oc][k]` (1×1 conv: k = ic; conv: k = kh·kw·ic) into blocks of [`OB`]
-/// output channels, `[oc / OB][k][OB]`, zero-filled past `oc`, so [`matrix_tile`] reads them
+/// output channels, `[oc / OB][k][OB]`, zero-filled past `oc`, so [`matrix_block`] reads them
 /// sequentially.
 pub(crate) fn pack_weights(w: &[f32], oc: usize, k: usize) -> Vec<f32> {
     let blocks = oc.div_ceil(OB);
